@@ -1,0 +1,35 @@
+# One venv for everything: `make venv` builds it, demo/test/bench reuse it.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: venv demo test bench lint reproduce clean
+
+venv: $(STAMP)
+
+$(STAMP): setup.py setup.cfg package.xml requirements/ros-wheels.txt requirements/dev.txt
+	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] in ((3, 11), (3, 12)), \
+	  "ROS 2 Jazzy wheels exist for CPython 3.11 and 3.12; set PYTHON=python3.11 or python3.12"'
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements/ros-wheels.txt -r requirements/dev.txt -e .
+	touch $@
+
+demo: venv
+	$(VENV)/bin/arnnedvsc sim --config config/dmr_circle.yaml --out out/demo
+
+test: venv
+	$(PY) -m pytest -q test
+
+bench: venv
+	$(VENV)/bin/arnnedvsc bench --json out/bench.json
+
+lint: venv
+	$(VENV)/bin/ruff check arnnedvsc_ros test benchmarks launch
+
+reproduce: venv
+	$(VENV)/bin/arnnedvsc reproduce --out docs/reproduction
+
+clean:
+	rm -rf $(VENV) build install log out
