@@ -1,0 +1,91 @@
+"""``arnnedvsc sim``: one closed loop without ROS, metrics and plots."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.core.metrics import tracking_metrics
+from arnnedvsc_ros.core.simulate import Trace, simulate
+
+NAME = "sim"
+HELP = "Run one closed loop offline (no ROS): metrics.json and PNG plots."
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", required=True, help="ros__parameters YAML preset")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a parameter (repeatable)")
+    p.add_argument("--controller", choices=("arnnedvsc", "dvsc"),
+                   help="override controller.type")
+    p.add_argument("--duration", type=float, help="seconds (override sim.duration)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def run_values(values: dict, duration: float | None = None, progress=None) -> Trace:
+    """Build and run the closed loop a validated parameter set describes."""
+    steps = factory.steps_of(values, duration)
+    return simulate(factory.build_controller(values), factory.build_plant(values),
+                    factory.build_reference(values), steps, values["sample_time"], progress)
+
+
+def metrics_of(trace: Trace, values: dict) -> dict:
+    m = tracking_metrics(trace.t, trace.y, trace.yd, trace.u, trace.pose, trace.pose_d,
+                         trace.saturated, trace.sigma)
+    m["wall_s"] = trace.wall_s
+    return m
+
+
+def surface_lines(values: dict) -> dict[str, float]:
+    beta = values["arnn.beta_tilde"] if values["controller.type"] == "arnnedvsc" \
+        else values["dvsc.beta"]
+    lines = {"S*": params.s_star(values["dvsc.alpha"], values["dvsc.mu"], beta)}
+    if values["controller.type"] == "arnnedvsc":
+        lines.update({"n_s1": values["arnn.ns1"], "n_s2": values["arnn.ns2"]})
+    return lines
+
+
+def _progress(k: int, steps: int) -> None:
+    print(f"\r  step {k}/{steps} ({100 * k // max(steps, 1)} %)", end="", file=sys.stderr,
+          flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    overrides = params.parse_set(args.overrides)
+    if args.controller:
+        overrides["controller.type"] = args.controller
+    values = params.load(args.config, overrides)
+    trace = run_values(values, args.duration, None if args.quiet else _progress)
+    if not args.quiet:
+        print("\r", end="", file=sys.stderr)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    m = metrics_of(trace, values)
+    m["controller"] = values["controller.type"]
+    (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True) + "\n")
+    (out / "parameters.yaml").write_text(params.to_preset(values))
+    if not args.no_plots:
+        from arnnedvsc_ros.plots import plot_runs
+
+        channels = ("v [m/s]", "omega [rad/s]") if not factory.is_narma(values) else ("y1", "y2")
+        plot_runs({values["controller.type"]: trace}, out, s_lines=surface_lines(values),
+                  channel_names=channels)
+    print(format_metrics(m))
+    print(f"wrote {out / 'metrics.json'}")
+    return 0
+
+
+def format_metrics(m: dict) -> str:
+    keys = ("rms_v", "rms_omega", "rms_pos", "max_pos_err", "chattering", "peak_voltage",
+            "saturation_fraction", "learning_fraction", "steps", "wall_s")
+    width = max(len(k) for k in keys)
+    rows = [f"{'metric':<{width}}  value", f"{'-' * width}  ----------"]
+    for k in keys:
+        v = m.get(k)
+        rows.append(f"{k:<{width}}  {v:.6g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    return "\n".join(rows)

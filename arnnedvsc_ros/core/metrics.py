@@ -1,0 +1,62 @@
+"""Tracking and effort metrics of a run, from arrays (``sim``, ``run`` and ``analyze``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
+
+
+def wrap(angle: np.ndarray) -> np.ndarray:
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray,
+                     pose: np.ndarray | None = None, pose_d: np.ndarray | None = None,
+                     saturated: np.ndarray | None = None, sigma: np.ndarray | None = None,
+                     voltage_limit: float | None = None) -> dict[str, float]:
+    """The metrics ``arnnedvsc sim`` writes.
+
+    E = Y_d - Y per channel (channel 0 is v, 1 is w for the DMR): RMS, IAE = int |e| dt,
+    ISE = int e^2 dt, ITAE = int t |e| dt (rectangle rule on the sample grid; a constant
+    error e over T seconds gives RMS e and IAE e T). Position error: distance from the true
+    position to the desired path point at the same time. Chattering: mean |U(k) - U(k-1)| per
+    step and channel, in V. Control energy: int ||U||^2 dt (V^2 s).
+    """
+    e = yd - y
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    out: dict[str, float] = {
+        "steps": len(t),
+        "duration_s": float(len(t) * dt),
+        "rms_v": _rms(e[:, 0]),
+        "rms_omega": _rms(e[:, 1]),
+        "iae_v": float(np.sum(np.abs(e[:, 0])) * dt),
+        "iae_omega": float(np.sum(np.abs(e[:, 1])) * dt),
+        "ise_v": float(np.sum(e[:, 0] ** 2) * dt),
+        "ise_omega": float(np.sum(e[:, 1] ** 2) * dt),
+        "itae_v": float(np.sum(t * np.abs(e[:, 0])) * dt),
+        "itae_omega": float(np.sum(t * np.abs(e[:, 1])) * dt),
+        "chattering": float(np.mean(np.abs(np.diff(u, axis=0)))) if len(u) > 1 else 0.0,
+        "peak_voltage": float(np.max(np.abs(u))) if u.size else 0.0,
+        "control_energy": float(np.sum(u * u) * dt),
+    }
+    if pose is not None and pose_d is not None and np.isfinite(pose).all() \
+            and np.isfinite(pose_d).all():
+        dist = np.hypot(pose[:, 0] - pose_d[:, 0], pose[:, 1] - pose_d[:, 1])
+        out["rms_pos"] = _rms(dist)
+        out["max_pos_err"] = float(np.max(dist)) if dist.size else math.nan
+        out["final_pos_err"] = float(dist[-1]) if dist.size else math.nan
+        out["rms_heading"] = _rms(wrap(pose[:, 2] - pose_d[:, 2]))
+    else:
+        out["rms_pos"] = out["max_pos_err"] = out["final_pos_err"] = math.nan
+    if saturated is None and voltage_limit is not None:
+        saturated = np.any(np.abs(u) >= voltage_limit * (1.0 - 1e-12), axis=1)
+    out["saturation_fraction"] = float(np.mean(saturated)) if saturated is not None \
+        and len(saturated) else 0.0
+    out["learning_fraction"] = float(np.mean(sigma > 0.0)) if sigma is not None \
+        and len(sigma) else 0.0
+    return out

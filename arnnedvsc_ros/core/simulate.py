@@ -1,0 +1,85 @@
+"""The closed loop without ROS: plant + reference + controller, step by step.
+
+This is the reference run the ROS lock-step mode must reproduce: at sample k the
+controller sees the measured Y(k) and Y_d(k..k+p+1), its command is applied by the plant
+over the next period, and the plant returns Y(k+1).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from arnnedvsc_ros.core.plants.base import Plant
+from arnnedvsc_ros.core.reference import Reference
+
+
+@dataclass
+class Trace:
+    """Per-step arrays of one run (index k = 0..steps-1 is sample time k h)."""
+
+    t: np.ndarray
+    y: np.ndarray         # (steps, n) measured output Y(k)
+    yd: np.ndarray        # (steps, n) Y_d(k)
+    u: np.ndarray         # (steps, n) command computed at k
+    u_eq: np.ndarray
+    u_sw: np.ndarray
+    s: np.ndarray         # (steps, n) S(k)
+    s_norm: np.ndarray    # ||S(k'-d)||
+    xi: np.ndarray
+    sigma: np.ndarray
+    learning: np.ndarray  # bool
+    w_norms: np.ndarray   # (steps, 4)
+    saturated: np.ndarray  # bool
+    pose: np.ndarray      # (steps, 3) true pose at k (NaN for NARMA plants)
+    pose_d: np.ndarray    # (steps, 3) desired pose at k
+    wall_s: float = 0.0
+    info: dict = field(default_factory=dict)
+
+
+class Controller:
+    """What ``simulate`` needs of a controller (DVSC, ARNNEDVSC, baselines)."""
+
+    def sample_offsets(self) -> int: ...
+
+    def step(self, y: np.ndarray, yd: np.ndarray): ...
+
+
+def simulate(controller: Controller, plant: Plant, reference: Reference, steps: int,
+             h: float, progress=None) -> Trace:
+    """Run ``steps`` samples of the closed loop; deterministic given the objects' seeds.
+
+    ``progress(k, steps)`` is called every 1 % if given.
+    """
+    n = plant.n
+    offs = controller.sample_offsets()
+    cols = {name: np.zeros((steps, n)) for name in ("y", "yd", "u", "u_eq", "u_sw", "s")}
+    s_norm, xi, sigma = np.zeros(steps), np.zeros(steps), np.zeros(steps)
+    learning, saturated = np.zeros(steps, bool), np.zeros(steps, bool)
+    w_norms = np.zeros((steps, 4))
+    pose, pose_d = np.full((steps, 3), math.nan), np.full((steps, 3), math.nan)
+    has_pose = hasattr(plant, "pose")
+    yd_table = np.array([reference.output(k * h) for k in range(steps + offs + 1)])
+    tick = max(1, steps // 100)
+    start = time.perf_counter()
+    y = plant.reset()
+    for k in range(steps):
+        if has_pose:
+            pose[k] = plant.pose
+            pose_d[k] = reference.pose(k * h)
+        out = controller.step(y, yd_table[k:k + offs + 1])
+        cols["y"][k], cols["yd"][k] = y, yd_table[k]
+        cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (
+            out.u, out.u_eq, out.u_sw, out.s)
+        s_norm[k], xi[k], sigma[k] = out.s_norm, out.xi, out.sigma
+        learning[k], saturated[k], w_norms[k] = out.learning, out.saturated, out.w_norms
+        y = plant.step(out.u)
+        if progress is not None and k % tick == 0:
+            progress(k, steps)
+    wall = time.perf_counter() - start
+    return Trace(t=np.arange(steps) * h, s_norm=s_norm, xi=xi, sigma=sigma, learning=learning,
+                 w_norms=w_norms, saturated=saturated, pose=pose, pose_d=pose_d, wall_s=wall,
+                 **cols)

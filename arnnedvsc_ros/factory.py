@@ -1,0 +1,113 @@
+"""From a validated parameter dict (params.py names) to the core objects.
+
+The nodes and the offline commands both build their plant, reference and controller here,
+so a preset means the same thing everywhere. No rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from arnnedvsc_ros.core.arnnedvsc import ARNNEDVSC
+from arnnedvsc_ros.core.dvsc import DVSC, Gains
+from arnnedvsc_ros.core.plants.base import NominalModel, Plant
+from arnnedvsc_ros.core.reference import Circle, FigureEight, Line, NarmaReference, Reference
+from arnnedvsc_ros.core.rnn import RNN, LearningRates
+
+D = 2  # the delay of every example (two H_j are given; U(k-d-1) = U(k-3) appears in X)
+
+
+def is_narma(values: Mapping[str, Any]) -> bool:
+    return values["plant.model"] in ("example1", "example2")
+
+
+def dmr_params(values: Mapping[str, Any]):
+    from arnnedvsc_ros.core.plants.dmr import DMRParams
+
+    return DMRParams.from_values(values)
+
+
+def build_nominal(values: Mapping[str, Any]) -> NominalModel:
+    """The controller's model: Example 1's f's (for both examples) or the DMR's (42)-(44)."""
+    if is_narma(values):
+        from arnnedvsc_ros.core.plants.narma import Example1Nominal
+
+        return Example1Nominal()
+    from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
+
+    return DMRNominal(dmr_params(values), h=values["sample_time"],
+                      form=values["controller.nominal_form"])
+
+
+def build_plant(values: Mapping[str, Any]) -> Plant:
+    """The true plant the simulator steps."""
+    if is_narma(values):
+        from arnnedvsc_ros.core.plants.narma import NarmaPlant
+
+        lag = D - 1 if values["controller.mode"] == "causal" else 0
+        return NarmaPlant(example=1 if values["plant.model"] == "example1" else 2, d=D,
+                          input_lag=lag, initial_output=tuple(values["plant.initial_output"]))
+    from arnnedvsc_ros.core.plants.dmr import DMRPlant
+
+    return DMRPlant(dmr_params(values), h=values["sample_time"],
+                    substeps=values["plant.substeps"], noise_std=tuple(values["plant.noise_std"]),
+                    rng=np.random.default_rng(values["seed"]),
+                    initial_pose=tuple(values["plant.initial_pose"]))
+
+
+def build_reference(values: Mapping[str, Any]) -> Reference:
+    shape = values["reference.shape"]
+    if is_narma(values) or shape == "narma":
+        return NarmaReference(h=values["sample_time"])
+    start = tuple(values["plant.initial_pose"])
+    ramp = values["reference.ramp_time"]
+    if shape == "circle":
+        return Circle(values["reference.radius"], values["reference.omega"], ramp, start)
+    if shape == "line":
+        return Line(values["reference.speed"], ramp, start)
+    if shape == "figure_eight":
+        return FigureEight(values["reference.radius"], values["reference.omega"], ramp, start)
+    raise ValueError(f"unknown reference.shape {shape!r}")
+
+
+def gains(values: Mapping[str, Any]) -> Gains:
+    """The tunable law parameters; the controller node rebuilds these on a live change."""
+    return Gains(
+        h=np.array([values["surface.h1"], values["surface.h2"]], dtype=float),
+        t1=np.array(values["surface.t1"], dtype=float),
+        t2=np.array(values["surface.t2"], dtype=float),
+        alpha=values["dvsc.alpha"], mu=values["dvsc.mu"], beta=values["dvsc.beta"],
+        c1=values["dvsc.c1"], c2=values["dvsc.c2"], c3=values["dvsc.c3"],
+        gain_form=values["dvsc.gain_form"], u_max=values["controller.voltage_limit"])
+
+
+def learning_rates(values: Mapping[str, Any]) -> LearningRates:
+    return LearningRates(gamma=np.array(values["arnn.gamma"], dtype=float),
+                         eta=np.array(values["arnn.eta"], dtype=float),
+                         kappa=values["arnn.kappa"])
+
+
+def build_controller(values: Mapping[str, Any], controller: str | None = None) -> DVSC:
+    """DVSC or ARNNEDVSC as ``controller.type`` (or ``controller``) says."""
+    kind = controller or values["controller.type"]
+    model = build_nominal(values)
+    y0 = np.array(values["plant.initial_output"]) if is_narma(values) else None
+    if kind == "dvsc":
+        return DVSC(model, gains(values), mode=values["controller.mode"], initial_output=y0)
+    if kind == "arnnedvsc":
+        rnn = RNN(model.n, values["arnn.neurons"], learning_rates(values),
+                  rho=values["arnn.rho"], w2_init_scale=values["arnn.w2_init_scale"],
+                  seed=values["seed"])
+        return ARNNEDVSC(model, gains(values), rnn, beta_tilde=values["arnn.beta_tilde"],
+                         ns1=values["arnn.ns1"], ns2=values["arnn.ns2"],
+                         mode=values["controller.mode"], bias=values["arnn.bias"],
+                         initial_output=y0)
+    raise ValueError(f"unknown controller {kind!r}")
+
+
+def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:
+    return math.floor((duration or values["sim.duration"]) / values["sample_time"] + 1e-9)

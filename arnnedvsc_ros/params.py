@@ -1,0 +1,399 @@
+"""The one parameter schema of the package.
+
+Every parameter is declared here once: name (the ROS parameter name), type,
+default, unit, allowed range, description, whether it may change while a node
+runs, and which nodes use it. The ROS nodes declare their parameters from this
+table, the offline simulator reads the same ``ros__parameters`` YAML presets,
+and ``docs/parameters.md`` is generated from it (``arnnedvsc params --markdown``).
+
+No rclpy here: the ROS descriptor is built in ``arnnedvsc_ros.nodes.ros_params``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+# Which processes use a parameter. "sim" is the offline simulator (it reads all).
+PLANT, TRAJ, CTRL, REC = "plant_simulator", "trajectory", "controller", "recorder"
+ALL_NODES = frozenset({PLANT, TRAJ, CTRL, REC})
+
+DOUBLE, INT, STR, BOOL, DOUBLES = "double", "integer", "string", "bool", "double_array"
+
+
+class ParameterError(ValueError):
+    """A parameter value breaks a rule. The message names the parameter, its value and the rule."""
+
+    def __init__(self, name: str, value: Any, rule: str) -> None:
+        self.name, self.value, self.rule = name, value, rule
+        super().__init__(f"parameter '{name}' = {value!r}: {rule}")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter. ``lo``/``hi`` bound each element; ``*_open`` makes the bound strict."""
+
+    name: str
+    type: str
+    default: Any
+    unit: str
+    description: str
+    nodes: frozenset[str]
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] | None = None
+    length: int | None = None
+    read_only: bool = False
+
+    def range_text(self) -> str:
+        """The allowed values as a short human string, e.g. ``(0, 1]`` or ``causal|paper``."""
+        if self.choices:
+            return "|".join(self.choices)
+        if self.lo is None and self.hi is None:
+            return ""
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}" + (
+            ")" if self.hi_open or self.hi is None else "]"
+        )
+
+    def check(self, value: Any) -> Any:
+        """Coerce ``value`` to this parameter's type and check its range; return the clean value."""
+        v = _coerce(self, value)
+        elems = v if self.type == DOUBLES else [v] if self.type in (DOUBLE, INT) else []
+        if self.type == DOUBLES and self.length is not None and len(v) != self.length:
+            raise ParameterError(self.name, value, f"needs exactly {self.length} numbers")
+        for x in elems:
+            if not math.isfinite(x):
+                raise ParameterError(self.name, value, "must be finite")
+            if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
+                raise ParameterError(self.name, value, f"must lie in {self.range_text()}")
+            if self.hi is not None and (x > self.hi or (self.hi_open and x == self.hi)):
+                raise ParameterError(self.name, value, f"must lie in {self.range_text()}")
+        if self.choices and v not in self.choices:
+            raise ParameterError(self.name, value, f"must be one of {self.range_text()}")
+        return v
+
+
+def _coerce(p: Param, value: Any) -> Any:
+    try:
+        if p.type == DOUBLE:
+            if isinstance(value, bool):
+                raise TypeError
+            return float(value)
+        if p.type == INT:
+            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+                raise TypeError
+            return int(value)
+        if p.type == BOOL:
+            if not isinstance(value, bool | np.bool_):
+                raise TypeError
+            return bool(value)
+        if p.type == STR:
+            if not isinstance(value, str):
+                raise TypeError
+            return value
+        if p.type == DOUBLES:
+            if isinstance(value, str | bytes) or not isinstance(value, Iterable):
+                raise TypeError
+            out = [float(x) for x in value if not isinstance(x, bool)]
+            if len(out) != len(list(value)):
+                raise TypeError
+            return out
+    except (TypeError, ValueError):
+        raise ParameterError(p.name, value, f"must be of type {p.type}") from None
+    raise AssertionError(p.type)
+
+
+def _p(name: str, type_: str, default: Any, unit: str, description: str,
+       nodes: Iterable[str], **kw: Any) -> Param:
+    return Param(name, type_, default, unit, description, frozenset(nodes), **kw)
+
+
+# Physical constants: the plant simulates them, the controller's model uses them.
+_PC = (PLANT, CTRL)
+_POS = {"lo": 0.0, "lo_open": True}
+
+SCHEMA: tuple[Param, ...] = (
+    # --- the loop -----------------------------------------------------------------------------
+    _p("sample_time", DOUBLE, 0.0025, "s", "Control period h (the paper's 2.5 ms).",
+       ALL_NODES, lo=0.0, hi=1.0, lo_open=True, read_only=True),
+    _p("seed", INT, 0, "", "Seed of every random choice (RNN initial weights, noise).",
+       (PLANT, CTRL), lo=0, read_only=True),
+    _p("timing.mode", STR, "realtime", "", "realtime: the plant steps on a wall timer; lockstep: "
+       "it publishes /clock and steps when the voltage for the step has arrived.",
+       ALL_NODES, choices=("realtime", "lockstep"), read_only=True),
+    # --- the DMR's physical constants (Table I; 'chosen' where the print is illegible) --------
+    _p("dmr.mass", DOUBLE, 20.0, "kg", "Robot mass M (chosen).", _PC, **_POS),
+    _p("dmr.inertia", DOUBLE, 0.5, "kg m^2", "Yaw inertia I (chosen).", _PC, **_POS),
+    _p("dmr.wheel_separation", DOUBLE, 0.25, "m", "Wheel separation L.", _PC, **_POS),
+    _p("dmr.wheel_radius", DOUBLE, 0.08, "m", "Wheel radius r_w.", _PC, **_POS),
+    _p("dmr.inductance", DOUBLES, [0.082, 0.082], "H", "Armature inductance [L_l, L_r].",
+       _PC, length=2, **_POS),
+    _p("dmr.resistance", DOUBLES, [1.0, 1.0], "ohm", "Armature resistance [R_l, R_r] (chosen).",
+       _PC, length=2, **_POS),
+    _p("dmr.back_emf", DOUBLES, [0.03, 0.03], "V s/rad", "Back-EMF constant [K_bl, K_br] "
+       "(chosen).", _PC, length=2, **_POS),
+    _p("dmr.torque_constant", DOUBLES, [0.03, 0.03], "N m/A", "Torque constant [K_tl, K_tr] "
+       "(chosen).", _PC, length=2, **_POS),
+    _p("dmr.gear_ratio", DOUBLES, [30.0, 30.0], "", "Total gear ratio [N_l, N_r].",
+       _PC, length=2, **_POS),
+    _p("dmr.force_coulomb", DOUBLES, [4.53, -4.26], "N", "Coulomb (breakaway) force "
+       "[f_s+, f_s-]; f_s+ > 0 > f_s-.", _PC, length=2),
+    _p("dmr.force_stribeck", DOUBLES, [2.07, -1.76], "N", "Stribeck drop [delta_f+, delta_f-]: "
+       "the friction magnitude falls by this much at high speed.", _PC, length=2),
+    _p("dmr.force_viscous", DOUBLE, 0.47, "N s/m", "Viscous force coefficient C_f.", _PC, lo=0.0),
+    _p("dmr.torque_coulomb", DOUBLES, [4.66, -4.38], "N m", "Coulomb torque [tau_s+, tau_s-].",
+       _PC, length=2),
+    _p("dmr.torque_stribeck", DOUBLES, [1.96, -1.78], "N m", "Stribeck torque drop "
+       "[delta_tau+, delta_tau-].", _PC, length=2),
+    _p("dmr.torque_viscous", DOUBLE, 0.5, "N m s/rad", "Viscous torque coefficient C_tau.",
+       _PC, lo=0.0),
+    _p("dmr.stick_band", DOUBLES, [0.25, 0.25], "m/s, rad/s", "Stick bands [delta_v, delta_w]: "
+       "inside them friction balances the applied force up to breakaway.",
+       _PC, length=2, **_POS),
+    _p("dmr.stribeck_velocity", DOUBLES, [0.1, 0.1], "m/s, rad/s", "Stribeck velocities "
+       "[x1, x2] (chosen).", _PC, length=2, **_POS),
+    # --- the plant simulator / motor driver ---------------------------------------------------
+    _p("plant.model", STR, "dmr", "", "Which plant: the DMR (33)-(41), or the NARMA "
+       "Examples 1-2 (28)-(32).", (PLANT, CTRL), choices=("dmr", "example1", "example2"),
+       read_only=True),
+    _p("plant.substeps", INT, 25, "", "Integrator sub-steps inside one sample period "
+       "(friction is discontinuous).", (PLANT,), lo=1, hi=10000, read_only=True),
+    _p("plant.initial_pose", DOUBLES, [0.0, 0.0, math.pi / 2], "m, m, rad",
+       "Initial pose [x, y, theta] in the odom frame.", (PLANT, TRAJ), length=3,
+       read_only=True),
+    _p("plant.initial_output", DOUBLES, [0.0, 0.0], "", "NARMA examples: Y at k0 = -1, -2, -3 "
+       "(Fig. 3 uses [2.5, -2.5]).", (PLANT, CTRL), length=2, read_only=True),
+    _p("plant.noise_std", DOUBLES, [0.0, 0.0], "m/s, rad/s", "Std-dev of the measurement "
+       "noise DeltaX on [v, w].", (PLANT,), length=2, lo=0.0),
+    _p("plant.supply_voltage", DOUBLE, 24.0, "V", "Motor driver supply: commands beyond "
+       "+-this are clipped.", (PLANT,), **_POS),
+    _p("plant.command_timeout", DOUBLE, 0.05, "s", "Motor driver: with no command for this "
+       "long it applies 0 V.", (PLANT,), **_POS),
+    # --- the reference ------------------------------------------------------------------------
+    _p("reference.shape", STR, "circle", "", "Reference path shape.", (TRAJ, PLANT, CTRL),
+       choices=("circle", "line", "figure_eight", "narma"), read_only=True),
+    _p("reference.radius", DOUBLE, 3.0, "m", "Circle radius r1 (figure-eight: lobe size).",
+       (TRAJ, PLANT, CTRL), **_POS),
+    _p("reference.omega", DOUBLE, 0.496, "rad/s", "Circle angular rate r2 (figure-eight: "
+       "phase rate).", (TRAJ, PLANT, CTRL), **_POS),
+    _p("reference.speed", DOUBLE, 1.0, "m/s", "Line speed.", (TRAJ, PLANT, CTRL), **_POS),
+    _p("reference.ramp_time", DOUBLE, 3.0, "s", "Smooth ramp from rest; 0 gives the paper's "
+       "step.", (TRAJ, PLANT, CTRL), lo=0.0),
+    # --- the controller -----------------------------------------------------------------------
+    _p("controller.type", STR, "arnnedvsc", "", "Control law.", (CTRL,),
+       choices=("arnnedvsc", "dvsc"), read_only=True),
+    _p("controller.mode", STR, "causal", "", "causal: predict the unmeasured Y(k+1) (a real "
+       "robot); paper: compute U(k-2) after Y(k-1) is known (NARMA simulations only).",
+       (CTRL,), choices=("causal", "paper"), read_only=True),
+    _p("controller.nominal_form", STR, "exact", "", "DMR nominal model: the exact "
+       "Euler-consistent form, or the printed truncation of (42).", (CTRL,),
+       choices=("exact", "truncated"), read_only=True),
+    _p("controller.voltage_limit", DOUBLE, 24.0, "V", "Saturation of each voltage.",
+       (CTRL,), **_POS),
+    _p("controller.input_timeout", DOUBLE, 0.05, "s", "Hold the last voltage this long "
+       "without fresh state/reference, then command 0 V.", (CTRL,), **_POS),
+    _p("surface.h1", DOUBLES, [0.2, 0.2], "", "diag H1 of the switching surface (4).",
+       (CTRL,), length=2),
+    _p("surface.h2", DOUBLES, [-0.01, -0.01], "", "diag H2 of the switching surface (4).",
+       (CTRL,), length=2),
+    _p("surface.t1", DOUBLES, [1.0, 1.0], "", "diag T1 (nonsingular).", (CTRL,), length=2),
+    _p("surface.t2", DOUBLES, [-0.9, -0.9], "", "diag T2, |t2/t1| < 1.", (CTRL,), length=2),
+    _p("dvsc.alpha", DOUBLE, 0.001, "", "Bound alpha on ||Delta1||_F (8).", (CTRL,),
+       lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    _p("dvsc.mu", DOUBLE, 0.003, "", "Convergence rate mu; gamma = 1 - mu(1+a)^2/(1-a)^2.",
+       (CTRL,), lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    _p("dvsc.beta", DOUBLE, 0.005, "", "Bound beta on ||Delta2|| (DVSC).", (CTRL,), **_POS),
+    _p("dvsc.c1", DOUBLE, 1.1, "", "Switching gain (15): position in (xi1, xi2).", (CTRL,),
+       lo=0.0, hi=2.0, lo_open=True),
+    _p("dvsc.c2", DOUBLE, 0.98, "", "Switching gain (15): depth of the exponential.", (CTRL,),
+       lo=0.0, hi=1.0, lo_open=True),
+    _p("dvsc.c3", DOUBLE, 400.0, "", "Switching gain (15): rate of the exponential in ||S||.",
+       (CTRL,), **_POS),
+    _p("dvsc.gain_form", STR, "shifted", "", "shifted: xi = xi1 + c1 r f (equations.md); "
+       "literal: xi = g1 + c1 r f as printed.", (CTRL,), choices=("shifted", "literal")),
+    _p("arnn.beta_tilde", DOUBLE, 0.005, "", "Bound on the residual uncertainty after "
+       "learning (ARNNEDVSC).", (CTRL,), **_POS),
+    _p("arnn.neurons", INT, 6, "", "Hidden neurons m of the RNN.", (CTRL,), lo=1, hi=256,
+       read_only=True),
+    _p("arnn.rho", DOUBLE, 1.0, "", "Activation slope: phi(s) = tanh(rho s).", (CTRL,), **_POS),
+    _p("arnn.bias", DOUBLE, 1.0, "", "Bias input b of the RNN.", (CTRL,)),
+    _p("arnn.w2_init_scale", DOUBLE, 0.1, "", "Std-dev of the random initial W2 (must not be "
+       "0, else nothing learns).", (CTRL,), **_POS, read_only=True),
+    _p("arnn.kappa", DOUBLE, 0.5, "", "Projection constant kappa (20).", (CTRL,), lo=0.0),
+    _p("arnn.gamma", DOUBLES, [0.001, 0.002, 0.004, 0.0005], "", "Learning rates "
+       "[gamma1..gamma4].", (CTRL,), length=4, **_POS),
+    _p("arnn.eta", DOUBLES, [0.15, 0.15, 0.15, 0.15], "", "e-modification rates "
+       "[eta1..eta4].", (CTRL,), length=4, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    _p("arnn.ns1", DOUBLE, 1.0, "", "||S|| above which learning is off (sigma = 0).", (CTRL,),
+       **_POS),
+    _p("arnn.ns2", DOUBLE, 0.9, "", "||S|| below which learning is fully on (sigma = 1).",
+       (CTRL,), **_POS),
+    # --- the offline run ----------------------------------------------------------------------
+    _p("sim.duration", DOUBLE, 15.0, "s", "Length of an offline or launched run "
+       "(NARMA examples: steps x sample_time).", (PLANT,), **_POS),
+)
+
+BY_NAME: dict[str, Param] = {p.name: p for p in SCHEMA}
+
+
+def defaults() -> dict[str, Any]:
+    """Every parameter at its default."""
+    return {p.name: (list(p.default) if isinstance(p.default, list) else p.default) for p in SCHEMA}
+
+
+def for_node(node: str) -> tuple[Param, ...]:
+    """The parameters a node declares."""
+    return tuple(p for p in SCHEMA if node in p.nodes)
+
+
+def schur_roots(h1: float, h2: float) -> np.ndarray:
+    """Roots of z^2 - h1 z - h2, the characteristic polynomial of the surface (4) with d = 2."""
+    return np.roots([1.0, -h1, -h2])
+
+
+def gamma_of(alpha: float, mu: float) -> float:
+    """gamma = 1 - mu (1+alpha)^2 / (1-alpha)^2 (Theorem 1)."""
+    return 1.0 - mu * (1.0 + alpha) ** 2 / (1.0 - alpha) ** 2
+
+
+def s_star(alpha: float, mu: float, beta: float) -> float:
+    """S* = 2 (1+alpha) beta / ((1-alpha) gamma): the DVSC convergent set radius (14)."""
+    return 2.0 * (1.0 + alpha) * beta / ((1.0 - alpha) * gamma_of(alpha, mu))
+
+
+def validate(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Check every parameter and every rule between them; return the cleaned full set.
+
+    ``values`` may be partial: missing names take their defaults. Unknown names are an error.
+    Raises :class:`ParameterError` naming the parameter, its value and the rule broken.
+    """
+    for name in values:
+        if name not in BY_NAME:
+            raise ParameterError(name, values[name], "unknown parameter (see docs/parameters.md)")
+    v = defaults()
+    for name, value in values.items():
+        v[name] = BY_NAME[name].check(value)
+    _check_rules(v)
+    return v
+
+
+def _check_rules(v: Mapping[str, Any]) -> None:
+    for i, (t1, t2) in enumerate(zip(v["surface.t1"], v["surface.t2"], strict=True)):
+        if t1 == 0.0:
+            raise ParameterError("surface.t1", v["surface.t1"], "T1 must be nonsingular (no 0)")
+        if abs(t2 / t1) >= 1.0:
+            raise ParameterError("surface.t2", v["surface.t2"],
+                                 f"|t2/t1| < 1 is required (element {i}: {abs(t2 / t1):.4g})")
+    for i, (h1, h2) in enumerate(zip(v["surface.h1"], v["surface.h2"], strict=True)):
+        r = float(np.max(np.abs(schur_roots(h1, h2))))
+        if r >= 1.0:
+            raise ParameterError("surface.h1", [v["surface.h1"], v["surface.h2"]],
+                                 f"H must be Schur stable: roots of z^2 - h1 z - h2 inside the "
+                                 f"unit circle (element {i}: largest |root| {r:.4g})")
+    a, mu = v["dvsc.alpha"], v["dvsc.mu"]
+    if not 0.0 < gamma_of(a, mu) < 1.0:
+        raise ParameterError("dvsc.mu", mu, f"0 < gamma < 1 needs mu < (1-alpha)^2/(1+alpha)^2 "
+                             f"= {(1 - a) ** 2 / (1 + a) ** 2:.6g}")
+    sd = s_star(a, mu, v["arnn.beta_tilde"])
+    if not v["arnn.ns1"] > v["arnn.ns2"] > sd:
+        raise ParameterError("arnn.ns2", [v["arnn.ns1"], v["arnn.ns2"]],
+                             f"n_s1 > n_s2 > S* is required (S* = {sd:.6g})")
+    for name in ("dmr.force_coulomb", "dmr.torque_coulomb"):
+        pos, neg = v[name]
+        if not pos > 0.0 > neg:
+            raise ParameterError(name, v[name], "needs [positive, negative] breakaway values")
+    for name, coul in (("dmr.force_stribeck", "dmr.force_coulomb"),
+                       ("dmr.torque_stribeck", "dmr.torque_coulomb")):
+        for i in range(2):
+            drop, fs = v[name][i], v[coul][i]
+            if drop * fs < 0.0 or abs(drop) > abs(fs):
+                raise ParameterError(name, v[name], f"element {i} must have the sign of {coul} "
+                                     "and a magnitude at most its magnitude")
+    if v["controller.mode"] == "paper" and v["plant.model"] == "dmr":
+        raise ParameterError("controller.mode", "paper", "paper mode needs a NARMA plant "
+                             "(plant.model example1|example2); a physical plant runs causal")
+
+
+# --- YAML presets -----------------------------------------------------------------------------
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested YAML dicts to dotted ROS parameter names, as rcl's YAML parser does."""
+    out: dict[str, Any] = {}
+    for key, val in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(val, Mapping):
+            out.update(flatten(val, name + "."))
+        else:
+            out[name] = val
+    return out
+
+
+def read_preset(path: str | Path) -> dict[str, Any]:
+    """Read a ``ros__parameters`` YAML file into one flat dict of parameter values.
+
+    Every node section (``/**``, ``controller``, ``/ns/plant_simulator`` …) is merged, in file
+    order; ``use_sim_time`` and other ROS-owned names are dropped. Not validated here.
+    """
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParameterError("--config", str(path), f"cannot read YAML preset: {exc}") from None
+    if not isinstance(doc, Mapping):
+        raise ParameterError("--config", str(path), "a preset is a mapping of node names to "
+                             "{ros__parameters: ...}")
+    merged: dict[str, Any] = {}
+    for node, section in doc.items():
+        if not isinstance(section, Mapping) or "ros__parameters" not in section:
+            raise ParameterError("--config", str(path), f"section '{node}' has no "
+                                 "ros__parameters")
+        merged.update(flatten(section["ros__parameters"] or {}))
+    merged.pop("use_sim_time", None)
+    return merged
+
+
+def parse_set(items: Iterable[str]) -> dict[str, Any]:
+    """``NAME=VALUE`` strings (VALUE in YAML syntax) to a dict."""
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise ParameterError(item, item, "--set takes NAME=VALUE")
+        out[name.strip()] = yaml.safe_load(text)
+    return out
+
+
+def load(config: str | Path | None = None, overrides: Mapping[str, Any] | None = None
+         ) -> dict[str, Any]:
+    """Defaults, then a preset file, then overrides; validated."""
+    values: dict[str, Any] = {}
+    if config is not None:
+        values.update(read_preset(config))
+    values.update(overrides or {})
+    return validate(values)
+
+
+def to_preset(values: Mapping[str, Any], node: str = "/**") -> str:
+    """A ``ros__parameters`` YAML text holding ``values`` (flat names), loadable by every node."""
+    return yaml.safe_dump({node: {"ros__parameters": dict(values)}}, sort_keys=False)
+
+
+def markdown_table() -> str:
+    """The docs table of every parameter."""
+    rows = ["| name | type | default | unit | range | live | nodes | description |",
+            "|---|---|---|---|---|---|---|---|"]
+    for p in SCHEMA:
+        nodes = ", ".join(sorted(p.nodes))
+        rows.append(f"| `{p.name}` | {p.type} | `{p.default}` | {p.unit} | {p.range_text()} | "
+                    f"{'no' if p.read_only else 'yes'} | {nodes} | {p.description} |")
+    return "\n".join(rows) + "\n"
