@@ -1,0 +1,126 @@
+"""``arnnedvsc bench``: speed figures (controller step, offline run, ROS timing, bag analysis).
+
+Every figure is measured in this run; ratios compare figures of the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from arnnedvsc_ros import factory, params
+
+NAME = "bench"
+HELP = "Measure controller step time, offline run time and (optionally) ROS timing."
+
+CONFIG = Path(__file__).resolve().parents[2] / "config" / "dmr_circle.yaml"
+SECTIONS = ("core", "ros", "bag")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    p.add_argument("--steps", type=int, default=100_000, help="controller steps to time")
+    p.add_argument("--only", choices=SECTIONS, action="append",
+                   help="run only these sections (repeatable); default: all")
+    p.add_argument("--ros-duration", type=float, default=60.0,
+                   help="seconds of the real-time ROS run")
+
+
+def step_times(controller: str, steps: int) -> np.ndarray:
+    """Microseconds of each controller step in a closed loop on the DMR (plant not timed)."""
+    values = params.load(CONFIG, {"controller.type": controller})
+    ctrl = factory.build_controller(values)
+    plant = factory.build_plant(values)
+    ref = factory.build_reference(values)
+    h, offs = values["sample_time"], ctrl.sample_offsets()
+    yd = np.array([ref.output(k * h) for k in range(steps + offs + 1)])
+    out = np.empty(steps)
+    y = plant.reset()
+    clock = time.perf_counter_ns
+    for k in range(steps):
+        t0 = clock()
+        u = ctrl.step(y, yd[k:k + offs + 1]).u
+        out[k] = (clock() - t0) / 1000.0
+        y = plant.step(u)
+    return out
+
+
+def sim_wall(duration: float = 60.0) -> float:
+    from arnnedvsc_ros.commands.sim import run_values
+
+    values = params.load(CONFIG)
+    t0 = time.perf_counter()
+    run_values(values, duration)
+    return time.perf_counter() - t0
+
+
+def core_figures(steps: int) -> dict[str, float]:
+    fig: dict[str, float] = {}
+    for ctrl in ("dvsc", "arnnedvsc"):
+        print(f"  timing {steps} {ctrl} steps ...", file=sys.stderr, flush=True)
+        t = step_times(ctrl, steps)
+        fig[f"{ctrl}_step_us_median"] = float(np.median(t))
+        fig[f"{ctrl}_step_us_p99"] = float(np.percentile(t, 99))
+    print("  a 60 s offline DMR run ...", file=sys.stderr, flush=True)
+    fig["sim60_wall_s"] = sim_wall(60.0)
+    fig["sim60_realtime_factor"] = 60.0 / fig["sim60_wall_s"]
+    fig["arnnedvsc_over_dvsc_step_ratio"] = (fig["arnnedvsc_step_us_median"]
+                                             / fig["dvsc_step_us_median"])
+    return fig
+
+
+TARGETS = {
+    "arnnedvsc_step_us_median": ("<=", 50.0),
+    "arnnedvsc_step_us_p99": ("<=", 150.0),
+    "sim60_wall_s": ("<=", 2.0),
+    "rt_late_fraction": ("<=", 0.001),
+    "rt_latency_p99_ms": ("<=", 1.0),
+    "lockstep_realtime_factor": (">=", 10.0),
+    "analyze_1h_wall_s": ("<=", 60.0),
+    "analyze_1h_peak_rss_mb": ("<=", 2048.0),
+}
+
+
+def table(fig: dict[str, float]) -> str:
+    width = max(len(k) for k in fig)
+    rows = [f"{'figure':<{width}}  {'value':>12}  target", f"{'-' * width}  {'-' * 12}  ------"]
+    for k, v in fig.items():
+        target = ""
+        if k in TARGETS:
+            op, lim = TARGETS[k]
+            ok = v <= lim if op == "<=" else v >= lim
+            target = f"{op} {lim:g} {'ok' if ok else 'MISSED'}"
+        rows.append(f"{k:<{width}}  {v:>12.4g}  {target}")
+    return "\n".join(rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    sections = args.only or list(SECTIONS)
+    fig: dict[str, float] = {}
+    if "core" in sections:
+        fig.update(core_figures(args.steps))
+    if "ros" in sections:
+        try:
+            from arnnedvsc_ros.runner.bench import ros_benchmark
+        except ImportError as exc:
+            print(f"  ros section skipped: {exc}", file=sys.stderr)
+        else:
+            fig.update(ros_benchmark(args.ros_duration))
+    if "bag" in sections:
+        try:
+            from arnnedvsc_ros.bag.bench import bag_benchmark
+        except ImportError as exc:
+            print(f"  bag section skipped: {exc}", file=sys.stderr)
+        else:
+            fig.update(bag_benchmark())
+    print(table(fig))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(fig, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0

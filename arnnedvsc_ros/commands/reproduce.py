@@ -1,0 +1,121 @@
+"""``arnnedvsc reproduce``: the paper's Figs. 2, 3, 5, 7 and 8 with its parameters, and a table.
+
+Each example runs with both controllers so the table compares ARNNEDVSC against DVSC on the
+same plant, reference and seed. Figures follow the paper's layout: (a) and (b) the two
+outputs against the reference, (c) the inputs, (d) ||S|| (Examples 1-2) or the x-y path
+(Example 3).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from arnnedvsc_ros import params
+from arnnedvsc_ros.commands.sim import metrics_of, run_values, surface_lines
+
+NAME = "reproduce"
+HELP = "Reproduce the paper's Figs. 2, 3, 5, 7, 8 and write a metrics table."
+
+CONFIG = Path(__file__).resolve().parents[2] / "config"
+
+# (figure, preset, controller whose run the figure shows, caption)
+CASES = (
+    ("fig2", "example1.yaml", "arnnedvsc", "Example 1 (28)-(31), ARNNEDVSC"),
+    ("fig3", "example1_far.yaml", "arnnedvsc", "Example 1 from y(k0) = (2.5, -2.5), ARNNEDVSC"),
+    ("fig5", "example2.yaml", "arnnedvsc", "Example 2 (32), ARNNEDVSC"),
+    ("fig7", "dmr_circle.yaml", "dvsc", "Example 3, DMR on the 6 m circle, DVSC"),
+    ("fig8", "dmr_circle.yaml", "arnnedvsc", "Example 3, DMR on the 6 m circle, ARNNEDVSC"),
+)
+TABLE_KEYS = ("rms_v", "rms_omega", "rms_pos", "max_pos_err", "chattering", "peak_voltage",
+              "saturation_fraction", "learning_fraction")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, help="output directory (figures, metrics)")
+    p.add_argument("--config-dir", default=str(CONFIG), help="where the presets are")
+
+
+def figure(trace, values: dict, caption: str, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    narma = values["plant.model"] != "dmr"
+    names = ("y1", "y2") if narma else ("v [m/s]", "omega [rad/s]")
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
+    for i in range(2):
+        a = ax[0, i]
+        a.plot(trace.t, trace.yd[:, i], "k--", lw=1, label="reference")
+        a.plot(trace.t, trace.y[:, i], lw=1, label="output")
+        a.set_ylabel(names[i])
+        a.set_title(f"({'ab'[i]})")
+        a.legend(fontsize=8)
+    a = ax[1, 0]
+    for i in range(2):
+        a.plot(trace.t, trace.u[:, i], lw=0.7, label=("u1", "u2")[i] if narma else
+               ("u_l", "u_r")[i])
+    a.set_ylabel("input" if narma else "voltage [V]")
+    a.set_title("(c)")
+    a.legend(fontsize=8)
+    a = ax[1, 1]
+    if narma:
+        a.semilogy(trace.t, np.maximum(trace.s_norm, 1e-9), lw=0.8, label="||S(k-d)||")
+        for name, value in surface_lines(values).items():
+            a.axhline(value, ls=":", color="gray", lw=1)
+            a.annotate(name, (trace.t[-1], value), ha="right", va="bottom", fontsize=8)
+        a.set_ylabel("||S||")
+        a.set_title("(d)")
+    else:
+        a.plot(trace.pose_d[:, 0], trace.pose_d[:, 1], "k--", lw=1, label="(x_d, y_d)")
+        a.plot(trace.pose[:, 0], trace.pose[:, 1], lw=1.2, label="(x, y)")
+        a.set_aspect("equal", adjustable="datalim")
+        a.set_xlabel("x [m]")
+        a.set_ylabel("y [m]")
+        a.set_title("(d)")
+        a.legend(fontsize=8)
+    for a in (ax[0, 0], ax[0, 1], ax[1, 0]):
+        a.set_xlabel("k" if narma else "t [s]")
+    fig.suptitle(caption)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[str, dict[str, dict]] = {}
+    done: dict[tuple[str, str], object] = {}
+    for fig_name, preset, shown, caption in CASES:
+        results[fig_name] = {}
+        for ctrl in ("dvsc", "arnnedvsc"):
+            key = (preset, ctrl)
+            values = params.load(Path(args.config_dir) / preset, {"controller.type": ctrl})
+            if key not in done:
+                print(f"  {fig_name}: {preset} with {ctrl} ...", file=sys.stderr, flush=True)
+                done[key] = run_values(values)
+            trace = done[key]
+            results[fig_name][ctrl] = metrics_of(trace, values)
+            if ctrl == shown:
+                figure(trace, values, caption, out / f"{fig_name}.png")
+    (out / "metrics.json").write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    table = markdown_table(results)
+    (out / "metrics.md").write_text(table)
+    print(table)
+    return 0
+
+
+def markdown_table(results: dict[str, dict[str, dict]]) -> str:
+    rows = ["| figure | controller | " + " | ".join(TABLE_KEYS) + " |",
+            "|---|---|" + "---|" * len(TABLE_KEYS)]
+    for fig_name, by_ctrl in results.items():
+        for ctrl, m in by_ctrl.items():
+            cells = " | ".join(f"{m[k]:.4g}" for k in TABLE_KEYS)
+            rows.append(f"| {fig_name} | {ctrl} | {cells} |")
+    return "\n".join(rows) + "\n"
