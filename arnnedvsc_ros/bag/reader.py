@@ -132,7 +132,7 @@ def bag_info(path: str | Path) -> BagInfo:
             for index in summary.chunk_indexes if summary else []:
                 compressions.add(index.compression or "none")
             for record in reader.iter_metadata():
-                if record.name != "rosbag2":
+                if record.name not in ("rosbag2", "custom_data"):
                     records.setdefault(record.name, dict(record.metadata))
     start = int(info.get("starting_time", {}).get("nanoseconds_since_epoch", 0))
     duration = int(info.get("duration", {}).get("nanoseconds", 0))

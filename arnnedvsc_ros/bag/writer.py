@@ -22,6 +22,10 @@ from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.mcapfile import McapFile
 from arnnedvsc_ros.bag.metadata import BagSummary, FileRecord, TopicRecord
 
+# metadata.yaml is written only at close, so custom_data also goes into each file
+# as this MCAP metadata record at once: reindex restores it after a crash.
+CUSTOM_DATA_RECORD = "custom_data"
+
 
 def absolute_topic(topic: str) -> str:
     """rosbag2 records fully qualified names; ``wheel_states`` becomes ``/wheel_states``."""
@@ -104,8 +108,8 @@ class BagWriter:
 
     def set_metadata(self, name: str, data: dict[str, str]) -> None:
         """Store an MCAP metadata record (e.g. the run's parameter YAML) in every file."""
-        if name == "rosbag2":
-            raise ValueError("'rosbag2' is the metadata record rosbag2 itself owns")
+        if name in ("rosbag2", CUSTOM_DATA_RECORD):
+            raise ValueError(f"{name!r} is a reserved metadata record name")
         clean = {str(k): str(v) for k, v in data.items()}
         self._records[name] = clean
         self._require_file().add_metadata(name, clean)
@@ -115,6 +119,7 @@ class BagWriter:
         if not isinstance(value, str):
             raise TypeError(f"custom_data values must be str, not {type(value).__name__}")
         self._summary.custom_data[key] = value
+        self._require_file().add_metadata(CUSTOM_DATA_RECORD, self._summary.custom_data)
 
     # -- messages ----------------------------------------------------------
 
@@ -186,6 +191,8 @@ class BagWriter:
         self._summary.files.append(self._file_record)
         for entry in self._topics.values():
             self._register(entry)
+        if self._summary.custom_data:
+            self._file.add_metadata(CUSTOM_DATA_RECORD, self._summary.custom_data)
         for record_name, data in self._records.items():
             self._file.add_metadata(record_name, data)
 
