@@ -9,4 +9,5 @@ COMMANDS: list[str] = [
     "reproduce",
     "bench",
     "params_cmd",
+    "bag_cmd",
 ]
