@@ -111,6 +111,7 @@ class ControlOutput:
     learning: bool = False   # weights updated this step
     w_norms: np.ndarray = field(default_factory=lambda: np.zeros(4))
     saturated: bool = False
+    y_pred: np.ndarray | None = None  # causal mode: the predicted Yhat(k+1)
 
 
 class DVSC:
@@ -197,7 +198,7 @@ class DVSC:
         self._u.append(u)
         self.k += 1
         out = ControlOutput(u=u, u_eq=u_eq, u_sw=u_sw, s=s_meas, s_norm=s_norm, xi=xi,
-                            saturated=saturated)
+                            saturated=saturated, y_pred=ys.get(1) if p else None)
         if extra is not None:
             out.sigma, out.learning, out.w_norms = extra
         return out
