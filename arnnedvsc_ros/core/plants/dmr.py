@@ -266,7 +266,7 @@ class DMRPlant:
         exp = math.exp
         v, w, il, ir = self.v, self.w, self.i_l, self.i_r
         mode_v, mode_w, fprev, tprev = self._mode_v, self._mode_w, self._fprev, self._tprev
-        dist = turn = mom = 0.0
+        dist = turn = mom = mom2 = 0.0
         fe = te = 0.0
         for _ in range(self.substeps):
             # friction force, mode decided at the sub-step start
@@ -302,22 +302,28 @@ class DMRPlant:
             ir = p30 * v + p31 * w + p32 * il + p33 * ir + c3 - g30 * fe - g31 * te
             il = il1
             # kinematics (41): sub-step distance ds (trapezoid), heading turned so far, and
-            # the first moment of ds over the heading offset, for the closure below
+            # the first and second moments of ds over the heading offset, for the closure below
             ds = (v + v1) * hs2
             dth = (w + w1) * hs2
-            mom += ds * (turn + 0.5 * dth)
+            q = turn + 0.5 * dth
+            mom += ds * q
+            mom2 += ds * q * q
             turn += dth
             dist += ds
             v, w = v1, w1
         self.v, self.w, self.i_l, self.i_r = v, w, il, ir
-        # sum of ds_j [cos, sin](theta_c + phi_j), expanded to first order in phi_j around the
-        # period's mid-heading theta_c (|phi_j| <= |w| h / 2): the error is sum ds phi^2 / 2,
-        # ~2e-10 m per period on the circle, and it stays finite when v changes sign.
-        thc = self.theta + 0.5 * turn
-        mom -= 0.5 * turn * dist
+        # sum of ds_j [cos, sin](theta_c + phi_j), expanded to second order in phi_j around
+        # the period's mid-heading theta_c (|phi_j| <= |w| h / 2): the error is
+        # sum ds |phi|^3 / 6, ~1e-13 m per period on the circle, and it stays finite when v
+        # changes sign (no division by the distance).
+        c = 0.5 * turn
+        thc = self.theta + c
+        m1 = mom - c * dist
+        m2 = mom2 - 2.0 * c * mom + c * c * dist
         cth, sth = math.cos(thc), math.sin(thc)
-        self.x += dist * cth - mom * sth
-        self.y += dist * sth + mom * cth
+        along = dist - 0.5 * m2
+        self.x += along * cth - m1 * sth
+        self.y += along * sth + m1 * cth
         self.theta += turn
         r = self.params.wheel_radius
         self.wheel_angle_l += (dist + half * turn) / r
