@@ -1,0 +1,104 @@
+"""rclpy plumbing shared by the nodes: QoS profiles, diagnostics helpers and ``run_node``."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Sequence
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from arnnedvsc_ros.params import ParameterError
+
+# Commands and states: reliable (a lost sample is a lost control period), shallow (only the
+# newest matters; a deep queue would only replay stale data after a stall).
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+STATE_QOS = COMMAND_QOS
+# Latched: published once (the path, the epoch), delivered to late joiners.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def reference_qos(depth: int) -> QoSProfile:
+    """The reference window: reliable, transient-local, so a controller that joins late still
+    gets the samples published ahead of time."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def steady_clock() -> Clock:
+    """Wall timers that must not follow /clock (watchdogs, diagnostics, the real-time loop)."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def status(node: Node, message: str, values: dict, level: bytes = DiagnosticStatus.OK,
+           name: str | None = None) -> DiagnosticStatus:
+    """A DiagnosticStatus named after the node's full name; values stringified (%.6g)."""
+    kv = [KeyValue(key=k, value=(f"{v:.6g}" if isinstance(v, float) else str(v)))
+          for k, v in values.items()]
+    return DiagnosticStatus(level=level, name=name or node.get_fully_qualified_name(),
+                            message=message, hardware_id="arnnedvsc_sim", values=kv)
+
+
+def make_executor():
+    """The executor every node spins: SingleThreadedExecutor unless ARNNEDVSC_EXECUTOR=events.
+
+    The EventsExecutor is faster but was seen to lose replies here (design.md); it is kept
+    as an option for the timing experiments only.
+    """
+    if os.environ.get("ARNNEDVSC_EXECUTOR", "") == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def run_node(make: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit 2 on a bad parameter.
+
+    The node constructor declares and validates its parameters before it creates any
+    publisher, and raises ParameterError if they are invalid: then nothing was advertised.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        try:
+            node = make()
+        except ParameterError as exc:
+            # the node object failed half-way; log through a fresh logger and leave
+            rclpy.logging.get_logger("arnnedvsc").fatal(f"invalid parameters: {exc}")
+            print(f"invalid parameters: {exc}", file=sys.stderr, flush=True)
+            return 2
+        executor = make_executor()
+        executor.add_node(node)
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                try:
+                    close()
+                except Exception as exc:
+                    print(f"error while closing: {exc}", file=sys.stderr)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def main_of(make: Callable[[], Node]) -> Callable[[], None]:
+    def main(args: Sequence[str] | None = None) -> None:
+        sys.exit(run_node(make, args))
+    return main

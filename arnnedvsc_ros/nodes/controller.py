@@ -1,0 +1,323 @@
+"""controller: ARNNEDVSC (or DVSC) on the wheel states and the reference, once per sample.
+
+Each ``wheel_states`` message is one sample k: [v, w] is recovered from the wheel rates
+(``wire.body_rates``), Y_d(k..k+p+1) is looked up among the buffered ``reference`` samples
+(exactly by stamp when they lie on the plant's grid, else interpolated), the law steps, and
+``motor_voltages`` answers with the state's stamp in its layout label. Internals go to
+``controller/state`` (JointState, name = ``wire.STATE_LABELS``).
+
+Safety: malformed or non-finite messages are dropped and counted; without a usable
+reference the last voltage is held for ``controller.input_timeout``, then 0 V; without
+states for that long (real time) 0 V is published; an exception of the law (e.g. a singular
+input gain) is logged and answered with 0 V. No callback raises.
+
+Lock-step: a state whose reference samples have not arrived yet waits for them; nothing is
+published unasked, since the plant takes any command as the answer to its current sample.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.nodes.base import (
+    COMMAND_QOS,
+    STATE_QOS,
+    main_of,
+    reference_qos,
+    status,
+    steady_clock,
+)
+from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
+from arnnedvsc_ros.params import ParameterError
+
+REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
+
+
+class Controller(Node):
+    def __init__(self) -> None:
+        super().__init__("controller")
+        values = declare(self, params.CTRL)
+        if values["plant.model"] != "dmr":
+            raise ParameterError("plant.model", values["plant.model"],
+                                 "the ROS controller runs the DMR only (NARMA examples: "
+                                 "arnnedvsc sim)")
+        self.h = values["sample_time"]
+        self.lockstep = values["timing.mode"] == "lockstep"
+        self.kind = values["controller.type"]
+        self.law = factory.build_controller(values)
+        self.offs = self.law.sample_offsets()
+        self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        self._timeout_ns = int(values["controller.input_timeout"] * 1e9)
+        self.live = LiveParameters(self, values, self._apply_params)
+        # reference buffer: stamps in arrival (= time) order, values by stamp
+        self._ref_keys: list[int] = []
+        self._ref_val: dict[int, tuple[float, float]] = {}
+        self._ref_rx_ns = 0
+        self._pending: tuple[int, np.ndarray] | None = None  # lock-step: state awaiting refs
+        self._last_stamp = -1
+        self._last_answer: Float64MultiArray | None = None
+        self._last_state_rx: int | None = None
+        self._last_good_ns: int | None = None
+        self.u = np.zeros(2)
+        self._stale_logged = False
+        self._error_logged = False
+        # counters for /diagnostics
+        self.computed = self.held = self.zeroed = self.errors = 0
+        self.dropped_states = self.dropped_refs = self.old_states = self.resent = 0
+        self.interpolated = 0
+        self.compute_us: list[float] = []
+
+        self.cmd_pub = self.create_publisher(Float64MultiArray, wire.MOTOR_VOLTAGES, COMMAND_QOS)
+        self.state_pub = self.create_publisher(JointState, wire.CONTROLLER_STATE, STATE_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, wire.DIAGNOSTICS, 10)
+        self.create_subscription(JointState, wire.WHEEL_STATES, self._on_state, STATE_QOS)
+        self.create_subscription(Odometry, wire.REFERENCE, self._on_reference,
+                                 reference_qos(wire.REFERENCE_DEPTH))
+        steady = steady_clock()
+        if not self.lockstep:
+            self.create_timer(min(0.01, values["controller.input_timeout"] / 2.0),
+                              self._watchdog, clock=steady)
+        self.create_timer(1.0, self._diagnostics, clock=steady)
+        self.get_logger().info(f"{self.kind} ({values['controller.mode']}), "
+                               f"{values['timing.mode']}, h = {self.h * 1e3:g} ms")
+
+    # --- parameters -----------------------------------------------------------------------------
+    def _apply_params(self, values: dict, changed: set[str]) -> None:
+        """Applied between two callbacks, i.e. from the next step on."""
+        self.law.gains = factory.gains(values)
+        if self.kind == "arnnedvsc":
+            self.law.beta_tilde = values["arnn.beta_tilde"]
+            self.law.ns1, self.law.ns2 = values["arnn.ns1"], values["arnn.ns2"]
+            self.law.bias = values["arnn.bias"]
+            self.law.rnn.rates = factory.learning_rates(values)
+            self.law.rnn.rho = values["arnn.rho"]
+        self._timeout_ns = int(values["controller.input_timeout"] * 1e9)
+        self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        if any(n.startswith("dmr.") for n in changed):
+            # the nominal model holds the physical constants: a new model, same law state
+            self.law.model = factory.build_nominal(values)
+
+    # --- inputs ---------------------------------------------------------------------------------
+    def _on_reference(self, msg: Odometry) -> None:
+        tw = msg.twist.twist
+        v, w = tw.linear.x, tw.angular.z
+        if not (math.isfinite(v) and math.isfinite(w)):
+            self.dropped_refs += 1
+            return
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        keys = self._ref_keys
+        if keys and ns <= keys[-1]:
+            if ns in self._ref_val:
+                self._ref_val[ns] = (v, w)  # a repeated sample: the newest value wins
+                self._ref_rx_ns = time.monotonic_ns()
+                return
+            if ns < keys[0] or keys[-1] - ns > 10**9:
+                # far behind the buffer: a new run started (new epoch); start over
+                keys.clear()
+                self._ref_val.clear()
+            else:
+                bisect.insort(keys, ns)
+                self._ref_val[ns] = (v, w)
+                self._ref_rx_ns = time.monotonic_ns()
+                return
+        keys.append(ns)
+        self._ref_val[ns] = (v, w)
+        self._ref_rx_ns = time.monotonic_ns()
+        if len(keys) > REF_BUFFER:
+            for old in keys[:len(keys) - REF_BUFFER]:
+                del self._ref_val[old]
+            del keys[:len(keys) - REF_BUFFER]
+        if self._pending is not None:
+            self._try_compute()
+
+    def _parse_state(self, msg: JointState) -> np.ndarray | None:
+        vel = msg.velocity
+        if len(vel) < 2:
+            return None
+        if len(msg.name) == len(vel) and wire.JOINTS[0] in msg.name and wire.JOINTS[1] in msg.name:
+            left, right = vel[msg.name.index(wire.JOINTS[0])], vel[msg.name.index(wire.JOINTS[1])]
+        elif len(vel) == 2 and not msg.name:
+            left, right = vel[0], vel[1]
+        else:
+            return None
+        if not (math.isfinite(left) and math.isfinite(right)):
+            return None
+        return wire.body_rates(left, right, *self._geom)
+
+    def _on_state(self, msg: JointState) -> None:
+        y = self._parse_state(msg)
+        if y is None:
+            self.dropped_states += 1
+            return
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if ns <= self._last_stamp:
+            if ns == self._last_stamp and self._last_answer is not None and self.lockstep:
+                # the plant re-sent a sample whose answer it missed: answer the same again
+                self.resent += 1
+                self.cmd_pub.publish(self._last_answer)
+                return
+            if self._last_stamp - ns < 10**9:
+                self.old_states += 1
+                return
+            # far older: the plant restarted; the law starts from rest again
+            self.law.reset()
+        self._last_state_rx = time.monotonic_ns()
+        self._pending = (ns, y)
+        self._try_compute()
+
+    # --- the step -------------------------------------------------------------------------------
+    def _lookup(self, ns: int) -> np.ndarray | None:
+        """Y_d at ns + i h for i = 0..p+1: exact when the samples are on the grid."""
+        keys, val = self._ref_keys, self._ref_val
+        if ns in val:
+            i = bisect.bisect_left(keys, ns)
+            if i + self.offs < len(keys):
+                ks = keys[i:i + self.offs + 1]
+                step = round(self.h * 1e9)
+                if ks[-1] - ks[0] <= self.offs * step + self.offs:  # consecutive grid samples
+                    return np.array([val[k] for k in ks])
+        out = np.empty((self.offs + 1, 2))
+        step_s = self.h * 1e9
+        for i in range(self.offs + 1):
+            t = ns + round(i * step_s)
+            j = bisect.bisect_left(keys, t)
+            if j >= len(keys) or (j == 0 and keys[0] != t):
+                return None  # outside the buffer: no extrapolation
+            if keys[j] == t:
+                out[i] = val[t]
+                continue
+            t0, t1 = keys[j - 1], keys[j]
+            a = (t - t0) / (t1 - t0)
+            v0, v1 = val[t0], val[t1]
+            out[i] = ((1 - a) * v0[0] + a * v1[0], (1 - a) * v0[1] + a * v1[1])
+        self.interpolated += 1
+        return out
+
+    def _try_compute(self) -> None:
+        ns, y = self._pending
+        yd = self._lookup(ns)
+        now = time.monotonic_ns()
+        if yd is None:
+            if self.lockstep:
+                return  # wait for the reference samples; the plant waits for us
+            self._pending = None
+            self._hold(ns, now, "no reference for the state's time")
+            return
+        self._pending = None
+        t0 = time.perf_counter()
+        try:
+            out = self.law.step(y, yd)
+            u = np.asarray(out.u, dtype=float)
+            if u.shape != (2,) or not np.all(np.isfinite(u)):
+                raise ArithmeticError(f"non-finite command {u}")
+        except Exception as exc:
+            self.errors += 1
+            if not self._error_logged:
+                self._error_logged = True
+                self.get_logger().error(f"control law failed ({type(exc).__name__}: {exc}); "
+                                        "commanding 0 V")
+            self.zeroed += 1
+            self._answer(ns, np.zeros(2), None, y, yd[0], (time.perf_counter() - t0) * 1e6)
+            return
+        self._error_logged = False
+        dt_us = (time.perf_counter() - t0) * 1e6
+        self.compute_us.append(dt_us)
+        if len(self.compute_us) > 100_000:
+            del self.compute_us[:50_000]
+        self.computed += 1
+        self._last_good_ns = now
+        self._stale_logged = False
+        self._answer(ns, u, out, y, yd[0], dt_us)
+
+    def _hold(self, ns: int, now: int, why: str) -> None:
+        """Real time, no usable input: the last voltage for input_timeout, then 0 V."""
+        if self._last_good_ns is not None and now - self._last_good_ns <= self._timeout_ns:
+            self.held += 1
+            u = self.u
+        else:
+            self.zeroed += 1
+            u = np.zeros(2)
+            if not self._stale_logged:
+                self._stale_logged = True
+                self.get_logger().warning(f"{why} for {self._timeout_ns * 1e-6:.0f} ms: 0 V")
+        self._answer(ns, u, None, None, None, 0.0, held=True)
+
+    def _answer(self, ns: int, u: np.ndarray, out, y, yd, compute_us: float,
+                held: bool = False) -> None:
+        self.u = u
+        cmd = Float64MultiArray()
+        cmd.layout.dim = [MultiArrayDimension(label=wire.answer_label(ns), size=2, stride=2)]
+        cmd.data = [float(u[0]), float(u[1])]
+        self.cmd_pub.publish(cmd)
+        self._last_stamp, self._last_answer = ns, cmd
+        st = JointState()
+        st.header.stamp.sec, st.header.stamp.nanosec = wire.split_ns(ns)
+        st.name = list(wire.STATE_LABELS)
+        nan = math.nan
+        if out is not None:
+            s = out.s
+            w = out.w_norms
+            vals = [s[0], s[1], out.s_norm, out.sigma, out.xi, float(out.learning),
+                    w[0], w[1], w[2], w[3], u[0], u[1], out.u_eq[0], out.u_eq[1],
+                    out.u_sw[0], out.u_sw[1], float(out.saturated)]
+        else:
+            vals = [nan] * 10 + [u[0], u[1]] + [nan] * 4 + [0.0]
+        vals += [compute_us,
+                 y[0] if y is not None else nan, y[1] if y is not None else nan,
+                 yd[0] if yd is not None else nan, yd[1] if yd is not None else nan,
+                 float(held)]
+        st.position = [float(x) for x in vals]
+        self.state_pub.publish(st)
+
+    def _watchdog(self) -> None:
+        """Real time: no state for input_timeout -> 0 V (the plant may be fine, the link not)."""
+        now = time.monotonic_ns()
+        if self._last_state_rx is None or now - self._last_state_rx <= self._timeout_ns:
+            return
+        if not np.any(self.u):
+            return  # already at 0 V: the plant's own timeout keeps it there
+        self.zeroed += 1
+        if not self._stale_logged:
+            self._stale_logged = True
+            self.get_logger().warning(f"no wheel_states for {self._timeout_ns * 1e-6:.0f} ms: "
+                                      "0 V")
+        self.u = np.zeros(2)
+        cmd = Float64MultiArray()
+        cmd.data = [0.0, 0.0]
+        self.cmd_pub.publish(cmd)
+
+    def _diagnostics(self) -> None:
+        cu = np.asarray(self.compute_us[-4000:])
+        vals = {
+            "computed": self.computed, "held": self.held, "zeroed": self.zeroed,
+            "errors": self.errors, "dropped_states": self.dropped_states,
+            "dropped_references": self.dropped_refs, "old_states": self.old_states,
+            "resent": self.resent, "interpolated": self.interpolated,
+            "compute_p50_us": float(np.percentile(cu, 50)) if cu.size else math.nan,
+            "compute_p99_us": float(np.percentile(cu, 99)) if cu.size else math.nan,
+            "u_l": float(self.u[0]), "u_r": float(self.u[1]),
+            "rejected_parameter_changes": self.live.rejected,
+            "accepted_parameter_changes": self.live.accepted,
+        }
+        level = DiagnosticStatus.WARN if (self.errors or self.zeroed) else DiagnosticStatus.OK
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status(self, self.kind, vals, level)]
+        self.diag_pub.publish(arr)
+
+
+main = main_of(Controller)
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,313 @@
+"""plant_simulator: the simulated DMR and its motor driver.
+
+Publishes ``wheel_states`` (JointState: wheel angle, measured rate, torque) and ``odom``;
+applies the newest ``motor_voltages`` with zero-order hold, clipped to the supply; after
+``plant.command_timeout`` without a valid command it applies 0 V (and says so once).
+
+Timing (``timing.mode``):
+
+* realtime: a 2.5 ms steady timer steps the plant; late periods and the state->voltage
+  latency are measured and published in /diagnostics.
+* lockstep: the plant is the clock. It publishes /clock and the state of sample k, waits for
+  the voltage that answers it, then steps. Same numbers as ``core/simulate.py``.
+
+Before the first step it waits (``plant.wait_for_peers``) until a controller and a
+trajectory are connected, so no sample is published into the void.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, Header
+
+from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.nodes.base import (
+    COMMAND_QOS,
+    LATCHED_QOS,
+    STATE_QOS,
+    main_of,
+    status,
+    steady_clock,
+)
+from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
+from arnnedvsc_ros.params import ParameterError
+
+RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long (lost sample)
+START_DELAY_S = 0.1  # real time: the epoch lies this far ahead, so references are there
+
+
+def _time(ns: int) -> Time:
+    sec, nsec = wire.split_ns(ns)
+    return Time(sec=sec, nanosec=nsec)
+
+
+class PlantSimulator(Node):
+    def __init__(self) -> None:
+        super().__init__("plant_simulator")
+        values = declare(self, params.PLANT)
+        if values["plant.model"] != "dmr":
+            raise ParameterError("plant.model", values["plant.model"],
+                                 "the ROS plant simulator runs the DMR only (NARMA examples: "
+                                 "arnnedvsc sim)")
+        self.live = LiveParameters(self, values, self._apply_params)
+        self.h = values["sample_time"]
+        self.lockstep = values["timing.mode"] == "lockstep"
+        self.steps = factory.steps_of(values)
+        self.plant = factory.build_plant(values)
+        self.y = self.plant.reset()
+        self.k = 0
+        self.u = np.zeros(2)
+        self.u_applied = np.zeros(2)  # what the driver applied over the last period
+        self._supply = values["plant.supply_voltage"]
+        self._timeout_ns = int(values["plant.command_timeout"] * 1e9)
+        self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        self.epoch_ns = 0
+        self.started = self.finished = False
+        self._last_cmd_ns: int | None = None
+        self._timed_out = False
+        # statistics for /diagnostics
+        self.dropped = self.clipped = self.timeouts = self.resends = 0
+        self.late = self.missed = self.late_replies = self.commands = 0
+        self.periods: list[float] = []
+        self.latencies: list[float] = []
+        self._last_tick_ns: int | None = None
+        self._pub_ns = 0  # steady time the newest state was published
+        self._pub_stamp = -1  # its stamp
+        self._answered = True
+        self._wall_start = 0.0
+        self._wall_end = 0.0
+
+        # publishers only after the parameters are known to be valid
+        self.state_pub = self.create_publisher(JointState, wire.WHEEL_STATES, STATE_QOS)
+        self.odom_pub = self.create_publisher(Odometry, wire.ODOM, STATE_QOS)
+        self.epoch_pub = self.create_publisher(Header, wire.EPOCH, LATCHED_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, wire.DIAGNOSTICS, 10)
+        self.clock_pub = (self.create_publisher(Clock, wire.CLOCK, 10)
+                          if self.lockstep else None)
+        self.cmd_sub = self.create_subscription(Float64MultiArray, wire.MOTOR_VOLTAGES,
+                                                self._on_command, COMMAND_QOS)
+        self._steady = steady_clock()
+        self._wait_for_peers = values["plant.wait_for_peers"]
+        self._gate = self.create_timer(0.02, self._try_start, clock=self._steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
+        self._loop = None
+        self.get_logger().info(
+            f"DMR plant, {values['timing.mode']}, h = {self.h * 1e3:g} ms, {self.steps} steps"
+            + (", waiting for a controller and a trajectory" if self._wait_for_peers else ""))
+
+    # --- parameters -----------------------------------------------------------------------------
+    def _apply_params(self, values: dict, changed: set[str]) -> None:
+        if any(n.startswith("dmr.") for n in changed):
+            try:
+                self.plant.set_params(factory.dmr_params(values))
+            except ValueError as exc:
+                raise ParameterError(sorted(changed)[0], "", str(exc)) from None
+            self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        self.plant.noise_std = tuple(values["plant.noise_std"])
+        self._supply = values["plant.supply_voltage"]
+        self._timeout_ns = int(values["plant.command_timeout"] * 1e9)
+
+    # --- start ----------------------------------------------------------------------------------
+    def _peers_ready(self) -> bool:
+        if not self._wait_for_peers:
+            return True
+        return (self.state_pub.get_subscription_count() > 0
+                and self.count_publishers(self.cmd_sub.topic_name) > 0
+                and self.count_publishers(self.resolve_topic_name(wire.REFERENCE)) > 0)
+
+    def _try_start(self) -> None:
+        if self.started or not self._peers_ready():
+            return
+        self._gate.cancel()
+        self.started = True
+        self._wall_start = time.perf_counter()
+        if self.lockstep:
+            self.epoch_ns = 0
+            self._publish_epoch()
+            self._publish_sample()
+            self._loop = self.create_timer(RESEND_S, self._resend, clock=self._steady)
+        else:
+            self.epoch_ns = self.get_clock().now().nanoseconds + int(START_DELAY_S * 1e9)
+            self._publish_epoch()
+            self._loop = self.create_timer(self.h, self._tick, clock=self._steady)
+        self.get_logger().info("started")
+
+    def _publish_epoch(self) -> None:
+        self.epoch_pub.publish(Header(stamp=_time(self.epoch_ns), frame_id=wire.ODOM_FRAME))
+
+    # --- the loop -------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        """Real time: one period. Step with the newest (held) voltage, publish the state."""
+        now = time.monotonic_ns()
+        if self._last_tick_ns is not None:
+            period = (now - self._last_tick_ns) * 1e-9
+            self.periods.append(period)
+            if period > 1.5 * self.h:
+                self.late += 1
+        self._last_tick_ns = now
+        if self.finished:
+            return
+        if self._pub_stamp >= 0:
+            if not self._answered:
+                self.missed += 1
+            self._step(self._command_now(now))
+            if self.k >= self.steps:
+                self._finish()
+                return
+        self._publish_sample()
+
+    def _command_now(self, now_ns: int) -> np.ndarray:
+        """The voltage the driver applies now: the held command, or 0 V after the timeout."""
+        if self._last_cmd_ns is None:
+            return np.zeros(2)
+        if now_ns - self._last_cmd_ns > self._timeout_ns:
+            if not self._timed_out:
+                self._timed_out = True
+                self.timeouts += 1
+                self.get_logger().warning(
+                    f"no motor command for {self._timeout_ns * 1e-6:.0f} ms: applying 0 V")
+            return np.zeros(2)
+        return self.u
+
+    def _step(self, u: np.ndarray) -> None:
+        self.u_applied = u
+        self.y = self.plant.step(u)
+        self.k += 1
+
+    def _publish_sample(self) -> None:
+        stamp_ns = wire.sample_stamp_ns(self.epoch_ns, self.k, self.h)
+        stamp = _time(stamp_ns)
+        if self.clock_pub is not None:
+            self.clock_pub.publish(Clock(clock=stamp))
+        r, sep = self._geom
+        left, right = wire.wheel_rates(self.y, r, sep)
+        p = self.plant
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.name = list(wire.JOINTS)
+        msg.position = [p.wheel_angle_l, p.wheel_angle_r]
+        msg.velocity = [left, right]
+        msg.effort = [p.torque_l, p.torque_r]
+        self._pub_stamp, self._answered = stamp_ns, False
+        self._pub_ns = time.monotonic_ns()
+        self.state_pub.publish(msg)
+        self.odom_pub.publish(self._odom(stamp))
+
+    def _odom(self, stamp: Time) -> Odometry:
+        p = self.plant
+        o = Odometry()
+        o.header.stamp = stamp
+        o.header.frame_id, o.child_frame_id = wire.ODOM_FRAME, wire.BASE_FRAME
+        o.pose.pose.position.x, o.pose.pose.position.y = p.x, p.y
+        q = wire.yaw_quaternion(p.theta)
+        o.pose.pose.orientation.z, o.pose.pose.orientation.w = q[2], q[3]
+        o.twist.twist.linear.x, o.twist.twist.angular.z = p.v, p.w
+        return o
+
+    def _resend(self) -> None:
+        """Lock-step: a state or its answer may be lost at start-up (discovery); send again."""
+        if self.finished or self._answered:
+            return
+        if time.monotonic_ns() - self._pub_ns > RESEND_S * 1e9:
+            self.resends += 1
+            self._publish_sample()
+
+    # --- commands -------------------------------------------------------------------------------
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        now = time.monotonic_ns()
+        data = msg.data
+        if len(data) != 2 or not (math.isfinite(data[0]) and math.isfinite(data[1])):
+            self.dropped += 1
+            return
+        answers = wire.parse_answer(msg.layout.dim[0].label) if msg.layout.dim else None
+        if self.lockstep and answers is not None and answers != self._pub_stamp:
+            self.late_replies += 1  # the answer to a re-sent or old sample: already applied
+            return
+        u = np.array([data[0], data[1]])
+        clipped = np.clip(u, -self._supply, self._supply)
+        if np.any(clipped != u):
+            self.clipped += 1
+        self.u = clipped
+        self.commands += 1
+        if self._last_cmd_ns is None or self._timed_out:
+            self.get_logger().info("motor commands " + ("resumed" if self._timed_out
+                                                         else "received"))
+        self._last_cmd_ns, self._timed_out = now, False
+        answers_newest = False
+        if answers is None or answers == self._pub_stamp:
+            if not self._answered:
+                self._answered = answers_newest = True
+                self.latencies.append((now - self._pub_ns) * 1e-9)
+        else:
+            self.late_replies += 1
+        if self.lockstep and self.started and not self.finished and answers_newest:
+            self._step(self.u)
+            if self.k >= self.steps:
+                self._finish()
+            else:
+                self._publish_sample()
+
+    # --- end and diagnostics --------------------------------------------------------------------
+    def _finish(self) -> None:
+        self.finished = True
+        self._wall_end = time.perf_counter()
+        if self._loop is not None:
+            self._loop.cancel()
+        self.get_logger().info(f"finished {self.steps} steps ({self.steps * self.h:g} s)")
+        self._publish_diagnostics()
+
+    def timing(self) -> dict:
+        per = np.asarray(self.periods)
+        wall = (self._wall_end if self.finished else time.perf_counter()) - self._wall_start
+        n_ticks = max(len(per), 1)
+        return {
+            "steps": self.k,
+            "sim_time": self.k * self.h,
+            "finished": int(self.finished),
+            "late_periods": self.late,
+            "late_fraction": self.late / n_ticks if len(per) else 0.0,
+            "missed_deadlines": self.missed,
+            "period_p50_ms": wire.percentile_ms(per, 50),
+            "period_p99_ms": wire.percentile_ms(per, 99),
+            "period_max_ms": float(per.max() * 1e3) if per.size else math.nan,
+            "latency_p50_ms": wire.percentile_ms(self.latencies, 50),
+            "latency_p99_ms": wire.percentile_ms(self.latencies, 99),
+            "latency_max_ms": float(max(self.latencies) * 1e3) if self.latencies else math.nan,
+            "realtime_factor": (self.k * self.h / wall) if self.started and wall > 0
+            else math.nan,
+            "commands": self.commands,
+            "dropped_commands": self.dropped,
+            "late_replies": self.late_replies,
+            "clipped_commands": self.clipped,
+            "command_timeouts": self.timeouts,
+            "resends": self.resends,
+            "u_l": float(self.u_applied[0]),
+            "u_r": float(self.u_applied[1]),
+            "timed_out": int(self._timed_out),
+        }
+
+    def _publish_diagnostics(self) -> None:
+        t = self.timing()
+        level = DiagnosticStatus.WARN if (t["timed_out"] or t["dropped_commands"]) \
+            else DiagnosticStatus.OK
+        msg = "finished" if self.finished else ("running" if self.started else "waiting")
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status(self, msg, t, level)]
+        self.diag_pub.publish(arr)
+
+
+main = main_of(PlantSimulator)
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,145 @@
+"""trajectory: publishes the reference samples Y_d(k h) ahead of time, and the path once.
+
+Each ``reference`` message (nav_msgs/Odometry) is one sample on the plant's grid: stamp =
+epoch + k h, pose = the desired pose, twist = [v_d, w_d] = ``reference.output(k h)`` as
+float64 (the same expression ``core/simulate.py`` evaluates). Samples go out
+``wire.REFERENCE_LEAD`` samples ahead of the plant; the topic is transient-local, so a
+controller that joins late still gets the window ahead.
+
+* realtime: a steady timer of period h; the time base is the plant's epoch (``plant/epoch``).
+* lockstep: driven by /clock; sample k + lead is published when the clock reaches k h.
+"""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
+
+from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.nodes.base import LATCHED_QOS, main_of, reference_qos, status, steady_clock
+from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
+
+MAX_BURST = 400  # samples per callback when catching up (bounds one callback's run time)
+
+
+def _stamp(ns: int):
+    from builtin_interfaces.msg import Time
+
+    sec, nsec = wire.split_ns(ns)
+    return Time(sec=sec, nanosec=nsec)
+
+
+class Trajectory(Node):
+    def __init__(self) -> None:
+        super().__init__("trajectory")
+        values = declare(self, params.TRAJ)
+        # shape and time base are read-only; the rates/radius change the path only for new
+        # samples, so a live change is applied by rebuilding the reference
+        self.live = LiveParameters(self, values, self._apply_params)
+        self.h = values["sample_time"]
+        self.lockstep = values["timing.mode"] == "lockstep"
+        self.reference = factory.build_reference(values)
+        self.shape = values["reference.shape"]
+        self.next_k = 0  # next sample index to publish
+        self.epoch_ns: int | None = 0 if self.lockstep else None
+        self.published = 0
+        self.ref_pub = self.create_publisher(Odometry, wire.REFERENCE,
+                                             reference_qos(wire.REFERENCE_DEPTH))
+        self.path_pub = self.create_publisher(Path, wire.REFERENCE_PATH, LATCHED_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, wire.DIAGNOSTICS, 10)
+        steady = steady_clock()
+        if self.lockstep:
+            self.create_subscription(Clock, wire.CLOCK, self._on_clock, 10)
+            self._publish_up_to(wire.REFERENCE_LEAD)
+        else:
+            self.create_subscription(Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
+            self.create_timer(self.h, self._tick, clock=steady)
+        self.create_timer(1.0, self._diagnostics, clock=steady)
+        self._publish_path(values)
+        self.get_logger().info(f"{self.shape} reference, {values['timing.mode']}, "
+                               f"{wire.REFERENCE_LEAD} samples ahead")
+
+    def _apply_params(self, values: dict, changed: set[str]) -> None:
+        self.reference = factory.build_reference(values)
+        self._publish_path(values)
+
+    def _publish_path(self, values: dict) -> None:
+        ramp = values["reference.ramp_time"]
+        if self.shape in ("circle", "figure_eight"):
+            duration = ramp + 2.0 * math.pi / values["reference.omega"]
+        else:
+            duration = ramp + 10.0
+        path = Path()
+        path.header.frame_id = wire.ODOM_FRAME
+        path.header.stamp = _stamp(self.epoch_ns or 0)
+        for x, y, th in self.reference.path(duration, 400):
+            ps = PoseStamped()
+            ps.header.frame_id = wire.ODOM_FRAME
+            ps.pose.position.x, ps.pose.position.y = float(x), float(y)
+            q = wire.yaw_quaternion(float(th))
+            ps.pose.orientation.z, ps.pose.orientation.w = q[2], q[3]
+            path.poses.append(ps)
+        self.path_pub.publish(path)
+
+    def _on_epoch(self, msg: Header) -> None:
+        epoch = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        if epoch != self.epoch_ns:
+            # a new run of the plant: restart the time base, from the sample due now
+            self.epoch_ns = epoch
+            now = self.get_clock().now().nanoseconds
+            self.next_k = max(0, (now - epoch) // round(self.h * 1e9))
+            self._tick()
+
+    def _tick(self) -> None:
+        if self.epoch_ns is None:
+            return
+        now = self.get_clock().now().nanoseconds
+        due = math.floor((now - self.epoch_ns) / (self.h * 1e9))
+        self._publish_up_to(max(due, 0) + wire.REFERENCE_LEAD)
+
+    def _on_clock(self, msg: Clock) -> None:
+        t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        k = round(t_ns / (self.h * 1e9))
+        self._publish_up_to(k + wire.REFERENCE_LEAD)
+
+    def _publish_up_to(self, last: int) -> None:
+        last = min(last, self.next_k + MAX_BURST - 1)
+        while self.next_k <= last:
+            self.ref_pub.publish(self.sample(self.next_k))
+            self.next_k += 1
+            self.published += 1
+
+    def sample(self, k: int) -> Odometry:
+        t = k * self.h  # the same expression as core/simulate.py's table
+        yd = self.reference.output(t)
+        x, y, th = self.reference.pose(t)
+        o = Odometry()
+        o.header.stamp = _stamp(wire.sample_stamp_ns(self.epoch_ns or 0, k, self.h))
+        o.header.frame_id, o.child_frame_id = wire.ODOM_FRAME, wire.BASE_FRAME
+        o.pose.pose.position.x, o.pose.pose.position.y = float(x), float(y)
+        q = wire.yaw_quaternion(float(th))
+        o.pose.pose.orientation.z, o.pose.pose.orientation.w = q[2], q[3]
+        o.twist.twist.linear.x, o.twist.twist.angular.z = float(yd[0]), float(yd[1])
+        return o
+
+    def _diagnostics(self) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status(self, "waiting for the plant's epoch" if self.epoch_ns is None
+                             else "publishing",
+                             {"samples_published": self.published, "next_sample": self.next_k,
+                              "lead_samples": wire.REFERENCE_LEAD})]
+        self.diag_pub.publish(arr)
+
+
+main = main_of(Trajectory)
+
+if __name__ == "__main__":
+    main()
