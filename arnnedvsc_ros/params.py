@@ -179,6 +179,10 @@ SCHEMA: tuple[Param, ...] = (
        "+-this are clipped.", (PLANT,), **_POS),
     _p("plant.command_timeout", DOUBLE, 0.05, "s", "Motor driver: with no command for this "
        "long it applies 0 V.", (PLANT,), **_POS),
+    _p("plant.wait_for_peers", BOOL, True, "", "Start stepping only once a controller "
+       "(motor_voltages publisher, wheel_states subscriber) and a trajectory (reference "
+       "publisher) are connected; false starts at once (tests, a plant driven by hand).",
+       (PLANT,), read_only=True),
     # --- the reference ------------------------------------------------------------------------
     _p("reference.shape", STR, "circle", "", "Reference path shape.", (TRAJ, PLANT, CTRL),
        choices=("circle", "line", "figure_eight", "narma"), read_only=True),
