@@ -31,8 +31,9 @@ CASES = (
     ("fig7", "dmr_circle.yaml", "dvsc", "Example 3, DMR on the 6 m circle, DVSC"),
     ("fig8", "dmr_circle.yaml", "arnnedvsc", "Example 3, DMR on the 6 m circle, ARNNEDVSC"),
 )
-TABLE_KEYS = ("rms_v", "rms_omega", "rms_pos", "max_pos_err", "chattering", "peak_voltage",
-              "saturation_fraction", "learning_fraction")
+TABLE_KEYS = ("rms_v", "rms_omega", "rms_e_last", "rms_pos", "max_pos_err", "chattering",
+              "peak_voltage", "saturation_fraction", "learning_fraction")
+LAST = 0.0625  # the final 1/16 of a run (1000 steps -> 62; 15 s -> the last 0.94 s)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -91,17 +92,18 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, dict[str, dict]] = {}
-    done: dict[tuple[str, str], object] = {}
     for fig_name, preset, shown, caption in CASES:
-        results[fig_name] = {}
+        case = Path(preset).stem
         for ctrl in ("dvsc", "arnnedvsc"):
-            key = (preset, ctrl)
             values = params.load(Path(args.config_dir) / preset, {"controller.type": ctrl})
-            if key not in done:
-                print(f"  {fig_name}: {preset} with {ctrl} ...", file=sys.stderr, flush=True)
-                done[key] = run_values(values)
-            trace = done[key]
-            results[fig_name][ctrl] = metrics_of(trace, values)
+            if ctrl in results.get(case, {}) and ctrl != shown:
+                continue
+            print(f"  {fig_name}: {preset} with {ctrl} ...", file=sys.stderr, flush=True)
+            trace = run_values(values)
+            m = metrics_of(trace, values)
+            tail = slice(-max(1, int(LAST * len(trace.t))), None)
+            m["rms_e_last"] = float(np.sqrt(np.mean((trace.yd[tail] - trace.y[tail]) ** 2)))
+            results.setdefault(case, {})[ctrl] = m
             if ctrl == shown:
                 figure(trace, values, caption, out / f"{fig_name}.png")
     (out / "metrics.json").write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
@@ -112,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def markdown_table(results: dict[str, dict[str, dict]]) -> str:
-    rows = ["| figure | controller | " + " | ".join(TABLE_KEYS) + " |",
+    rows = ["| preset | controller | " + " | ".join(TABLE_KEYS) + " |",
             "|---|---|" + "---|" * len(TABLE_KEYS)]
     for fig_name, by_ctrl in results.items():
         for ctrl, m in by_ctrl.items():
