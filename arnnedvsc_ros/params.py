@@ -183,6 +183,9 @@ SCHEMA: tuple[Param, ...] = (
        "(motor_voltages publisher, wheel_states subscriber) and a trajectory (reference "
        "publisher) are connected; false starts at once (tests, a plant driven by hand).",
        (PLANT,), read_only=True),
+    _p("plant.start_delay", DOUBLE, 0.5, "s", "Once the peers are connected, wait this long "
+       "before sample 0, so every other subscriber (a recorder, the run monitor) has "
+       "matched too.", (PLANT,), lo=0.0, hi=60.0, read_only=True),
     # --- the reference ------------------------------------------------------------------------
     _p("reference.shape", STR, "circle", "", "Reference path shape.", (TRAJ, PLANT, CTRL),
        choices=("circle", "line", "figure_eight", "narma"), read_only=True),

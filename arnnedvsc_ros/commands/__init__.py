@@ -6,6 +6,7 @@ Modules are imported only when the parser is built; keep their top-level imports
 
 COMMANDS: list[str] = [
     "sim",
+    "run",
     "reproduce",
     "bench",
     "params_cmd",

@@ -21,6 +21,12 @@ COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
 STATE_QOS = COMMAND_QOS
+# What recorders take every sample of (controller/state, odom): reliable and deep, so a
+# recorder that falls behind for a moment loses nothing (a reliable KEEP_LAST writer drops
+# samples its reader has not acknowledged once its history is full).
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
 # Latched: published once (the path, the epoch), delivered to late joiners.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -102,3 +108,41 @@ def main_of(make: Callable[[], Node]) -> Callable[[], None]:
     def main(args: Sequence[str] | None = None) -> None:
         sys.exit(run_node(make, args))
     return main
+
+
+# --- cheaper entities -----------------------------------------------------------------------
+# rclpy adds an incompatible-QoS event handler to every publisher and subscription by
+# default; each is one more waitable the executor rebuilds its wait set from on every wake-up
+# (measured: most of the executor's Python time at 400 Hz). The nodes do without them.
+
+def publisher(node: Node, msg_type, topic: str, qos):
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=PublisherEventCallbacks(
+                                     use_default_callbacks=False))
+
+
+def subscription(node: Node, msg_type, topic: str, callback, qos):
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
+    return node.create_subscription(msg_type, topic, callback, qos,
+                                    event_callbacks=SubscriptionEventCallbacks(
+                                        use_default_callbacks=False))
+
+
+def drain(sub, callback, limit: int = 1000) -> int:
+    """Take and handle every message already queued on ``sub`` (the executor takes one per
+    wake-up; a burst of reference samples would cost one wake-up each)."""
+    n = 0
+    while n < limit:
+        try:
+            with sub.handle:
+                got = sub.handle.take_message(sub.msg_type, sub.raw)
+        except Exception:
+            return n
+        if got is None:
+            return n
+        callback(got[0])
+        n += 1
+    return n

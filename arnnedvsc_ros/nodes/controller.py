@@ -32,11 +32,15 @@ from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
+    RECORD_QOS,
     STATE_QOS,
+    drain,
     main_of,
+    publisher,
     reference_qos,
     status,
     steady_clock,
+    subscription,
 )
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
 from arnnedvsc_ros.params import ParameterError
@@ -78,11 +82,11 @@ class Controller(Node):
         self.interpolated = 0
         self.compute_us: list[float] = []
 
-        self.cmd_pub = self.create_publisher(Float64MultiArray, wire.MOTOR_VOLTAGES, COMMAND_QOS)
-        self.state_pub = self.create_publisher(JointState, wire.CONTROLLER_STATE, STATE_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, wire.DIAGNOSTICS, 10)
-        self.create_subscription(JointState, wire.WHEEL_STATES, self._on_state, STATE_QOS)
-        self.create_subscription(Odometry, wire.REFERENCE, self._on_reference,
+        self.cmd_pub = publisher(self, Float64MultiArray, wire.MOTOR_VOLTAGES, COMMAND_QOS)
+        self.state_pub = publisher(self, JointState, wire.CONTROLLER_STATE, RECORD_QOS)
+        self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
+        subscription(self, JointState, wire.WHEEL_STATES, self._on_state, STATE_QOS)
+        self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
                                  reference_qos(wire.REFERENCE_DEPTH))
         steady = steady_clock()
         if not self.lockstep:
@@ -110,6 +114,13 @@ class Controller(Node):
 
     # --- inputs ---------------------------------------------------------------------------------
     def _on_reference(self, msg: Odometry) -> None:
+        self._add_reference(msg)
+        # samples come in bursts: take the rest of the burst now, not one wake-up each
+        drain(self.ref_sub, self._add_reference)
+        if self._pending is not None:
+            self._try_compute()
+
+    def _add_reference(self, msg: Odometry) -> None:
         tw = msg.twist.twist
         v, w = tw.linear.x, tw.angular.z
         if not (math.isfinite(v) and math.isfinite(w)):
@@ -138,8 +149,6 @@ class Controller(Node):
             for old in keys[:len(keys) - REF_BUFFER]:
                 del self._ref_val[old]
             del keys[:len(keys) - REF_BUFFER]
-        if self._pending is not None:
-            self._try_compute()
 
     def _parse_state(self, msg: JointState) -> np.ndarray | None:
         vel = msg.velocity

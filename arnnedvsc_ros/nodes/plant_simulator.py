@@ -34,10 +34,13 @@ from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
     LATCHED_QOS,
+    RECORD_QOS,
     STATE_QOS,
     main_of,
+    publisher,
     status,
     steady_clock,
+    subscription,
 )
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
 from arnnedvsc_ros.params import ParameterError
@@ -88,16 +91,18 @@ class PlantSimulator(Node):
         self._wall_end = 0.0
 
         # publishers only after the parameters are known to be valid
-        self.state_pub = self.create_publisher(JointState, wire.WHEEL_STATES, STATE_QOS)
-        self.odom_pub = self.create_publisher(Odometry, wire.ODOM, STATE_QOS)
-        self.epoch_pub = self.create_publisher(Header, wire.EPOCH, LATCHED_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, wire.DIAGNOSTICS, 10)
-        self.clock_pub = (self.create_publisher(Clock, wire.CLOCK, 10)
+        self.state_pub = publisher(self, JointState, wire.WHEEL_STATES, STATE_QOS)
+        self.odom_pub = publisher(self, Odometry, wire.ODOM, RECORD_QOS)
+        self.epoch_pub = publisher(self, Header, wire.EPOCH, LATCHED_QOS)
+        self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
+        self.clock_pub = (publisher(self, Clock, wire.CLOCK, 10)
                           if self.lockstep else None)
-        self.cmd_sub = self.create_subscription(Float64MultiArray, wire.MOTOR_VOLTAGES,
+        self.cmd_sub = subscription(self, Float64MultiArray, wire.MOTOR_VOLTAGES,
                                                 self._on_command, COMMAND_QOS)
         self._steady = steady_clock()
         self._wait_for_peers = values["plant.wait_for_peers"]
+        self._start_delay = values["plant.start_delay"]
+        self._ready_at: float | None = None
         self._gate = self.create_timer(0.02, self._try_start, clock=self._steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self._loop = None
@@ -126,7 +131,14 @@ class PlantSimulator(Node):
                 and self.count_publishers(self.resolve_topic_name(wire.REFERENCE)) > 0)
 
     def _try_start(self) -> None:
-        if self.started or not self._peers_ready():
+        if self.started:
+            return
+        now = time.monotonic()
+        if self._ready_at is None:
+            if not self._peers_ready():
+                return
+            self._ready_at = now
+        if now - self._ready_at < self._start_delay:
             return
         self._gate.cancel()
         self.started = True

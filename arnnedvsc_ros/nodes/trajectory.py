@@ -23,7 +23,15 @@ from std_msgs.msg import Header
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.nodes import wire
-from arnnedvsc_ros.nodes.base import LATCHED_QOS, main_of, reference_qos, status, steady_clock
+from arnnedvsc_ros.nodes.base import (
+    LATCHED_QOS,
+    main_of,
+    publisher,
+    reference_qos,
+    status,
+    steady_clock,
+    subscription,
+)
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
 
 MAX_BURST = 400  # samples per callback when catching up (bounds one callback's run time)
@@ -50,17 +58,18 @@ class Trajectory(Node):
         self.next_k = 0  # next sample index to publish
         self.epoch_ns: int | None = 0 if self.lockstep else None
         self.published = 0
-        self.ref_pub = self.create_publisher(Odometry, wire.REFERENCE,
+        self.ref_pub = publisher(self, Odometry, wire.REFERENCE,
                                              reference_qos(wire.REFERENCE_DEPTH))
-        self.path_pub = self.create_publisher(Path, wire.REFERENCE_PATH, LATCHED_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, wire.DIAGNOSTICS, 10)
+        self.path_pub = publisher(self, Path, wire.REFERENCE_PATH, LATCHED_QOS)
+        self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         steady = steady_clock()
         if self.lockstep:
-            self.create_subscription(Clock, wire.CLOCK, self._on_clock, 10)
+            subscription(self, Clock, wire.CLOCK, self._on_clock, 10)
             self._publish_up_to(wire.REFERENCE_LEAD)
         else:
-            self.create_subscription(Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
-            self.create_timer(self.h, self._tick, clock=steady)
+            subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
+            # bursts of BURST samples: one wake-up per burst, not per sample
+            self.create_timer(wire.REFERENCE_BURST * self.h, self._tick, clock=steady)
         self.create_timer(1.0, self._diagnostics, clock=steady)
         self._publish_path(values)
         self.get_logger().info(f"{self.shape} reference, {values['timing.mode']}, "
@@ -102,12 +111,13 @@ class Trajectory(Node):
             return
         now = self.get_clock().now().nanoseconds
         due = math.floor((now - self.epoch_ns) / (self.h * 1e9))
-        self._publish_up_to(max(due, 0) + wire.REFERENCE_LEAD)
+        self._publish_up_to(max(due, 0) + wire.REFERENCE_LEAD + wire.REFERENCE_BURST)
 
     def _on_clock(self, msg: Clock) -> None:
         t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         k = round(t_ns / (self.h * 1e9))
-        self._publish_up_to(k + wire.REFERENCE_LEAD)
+        if self.next_k - k <= wire.REFERENCE_LEAD - wire.REFERENCE_BURST:
+            self._publish_up_to(k + wire.REFERENCE_LEAD)
 
     def _publish_up_to(self, last: int) -> None:
         last = min(last, self.next_k + MAX_BURST - 1)

@@ -35,6 +35,9 @@ STATE_INDEX = {name: i for i, name in enumerate(STATE_LABELS)}
 # The reference is sent this many samples ahead of the state it is for: the law needs
 # Y_d(k..k+p+1) (p + 1 = 2 for the DMR); the rest is slack for transport jitter.
 REFERENCE_LEAD = 20
+# ... published in bursts of this many samples (one wake-up of trajectory and controller per
+# burst instead of per sample)
+REFERENCE_BURST = 10
 # transient-local history of the reference: a late subscriber still gets the samples ahead
 REFERENCE_DEPTH = 64
 

@@ -1,0 +1,51 @@
+"""``arnnedvsc run``: the three ROS nodes as processes over DDS, live progress, metrics."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from arnnedvsc_ros import params
+
+NAME = "run"
+HELP = ("Start plant_simulator, trajectory and controller as ROS 2 processes (no ros2 launch "
+        "needed), show progress, print a summary; --out writes metrics.json and trace.npz.")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", required=True, help="ros__parameters YAML preset")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a parameter (repeatable)")
+    p.add_argument("--mode", choices=("realtime", "lockstep"), help="override timing.mode")
+    p.add_argument("--duration", type=float, help="seconds of sim time (sim.duration)")
+    p.add_argument("--namespace", help="ROS namespace of the three nodes, e.g. robot1")
+    p.add_argument("--out", help="output directory: metrics.json, trace.npz, logs")
+    p.add_argument("--bag", metavar="DIR", help="record an MCAP bag (not yet available)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.bag:
+        # the recorder node is another issue; the hook is run_system(extra_nodes=[...])
+        print("arnnedvsc run: --bag is not yet available", file=sys.stderr)
+        return 2
+    from arnnedvsc_ros.commands.sim import format_metrics
+    from arnnedvsc_ros.runner.system import TIMING_KEYS, RunError, run_system
+
+    overrides = params.parse_set(args.overrides)
+    try:
+        result = run_system(args.config, overrides, mode=args.mode, duration=args.duration,
+                            namespace=args.namespace, out=args.out, progress=not args.quiet)
+    except RunError as exc:
+        print(f"arnnedvsc run: {exc}", file=sys.stderr)
+        return exc.code
+    m = result.metrics
+    print(format_metrics(m))
+    for key in (*TIMING_KEYS, "latency_max_ms", "missed_deadlines", "compute_p50_us"):
+        v = m.get(key)
+        print(f"{key:<19}  {v:.6g}" if isinstance(v, float) and math.isfinite(v)
+              else f"{key:<19}  {v}")
+    if args.out:
+        print(f"wrote {args.out}/metrics.json and trace.npz")
+    return 0

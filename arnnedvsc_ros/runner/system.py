@@ -1,0 +1,392 @@
+"""``arnnedvsc run``: the three nodes as processes, a monitor that records them, metrics.
+
+The monitor is an rclpy node in the runner's own process. It subscribes to
+``controller/state`` (Y, Y_d, U and the law's internals of every sample, stamped with the
+sample's time), ``odom`` (the true pose), ``plant/epoch`` and ``/diagnostics`` (the plant's
+timing), and fills per-step arrays indexed by k = (stamp - epoch) / h.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.core.metrics import tracking_metrics
+from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.params import ParameterError
+from arnnedvsc_ros.runner.processes import NodeSpec, Process, node_args, stop_all
+
+NODES = ("plant_simulator", "trajectory", "controller")
+TIMING_KEYS = ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_ms",
+               "realtime_factor")
+
+
+class RunError(RuntimeError):
+    """A node failed (its output is in the message); ``code`` is the exit code to return."""
+
+    def __init__(self, message: str, code: int = 1) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+@dataclass
+class RunResult:
+    values: dict[str, Any]
+    trace: dict[str, np.ndarray]
+    metrics: dict[str, Any]
+    plant_diag: dict[str, str]
+    controller_diag: dict[str, str]
+    exit_codes: dict[str, int | None] = field(default_factory=dict)
+    logs: dict[str, str] = field(default_factory=dict)
+
+
+def resolve_preset(config: str | Path, overrides: dict[str, Any], mode: str | None,
+                   duration: float | None, out_path: Path) -> dict[str, Any]:
+    """Merge preset + overrides (+ mode, duration) into one ``/**`` YAML file the nodes load.
+
+    Values are not validated here (each node validates what it declares and refuses to start
+    with the reason); only names no node knows are refused, since a node would silently
+    ignore them.
+    """
+    merged = params.read_preset(config)
+    merged.update(overrides)
+    if mode:
+        merged["timing.mode"] = mode
+    if duration is not None:
+        merged["sim.duration"] = float(duration)
+    for name in merged:
+        if name not in params.BY_NAME:
+            raise ParameterError(name, merged[name], "unknown parameter (see docs/parameters.md)")
+    out_path.write_text(params.to_preset(merged))
+    return merged
+
+
+def _values_for_runner(merged: dict[str, Any]) -> dict[str, Any]:
+    """The runner needs h, steps, the reference and limits; a bad value is the nodes' to
+    report, so fall back to the defaults where validation fails."""
+    try:
+        return params.validate(merged)
+    except ParameterError:
+        v = params.defaults()
+        for k, x in merged.items():
+            try:
+                v[k] = params.BY_NAME[k].check(x)
+            except ParameterError:
+                pass
+        return v
+
+
+class _Recorder:
+    """Per-step arrays filled from the topics (index k from the stamp)."""
+
+    def __init__(self, steps: int, h: float) -> None:
+        self.steps, self.h = steps, h
+        self.h_ns = round(h * 1e9)
+        n = steps
+        self.state = np.full((n, len(wire.STATE_LABELS)), math.nan)
+        self.pose = np.full((n, 3), math.nan)
+        self.have = np.zeros(n, bool)
+        self.epoch_ns: int | None = None
+        self.pending_state: list[tuple[int, list[float]]] = []
+        self.pending_odom: list[tuple[int, tuple[float, float, float]]] = []
+        self.plant_diag: dict[str, str] = {}
+        self.ctrl_diag: dict[str, str] = {}
+        self.count = 0
+        self.last_k = -1
+
+    def index(self, ns: int) -> int | None:
+        if self.epoch_ns is None:
+            return None
+        k = round((ns - self.epoch_ns) / self.h_ns)
+        return k if 0 <= k < self.steps else None
+
+    def set_epoch(self, ns: int) -> None:
+        self.epoch_ns = ns
+        for ns_, vals in self.pending_state:
+            self.add_state(ns_, vals)
+        for ns_, pose in self.pending_odom:
+            self.add_odom(ns_, pose)
+        self.pending_state, self.pending_odom = [], []
+
+    def add_state(self, ns: int, vals: list[float]) -> None:
+        if self.epoch_ns is None:
+            self.pending_state.append((ns, vals))
+            return
+        k = self.index(ns)
+        if k is None or len(vals) != len(wire.STATE_LABELS):
+            return
+        self.state[k] = vals
+        self.have[k] = True
+        self.count += 1
+        self.last_k = max(self.last_k, k)
+
+    def add_odom(self, ns: int, pose: tuple[float, float, float]) -> None:
+        if self.epoch_ns is None:
+            self.pending_odom.append((ns, pose))
+            return
+        k = self.index(ns)
+        if k is not None:
+            self.pose[k] = pose
+
+    def trace(self, reference) -> dict[str, np.ndarray]:
+        col = self.state
+        ix = wire.STATE_INDEX
+
+        def pair(a: str, b: str) -> np.ndarray:
+            return np.stack([col[:, ix[a]], col[:, ix[b]]], axis=1)
+
+        t = np.arange(self.steps) * self.h
+        pose_d = np.array([reference.pose(k * self.h) for k in range(self.steps)]) \
+            if self.steps else np.zeros((0, 3))
+        return {
+            "t": t, "y": pair("y_v", "y_omega"), "yd": pair("yd_v", "yd_omega"),
+            "u": pair("u_l", "u_r"), "u_eq": pair("u_eq_l", "u_eq_r"),
+            "u_sw": pair("u_sw_l", "u_sw_r"), "s": pair("s1", "s2"),
+            "s_norm": col[:, ix["s_norm"]], "xi": col[:, ix["xi"]],
+            "sigma": col[:, ix["sigma"]], "learning": col[:, ix["learning"]] > 0.5,
+            "w_norms": col[:, [ix["w1"], ix["w2"], ix["w3"], ix["w4"]]],
+            "saturated": col[:, ix["saturated"]] > 0.5, "pose": self.pose, "pose_d": pose_d,
+            "compute_us": col[:, ix["compute_us"]], "held": col[:, ix["held"]] > 0.5,
+            "received": self.have.copy(),
+        }
+
+
+def _monitor(rec: _Recorder, namespace: str | None, context):
+    """The runner's rclpy node (imported here: the offline commands must not need rclpy)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header
+
+    from arnnedvsc_ros.nodes.base import LATCHED_QOS, RECORD_QOS, drain, subscription
+
+    ns = "/" + namespace.strip("/") if namespace else "/"
+    node = Node("arnnedvsc_run_monitor", namespace=ns, context=context,
+                start_parameter_services=False)
+    plant_name = (ns.rstrip("/") + "/plant_simulator")
+    ctrl_name = (ns.rstrip("/") + "/controller")
+
+    def on_state(msg: JointState) -> None:
+        rec.add_state(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                      list(msg.position))
+
+    def on_odom(msg: Odometry) -> None:
+        p = msg.pose.pose
+        rec.add_odom(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                     (p.position.x, p.position.y,
+                      wire.quaternion_yaw(p.orientation.z, p.orientation.w)))
+
+    def on_epoch(msg: Header) -> None:
+        rec.set_epoch(msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name == plant_name:
+                rec.plant_diag = {kv.key: kv.value for kv in st.values}
+            elif st.name == ctrl_name:
+                rec.ctrl_diag = {kv.key: kv.value for kv in st.values}
+
+    subs = {}
+
+    def draining(name, handle):
+        def cb(msg) -> None:
+            handle(msg)
+            drain(subs[name], handle)
+        return cb
+
+    subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
+                                 draining("state", on_state), RECORD_QOS)
+    subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
+    subscription(node, Header, wire.EPOCH, on_epoch, LATCHED_QOS)
+    subscription(node, DiagnosticArray, wire.DIAGNOSTICS, on_diag, 50)
+    return node
+
+
+def _f(d: dict[str, str], key: str) -> float:
+    try:
+        return float(d[key])
+    except (KeyError, ValueError):
+        return math.nan
+
+
+def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
+               mode: str | None = None, duration: float | None = None,
+               namespace: str | None = None, out: str | Path | None = None,
+               extra_nodes: list[NodeSpec] | None = None, progress: bool = True,
+               env: dict[str, str] | None = None, start_timeout: float = 30.0) -> RunResult:
+    """Run the system once; raise RunError if a node fails. Never leaves a process behind."""
+    tmp = Path(tempfile.mkdtemp(prefix="arnnedvsc_run_"))
+    preset = tmp / "parameters.yaml"
+    merged = resolve_preset(config, overrides or {}, mode, duration, preset)
+    values = _values_for_runner(merged)
+    lockstep = values["timing.mode"] == "lockstep"
+    h = values["sample_time"]
+    steps = factory.steps_of(values)
+    rec = _Recorder(steps, h)
+    specs = []
+    for name in NODES:
+        sets = {"use_sim_time": "true"} if lockstep and name != "plant_simulator" else {}
+        specs.append(NodeSpec(name, f"arnnedvsc_ros.nodes.{name}",
+                              node_args(preset, namespace, sets), dict(env or {})))
+    specs += list(extra_nodes or [])
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = {"signal": None}
+
+    def on_signal(signum, _frame) -> None:
+        stop["signal"] = signum
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    procs: list[Process] = []
+    ctx = rclpy.Context()
+    codes: dict[str, int | None] = {}
+    error: RunError | None = None
+    wall0 = time.monotonic()
+    try:
+        rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+        node = _monitor(rec, namespace, ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        for spec in specs:
+            procs.append(Process(spec, tmp))
+        # generous wall limits: start-up (discovery, imports), then the run itself
+        rt_budget = steps * h * (1.5 if not lockstep else 20.0) + start_timeout + 10.0
+        last_print = 0.0
+        t_fin = 0.0
+        while True:
+            # handle callbacks for ~50 ms, then look after the processes
+            t_spin = time.monotonic() + 0.05
+            while time.monotonic() < t_spin:
+                executor.spin_once(timeout_sec=0.05)
+            if stop["signal"] is not None:
+                error = RunError(f"interrupted by signal {stop['signal']}", 130)
+                break
+            dead = [p for p in procs if p.poll() is not None]
+            if dead:
+                p = dead[0]
+                time.sleep(0.3)  # let the others that fail the same way say so too
+                msgs = "\n".join(f"--- {q.spec.name} (exit {q.poll()}) ---\n"
+                                 + _tail(q.output()) for q in procs if q.poll() is not None)
+                code = p.poll()
+                error = RunError(f"node {p.spec.name} exited with code {code}:\n{msgs}",
+                                 2 if code == 2 else 1)
+                break
+            if rec.plant_diag.get("finished") == "1":
+                # the last controller/state samples may still be on their way
+                t_fin = t_fin or time.monotonic()
+                if rec.last_k >= steps - 1 or time.monotonic() - t_fin > 1.0:
+                    break
+            now = time.monotonic()
+            if now - wall0 > rt_budget:
+                error = RunError(f"the run did not finish within {rt_budget:.0f} s "
+                                 f"(sim time {max(rec.last_k, 0) * h:.2f} s)")
+                break
+            if now - wall0 > start_timeout and rec.epoch_ns is None:
+                error = RunError(f"the plant did not start within {start_timeout:.0f} s:\n"
+                                 + "\n".join(f"--- {q.spec.name} ---\n" + _tail(q.output())
+                                             for q in procs))
+                break
+            if progress and now - last_print > 0.25:
+                last_print = now
+                _progress_line(rec, steps, h)
+        # final diagnostics of the plant arrive after 'finished'; one more short spin
+        end = time.monotonic() + 0.3
+        while error is None and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        if progress:
+            print("\r" + " " * 100 + "\r", end="", file=sys.stderr, flush=True)
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        codes = stop_all(procs)
+        logs = {p.spec.name: p.output() for p in procs}
+        rclpy.try_shutdown(context=ctx)
+        for s, h_old in old.items():
+            signal.signal(s, h_old)
+    if error is not None:
+        raise error
+    reference = factory.build_reference(values)
+    trace = rec.trace(reference)
+    metrics = metrics_of(trace, values, rec.plant_diag)
+    result = RunResult(values, trace, metrics, rec.plant_diag, rec.ctrl_diag, codes, logs)
+    if out is not None:
+        write_outputs(result, Path(out), preset)
+    return result
+
+
+def _tail(text: str, lines: int = 15) -> str:
+    return "\n".join(text.strip().splitlines()[-lines:])
+
+
+def _progress_line(rec: _Recorder, steps: int, h: float) -> None:
+    k = rec.last_k
+    if k < 0:
+        print("\r  waiting for the plant to start ...", end="", file=sys.stderr, flush=True)
+        return
+    row = rec.state[k]
+    ix = wire.STATE_INDEX
+    ev = row[ix["yd_v"]] - row[ix["y_v"]]
+    ew = row[ix["yd_omega"]] - row[ix["y_omega"]]
+    late = rec.plant_diag.get("late_periods", "0")
+    print(f"\r  t = {k * h:6.2f} / {steps * h:.2f} s   e_v = {ev:+.4f} m/s   "
+          f"e_w = {ew:+.4f} rad/s   late periods {late}   ", end="", file=sys.stderr, flush=True)
+
+
+def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
+               plant_diag: dict[str, str]) -> dict[str, Any]:
+    """``arnnedvsc sim``'s metrics on the recorded samples, plus the timing of the run."""
+    ok = trace["received"]
+    if not ok.any():
+        raise RunError("no controller/state sample was received")
+    # every sample the monitor received (all of them in a clean run)
+    sel = ok
+    pose = trace["pose"][sel]
+    m: dict[str, Any] = tracking_metrics(trace["t"][sel], trace["y"][sel], trace["yd"][sel],
+                                         trace["u"][sel], pose, trace["pose_d"][sel],
+                                         trace["saturated"][sel], trace["sigma"][sel])
+    m["wall_s"] = _f(plant_diag, "sim_time") / _f(plant_diag, "realtime_factor") \
+        if plant_diag else math.nan
+    for key in TIMING_KEYS:
+        m[key] = _f(plant_diag, key)
+    m["latency_max_ms"] = _f(plant_diag, "latency_max_ms")
+    m["missed_deadlines"] = _f(plant_diag, "missed_deadlines")
+    m["samples_received"] = int(ok.sum())
+    m["samples_expected"] = len(ok)
+    m["mode"] = values["timing.mode"]
+    m["controller"] = values["controller.type"]
+    cu = trace["compute_us"][ok]
+    cu = cu[np.isfinite(cu)]
+    m["compute_p50_us"] = float(np.percentile(cu, 50)) if cu.size else math.nan
+    m["compute_p99_us"] = float(np.percentile(cu, 99)) if cu.size else math.nan
+    return m
+
+
+def write_outputs(result: RunResult, out: Path, preset: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+             for k, v in result.metrics.items()}
+    (out / "metrics.json").write_text(json.dumps(clean, indent=2, sort_keys=True) + "\n")
+    np.savez_compressed(out / "trace.npz", **result.trace)
+    (out / "parameters.yaml").write_text(preset.read_text())
+    for name, text in result.logs.items():
+        (out / f"{name}.log").write_text(text)
+
+
+def default_env() -> dict[str, str]:
+    """Nothing forced: the caller's ROS_DOMAIN_ID etc. apply (tests set their own)."""
+    return {k: v for k, v in os.environ.items() if k.startswith("ROS_")}
