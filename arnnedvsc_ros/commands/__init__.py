@@ -11,4 +11,5 @@ COMMANDS: list[str] = [
     "bench",
     "params_cmd",
     "bag_cmd",
+    "analyze",
 ]

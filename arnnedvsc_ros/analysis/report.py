@@ -1,0 +1,176 @@
+"""Metrics of analysed runs, the side-by-side table, metrics.json / metrics.csv and plots."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from arnnedvsc_ros import params
+from arnnedvsc_ros.core.metrics import tracking_metrics
+
+# the rows of the comparison table, in this order (then any other numeric key)
+TABLE_KEYS = (
+    "controller", "steps", "duration_s", "rms_v", "rms_omega", "iae_v", "iae_omega", "ise_v",
+    "ise_omega", "itae_v", "itae_omega", "rms_pos", "max_pos_err", "final_pos_err",
+    "rms_heading", "control_energy", "chattering", "peak_voltage", "saturation_fraction",
+    "learning_fraction", "wall_s", "period_p50_ms", "period_p99_ms", "period_max_ms",
+    "period_jitter_ms", "late_periods", "late_fraction", "latency_p50_ms", "latency_p99_ms",
+    "latency_max_ms", "unanswered_states", "compute_p50_us", "compute_p99_us",
+)
+
+
+def run_metrics(run) -> dict[str, Any]:
+    """The ``arnnedvsc sim`` metrics of a run (same keys, same function) plus timing and
+    where the data came from."""
+    values = run.values or params.defaults()
+    m: dict[str, Any] = tracking_metrics(
+        run.t, run.y, run.yd, run.u, run.pose, run.pose_d, run.saturated, run.sigma,
+        voltage_limit=values["controller.voltage_limit"])
+    m["wall_s"] = run.wall_s
+    m["controller"] = run.controller
+    m.update(run.timing)
+    m["source"] = run.source
+    m["package_version"] = run.record.get("package_version", "")
+    m["inputs"] = dict(run.sources)
+    m["missing"] = list(run.missing)
+    m["notes"] = list(run.notes)
+    return m
+
+
+def unique_names(paths: Sequence[Path]) -> list[str]:
+    """Each bag's directory name; parent/name where two bags share a name."""
+    names = [p.resolve().name for p in paths]
+    out = []
+    for p, n in zip(paths, names, strict=True):
+        out.append(f"{p.resolve().parent.name}/{n}" if names.count(n) > 1 else n)
+    if len(set(out)) < len(out):
+        out = [f"{n}#{i}" for i, n in enumerate(out)]
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else f"{v:.6g}"
+    return str(v)
+
+
+def comparison_table(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    """Rows = metrics, columns = runs; with two runs a last column B/A (ratio)."""
+    names = list(metrics)
+    keys = [k for k in TABLE_KEYS if any(k in m for m in metrics.values())]
+    keys += sorted({k for m in metrics.values() for k, v in m.items()
+                    if k not in keys and isinstance(v, int | float)})
+    cols = [names[0]] if len(names) == 1 else names
+    header = ["metric", *cols] + (["B/A"] if len(names) == 2 else [])
+    rows = [header]
+    for k in keys:
+        vals = [metrics[n].get(k, "") for n in names]
+        row = [k, *(_fmt(v) for v in vals)]
+        if len(names) == 2:
+            a, b = vals
+            ok = all(isinstance(x, int | float) and not isinstance(x, bool) for x in (a, b))
+            row.append(f"{b / a:.4g}" if ok and a not in (0, 0.0) and not math.isnan(a)
+                       and not math.isnan(b) else "")
+        rows.append(row)
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    lines = ["  ".join(c.ljust(w) if i == 0 else c.rjust(w)
+                       for i, (c, w) in enumerate(zip(r, widths, strict=True))) for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def _json_safe(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, np.generic):
+        return _json_safe(v.item())
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_json_safe(x) for x in v]
+    return v
+
+
+def write_json(metrics: Mapping[str, Mapping[str, Any]], path: Path) -> None:
+    """metrics.json: one entry per bag, keyed by its directory name (NaN becomes null)."""
+    path.write_text(json.dumps(_json_safe(dict(metrics)), indent=2, sort_keys=True) + "\n")
+
+
+def write_csv(metrics: Mapping[str, Mapping[str, Any]], path: Path) -> None:
+    """metrics.csv: one row per bag; lists joined with '; '."""
+    keys = [k for k in TABLE_KEYS if any(k in m for m in metrics.values())]
+    keys += sorted({k for m in metrics.values() for k in m if k not in keys})
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["bag", *keys])
+        for name, m in metrics.items():
+            row = [name]
+            for k in keys:
+                v = m.get(k, "")
+                if isinstance(v, list):
+                    v = "; ".join(map(str, v))
+                elif isinstance(v, dict):
+                    v = "; ".join(f"{a}={b}" for a, b in v.items())
+                elif isinstance(v, float):
+                    v = "" if math.isnan(v) else repr(v)
+                row.append(v)
+            w.writerow(row)
+
+
+@dataclass
+class _Decimated:
+    """A run thinned to at most ``points`` samples for plotting (every k-th sample)."""
+
+    t: np.ndarray
+    y: np.ndarray
+    yd: np.ndarray
+    u: np.ndarray
+    s_norm: np.ndarray | None
+    sigma: np.ndarray | None
+    w_norms: np.ndarray | None
+    pose: np.ndarray | None
+    pose_d: np.ndarray | None
+
+
+def decimate(run, points: int = 20_000) -> _Decimated:
+    step = max(1, len(run.t) // points)
+
+    def d(a):
+        return None if a is None else a[::step]
+
+    return _Decimated(t=d(run.t), y=d(run.y), yd=d(run.yd), u=d(run.u), s_norm=d(run.s_norm),
+                      sigma=d(run.sigma), w_norms=d(run.w_norms), pose=d(run.pose),
+                      pose_d=d(run.pose_d))
+
+
+def surface_lines_of(run) -> dict[str, float]:
+    """S* (and n_s1, n_s2 for ARNNEDVSC) from the recorded parameters (defaults if none)."""
+    from arnnedvsc_ros.commands.sim import surface_lines
+
+    values = dict(run.values or params.defaults())
+    if run.controller in ("arnnedvsc", "dvsc"):
+        values["controller.type"] = run.controller
+    return surface_lines(values)
+
+
+def plot(runs: Mapping[str, Any], out: Path, points: int = 20_000) -> list[Path]:
+    """Overlaid PNGs (path, outputs, voltages, surface, learning) of ``runs``."""
+    from arnnedvsc_ros import factory
+    from arnnedvsc_ros.plots import plot_runs
+
+    first = next(iter(runs.values()))
+    narma = first.values is not None and factory.is_narma(first.values)
+    channels = ("y1", "y2") if narma else ("v [m/s]", "omega [rad/s]")
+    thin = {k: decimate(r, points) for k, r in runs.items()}
+    return plot_runs(thin, out, s_lines=surface_lines_of(first), channel_names=channels)
