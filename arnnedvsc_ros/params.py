@@ -183,6 +183,9 @@ SCHEMA: tuple[Param, ...] = (
        "(motor_voltages publisher, wheel_states subscriber) and a trajectory (reference "
        "publisher) are connected; false starts at once (tests, a plant driven by hand).",
        (PLANT,), read_only=True),
+    _p("plant.wait_for_odom_subscribers", INT, 0, "", "With plant.wait_for_peers: also wait "
+       "until odom has this many subscribers (a recorder that must not miss sample 0).",
+       (PLANT,), lo=0, hi=100, read_only=True),
     _p("plant.start_delay", DOUBLE, 0.5, "s", "Once the peers are connected, wait this long "
        "before sample 0, so every other subscriber (a recorder, the run monitor) has "
        "matched too.", (PLANT,), lo=0.0, hi=60.0, read_only=True),
@@ -198,7 +201,7 @@ SCHEMA: tuple[Param, ...] = (
        "step.", (TRAJ, PLANT, CTRL), lo=0.0),
     # --- the controller -----------------------------------------------------------------------
     _p("controller.type", STR, "arnnedvsc", "", "Control law.", (CTRL,),
-       choices=("arnnedvsc", "dvsc"), read_only=True),
+       choices=("arnnedvsc", "dvsc", "pi"), read_only=True),
     _p("controller.mode", STR, "causal", "", "causal: predict the unmeasured Y(k+1) (a real "
        "robot); paper: compute U(k-2) after Y(k-1) is known (NARMA simulations only).",
        (CTRL,), choices=("causal", "paper"), read_only=True),
@@ -245,6 +248,56 @@ SCHEMA: tuple[Param, ...] = (
        **_POS),
     _p("arnn.ns2", DOUBLE, 0.9, "", "||S|| below which learning is fully on (sigma = 1).",
        (CTRL,), **_POS),
+    # --- the PI baseline (controller.type: pi; core/baseline.py) ------------------------------
+    _p("pi.kp", DOUBLE, 0.1, "V s/rad", "Wheel PI proportional gain, volts per rad/s of "
+       "wheel-rate error (NARMA: per unit of output error).", (CTRL,), lo=0.0),
+    _p("pi.ki", DOUBLE, 3.0, "V/rad", "Wheel PI integral gain, volts per rad of integrated "
+       "wheel-rate error.", (CTRL,), lo=0.0),
+    _p("pi.kaw", DOUBLE, 30.0, "1/s", "Back-calculation anti-windup gain (1/T_t).", (CTRL,),
+       lo=0.0),
+    _p("pi.anti_windup", STR, "back_calculation", "", "Anti-windup: back-calculation, "
+       "conditional integration, or none (plain integrator).", (CTRL,),
+       choices=("back_calculation", "conditional", "none")),
+    _p("pi.feedforward", STR, "back_emf", "", "Voltage feed-forward: the motors' back-EMF "
+       "K_b N phi_ref at the reference wheel rates, or none.", (CTRL,),
+       choices=("back_emf", "none")),
+    # --- plant scenarios (core/scenarios.py): the true plant only, never the nominal model --
+    _p("plant.scenario", STR, "nominal", "", "Robustness scenario of the true plant: "
+       "nominal; mismatch (scenario.*_scale from the start); floor_change (friction x "
+       "scenario.floor_friction_scale from scenario.floor_time); noise (scenario.noise_std); "
+       "disturbance (a force/torque pulse); slip (wheel traction limit, encoder odometry); "
+       "uncertainty (NARMA only: scenario.uncertainty_scale x the paper's).", (PLANT,),
+       choices=("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip",
+                "uncertainty"), read_only=True),
+    _p("scenario.mass_scale", DOUBLE, 1.5, "", "mismatch: true mass / dmr.mass.", (PLANT,),
+       read_only=True, **_POS),
+    _p("scenario.inertia_scale", DOUBLE, 1.5, "", "mismatch: true inertia / dmr.inertia.",
+       (PLANT,), read_only=True, **_POS),
+    _p("scenario.friction_scale", DOUBLE, 2.0, "", "mismatch: every friction constant "
+       "(Coulomb, Stribeck drop, viscous; force and torque) x this.", (PLANT,),
+       read_only=True, lo=0.0),
+    _p("scenario.resistance_scale", DOUBLE, 1.3, "", "mismatch: true armature resistance / "
+       "dmr.resistance.", (PLANT,), read_only=True, **_POS),
+    _p("scenario.floor_time", DOUBLE, 7.5, "s", "floor_change: the friction changes from the "
+       "period starting at round(this / h) h.", (PLANT,), read_only=True, lo=0.0),
+    _p("scenario.floor_friction_scale", DOUBLE, 2.0, "", "floor_change: every friction "
+       "constant x this from scenario.floor_time on.", (PLANT,), read_only=True, lo=0.0),
+    _p("scenario.noise_std", DOUBLES, [0.02, 0.02], "m/s, rad/s", "noise: std of the "
+       "measurement noise on [v, w] (in quadrature with plant.noise_std).", (PLANT,),
+       length=2, lo=0.0, read_only=True),
+    _p("scenario.disturbance_start", DOUBLE, 6.0, "s", "disturbance: pulse start.", (PLANT,),
+       read_only=True, lo=0.0),
+    _p("scenario.disturbance_length", DOUBLE, 1.0, "s", "disturbance: pulse length.",
+       (PLANT,), read_only=True, lo=0.0),
+    _p("scenario.disturbance_force", DOUBLE, 15.0, "N", "disturbance: external force on the "
+       "body during the pulse.", (PLANT,), read_only=True),
+    _p("scenario.disturbance_torque", DOUBLE, 3.0, "N m", "disturbance: external torque on "
+       "the body during the pulse.", (PLANT,), read_only=True),
+    _p("scenario.traction_force", DOUBLE, 30.0, "N", "slip: the most force one wheel "
+       "transmits to the ground (mu x its normal load).", (PLANT,), read_only=True, **_POS),
+    _p("scenario.uncertainty_scale", DOUBLE, 1.0, "", "uncertainty (NARMA): true plant = "
+       "nominal + this x (the paper's Delta f, Omega); 0 = the nominal model, 1 = the "
+       "paper's.", (PLANT,), read_only=True, lo=0.0),
     # --- the offline run ----------------------------------------------------------------------
     _p("sim.duration", DOUBLE, 15.0, "s", "Length of an offline or launched run "
        "(NARMA examples: steps x sample_time).", (PLANT,), **_POS),
@@ -326,6 +379,13 @@ def _check_rules(v: Mapping[str, Any]) -> None:
             if drop * fs < 0.0 or abs(drop) > abs(fs):
                 raise ParameterError(name, v[name], f"element {i} must have the sign of {coul} "
                                      "and a magnitude at most its magnitude")
+    narma = v["plant.model"] != "dmr"
+    if narma and v["plant.scenario"] not in ("nominal", "uncertainty"):
+        raise ParameterError("plant.scenario", v["plant.scenario"], "the NARMA examples take "
+                             "nominal|uncertainty (the other scenarios are the DMR's)")
+    if not narma and v["plant.scenario"] == "uncertainty":
+        raise ParameterError("plant.scenario", "uncertainty", "is for the NARMA examples; the "
+                             "DMR's model uncertainty is 'mismatch'")
     if v["controller.mode"] == "paper" and v["plant.model"] == "dmr":
         raise ParameterError("controller.mode", "paper", "paper mode needs a NARMA plant "
                              "(plant.model example1|example2); a physical plant runs causal")

@@ -102,6 +102,7 @@ class PlantSimulator(Node):
         self._steady = steady_clock()
         self._wait_for_peers = values["plant.wait_for_peers"]
         self._start_delay = values["plant.start_delay"]
+        self._odom_subs = values["plant.wait_for_odom_subscribers"]
         self._ready_at: float | None = None
         self._gate = self.create_timer(0.02, self._try_start, clock=self._steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
@@ -128,7 +129,8 @@ class PlantSimulator(Node):
             return True
         return (self.state_pub.get_subscription_count() > 0
                 and self.count_publishers(self.cmd_sub.topic_name) > 0
-                and self.count_publishers(self.resolve_topic_name(wire.REFERENCE)) > 0)
+                and self.count_publishers(self.resolve_topic_name(wire.REFERENCE)) > 0
+                and self.odom_pub.get_subscription_count() >= self._odom_subs)
 
     def _try_start(self) -> None:
         if self.started:

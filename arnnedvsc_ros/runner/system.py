@@ -209,6 +209,7 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
                                  draining("state", on_state), RECORD_QOS)
     subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
+    node.state_sub = subs["state"]
     subscription(node, Header, wire.EPOCH, on_epoch, LATCHED_QOS)
     subscription(node, DiagnosticArray, wire.DIAGNOSTICS, on_diag, 50)
     return node
@@ -238,6 +239,8 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
     specs = []
     for name in NODES:
         sets = {"use_sim_time": "true"} if lockstep and name != "plant_simulator" else {}
+        if name == "plant_simulator":
+            sets["plant.wait_for_odom_subscribers"] = "1"  # the monitor records from sample 0
         specs.append(NodeSpec(name, f"arnnedvsc_ros.nodes.{name}",
                               node_args(preset, namespace, sets), dict(env or {})))
     specs += list(extra_nodes or [])
@@ -262,8 +265,15 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
         node = _monitor(rec, namespace, ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
+        # the plant last, once the monitor hears the controller: no sample goes unrecorded
         for spec in specs:
-            procs.append(Process(spec, tmp))
+            if spec.name != "plant_simulator":
+                procs.append(Process(spec, tmp))
+        t_wait = time.monotonic() + start_timeout
+        while node.state_sub.get_publisher_count() == 0 and time.monotonic() < t_wait \
+                and stop["signal"] is None and all(p.poll() is None for p in procs):
+            executor.spin_once(timeout_sec=0.05)
+        procs.append(Process(next(s for s in specs if s.name == "plant_simulator"), tmp))
         # generous wall limits: start-up (discovery, imports), then the run itself
         rt_budget = steps * h * (1.5 if not lockstep else 20.0) + start_timeout + 10.0
         last_print = 0.0
@@ -353,12 +363,20 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     ok = trace["received"]
     if not ok.any():
         raise RunError("no controller/state sample was received")
-    # every sample the monitor received (all of them in a clean run)
+    # every sample the monitor received (all of them in a clean run); the pose metrics on the
+    # samples whose odom also arrived
     sel = ok
-    pose = trace["pose"][sel]
     m: dict[str, Any] = tracking_metrics(trace["t"][sel], trace["y"][sel], trace["yd"][sel],
-                                         trace["u"][sel], pose, trace["pose_d"][sel],
+                                         trace["u"][sel], None, None,
                                          trace["saturated"][sel], trace["sigma"][sel])
+    with_pose = ok & np.isfinite(trace["pose"]).all(axis=1)
+    if with_pose.any():
+        mp = tracking_metrics(trace["t"][with_pose], trace["y"][with_pose],
+                              trace["yd"][with_pose], trace["u"][with_pose],
+                              trace["pose"][with_pose], trace["pose_d"][with_pose])
+        for key in ("rms_pos", "max_pos_err", "final_pos_err", "rms_heading"):
+            m[key] = mp.get(key, math.nan)
+    m["pose_samples"] = int(with_pose.sum())
     m["wall_s"] = _f(plant_diag, "sim_time") / _f(plant_diag, "realtime_factor") \
         if plant_diag else math.nan
     for key in TIMING_KEYS:

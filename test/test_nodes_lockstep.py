@@ -1,0 +1,46 @@
+"""Lock-step over real DDS equals the offline loop (core/simulate.py) at every step."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from ros_helpers import CONFIG, needs_ros, ros_domain
+
+from arnnedvsc_ros import params
+
+pytestmark = needs_ros
+
+DURATION = 1.5
+
+
+@pytest.mark.parametrize("controller", ["arnnedvsc"])
+def test_lockstep_equals_offline(tmp_path, controller):
+    from arnnedvsc_ros.commands.sim import metrics_of, run_values
+    from arnnedvsc_ros.runner.system import run_system
+
+    overrides = {"controller.type": controller}
+    with ros_domain(tmp_path):
+        res = run_system(CONFIG, overrides, mode="lockstep", duration=DURATION,
+                         out=tmp_path / "out", progress=False)
+    values = params.load(CONFIG, {**overrides, "sim.duration": DURATION})
+    off = run_values(values)
+    tr = res.trace
+    assert tr["received"].all(), f"{(~tr['received']).sum()} samples not recorded"
+    for key in ("y", "yd", "u", "u_eq", "u_sw", "s", "s_norm", "xi", "sigma", "w_norms"):
+        diff = np.max(np.abs(getattr(off, key) - tr[key]))
+        assert diff <= 1e-9, f"{key}: max |lockstep - offline| = {diff:.3g}"
+    assert np.array_equal(off.learning, tr["learning"])
+    assert np.array_equal(off.saturated, tr["saturated"])
+    finite = np.isfinite(tr["pose"]).all(axis=1)
+    assert finite.sum() > 0.9 * len(finite)
+    assert np.max(np.abs(off.pose[finite] - tr["pose"][finite])) <= 1e-9
+    # the same metric keys as `arnnedvsc sim`, plus the timing
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    missing = set(metrics_of(off, values)) - set(m)
+    assert not missing, missing
+    for key in ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_ms",
+                "realtime_factor"):
+        assert key in m
+    assert (tmp_path / "out" / "trace.npz").exists()
