@@ -301,6 +301,30 @@ SCHEMA: tuple[Param, ...] = (
     # --- the offline run ----------------------------------------------------------------------
     _p("sim.duration", DOUBLE, 15.0, "s", "Length of an offline or launched run "
        "(NARMA examples: steps x sample_time).", (PLANT,), **_POS),
+    # --- the recorder (nodes/recorder.py; docs/bags.md) ---------------------------------------
+    _p("recorder.output", STR, "", "", "Bag directory to create (must not exist); empty: "
+       "arnnedvsc_<date>-<time> in the working directory.", (REC,), read_only=True),
+    _p("recorder.topics", STR, "wheel_states,motor_voltages,reference,reference_path,odom,"
+       "controller/state,plant/epoch,/diagnostics,/clock,/parameter_events,/rosout", "",
+       "Comma-separated topics to record; relative names follow the namespace.", (REC,),
+       read_only=True),
+    _p("recorder.all_topics", BOOL, False, "", "Also record every other topic that appears "
+       "(like ros2 bag record -a).", (REC,), read_only=True),
+    _p("recorder.discovery_period", DOUBLE, 0.5, "s", "How often to look for new topics.",
+       (REC,), read_only=True, **_POS),
+    _p("recorder.compression", STR, "none", "", "MCAP chunk compression.", (REC,),
+       choices=("none", "zstd", "lz4"), read_only=True),
+    _p("recorder.split_size", INT, 0, "bytes", "Start a new .mcap file beyond this size "
+       "(0: never; else at least 1024).", (REC,), lo=0, read_only=True),
+    _p("recorder.split_duration", DOUBLE, 0.0, "s", "Start a new .mcap file after this much "
+       "message time (0: never).", (REC,), lo=0.0, read_only=True),
+    _p("recorder.flush_interval", DOUBLE, 0.25, "s", "Hand the open chunk to the OS this "
+       "often: the most a SIGKILL can lose.", (REC,), read_only=True, **_POS),
+    _p("recorder.queue_depth", INT, 1000, "", "Depth of each (reliable, keep-last) "
+       "subscription queue.", (REC,), lo=1, hi=1000000, read_only=True),
+    _p("recorder.params_from_nodes", BOOL, True, "", "Ask plant_simulator, trajectory and "
+       "controller for their parameters (get_parameters) and store the merged set in the bag.",
+       (REC,), read_only=True),
 )
 
 BY_NAME: dict[str, Param] = {p.name: p for p in SCHEMA}

@@ -1,0 +1,314 @@
+"""recorder: every topic of the system into a rosbag2 MCAP bag (rosbag2 is not needed).
+
+Subscribes with ``raw=True`` (no deserialisation: the CDR bytes go to disk as received) to
+``recorder.topics`` (relative names, so a namespace moves them; ``/clock``,
+``/diagnostics`` ... stay global) and, with ``recorder.all_topics``, to every topic that
+appears. Each wake-up drains everything queued on the subscription, so the executor is
+not the bottleneck at 400 Hz x every topic. Latched topics (``reference_path``,
+``plant/epoch``, ``reference``) are subscribed transient-local so a late recorder still
+gets them; discovered topics take their publishers' reliability and durability.
+
+The bag: log time = receive time (system clock, as rosbag2 records), publish time = the
+publisher's source timestamp; a topic enters the bag with its first message and its
+publishers' offered QoS. Chunks are flushed every ``recorder.flush_interval``, so a
+SIGKILL loses at most that much (``arnnedvsc bag reindex`` repairs the files);
+SIGINT/SIGTERM finish the bag (summary, footer, metadata.yaml).
+
+The run's parameters: the recorder declares every schema parameter given to it (the
+runner passes it the run's parameters file) and asks ``plant_simulator``, ``trajectory``
+and ``controller`` for theirs (``get_parameters`` services, in its namespace); the merged
+set goes into the bag as a ``ros__parameters`` preset (custom_data ``arnnedvsc.parameters``
+and the MCAP metadata record ``arnnedvsc``) with the package version, so
+``arnnedvsc resim BAG`` can re-run it. Live changes are in the recorded
+``/parameter_events``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+from datetime import datetime
+from typing import Any
+
+from rcl_interfaces.srv import GetParameters
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from arnnedvsc_ros import params
+from arnnedvsc_ros.bag import schema
+from arnnedvsc_ros.bag.simbag import provenance, store_provenance
+from arnnedvsc_ros.bag.writer import BagWriter
+from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.nodes.base import main_of, steady_clock
+from arnnedvsc_ros.nodes.ros_params import declare
+from arnnedvsc_ros.params import ParameterError
+
+# types of the default topics: subscribed at once, before any publisher exists
+KNOWN_TYPES = {
+    wire.WHEEL_STATES: "sensor_msgs/msg/JointState",
+    wire.MOTOR_VOLTAGES: "std_msgs/msg/Float64MultiArray",
+    wire.REFERENCE: "nav_msgs/msg/Odometry",
+    wire.REFERENCE_PATH: "nav_msgs/msg/Path",
+    wire.ODOM: "nav_msgs/msg/Odometry",
+    wire.CONTROLLER_STATE: "sensor_msgs/msg/JointState",
+    wire.EPOCH: "std_msgs/msg/Header",
+    wire.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    wire.CLOCK: "rosgraph_msgs/msg/Clock",
+    "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
+    "/rosout": "rcl_interfaces/msg/Log",
+}
+LATCHED = {wire.REFERENCE_PATH, wire.EPOCH, wire.REFERENCE}
+PEERS = ("plant_simulator", "trajectory", "controller")
+PARAMS_TIMEOUT_S = 10.0  # after this, the parameter record is written with what is known
+
+_REL = {ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort"}
+_DUR = {DurabilityPolicy.VOLATILE: "volatile", DurabilityPolicy.TRANSIENT_LOCAL:
+        "transient_local"}
+_HIST = {HistoryPolicy.KEEP_LAST: "keep_last", HistoryPolicy.KEEP_ALL: "keep_all"}
+
+
+def message_class(msgtype: str):
+    """``pkg/msg/Type`` -> the rclpy message class (ImportError if not installed)."""
+    pkg, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def _offered(qos) -> dict[str, Any]:
+    def dur(d) -> dict[str, int]:
+        ns = d.nanoseconds
+        if ns >= 2**63 - 1 or ns == 0x7FFFFFFFFFFFFFFF:
+            return {"sec": 9223372036, "nsec": 854775807}
+        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+    return {"history": _HIST.get(qos.history, "unknown"), "depth": int(qos.depth),
+            "reliability": _REL.get(qos.reliability, "unknown"),
+            "durability": _DUR.get(qos.durability, "unknown"),
+            "deadline": dur(qos.deadline), "lifespan": dur(qos.lifespan),
+            "liveliness": "automatic",
+            "liveliness_lease_duration": dur(qos.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions)}
+
+
+class Recorder(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        values = declare(self, params.REC)
+        split = values["recorder.split_size"]
+        if 0 < split < 1024:
+            raise ParameterError("recorder.split_size", split, "0 (no split) or >= 1024 bytes")
+        self.values = values
+        out = values["recorder.output"] or datetime.now().strftime(
+            "arnnedvsc_%Y_%m_%d-%H_%M_%S")
+        self.depth = values["recorder.queue_depth"]
+        comp = values["recorder.compression"]
+        self.bag = BagWriter(out, compression=None if comp == "none" else comp,
+                             split_size=split or None,
+                             split_duration=values["recorder.split_duration"] or None,
+                             flush_interval=values["recorder.flush_interval"])
+        self.closed = False
+        self.received: dict[str, int] = {}
+        self._subs: dict[str, Any] = {}
+        self._added: set[str] = set()
+        self._pending: dict[str, str | None] = {}  # full name -> known type or None
+        # the run's parameters: schema names given to this node (the run's params file) ...
+        overrides = getattr(self, "_parameter_overrides", {}) or {}
+        self.run_values: dict[str, Any] = {
+            n: _plain(p.value) for n, p in overrides.items() if n in params.BY_NAME}
+        self.run_values.update({k: v for k, v in values.items() if k.startswith("recorder.")})
+        self._answered: dict[str, bool] = {}
+        self._param_record_written = False
+        self._t0 = time.monotonic()
+        self._store_parameters()
+        # ... and what the nodes say they have
+        self._peer_clients = {}
+        self._asked: set[str] = set()
+        if values["recorder.params_from_nodes"]:
+            for peer in PEERS:
+                self._peer_clients[peer] = self.create_client(GetParameters,
+                                                         f"{peer}/get_parameters")
+                self._answered[peer] = False
+        steady = steady_clock()
+        self._param_timer = self.create_timer(0.2, self._ask_parameters, clock=steady)
+
+        for name in [t.strip() for t in values["recorder.topics"].split(",") if t.strip()]:
+            full = self.resolve_topic_name(name)
+            self._pending[full] = KNOWN_TYPES.get(name) or KNOWN_TYPES.get(full)
+        for full, msgtype in list(self._pending.items()):
+            if msgtype is not None:
+                self._subscribe(full, msgtype)
+        self.create_timer(values["recorder.flush_interval"], self._flush, clock=steady)
+        self.create_timer(values["recorder.discovery_period"], self._discover, clock=steady)
+        self.get_logger().info(f"recording to {self.bag.path} "
+                               f"({'all topics' if values['recorder.all_topics'] else ''}"
+                               f"{', '.join(self._pending)})")
+
+    # --- subscriptions ----------------------------------------------------------------------
+    def _qos_for(self, full: str, base: str | None) -> QoSProfile:
+        reliability, durability = ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
+        infos = self.get_publishers_info_by_topic(full)
+        if base in LATCHED:
+            durability = DurabilityPolicy.TRANSIENT_LOCAL
+        elif infos:
+            if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
+                durability = DurabilityPolicy.TRANSIENT_LOCAL
+        if infos and any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+                         for i in infos):
+            reliability = ReliabilityPolicy.BEST_EFFORT
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.depth,
+                          reliability=reliability, durability=durability)
+
+    def _base(self, full: str) -> str | None:
+        for base in KNOWN_TYPES:
+            if full == self.resolve_topic_name(base):
+                return base
+        return None
+
+    def _subscribe(self, full: str, msgtype: str) -> None:
+        if full in self._subs:
+            return
+        if not schema.is_known(msgtype):
+            self.get_logger().warning(f"{full}: {msgtype} is not in the Jazzy typestore; "
+                                      "not recorded")
+            self._subs[full] = None
+            return
+        try:
+            cls = message_class(msgtype)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warning(f"{full}: no Python package for {msgtype}; not recorded")
+            self._subs[full] = None
+            return
+        self.received[full] = 0
+        holder: dict[str, Any] = {}
+
+        def callback(data: bytes, info) -> None:
+            self._write(full, msgtype, data, info)
+            sub = holder["sub"]
+            for _ in range(10_000):  # drain: one wake-up takes everything queued
+                try:
+                    with sub.handle:
+                        got = sub.handle.take_message(sub.msg_type, True)
+                except Exception:
+                    return
+                if got is None:
+                    return
+                self._write(full, msgtype, got[0], got[1])
+
+        holder["sub"] = self.create_subscription(cls, full, callback,
+                                                 self._qos_for(full, self._base(full)),
+                                                 raw=True)
+        self._subs[full] = holder["sub"]
+
+    def _write(self, full: str, msgtype: str, data: bytes, info) -> None:
+        if self.closed:
+            return
+        if full not in self._added:
+            infos = self.get_publishers_info_by_topic(full)
+            offered = [_offered(i.qos_profile) for i in infos] or None
+            self.bag.add_topic(full, msgtype, offered,
+                               transient_local=self._base(full) in LATCHED and not offered)
+            self._added.add(full)
+        stamp = info.get("received_timestamp") if isinstance(info, dict) else None
+        src = info.get("source_timestamp") if isinstance(info, dict) else None
+        self.bag.write(full, stamp or time.time_ns(), data, src or None)
+        self.received[full] += 1
+
+    def _discover(self) -> None:
+        if self.closed:
+            return
+        names = dict(self.get_topic_names_and_types())
+        for full, known in list(self._pending.items()):
+            if full not in self._subs and known is None and full in names:
+                self._subscribe(full, names[full][0])
+        if self.values["recorder.all_topics"]:
+            for full, types in names.items():
+                if full not in self._subs and types:
+                    self._subscribe(full, types[0])
+
+    def _flush(self) -> None:
+        if not self.closed:
+            self.bag.flush()
+
+    # --- parameters -------------------------------------------------------------------------
+    def _ask_parameters(self) -> None:
+        pending = [p for p, done in self._answered.items() if not done]
+        if not pending or time.monotonic() - self._t0 > PARAMS_TIMEOUT_S:
+            self._param_timer.cancel()
+            self._store_parameters(final=True)
+            return
+        for peer in pending:
+            client = self._peer_clients[peer]
+            if client.service_is_ready() and peer not in self._asked:
+                self._asked.add(peer)
+                req = GetParameters.Request(names=[p.name for p in params.for_node(peer)])
+                client.call_async(req).add_done_callback(
+                    lambda fut, peer=peer, names=req.names: self._on_parameters(peer, names,
+                                                                                fut))
+
+    def _on_parameters(self, peer: str, names: list[str], fut) -> None:
+        try:
+            response = fut.result()
+        except Exception as exc:
+            self.get_logger().warning(f"{peer}: get_parameters failed ({exc})")
+            self._asked.discard(peer)
+            return
+        for name, value in zip(names, response.values, strict=False):
+            v = parameter_value_to_python(value)
+            if v is not None:
+                self.run_values[name] = _plain(v)
+        self._answered[peer] = True
+        self._store_parameters(final=all(self._answered.values()))
+
+    def _store_parameters(self, final: bool = False) -> None:
+        merged = params.defaults()
+        merged.update(self.run_values)
+        try:
+            values = params.validate(merged)
+            note = ""
+        except ParameterError as exc:
+            values, note = merged, f"not valid: {exc}"
+        answered = [p for p, done in self._answered.items() if done]
+        record = provenance(values, "ros", parameters_from="recorder parameters"
+                            + (f" + nodes {', '.join(answered)}" if answered else ""),
+                            parameters_note=note, namespace=self.get_namespace())
+        if final and not self._param_record_written:
+            self._param_record_written = True
+            store_provenance(self.bag, record)  # MCAP record + custom_data
+            missing = [p for p, done in self._answered.items() if not done]
+            if missing:
+                self.get_logger().warning("no parameters from " + ", ".join(missing)
+                                          + ": the recorded set uses the recorder's own")
+        else:
+            from arnnedvsc_ros.bag.simbag import CUSTOM_PREFIX
+
+            for key, value in record.items():
+                self.bag.set_custom_data(CUSTOM_PREFIX + key, value)
+
+    # --- end ------------------------------------------------------------------------------------
+    def close(self) -> None:
+        """Finish the bag (called by run_node on SIGINT/SIGTERM/shutdown)."""
+        if self.closed:
+            return
+        if not self._param_record_written:
+            self._store_parameters(final=True)
+        self.closed = True
+        self.bag.close()
+        counts = ", ".join(f"{t}: {n}" for t, n in self.received.items() if n)
+        # rclpy may be shut down already (SIGINT): plain stderr, not the ROS logger
+        print(f"[recorder] closed {self.bag.path}: {counts or 'no messages'}", file=sys.stderr,
+              flush=True)
+
+
+def _plain(value: Any) -> Any:
+    if hasattr(value, "tolist") and not isinstance(value, str | bytes):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+main = main_of(Recorder)
+
+if __name__ == "__main__":
+    main()
