@@ -298,3 +298,22 @@ __all__ = [
     "store_provenance",
     "write_trace",
 ]
+
+
+def sim_bag(path: str | Path, trace, values: Mapping[str, Any],
+            duration: float | None = None) -> int:
+    """``arnnedvsc sim --bag DIR``: write the run; 0, or 1 with the reason on stderr."""
+    import sys
+
+    from arnnedvsc_ros.bag.errors import BagError
+
+    v = dict(values)
+    if duration is not None:
+        v["sim.duration"] = float(duration)  # the recorded set must reproduce this run
+    try:
+        write_trace(trace, v, path)
+    except BagError as exc:
+        print(f"arnnedvsc sim: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote bag {path}")
+    return 0

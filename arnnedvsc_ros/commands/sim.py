@@ -24,6 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, help="seconds (override sim.duration)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--bag", metavar="DIR", help="also write the run as a rosbag2 MCAP bag "
+                   "(the topics of a ROS run; see docs/bags.md)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
 
 
@@ -75,6 +77,11 @@ def run(args: argparse.Namespace) -> int:
         channels = ("v [m/s]", "omega [rad/s]") if not factory.is_narma(values) else ("y1", "y2")
         plot_runs({values["controller.type"]: trace}, out, s_lines=surface_lines(values),
                   channel_names=channels)
+    if args.bag:
+        from arnnedvsc_ros.bag.simbag import sim_bag
+
+        if sim_bag(args.bag, trace, values, args.duration):
+            return 1
     print(format_metrics(m))
     print(f"wrote {out / 'metrics.json'}")
     return 0
