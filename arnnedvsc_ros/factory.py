@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros.core.arnnedvsc import ARNNEDVSC
+from arnnedvsc_ros.core.baseline import PIController, PIGains
 from arnnedvsc_ros.core.dvsc import DVSC, Gains
 from arnnedvsc_ros.core.plants.base import NominalModel, Plant
 from arnnedvsc_ros.core.reference import Circle, FigureEight, Line, NarmaReference, Reference
@@ -49,14 +50,20 @@ def build_plant(values: Mapping[str, Any]) -> Plant:
         from arnnedvsc_ros.core.plants.narma import NarmaPlant
 
         lag = D - 1 if values["controller.mode"] == "causal" else 0
-        return NarmaPlant(example=1 if values["plant.model"] == "example1" else 2, d=D,
-                          input_lag=lag, initial_output=tuple(values["plant.initial_output"]))
-    from arnnedvsc_ros.core.plants.dmr import DMRPlant
+        plant = NarmaPlant(example=1 if values["plant.model"] == "example1" else 2, d=D,
+                           input_lag=lag, initial_output=tuple(values["plant.initial_output"]))
+    else:
+        from arnnedvsc_ros.core.plants.dmr import DMRPlant
 
-    return DMRPlant(dmr_params(values), h=values["sample_time"],
-                    substeps=values["plant.substeps"], noise_std=tuple(values["plant.noise_std"]),
-                    rng=np.random.default_rng(values["seed"]),
-                    initial_pose=tuple(values["plant.initial_pose"]))
+        plant = DMRPlant(dmr_params(values), h=values["sample_time"],
+                         substeps=values["plant.substeps"],
+                         noise_std=tuple(values["plant.noise_std"]),
+                         rng=np.random.default_rng(values["seed"]),
+                         initial_pose=tuple(values["plant.initial_pose"]))
+    # plant.scenario (issue 5): nominal returns the plant unchanged
+    from arnnedvsc_ros.core.scenarios import build_scenario_plant
+
+    return build_scenario_plant(values, plant)
 
 
 def build_reference(values: Mapping[str, Any]) -> Reference:
@@ -74,8 +81,23 @@ def build_reference(values: Mapping[str, Any]) -> Reference:
     raise ValueError(f"unknown reference.shape {shape!r}")
 
 
-def gains(values: Mapping[str, Any]) -> Gains:
-    """The tunable law parameters; the controller node rebuilds these on a live change."""
+def gains(values: Mapping[str, Any]) -> Gains | PIGains:
+    """The tunable law parameters; the controller node rebuilds these on a live change
+    (``controller.type: pi``: the PI's gains)."""
+    if values["controller.type"] == "pi":
+        return pi_gains(values)
+    return surface_gains(values)
+
+
+def pi_gains(values: Mapping[str, Any]) -> PIGains:
+    """The PI baseline's gains (core/baseline.py)."""
+    return PIGains(kp=values["pi.kp"], ki=values["pi.ki"], kaw=values["pi.kaw"],
+                   anti_windup=values["pi.anti_windup"], feedforward=values["pi.feedforward"],
+                   u_max=values["controller.voltage_limit"])
+
+
+def surface_gains(values: Mapping[str, Any]) -> Gains:
+    """DVSC/ARNNEDVSC gains."""
     return Gains(
         h=np.array([values["surface.h1"], values["surface.h2"]], dtype=float),
         t1=np.array(values["surface.t1"], dtype=float),
@@ -91,18 +113,24 @@ def learning_rates(values: Mapping[str, Any]) -> LearningRates:
                          kappa=values["arnn.kappa"])
 
 
-def build_controller(values: Mapping[str, Any], controller: str | None = None) -> DVSC:
-    """DVSC or ARNNEDVSC as ``controller.type`` (or ``controller``) says."""
+def build_controller(values: Mapping[str, Any], controller: str | None = None
+                     ) -> DVSC | PIController:
+    """DVSC, ARNNEDVSC or the PI baseline as ``controller.type`` (or ``controller``) says."""
     kind = controller or values["controller.type"]
+    if kind == "pi":
+        return PIController(pi_gains(values), None if is_narma(values) else dmr_params(values),
+                            h=values["sample_time"])
     model = build_nominal(values)
     y0 = np.array(values["plant.initial_output"]) if is_narma(values) else None
     if kind == "dvsc":
-        return DVSC(model, gains(values), mode=values["controller.mode"], initial_output=y0)
+        return DVSC(model, surface_gains(values), mode=values["controller.mode"],
+                    initial_output=y0)
     if kind == "arnnedvsc":
         rnn = RNN(model.n, values["arnn.neurons"], learning_rates(values),
                   rho=values["arnn.rho"], w2_init_scale=values["arnn.w2_init_scale"],
                   seed=values["seed"])
-        return ARNNEDVSC(model, gains(values), rnn, beta_tilde=values["arnn.beta_tilde"],
+        return ARNNEDVSC(model, surface_gains(values), rnn,
+                         beta_tilde=values["arnn.beta_tilde"],
                          ns1=values["arnn.ns1"], ns2=values["arnn.ns2"],
                          mode=values["controller.mode"], bias=values["arnn.bias"],
                          initial_output=y0)

@@ -282,7 +282,7 @@ SCHEMA: tuple[Param, ...] = (
        "period starting at round(this / h) h.", (PLANT,), read_only=True, lo=0.0),
     _p("scenario.floor_friction_scale", DOUBLE, 2.0, "", "floor_change: every friction "
        "constant x this from scenario.floor_time on.", (PLANT,), read_only=True, lo=0.0),
-    _p("scenario.noise_std", DOUBLES, [0.02, 0.02], "m/s, rad/s", "noise: std of the "
+    _p("scenario.noise_std", DOUBLES, [0.005, 0.005], "m/s, rad/s", "noise: std of the "
        "measurement noise on [v, w] (in quadrature with plant.noise_std).", (PLANT,),
        length=2, lo=0.0, read_only=True),
     _p("scenario.disturbance_start", DOUBLE, 6.0, "s", "disturbance: pulse start.", (PLANT,),

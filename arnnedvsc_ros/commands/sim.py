@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", required=True, help="ros__parameters YAML preset")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
                    help="override a parameter (repeatable)")
-    p.add_argument("--controller", choices=("arnnedvsc", "dvsc"),
+    p.add_argument("--controller", choices=("arnnedvsc", "dvsc", "pi"),
                    help="override controller.type")
     p.add_argument("--duration", type=float, help="seconds (override sim.duration)")
     p.add_argument("--out", required=True, help="output directory")

@@ -18,7 +18,8 @@ def wrap(angle: np.ndarray) -> np.ndarray:
 def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray,
                      pose: np.ndarray | None = None, pose_d: np.ndarray | None = None,
                      saturated: np.ndarray | None = None, sigma: np.ndarray | None = None,
-                     voltage_limit: float | None = None) -> dict[str, float]:
+                     voltage_limit: float | None = None, steady_from: float | None = None
+                     ) -> dict[str, float]:
     """The metrics ``arnnedvsc sim`` writes.
 
     E = Y_d - Y per channel (channel 0 is v, 1 is w for the DMR): RMS, IAE = int |e| dt,
@@ -26,6 +27,10 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
     error e over T seconds gives RMS e and IAE e T). Position error: distance from the true
     position to the desired path point at the same time. Chattering: mean |U(k) - U(k-1)| per
     step and channel, in V. Control energy: int ||U||^2 dt (V^2 s).
+
+    ``steady_from`` [s] (e.g. the reference ramp time) adds the same chattering and the RMS
+    errors over t >= steady_from only: ``chattering_steady``, ``rms_v_steady``,
+    ``rms_omega_steady`` (NaN when no sample is that late).
     """
     e = yd - y
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
@@ -59,4 +64,11 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
         and len(saturated) else 0.0
     out["learning_fraction"] = float(np.mean(sigma > 0.0)) if sigma is not None \
         and len(sigma) else 0.0
+    if steady_from is not None:
+        late = t >= steady_from - 1e-12
+        ul = u[late]
+        out["chattering_steady"] = float(np.mean(np.abs(np.diff(ul, axis=0)))) \
+            if len(ul) > 1 else math.nan
+        out["rms_v_steady"] = _rms(e[late, 0])
+        out["rms_omega_steady"] = _rms(e[late, 1])
     return out

@@ -1,0 +1,334 @@
+"""Plant scenarios for the robustness study: what the *true* plant does differently.
+
+A scenario changes only the simulated robot; the controller keeps its nominal model built
+from the ``dmr.*`` parameters. ``plant.scenario`` selects one:
+
+* ``nominal``: the DMR as the ``dmr.*`` parameters say (the plain :class:`DMRPlant`).
+* ``mismatch``: from the start, mass x ``mass_scale`` (1.5), inertia x ``inertia_scale``
+  (1.5), every friction constant (Coulomb, Stribeck drop, viscous; force and torque)
+  x ``friction_scale`` (2), armature resistance x ``resistance_scale`` (1.3).
+* ``floor_change``: nominal until step k_f = round(``floor_time`` / h); from the period that
+  starts at k_f h on, every friction constant x ``floor_friction_scale`` (a different floor).
+* ``noise``: measurement noise DeltaX on [v, w], Gaussian, std ``noise_std`` (added in
+  quadrature to ``plant.noise_std``); the controller sees the noisy Y, the robot moves on.
+* ``disturbance``: an external force ``disturbance_force`` [N] and torque
+  ``disturbance_torque`` [N m] on the body during the periods k in [k0, k0 + n),
+  k0 = round(start / h), n = round(length / h); zero outside.
+* ``slip``: wheel slip, a violation of the rolling (non-holonomic) constraint. Each wheel
+  transmits at most ``traction_force`` [N] to the ground (mu x its normal load). The
+  wheels' rotor inertia is neglected, as in (33)-(36), so a wheel that would push harder
+  spins up at once until its back-EMF holds the current at the traction limit: the current
+  is clamped to |i| <= F_max r / (N K_t) and the body receives exactly +-F_max from that
+  wheel. While it slips the wheel turns at the rate its voltage balance gives with
+  di/dt = 0, phi = (u - R i) / (K_b N), instead of the rolling rate (v +- L w / 2) / r.
+  The measured Y is the wheel-encoder odometry [r (phi_l + phi_r) / 2, r (phi_l - phi_r) / L]
+  (what a robot measures), so during slip the controller sees a velocity the body does not
+  have; the pose (41) follows the body. The clamp is applied every h / ``SLIP_SPLIT`` (the
+  period is split; the friction sub-steps are shared out, so the integration accuracy is
+  the nominal plant's): between two clamps the force can exceed the limit by at most
+  k_t (u_max / L) h / SLIP_SPLIT (about 1.6 N at 24 V).
+* ``uncertainty`` (NARMA Examples 1-2 only): the true plant is the nominal model plus
+  ``uncertainty_scale`` times the paper's uncertainty (Delta f of (30), Omega of (31) and,
+  for Example 2, the terms of (32)): 0 is the exact nominal model, 1 the paper's plant
+  (what ``nominal`` runs), 2 twice the paper's uncertainty.
+
+Every scenario plant records the true (noise-free, body) output it returns a measurement
+of in ``true_y`` (one row per ``reset``/``step``), so metrics can be computed on what the
+robot did rather than on what was measured.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant
+from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant, true_parts
+
+DMR_SCENARIOS = ("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip")
+NARMA_SCENARIOS = ("nominal", "uncertainty")
+SCENARIOS = (*DMR_SCENARIOS, "uncertainty")
+SLIP_SPLIT = 5
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The scenario and its sizes (the ``plant.scenario`` and ``scenario.*`` parameters)."""
+
+    kind: str = "nominal"
+    mass_scale: float = 1.5
+    inertia_scale: float = 1.5
+    friction_scale: float = 2.0
+    resistance_scale: float = 1.3
+    floor_time: float = 7.5
+    floor_friction_scale: float = 2.0
+    noise_std: tuple[float, float] = (0.005, 0.005)
+    disturbance_start: float = 6.0
+    disturbance_length: float = 1.0
+    disturbance_force: float = 15.0
+    disturbance_torque: float = 3.0
+    traction_force: float = 30.0
+    uncertainty_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in SCENARIOS:
+            raise ValueError(f"plant.scenario must be one of {SCENARIOS}, not {self.kind!r}")
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> Scenario:
+        """From the flat parameter names (missing ``scenario.*`` keep the defaults)."""
+        kw: dict[str, Any] = {"kind": values.get("plant.scenario", "nominal")}
+        for name in cls.__dataclass_fields__:
+            key = f"scenario.{name}"
+            if key in values:
+                val = values[key]
+                kw[name] = tuple(float(x) for x in val) if name == "noise_std" else float(val)
+        return cls(**kw)
+
+
+def scale_friction(p: DMRParams, factor: float) -> DMRParams:
+    """Every friction constant (force and torque: Coulomb, Stribeck drop, viscous) x factor.
+
+    The stick bands and Stribeck velocities are kinematic and stay."""
+    f = float(factor)
+    return replace(
+        p,
+        force_coulomb=(p.force_coulomb[0] * f, p.force_coulomb[1] * f),
+        force_stribeck=(p.force_stribeck[0] * f, p.force_stribeck[1] * f),
+        force_viscous=p.force_viscous * f,
+        torque_coulomb=(p.torque_coulomb[0] * f, p.torque_coulomb[1] * f),
+        torque_stribeck=(p.torque_stribeck[0] * f, p.torque_stribeck[1] * f),
+        torque_viscous=p.torque_viscous * f)
+
+
+def true_params(nominal: DMRParams, sc: Scenario) -> DMRParams:
+    """The true robot's constants at the start of a run of scenario ``sc``."""
+    if sc.kind != "mismatch":
+        return nominal
+    p = replace(nominal, mass=nominal.mass * sc.mass_scale,
+                inertia=nominal.inertia * sc.inertia_scale,
+                resistance=(nominal.resistance[0] * sc.resistance_scale,
+                            nominal.resistance[1] * sc.resistance_scale))
+    return scale_friction(p, sc.friction_scale)
+
+
+class ScenarioDMRPlant:
+    """A :class:`DMRPlant` under a scenario: it changes the inner plant's constants,
+    disturbance and state at the right steps and measures with noise/odometry.
+
+    Anything not defined here (``pose``, ``state``, ``v``, ``h``, ...) is the inner plant's.
+    ``set_params`` takes the *nominal* constants (as the ROS plant node passes them on a live
+    ``dmr.*`` change) and applies the scenario on top.
+    """
+
+    n = 2
+
+    def __init__(self, nominal: DMRParams, scenario: Scenario, h: float = 0.0025,
+                 substeps: int = 25, noise_std: Sequence[float] = (0.0, 0.0),
+                 rng: np.random.Generator | int | None = None,
+                 initial_pose: Sequence[float] = (0.0, 0.0, math.pi / 2)) -> None:
+        if scenario.kind not in DMR_SCENARIOS:
+            raise ValueError(f"plant.scenario {scenario.kind!r} is not a DMR scenario "
+                             f"({', '.join(DMR_SCENARIOS)})")
+        self.scenario = scenario
+        self.h = float(h)
+        self._split = SLIP_SPLIT if scenario.kind == "slip" else 1
+        inner_sub = max(1, round(int(substeps) / self._split))
+        self.inner = DMRPlant(true_params(nominal, scenario), h=self.h / self._split,
+                              substeps=inner_sub, initial_pose=initial_pose)
+        self.nominal = nominal
+        self._rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.base_noise_std = (float(noise_std[0]), float(noise_std[1]))
+        self._noise = np.zeros((0, 2))
+        self._noise_i = 0
+        self.k_floor = round(scenario.floor_time / self.h)
+        self.k_dist = round(scenario.disturbance_start / self.h)
+        self.n_dist = round(scenario.disturbance_length / self.h)
+        self.reset()
+
+    # --- forwarded state ----------------------------------------------------------------------
+    def __getattr__(self, name: str) -> Any:
+        if name == "inner":  # not yet set (during __init__ or unpickling)
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    @property
+    def params(self) -> DMRParams:
+        """The true constants in force now."""
+        return self.inner.params
+
+    @property
+    def noise_std(self) -> tuple[float, float]:
+        """The measurement noise std in force: ``plant.noise_std`` (+ the scenario's)."""
+        sv, sw = self.base_noise_std
+        if self.scenario.kind == "noise":
+            nv, nw = self.scenario.noise_std
+            return (math.hypot(sv, nv), math.hypot(sw, nw))
+        return (sv, sw)
+
+    @noise_std.setter
+    def noise_std(self, value: Sequence[float]) -> None:
+        self.base_noise_std = (float(value[0]), float(value[1]))
+        self._noise_i = len(self._noise)  # redraw with the new std
+
+    # --- configuration ------------------------------------------------------------------------
+    def set_params(self, nominal: DMRParams) -> None:
+        """New nominal constants; the scenario (and a floor change already passed) applies."""
+        self.nominal = nominal
+        p = true_params(nominal, self.scenario)
+        if self.scenario.kind == "floor_change" and self.k >= self.k_floor:
+            p = scale_friction(p, self.scenario.floor_friction_scale)
+        self.inner.set_params(p)
+
+    def set_state(self, state: Sequence[float], pose: Sequence[float] | None = None) -> None:
+        self.inner.set_state(state, pose)
+
+    def set_disturbance(self, force: float = 0.0, torque: float = 0.0) -> None:
+        """An extra external disturbance on top of the scenario's (held until changed)."""
+        self._extra = (float(force), float(torque))
+
+    # --- Plant protocol -----------------------------------------------------------------------
+    def reset(self) -> np.ndarray:
+        self.k = 0
+        self._extra = (0.0, 0.0)
+        self.inner.set_params(true_params(self.nominal, self.scenario))
+        self.inner.reset()
+        self.slipping = (False, False)
+        self._phi = (0.0, 0.0)
+        self.true_y: list[tuple[float, float]] = [(self.inner.v, self.inner.w)]
+        return self._measure()
+
+    def disturbance_at(self, k: int) -> tuple[float, float]:
+        """The scenario's external [force, torque] over the period starting at step k."""
+        sc = self.scenario
+        if sc.kind == "disturbance" and self.k_dist <= k < self.k_dist + self.n_dist:
+            return (sc.disturbance_force, sc.disturbance_torque)
+        return (0.0, 0.0)
+
+    def step(self, u: Sequence[float]) -> np.ndarray:
+        """Hold ``u`` over one period under the scenario; return the measured Y(k+1)."""
+        sc, k, inner = self.scenario, self.k, self.inner
+        if sc.kind == "floor_change" and k == self.k_floor:
+            inner.set_params(scale_friction(inner.params, sc.floor_friction_scale))
+        df, dt = self.disturbance_at(k)
+        inner.set_disturbance(df + self._extra[0], dt + self._extra[1])
+        if sc.kind == "slip":
+            for _ in range(self._split):
+                inner.step(u)
+                self._traction(u)
+        else:
+            inner.step(u)
+        self.k = k + 1
+        self.true_y.append((inner.v, inner.w))
+        return self._measure()
+
+    # --- slip ---------------------------------------------------------------------------------
+    def _traction(self, u: Sequence[float]) -> None:
+        """Clamp each wheel's current to its traction limit; note the wheel rates."""
+        inner, p = self.inner, self.inner.params
+        kl, kr = p.force_gains()
+        fmax = self.scenario.traction_force
+        il, ir = inner.i_l, inner.i_r
+        slip_l, slip_r = abs(kl * il) > fmax, abs(kr * ir) > fmax
+        half, r = 0.5 * p.wheel_separation, p.wheel_radius
+        phi_l = (inner.v + half * inner.w) / r
+        phi_r = (inner.v - half * inner.w) / r
+        if slip_l:
+            il = math.copysign(fmax / kl, il)
+            phi_l = (float(u[0]) - p.resistance[0] * il) / (p.back_emf[0] * p.gear_ratio[0])
+        if slip_r:
+            ir = math.copysign(fmax / kr, ir)
+            phi_r = (float(u[1]) - p.resistance[1] * ir) / (p.back_emf[1] * p.gear_ratio[1])
+        if slip_l or slip_r:
+            inner.set_state((inner.v, inner.w, il, ir))
+        self.slipping = (slip_l, slip_r)
+        self._phi = (phi_l, phi_r)
+
+    @property
+    def wheel_rate_l(self) -> float:
+        """Left wheel (encoder) rate [rad/s]: the rolling rate, or the spin rate in slip."""
+        if self.scenario.kind == "slip":
+            return self._phi[0]
+        return self.inner.wheel_rate_l
+
+    @property
+    def wheel_rate_r(self) -> float:
+        if self.scenario.kind == "slip":
+            return self._phi[1]
+        return self.inner.wheel_rate_r
+
+    # --- measurement --------------------------------------------------------------------------
+    def _measure(self) -> np.ndarray:
+        inner = self.inner
+        if self.scenario.kind == "slip" and self.k > 0:
+            p = inner.params
+            r, sep = p.wheel_radius, p.wheel_separation
+            pl, pr = self._phi
+            y = np.array([0.5 * r * (pl + pr), r * (pl - pr) / sep])
+        else:
+            y = np.array([inner.v, inner.w])
+        sv, sw = self.noise_std
+        if sv == 0.0 and sw == 0.0:
+            return y
+        if self._noise_i >= len(self._noise):
+            self._noise = self._rng.standard_normal((1024, 2))
+            self._noise_i = 0
+        n = self._noise[self._noise_i]
+        self._noise_i += 1
+        return y + n * np.array([sv, sw])
+
+
+class ScaledNarmaPlant(NarmaPlant):
+    """Example 1 or 2 with its uncertainty scaled: Y = F1bar + F2bar U + s (dF1 + dF2 U + Omega).
+
+    s = ``uncertainty_scale``: 0 is the controller's nominal model exactly, 1 the paper's
+    plant (identical to :class:`NarmaPlant`), 2 twice the paper's uncertainty.
+    """
+
+    def __init__(self, example: int = 1, d: int = 2, input_lag: int | None = None,
+                 initial_output: Sequence[float] = (0.0, 0.0), scale: float = 1.0) -> None:
+        self.scale = float(scale)
+        self._nom = Example1Nominal()
+        super().__init__(example, d, input_lag, initial_output)
+
+    def _output(self, k: int) -> np.ndarray:
+        y_past, u_past = self.regressor(k)
+        u = self._U(k - self.d)
+        F1, F2, omega = true_parts(self.example, y_past, u_past, k)
+        F1n, F2n = self._nom.evaluate(y_past, u_past)
+        nominal = F1n + F2n @ u
+        return nominal + self.scale * ((F1 + F2 @ u + omega) - nominal)
+
+    def reset(self) -> np.ndarray:
+        y = super().reset()
+        self.true_y = [tuple(y)]
+        return y
+
+    def step(self, u: Sequence[float]) -> np.ndarray:
+        y = super().step(u)
+        self.true_y.append(tuple(y))
+        return y
+
+
+def build_scenario_plant(values: Mapping[str, Any], plant: Any) -> Any:
+    """The plant a parameter set describes: ``plant`` itself for ``nominal``, else the
+    scenario's wrapper built with the same construction parameters."""
+    sc = Scenario.from_values(values)
+    if sc.kind == "nominal":
+        return plant
+    if isinstance(plant, NarmaPlant):
+        if sc.kind != "uncertainty":
+            raise ValueError(f"plant.scenario {sc.kind!r} is for the DMR; the NARMA examples "
+                             f"take {', '.join(NARMA_SCENARIOS)}")
+        return ScaledNarmaPlant(plant.example, plant.d, plant.input_lag,
+                                plant.initial_output, scale=sc.uncertainty_scale)
+    if sc.kind == "uncertainty":
+        raise ValueError("plant.scenario 'uncertainty' is for the NARMA examples; the DMR's "
+                         "model uncertainty is 'mismatch'")
+    return ScenarioDMRPlant(plant.params, sc, h=plant.h, substeps=plant.substeps,
+                            noise_std=plant.noise_std, rng=plant._rng,
+                            initial_pose=plant.initial_pose)
