@@ -21,22 +21,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, help="seconds of sim time (sim.duration)")
     p.add_argument("--namespace", help="ROS namespace of the three nodes, e.g. robot1")
     p.add_argument("--out", help="output directory: metrics.json, trace.npz, logs")
-    p.add_argument("--bag", metavar="DIR", help="record an MCAP bag (not yet available)")
+    p.add_argument("--bag", metavar="DIR",
+                   help="record every topic to this new rosbag2 MCAP bag directory")
     p.add_argument("--quiet", action="store_true", help="no progress line")
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.bag:
-        # the recorder node is another issue; the hook is run_system(extra_nodes=[...])
-        print("arnnedvsc run: --bag is not yet available", file=sys.stderr)
-        return 2
     from arnnedvsc_ros.commands.sim import format_metrics
     from arnnedvsc_ros.runner.system import TIMING_KEYS, RunError, run_system
 
+    extra = []
+    if args.bag:
+        # the recorder as a 4th process (docs/bags.md); it asks the nodes for their parameters
+        from pathlib import Path
+
+        from arnnedvsc_ros.runner.processes import NodeSpec, node_args
+
+        bag = Path(args.bag).resolve()
+        if bag.exists():
+            print(f"arnnedvsc run: {bag} exists already; choose a new bag directory",
+                  file=sys.stderr)
+            return 2
+        extra.append(NodeSpec("recorder", "arnnedvsc_ros.nodes.recorder",
+                              node_args(None, args.namespace, {"recorder.output": str(bag)})))
     overrides = params.parse_set(args.overrides)
     try:
         result = run_system(args.config, overrides, mode=args.mode, duration=args.duration,
-                            namespace=args.namespace, out=args.out, progress=not args.quiet)
+                            namespace=args.namespace, out=args.out, progress=not args.quiet,
+                            extra_nodes=extra)
     except RunError as exc:
         print(f"arnnedvsc run: {exc}", file=sys.stderr)
         return exc.code
@@ -48,4 +60,6 @@ def run(args: argparse.Namespace) -> int:
               else f"{key:<19}  {v}")
     if args.out:
         print(f"wrote {args.out}/metrics.json and trace.npz")
+    if args.bag:
+        print(f"wrote bag {args.bag} (arnnedvsc analyze {args.bag} --out DIR)")
     return 0

@@ -240,7 +240,9 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
     for name in NODES:
         sets = {"use_sim_time": "true"} if lockstep and name != "plant_simulator" else {}
         if name == "plant_simulator":
-            sets["plant.wait_for_odom_subscribers"] = "1"  # the monitor records from sample 0
+            # the monitor (and a recorder) must get everything from sample 0
+            sets["plant.wait_for_odom_subscribers"] = str(
+                1 + sum(s.name == "recorder" for s in extra_nodes or []))
         specs.append(NodeSpec(name, f"arnnedvsc_ros.nodes.{name}",
                               node_args(preset, namespace, sets), dict(env or {})))
     specs += list(extra_nodes or [])
