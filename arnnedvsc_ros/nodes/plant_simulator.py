@@ -162,6 +162,8 @@ class PlantSimulator(Node):
     # --- the loop -------------------------------------------------------------------------------
     def _tick(self) -> None:
         """Real time: one period. Step with the newest (held) voltage, publish the state."""
+        if self._pub_stamp < 0 and self.get_clock().now().nanoseconds < self.epoch_ns:
+            return  # sample 0 is due at the epoch, not before: the references start there
         now = time.monotonic_ns()
         if self._last_tick_ns is not None:
             period = (now - self._last_tick_ns) * 1e-9

@@ -367,11 +367,14 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
         raise RunError("no controller/state sample was received")
     # every sample the monitor received (all of them in a clean run); the pose metrics on the
     # samples whose odom also arrived
-    sel = ok
+    # (a held sample, answered without a reference, has no Y/Y_d: left out, and counted)
+    sel = ok & np.isfinite(trace["y"]).all(axis=1) & np.isfinite(trace["yd"]).all(axis=1)
+    if not sel.any():
+        raise RunError("no sample with a reference was computed")
     m: dict[str, Any] = tracking_metrics(trace["t"][sel], trace["y"][sel], trace["yd"][sel],
                                          trace["u"][sel], None, None,
                                          trace["saturated"][sel], trace["sigma"][sel])
-    with_pose = ok & np.isfinite(trace["pose"]).all(axis=1)
+    with_pose = sel & np.isfinite(trace["pose"]).all(axis=1)
     if with_pose.any():
         mp = tracking_metrics(trace["t"][with_pose], trace["y"][with_pose],
                               trace["yd"][with_pose], trace["u"][with_pose],
@@ -386,6 +389,7 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     m["latency_max_ms"] = _f(plant_diag, "latency_max_ms")
     m["missed_deadlines"] = _f(plant_diag, "missed_deadlines")
     m["samples_received"] = int(ok.sum())
+    m["samples_held"] = int((ok & trace["held"]).sum())
     m["samples_expected"] = len(ok)
     m["mode"] = values["timing.mode"]
     m["controller"] = values["controller.type"]

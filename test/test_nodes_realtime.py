@@ -1,0 +1,56 @@
+"""Real-time runs over DDS: the circle is tracked; two robots in one domain do not mix."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+from ros_helpers import CONFIG, REPO, needs_ros, ros_domain
+
+pytestmark = needs_ros
+
+
+def test_realtime_run_tracks_the_circle(tmp_path):
+    from arnnedvsc_ros.runner.system import run_system
+
+    with ros_domain(tmp_path):
+        res = run_system(CONFIG, mode="realtime", duration=10.0, out=tmp_path / "out",
+                         progress=False)
+    m = res.metrics
+    tr = res.trace
+    assert tr["received"].mean() > 0.97
+    assert np.isfinite(tr["u"][tr["received"]]).all()
+    # bounded error: within a robot length of the circle, velocities close on average
+    assert m["max_pos_err"] < 1.0, m
+    assert m["rms_v"] < 0.3 and m["rms_omega"] < 0.6, m
+    assert math.isfinite(m["latency_p50_ms"]) and m["realtime_factor"] > 0.8, m
+    assert json.loads((tmp_path / "out" / "metrics.json").read_text())["mode"] == "realtime"
+
+
+def test_two_robots_in_one_domain_do_not_mix(tmp_path):
+    with ros_domain(tmp_path) as env:
+        runs = [subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config",
+                                  str(CONFIG), "--mode", "realtime", "--duration", "4",
+                                  "--namespace", ns, "--out", str(tmp_path / ns), "--quiet"],
+                                 env=env, cwd=REPO, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+                for ns in ("robot1", "robot2")]
+        try:
+            outs = [r.communicate(timeout=120) for r in runs]
+        finally:
+            for r in runs:
+                if r.poll() is None:
+                    r.kill()
+                    r.wait()
+    for r, (_, err) in zip(runs, outs, strict=True):
+        assert r.returncode == 0, err
+    for ns in ("robot1", "robot2"):
+        m = json.loads((tmp_path / ns / "metrics.json").read_text())
+        # each controller answered its own plant only: one sample per step, no strangers
+        assert m["samples_received"] > 0.95 * m["samples_expected"], m
+        assert m["max_pos_err"] < 1.0, m
+        diag = (tmp_path / ns / "plant_simulator.log").read_text()
+        assert f"/{ns}/plant_simulator" in diag or "started" in diag
