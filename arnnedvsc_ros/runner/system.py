@@ -388,6 +388,8 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
         m[key] = _f(plant_diag, key)
     m["latency_max_ms"] = _f(plant_diag, "latency_max_ms")
     m["missed_deadlines"] = _f(plant_diag, "missed_deadlines")
+    m["plant_commands"] = _f(plant_diag, "commands")
+    m["dropped_commands"] = _f(plant_diag, "dropped_commands")
     m["samples_received"] = int(ok.sum())
     m["samples_held"] = int((ok & trace["held"]).sum())
     m["samples_expected"] = len(ok)
