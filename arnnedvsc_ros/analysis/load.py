@@ -127,13 +127,16 @@ def parse_parameters(text: str) -> dict[str, Any]:
     return merged
 
 
-def provenance(path: str | Path) -> tuple[dict[str, str], dict[str, Any] | None, list[str]]:
+def provenance(path: str | Path, info=None
+               ) -> tuple[dict[str, str], dict[str, Any] | None, list[str]]:
     """(the ``arnnedvsc`` record, the validated parameter set or None, notes) of a bag."""
-    info = bag_info(path)
+    info = info if info is not None else bag_info(path)
+    # custom_data holds the newest values (a recorder updates it as the nodes answer); the
+    # MCAP record is the fallback for a bag whose metadata.yaml lacks them
     record = dict(info.records.get(RECORD, {}))
     for key, value in info.custom_data.items():
         if key.startswith(CUSTOM_PREFIX):
-            record.setdefault(key[len(CUSTOM_PREFIX):], value)
+            record[key[len(CUSTOM_PREFIX):]] = value
     notes: list[str] = []
     values = None
     if record.get("parameters"):
@@ -237,8 +240,19 @@ def _yaw(z: np.ndarray, w: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(z, w)
 
 
-def _labels(path: Path, topic: str) -> list[str]:
-    with open_bag(path) as bag:
+def _labels(path: Path, topic: str, files: list[Path]) -> list[str]:
+    """The ``name`` field of the first message on ``topic`` (the controller/state labels)."""
+    from mcap.reader import make_reader
+
+    from arnnedvsc_ros.bag import schema
+
+    for file in files:
+        with file.open("rb") as fh:
+            for _s, _c, message in make_reader(fh).iter_messages(topics=[topic]):
+                msg = schema.typestore().deserialize_cdr(message.data,
+                                                         "sensor_msgs/msg/JointState")
+                return list(msg.name)
+    with open_bag(path) as bag:  # pragma: no cover - an unindexed file
         for _, _, _, msg in bag.messages([topic]):
             return list(msg.name)
     return []
@@ -259,7 +273,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     counts = {t.name: t.count for t in info.topics}
     ns, found = resolve_topics(topics, namespace, path)
     found = {b: n for b, n in found.items() if counts.get(n, 0) > 0}
-    record, values, notes = provenance(path)
+    record, values, notes = provenance(path, info)
     defaults = params.defaults()
     geom_values = values or defaults
 
@@ -281,7 +295,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     ws = read(WHEEL_STATES, ["header.stamp", "velocity"]) if WHEEL_STATES in found else None
     cs = labels = None
     if have_state:
-        labels = _labels(path, found[CONTROLLER_STATE])
+        labels = _labels(path, found[CONTROLLER_STATE], info.files)
         cs = read(CONTROLLER_STATE, ["header.stamp", "position"])
     ref = read(REFERENCE, ODOM_FIELDS) if REFERENCE in found else None
     odom = read(ODOM, ODOM_FIELDS) if ODOM in found else None
@@ -427,8 +441,9 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         ws_ = [pick(f"w{i}") for i in range(1, 5)]
         if all(w is not None for w in ws_):
             run.w_norms = np.column_stack(ws_)
-    run.timing = _timing(grid, ws_log, cs_stamps, cs_log, cs_col("compute_us"),
-                         (values or defaults)["sample_time"], unanswered)
+    run.timing = {"mode": (values or defaults)["timing.mode"] if values else "unknown"}
+    run.timing.update(_timing(grid, ws_log, cs_stamps, cs_log, cs_col("compute_us"),
+                         (values or defaults)["sample_time"], unanswered))
     if record.get("wall_s"):
         try:
             run.wall_s = float(record["wall_s"])

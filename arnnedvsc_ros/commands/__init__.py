@@ -12,4 +12,6 @@ COMMANDS: list[str] = [
     "params_cmd",
     "bag_cmd",
     "analyze",
+    "replay",
+    "resim",
 ]

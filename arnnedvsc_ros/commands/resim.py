@@ -1,0 +1,108 @@
+"""``arnnedvsc resim BAG [--set NAME=VALUE ...] --out DIR``: what-if from a recorded run.
+
+The bag's recorded parameter set (``arnnedvsc.parameters``), with the changes given, is run
+offline (``arnnedvsc sim``'s loop) for as long as the recorded run lasted, and the new run is
+compared with the recorded one: metrics.json (``recorded`` and ``resim`` entries, the keys of
+``arnnedvsc sim``), comparison.txt (side by side, with the ratio) and overlaid plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+NAME = "resim"
+HELP = ("Re-run a bag's scenario offline from its recorded parameters with changes (--set) "
+        "and compare with the recorded run.")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", metavar="BAG", help="bag directory with recorded parameters")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
+                   help="change a parameter (repeatable)")
+    p.add_argument("--config", help="a preset to use when the bag has no recorded parameters "
+                   "(e.g. a `ros2 bag record` bag)")
+    p.add_argument("--duration", type=float, help="seconds (default: the recorded run's)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--bag-out", metavar="DIR", help="also write the new run as a bag")
+    p.add_argument("--namespace", help="the robot's namespace when the bag holds several")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | None = None,
+          duration: float | None = None, namespace: str | None = None, plots: bool = True,
+          progress: bool = False, bag_out: str | None = None, echo=print) -> dict:
+    """Run the what-if and write the comparison; returns {"recorded": m, "resim": m}."""
+    from arnnedvsc_ros import params
+    from arnnedvsc_ros.analysis.load import load_run
+    from arnnedvsc_ros.analysis.report import (
+        comparison_table,
+        decimate,
+        run_metrics,
+        surface_lines_of,
+        write_csv,
+        write_json,
+    )
+    from arnnedvsc_ros.bag.errors import BagError
+    from arnnedvsc_ros.commands.sim import metrics_of, run_values
+
+    recorded = load_run(bag, namespace=namespace, progress=progress)
+    if recorded.values is None:
+        if config is None:
+            raise BagError(f"{bag}: no recorded parameters (a bag of `ros2 bag record`?); "
+                           "pass --config PRESET to say which scenario it was")
+        base = params.read_preset(config)
+    else:
+        base = dict(recorded.values)
+    changed = {k: v for k, v in overrides.items() if base.get(k) != v}
+    values = params.validate({**base, **overrides})
+    h = values["sample_time"]
+    if duration is None:
+        duration = len(recorded.t) * h if len(recorded.t) else values["sim.duration"]
+    values["sim.duration"] = float(duration)
+    trace = run_values(values, duration)
+    m_new = metrics_of(trace, values)
+    m_new["controller"] = values["controller.type"]
+    m_rec = run_metrics(recorded)
+    metrics = {"recorded": m_rec, "resim": m_new}
+    outp = Path(out)
+    outp.mkdir(parents=True, exist_ok=True)
+    write_json(metrics, outp / "metrics.json")
+    write_csv(metrics, outp / "metrics.csv")
+    (outp / "parameters.yaml").write_text(params.to_preset(values))
+    table = comparison_table(metrics)
+    (outp / "comparison.txt").write_text(table + "\n")
+    what = ", ".join(f"{k}={v!r}" for k, v in changed.items()) or "no changes"
+    echo(f"resim of {recorded.name} with {what}:")
+    echo(table)
+    if plots:
+        from arnnedvsc_ros import factory
+        from arnnedvsc_ros.plots import plot_runs
+
+        channels = ("y1", "y2") if factory.is_narma(values) else ("v [m/s]", "omega [rad/s]")
+        plot_runs({f"recorded ({recorded.name})": decimate(recorded),
+                   f"resim ({what})": decimate(trace)}, outp,
+                  s_lines=surface_lines_of(recorded), channel_names=channels)
+    if bag_out:
+        from arnnedvsc_ros.bag.simbag import write_trace
+
+        write_trace(trace, values, bag_out)
+        echo(f"wrote bag {bag_out}")
+    echo(f"wrote {outp / 'metrics.json'}")
+    return metrics
+
+
+def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros import params
+    from arnnedvsc_ros.bag.errors import BagError
+
+    try:
+        resim(args.bag, params.parse_set(args.overrides), args.out, config=args.config,
+              duration=args.duration, namespace=args.namespace, plots=not args.no_plots,
+              progress=not args.quiet, bag_out=args.bag_out)
+    except BagError as exc:
+        print(f"arnnedvsc resim: {exc}", file=sys.stderr)
+        return 1
+    return 0
