@@ -1,0 +1,193 @@
+"""arnnedvsc analyze: the sim metrics through a bag, known answers, missing topics, damage."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from arnnedvsc_ros.bag import simbag
+from arnnedvsc_ros.bag.writer import BagWriter
+from arnnedvsc_ros.cli import main
+from arnnedvsc_ros.nodes import wire
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "config" / "dmr_circle.yaml"
+H = 0.0025
+R, SEP = 0.08, 0.25  # the schema's wheel radius and separation (assumed without parameters)
+
+
+def _sim_and_analyze(tmp_path: Path, capsys, *extra: str) -> tuple[dict, dict, Path]:
+    bag, sim_out, an_out = tmp_path / "circle_run", tmp_path / "sim", tmp_path / "an"
+    assert main(["sim", "--config", str(CONFIG), "--duration", "2", "--out", str(sim_out),
+                 "--no-plots", "--quiet", "--bag", str(bag), *extra]) == 0
+    assert main(["analyze", str(bag), "--out", str(an_out), "--quiet"]) == 0
+    capsys.readouterr()
+    direct = json.loads((sim_out / "metrics.json").read_text())
+    through = json.loads((an_out / "metrics.json").read_text())
+    return direct, through, an_out
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) or isinstance(b, float):
+        if a is None or b is None:
+            return a is None and b is None
+        if math.isnan(a):
+            return b is None or math.isnan(b)
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
+def test_sim_bag_analyze_gives_the_sim_metrics(tmp_path: Path, capsys) -> None:
+    direct, through, out = _sim_and_analyze(tmp_path, capsys)
+    assert list(through) == ["circle_run"]
+    entry = through["circle_run"]
+    keys = set(direct) - {"wall_s"}  # the bag stores the sim's wall time, the rest is computed
+    assert keys <= set(entry), keys - set(entry)
+    diff = {k: (direct[k], entry[k]) for k in keys if not _same(direct[k], entry[k])}
+    assert not diff
+    assert entry["wall_s"] == pytest.approx(direct["wall_s"], rel=0.5)  # same run, recorded
+    assert entry["missing"] == [] and entry["source"] == "sim"
+    assert entry["period_jitter_ms"] == pytest.approx(0.0, abs=1e-9)  # sim time: exact periods
+    for png in ("path.png", "outputs.png", "voltages.png", "surface.png", "learning.png"):
+        assert (out / png).stat().st_size > 1000
+    rows = (out / "metrics.csv").read_text().splitlines()
+    assert rows[0].startswith("bag,controller,steps") and rows[1].startswith("circle_run,")
+
+
+def test_offline_bag_reads_with_the_mcap_ros2_decoder(tmp_path: Path, capsys) -> None:
+    _sim_and_analyze(tmp_path, capsys)
+    counts: dict[str, int] = {}
+    with (tmp_path / "circle_run" / "circle_run_0.mcap").open("rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _s, channel, _m, msg in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == "/controller/state" and counts[channel.topic] == 1:
+                assert list(msg.name) == list(wire.STATE_LABELS)
+    assert counts["/wheel_states"] == counts["/controller/state"] == 800
+    assert counts["/reference_path"] == 1
+
+
+def _known_bag(path: Path, e: np.ndarray, *, ns: str = "", v0: float = 0.5, w0: float = 0.2,
+               topics: tuple[str, ...] = ("wheel_states", "reference", "motor_voltages"),
+               second_ns: str | None = None) -> None:
+    """A ros2-bag-record-like bag (no arnnedvsc metadata): Y constant, Y_d = Y + e(t)."""
+    n = len(e)
+    stamps = 10**9 + np.arange(n, dtype=np.int64) * round(H * 1e9)
+    sec, nsec = simbag._ns(stamps)
+    y = np.tile([v0, w0], (n, 1))
+    yd = y + e
+    rates = np.column_stack([(y[:, 0] + 0.5 * SEP * y[:, 1]) / R,
+                             (y[:, 0] - 0.5 * SEP * y[:, 1]) / R])
+    with BagWriter(path) as bag:
+        for space in [ns] + ([second_ns] if second_ns is not None else []):
+            streams = {
+                "wheel_states": (simbag.JOINT_STATE, simbag.joint_state_encoder(
+                    wire.JOINTS).encode(n, {"header.stamp.sec": sec,
+                                            "header.stamp.nanosec": nsec,
+                                            "position": np.zeros((n, 2)), "velocity": rates})),
+                "reference": (simbag.ODOMETRY, simbag.encode_odometry(
+                    stamps, np.zeros((n, 3)), yd)),
+                "motor_voltages": (simbag.FLOAT_ARRAY, iter([
+                    simbag.schema.typestore().serialize_cdr(
+                        simbag.schema.typestore().types[simbag.FLOAT_ARRAY](
+                            layout=simbag.schema.typestore().types[
+                                "std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0),
+                            data=np.array([3.0, -3.0])), simbag.FLOAT_ARRAY)] * n)),
+            }
+            for base in topics:
+                bag.add_topic(f"{space}/{base}", streams[base][0])
+            for k in range(n):
+                for base in topics:
+                    bag.write(f"{space}/{base}", int(stamps[k]) + 100_000, next(streams[base][1]))
+
+
+def test_constant_error_gives_rms_e_and_iae_e_t(tmp_path: Path, capsys) -> None:
+    n, ev, ew = 4000, 0.05, -0.02
+    _known_bag(tmp_path / "const", np.tile([ev, ew], (n, 1)), ns="/robot1")
+    assert main(["analyze", str(tmp_path / "const"), "--out", str(tmp_path / "an"), "--quiet",
+                 "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    m = json.loads((tmp_path / "an" / "metrics.json").read_text())["const"]
+    T = n * H
+    assert m["steps"] == n and m["duration_s"] == pytest.approx(T)
+    assert m["rms_v"] == pytest.approx(ev, rel=1e-9)
+    assert m["rms_omega"] == pytest.approx(abs(ew), rel=1e-9)
+    assert m["iae_v"] == pytest.approx(ev * T, rel=1e-9)
+    assert m["ise_v"] == pytest.approx(ev * ev * T, rel=1e-9)
+    assert m["control_energy"] == pytest.approx(18.0 * T, rel=1e-9)  # 3^2 + 3^2 V^2
+    assert m["chattering"] == 0.0 and m["peak_voltage"] == 3.0
+    # a ros2 bag record bag: no odom, no controller/state, no parameters -- said, not fatal
+    assert set(m["missing"]) == {"/robot1/controller/state", "/robot1/odom"}
+    assert m["rms_pos"] is None and m["source"].startswith("ros2 bag")
+    assert any("defaults" in note for note in m["notes"])
+    assert "/robot1/odom not in the bag" in printed
+
+
+def test_sinusoidal_error_gives_rms_amplitude_over_sqrt2(tmp_path: Path) -> None:
+    n, amp = 4000, 0.3  # 10 s: 20 whole periods of 2 Hz
+    t = np.arange(n) * H
+    e = np.column_stack([amp * np.sin(2 * np.pi * 2.0 * t), np.zeros(n)])
+    _known_bag(tmp_path / "sine", e)
+    assert main(["analyze", str(tmp_path / "sine"), "--out", str(tmp_path / "an"), "--quiet",
+                 "--no-plots"]) == 0
+    m = json.loads((tmp_path / "an" / "metrics.json").read_text())["sine"]
+    assert m["rms_v"] == pytest.approx(amp / math.sqrt(2), rel=1e-6)
+    assert m["iae_v"] == pytest.approx(2 * amp / math.pi * n * H, rel=1e-3)
+    assert m["rms_omega"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_several_bags_give_a_side_by_side_table(tmp_path: Path, capsys) -> None:
+    for name, controller in (("arnn", "arnnedvsc"), ("dvsc", "dvsc")):
+        assert main(["sim", "--config", str(CONFIG), "--duration", "1", "--out",
+                     str(tmp_path / f"o_{name}"), "--no-plots", "--quiet", "--set",
+                     f"controller.type={controller}", "--bag", str(tmp_path / name)]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(tmp_path / "dvsc"), str(tmp_path / "arnn"), "--out",
+                 str(tmp_path / "an"), "--quiet"]) == 0
+    table = capsys.readouterr().out
+    header = table.splitlines()[0].split()
+    assert header == ["metric", "dvsc", "arnn", "B/A"]
+    m = json.loads((tmp_path / "an" / "metrics.json").read_text())
+    assert m["dvsc"]["controller"] == "dvsc" and m["arnn"]["controller"] == "arnnedvsc"
+    assert len((tmp_path / "an" / "metrics.csv").read_text().splitlines()) == 3
+    assert (tmp_path / "an" / "outputs.png").exists()
+
+
+def test_missing_topic_is_a_clear_error(tmp_path: Path, capsys) -> None:
+    _known_bag(tmp_path / "noref", np.zeros((50, 2)), topics=("wheel_states", "motor_voltages"))
+    code = main(["analyze", str(tmp_path / "noref"), "--out", str(tmp_path / "an"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "no reference" in err and "/reference" in err and "Traceback" not in err
+
+
+def test_truncated_and_malformed_bags_are_clear_errors(tmp_path: Path, capsys) -> None:
+    _known_bag(tmp_path / "cut", np.zeros((400, 2)))
+    mcap = tmp_path / "cut" / "cut_0.mcap"
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "metadata.yaml").write_text("this: [is not: a bag\n")
+    code = main(["analyze", str(tmp_path / "cut"), str(tmp_path / "junk"),
+                 str(tmp_path / "nothing"), "--out", str(tmp_path / "an"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "truncated" in err and "arnnedvsc bag reindex" in err
+    assert "junk" in err and "nothing" in err and "Traceback" not in err
+
+
+def test_two_namespaces_need_a_choice(tmp_path: Path, capsys) -> None:
+    _known_bag(tmp_path / "two", np.tile([0.1, 0.0], (100, 1)), ns="/a", second_ns="/b")
+    assert main(["analyze", str(tmp_path / "two"), "--out", str(tmp_path / "an"),
+                 "--quiet"]) == 1
+    assert "--namespace" in capsys.readouterr().err
+    assert main(["analyze", str(tmp_path / "two"), "--out", str(tmp_path / "an"), "--quiet",
+                 "--no-plots", "--namespace", "b"]) == 0
+    m = json.loads((tmp_path / "an" / "metrics.json").read_text())["two"]
+    assert m["rms_v"] == pytest.approx(0.1)
