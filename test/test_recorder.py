@@ -1,0 +1,193 @@
+"""The recorder process over DDS: nothing lost at 400 Hz, parameters stored, SIGKILL recovery."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from arnnedvsc_ros.analysis.load import provenance
+from arnnedvsc_ros.bag.reader import bag_info
+from arnnedvsc_ros.cli import main
+
+pytest.importorskip("rclpy")
+
+REPO = Path(__file__).resolve().parents[1]
+TOPICS = ("wheel_states", "controller/state", "motor_voltages", "odom", "reference")
+_count = itertools.count()
+
+PUBLISHER = textwrap.dedent('''
+    """Publish N messages at RATE Hz on several topics once each has a subscriber; print N."""
+    import json, sys, time
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    n, rate = int(sys.argv[1]), float(sys.argv[2])
+    rclpy.init()
+    node = Node("test_publisher")
+    def qos(durability):
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+    vol, lat = qos(DurabilityPolicy.VOLATILE), qos(DurabilityPolicy.TRANSIENT_LOCAL)
+    pubs = {"wheel_states": node.create_publisher(JointState, "wheel_states", vol),
+            "controller/state": node.create_publisher(JointState, "controller/state", vol),
+            "motor_voltages": node.create_publisher(Float64MultiArray, "motor_voltages", vol),
+            "odom": node.create_publisher(Odometry, "odom", vol),
+            "reference": node.create_publisher(Odometry, "reference", lat)}
+    deadline = time.monotonic() + 40
+    while any(p.get_subscription_count() == 0 for p in pubs.values()):
+        time.sleep(0.02)
+        if time.monotonic() > deadline:
+            sys.exit("no subscriber")
+    time.sleep(0.3)
+    js = JointState(name=["a", "b"], position=[0.0, 0.0], velocity=[0.0, 0.0])
+    od, fa = Odometry(), Float64MultiArray(data=[0.0, 0.0])
+    msgs = {"wheel_states": js, "controller/state": js, "motor_voltages": fa, "odom": od,
+            "reference": od}
+    counts = dict.fromkeys(pubs, 0)
+    print("started", flush=True)
+    t0 = time.monotonic()
+    for k in range(n):
+        js.header.stamp.sec, js.header.stamp.nanosec = divmod(k * 2_500_000, 10**9)
+        od.header.stamp = js.header.stamp
+        for name, p in pubs.items():
+            p.publish(msgs[name])
+            counts[name] += 1
+        time.sleep(max(0.0, t0 + (k + 1) / rate - time.monotonic()))
+    print(json.dumps({"counts": counts, "wall": time.monotonic() - t0}), flush=True)
+    time.sleep(1.0)  # the reliable writer's last samples
+''')
+
+
+def _env(tmp_path: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    domain = 101 + (os.getpid() * 7 + next(_count) * 13) % 100  # apart from 1..100 of others
+    env.update({"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                "ROS_LOG_DIR": str(tmp_path / "roslog"), "PYTHONUNBUFFERED": "1",
+                "PYTHONPATH": f"{REPO}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"})
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+@pytest.fixture
+def procs():
+    started: list[subprocess.Popen] = []
+    yield started
+    for p in started:  # every process of the test, whatever happened
+        if p.poll() is None:
+            try:
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        p.wait(timeout=10)
+
+
+def _start(procs, cmd: list[str], env, log: Path, **kw) -> subprocess.Popen:
+    p = subprocess.Popen(cmd, env=env, stdout=kw.pop("stdout", log.open("wb")),
+                         stderr=subprocess.STDOUT, start_new_session=True, **kw)
+    procs.append(p)
+    return p
+
+
+def _recorder(procs, tmp_path: Path, env, bag: Path, params_file: Path | None = None,
+              *sets: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "arnnedvsc_ros.nodes.recorder", "--ros-args"]
+    if params_file is not None:
+        args += ["--params-file", str(params_file)]
+    args += ["-p", f"recorder.output:={bag}"]
+    for s in sets:
+        args += ["-p", s]
+    return _start(procs, args, env, tmp_path / "recorder.log")
+
+
+def _publisher(procs, tmp_path: Path, env, n: int, rate: float = 400.0) -> subprocess.Popen:
+    script = tmp_path / "publisher.py"
+    script.write_text(PUBLISHER)
+    return _start(procs, [sys.executable, str(script), str(n), str(rate)], env,
+                  tmp_path / "publisher.log", stdout=subprocess.PIPE, text=True)
+
+
+def _stop(p: subprocess.Popen, sig=signal.SIGINT, timeout: float = 20.0) -> int:
+    os.killpg(p.pid, sig)
+    return p.wait(timeout=timeout)
+
+
+def test_recorded_count_equals_published_count_at_400_hz(tmp_path: Path, procs) -> None:
+    env = _env(tmp_path)
+    preset = tmp_path / "run.yaml"
+    preset.write_text("/**:\n  ros__parameters:\n    dvsc.c1: 0.7\n    sim.duration: 5.0\n")
+    bag = tmp_path / "rec400"
+    rec = _recorder(procs, tmp_path, env, bag, preset, "recorder.compression:=zstd")
+    n = 2000  # 5 s at 400 Hz on five topics
+    pub = _publisher(procs, tmp_path, env, n)
+    out, _ = pub.communicate(timeout=90)
+    assert pub.returncode == 0, (tmp_path / "recorder.log").read_text()
+    published = json.loads(out.strip().splitlines()[-1])
+    assert published["counts"] == dict.fromkeys(TOPICS, n)
+    assert published["wall"] < n / 400.0 * 1.2  # it really ran at ~400 Hz
+    time.sleep(0.5)
+    assert _stop(rec) == 0, (tmp_path / "recorder.log").read_text()
+
+    info = bag_info(bag)  # finished: metadata.yaml and complete files
+    counts = {t.name: t.count for t in info.topics}
+    assert {f"/{t}": counts.get(f"/{t}") for t in TOPICS} == {f"/{t}": n for t in TOPICS}
+    assert info.ros_distro == "jazzy" and info.compression == "chunk: zstd"
+    qos = {t.name: t.qos for t in info.topics}
+    assert qos["/reference"][0]["durability"] == "transient_local"
+    assert qos["/wheel_states"][0]["reliability"] == "reliable"
+    record, values, _ = provenance(bag)
+    assert values is not None and values["dvsc.c1"] == 0.7 and values["sim.duration"] == 5.0
+    assert record["package_version"] and record["source"] == "ros"
+    # the second, independent reader
+    seen = 0
+    with (bag / f"{bag.name}_0.mcap").open("rb") as fh:
+        for _s, channel, _m, msg in make_reader(
+                fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                    topics=["/wheel_states"]):
+            assert channel.topic == "/wheel_states" and list(msg.name) == ["a", "b"]
+            seen += 1
+    assert seen == n
+
+
+def test_sigkill_then_reindex_recovers_messages_and_parameters(tmp_path: Path, procs,
+                                                               capsys) -> None:
+    env = _env(tmp_path)
+    preset = tmp_path / "run.yaml"
+    preset.write_text("/**:\n  ros__parameters:\n    dvsc.c1: 0.8\n")
+    bag = tmp_path / "killed"
+    rec = _recorder(procs, tmp_path, env, bag, preset, "recorder.split_size:=200000")
+    pub = _publisher(procs, tmp_path, env, 4000)
+    assert pub.stdout.readline().strip() == "started"
+    started = time.monotonic()
+    time.sleep(2.5)
+    elapsed = time.monotonic() - started
+    assert _stop(rec, signal.SIGKILL) == -signal.SIGKILL
+    assert not (bag / "metadata.yaml").exists()
+    assert main(["analyze", str(bag), "--out", str(tmp_path / "an"), "--quiet"]) == 1
+    assert "reindex" in capsys.readouterr().err
+
+    assert main(["bag", "reindex", str(bag)]) == 0
+    capsys.readouterr()
+    info = bag_info(bag)
+    counts = {t.name: t.count for t in info.topics}
+    # everything older than the flush interval (0.25 s) plus scheduling slack is on disk
+    least = int(400 * (elapsed - 0.25 - 0.5))
+    for t in TOPICS:
+        assert counts[f"/{t}"] >= least, counts
+    assert len(info.files) > 1  # split files, each recovered or indexed
+    _, values, _ = provenance(bag)
+    assert values is not None and values["dvsc.c1"] == 0.8
