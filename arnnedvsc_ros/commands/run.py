@@ -21,6 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, help="seconds of sim time (sim.duration)")
     p.add_argument("--namespace", help="ROS namespace of the three nodes, e.g. robot1")
     p.add_argument("--out", help="output directory: metrics.json, trace.npz, logs")
+    p.add_argument("--one-process", action="store_true",
+                   help="run plant_simulator and controller in one process (one executor)")
     p.add_argument("--bag", metavar="DIR",
                    help="record every topic to this new rosbag2 MCAP bag directory")
     p.add_argument("--quiet", action="store_true", help="no progress line")

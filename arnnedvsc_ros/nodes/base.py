@@ -68,31 +68,34 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
-def run_node(make: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit 2 on a bad parameter.
+def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
+             args: Sequence[str] | None = None) -> int:
+    """Init rclpy, build the node(s), spin until SIGINT/SIGTERM; exit 2 on a bad parameter.
 
-    The node constructor declares and validates its parameters before it creates any
+    Each node constructor declares and validates its parameters before it creates any
     publisher, and raises ParameterError if they are invalid: then nothing was advertised.
+    Several nodes (plant and controller in one process) share one executor.
     """
+    makers = [make] if callable(make) else list(make)
     rclpy.init(args=args)
-    node = None
-    code = 0
+    nodes: list[Node] = []
     try:
         try:
-            node = make()
+            for m in makers:
+                nodes.append(m())
         except ParameterError as exc:
-            # the node object failed half-way; log through a fresh logger and leave
             rclpy.logging.get_logger("arnnedvsc").fatal(f"invalid parameters: {exc}")
             print(f"invalid parameters: {exc}", file=sys.stderr, flush=True)
             return 2
         executor = make_executor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         try:
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
     finally:
-        if node is not None:
+        for node in nodes:
             close = getattr(node, "close", None)
             if close is not None:
                 try:
@@ -101,7 +104,7 @@ def run_node(make: Callable[[], Node], args: Sequence[str] | None = None) -> int
                     print(f"error while closing: {exc}", file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
-    return code
+    return 0
 
 
 def main_of(make: Callable[[], Node]) -> Callable[[], None]:

@@ -226,7 +226,8 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
                mode: str | None = None, duration: float | None = None,
                namespace: str | None = None, out: str | Path | None = None,
                extra_nodes: list[NodeSpec] | None = None, progress: bool = True,
-               env: dict[str, str] | None = None, start_timeout: float = 30.0) -> RunResult:
+               env: dict[str, str] | None = None, start_timeout: float = 30.0,
+               one_process: bool = False) -> RunResult:
     """Run the system once; raise RunError if a node fails. Never leaves a process behind."""
     tmp = Path(tempfile.mkdtemp(prefix="arnnedvsc_run_"))
     preset = tmp / "parameters.yaml"
@@ -238,13 +239,24 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
     rec = _Recorder(steps, h)
     specs = []
     for name in NODES:
+        if one_process and name == "controller":
+            continue  # runs inside the plant's process (plant_and_controller)
         sets = {"use_sim_time": "true"} if lockstep and name != "plant_simulator" else {}
         if name == "plant_simulator":
             # the monitor (and a recorder) must get everything from sample 0
             sets["plant.wait_for_odom_subscribers"] = str(
                 1 + sum(s.name == "recorder" for s in extra_nodes or []))
-        specs.append(NodeSpec(name, f"arnnedvsc_ros.nodes.{name}",
-                              node_args(preset, namespace, sets), dict(env or {})))
+        module = "plant_and_controller" if one_process and name == "plant_simulator" else name
+        ros_args = node_args(preset, namespace, sets)
+        if one_process and name == "plant_simulator" and lockstep:
+            # only the controller of the pair follows /clock: a node-specific section
+            extra = tmp / "controller_sim_time.yaml"
+            extra.write_text("controller:\n  ros__parameters:\n    use_sim_time: true\n"
+                             + (f"/{namespace.strip('/')}/controller:\n  ros__parameters:\n"
+                                "    use_sim_time: true\n" if namespace else ""))
+            ros_args += ["--params-file", str(extra)]
+        specs.append(NodeSpec(name, f"arnnedvsc_ros.nodes.{module}", ros_args,
+                              dict(env or {})))
     specs += list(extra_nodes or [])
 
     import rclpy
@@ -272,8 +284,9 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             if spec.name != "plant_simulator":
                 procs.append(Process(spec, tmp))
         t_wait = time.monotonic() + start_timeout
-        while node.state_sub.get_publisher_count() == 0 and time.monotonic() < t_wait \
-                and stop["signal"] is None and all(p.poll() is None for p in procs):
+        while not one_process and node.state_sub.get_publisher_count() == 0 \
+                and time.monotonic() < t_wait and stop["signal"] is None \
+                and all(p.poll() is None for p in procs):
             executor.spin_once(timeout_sec=0.05)
         procs.append(Process(next(s for s in specs if s.name == "plant_simulator"), tmp))
         # generous wall limits: start-up (discovery, imports), then the run itself
