@@ -338,6 +338,7 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
         executor.shutdown()
         node.destroy_node()
     finally:
+        cpu = {p.spec.name: _cpu_pct(p.pid, time.monotonic() - wall0) for p in procs}
         codes = stop_all(procs)
         logs = {p.spec.name: p.output() for p in procs}
         rclpy.try_shutdown(context=ctx)
@@ -348,10 +349,22 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
     reference = factory.build_reference(values)
     trace = rec.trace(reference)
     metrics = metrics_of(trace, values, rec.plant_diag)
+    for name, pct in cpu.items():
+        metrics[f"cpu_{name}_pct"] = pct
     result = RunResult(values, trace, metrics, rec.plant_diag, rec.ctrl_diag, codes, logs)
     if out is not None:
         write_outputs(result, Path(out), preset)
     return result
+
+
+def _cpu_pct(pid: int, wall_s: float) -> float:
+    """CPU time of a process (user + system, from /proc) over ``wall_s``, in % of one core."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        ticks = int(fields[11]) + int(fields[12])
+        return 100.0 * ticks / os.sysconf("SC_CLK_TCK") / max(wall_s, 1e-9)
+    except (OSError, IndexError, ValueError):
+        return math.nan
 
 
 def _tail(text: str, lines: int = 15) -> str:

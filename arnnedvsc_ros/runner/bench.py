@@ -1,0 +1,134 @@
+"""The ROS timing benchmark (``arnnedvsc bench`` calls :func:`ros_benchmark`).
+
+Three measurements over the same transport (Fast DDS, localhost, SingleThreadedExecutor):
+
+* ``echo_*``: a trivial echo loop at 400 Hz between this process and an echo process, every
+  message counted end to end: the floor any executor/transport gives here;
+* ``rt_*``: a real-time run of the DMR circle (2.5 ms steady timer): period jitter, late
+  periods (> 1.5 h), state->voltage latency, CPU per node (from /proc);
+* ``lockstep_realtime_factor``: sim seconds per wall second of a lock-step run.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO_CONFIG = Path(__file__).resolve().parents[2] / "config" / "dmr_circle.yaml"
+
+
+def echo_benchmark(duration_s: float = 10.0, rate_hz: float = 400.0) -> dict[str, float]:
+    """Round trips of a 400 Hz echo between this process and a child echo process."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Float64MultiArray
+
+    from arnnedvsc_ros.nodes.base import COMMAND_QOS, publisher, steady_clock, subscription
+    from arnnedvsc_ros.runner.processes import NodeSpec, Process, stop_all
+
+    tmp = Path(tempfile.mkdtemp(prefix="arnnedvsc_echo_"))
+    proc = Process(NodeSpec("echo", "arnnedvsc_ros.runner.echo"), tmp)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = Node("echo_bench", context=ctx, start_parameter_services=False)
+        sent: dict[int, int] = {}
+        rtt: list[float] = []
+        ticks: list[int] = []
+        pub = publisher(node, Float64MultiArray, "echo_in", COMMAND_QOS)
+
+        def on_back(msg: Float64MultiArray) -> None:
+            t0 = sent.pop(int(msg.data[0]), None)
+            if t0 is not None:
+                rtt.append((time.monotonic_ns() - t0) * 1e-9)
+
+        sub = subscription(node, Float64MultiArray, "echo_out", on_back, COMMAND_QOS)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        end = time.monotonic() + 30.0
+        while (pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0) \
+                and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        seq = [0]
+
+        def tick() -> None:
+            now = time.monotonic_ns()
+            ticks.append(now)
+            sent[seq[0]] = now
+            pub.publish(Float64MultiArray(data=[float(seq[0]), 0.0]))
+            seq[0] += 1
+
+        timer = node.create_timer(1.0 / rate_hz, tick, clock=steady_clock())
+        end = time.monotonic() + duration_s
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        timer.cancel()
+        drain_end = time.monotonic() + 0.5
+        while time.monotonic() < drain_end:
+            ex.spin_once(timeout_sec=0.01)
+        ex.shutdown()
+        node.destroy_node()
+    finally:
+        stop_all([proc])
+        rclpy.try_shutdown(context=ctx)
+    per = np.diff(np.array(ticks)) * 1e-9
+    a = np.array(rtt)
+    return {
+        "echo_sent": float(seq[0]), "echo_received": float(len(rtt)),
+        "echo_lost_fraction": 1.0 - len(rtt) / seq[0] if seq[0] else math.nan,
+        "echo_latency_p50_ms": float(np.percentile(a, 50) * 1e3) if a.size else math.nan,
+        "echo_latency_p99_ms": float(np.percentile(a, 99) * 1e3) if a.size else math.nan,
+        "echo_latency_max_ms": float(a.max() * 1e3) if a.size else math.nan,
+        "echo_late_fraction": float(np.mean(per > 1.5 / rate_hz)) if per.size else math.nan,
+    }
+
+
+def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
+                  one_process: bool = False, lockstep_s: float = 5.0) -> dict[str, float]:
+    """The numbers of issue 3's speed section, flat (``rt_*``, ``lockstep_*``, ``echo_*``,
+    ``cpu_*_pct``). Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes."""
+    from arnnedvsc_ros.runner.system import run_system
+
+    config = config or REPO_CONFIG
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    out: dict[str, float] = {}
+    out.update(echo_benchmark(min(10.0, duration_s)))
+    rt = run_system(config, mode="realtime", duration=duration_s, progress=False,
+                    one_process=one_process).metrics
+    out.update({
+        "rt_duration_s": duration_s,
+        "rt_late_fraction": rt["late_fraction"],
+        "rt_period_p99_ms": rt["period_p99_ms"],
+        "rt_latency_p50_ms": rt["latency_p50_ms"],
+        "rt_latency_p99_ms": rt["latency_p99_ms"],
+        "rt_latency_max_ms": rt["latency_max_ms"],
+        "rt_missed_deadlines": rt["missed_deadlines"],
+        "rt_realtime_factor": rt["realtime_factor"],
+        "rt_compute_p50_us": rt["compute_p50_us"],
+        "rt_compute_p99_us": rt["compute_p99_us"],
+        "rt_rms_pos": rt.get("rms_pos", math.nan),
+    })
+    for key, value in rt.items():
+        if key.startswith("cpu_"):
+            out[key.replace("cpu_plant_simulator", "cpu_plant")] = value
+    ls = run_system(config, mode="lockstep", duration=lockstep_s, progress=False,
+                    one_process=one_process).metrics
+    out["lockstep_realtime_factor"] = ls["realtime_factor"]
+    out["lockstep_latency_p50_ms"] = ls["latency_p50_ms"]
+    out["one_process"] = float(one_process)
+    return out
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    d = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
+    print(json.dumps(ros_benchmark(d, one_process="--one-process" in sys.argv), indent=2))

@@ -1,0 +1,26 @@
+"""A trivial rclpy echo node (the transport baseline of the ROS benchmark): every
+Float64MultiArray on ``echo_in`` goes straight back on ``echo_out``."""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from arnnedvsc_ros.nodes.base import COMMAND_QOS, publisher, run_node, subscription
+
+
+class Echo(Node):
+    def __init__(self) -> None:
+        super().__init__("echo")
+        self.pub = publisher(self, Float64MultiArray, "echo_out", COMMAND_QOS)
+        subscription(self, Float64MultiArray, "echo_in", self.pub.publish, COMMAND_QOS)
+
+
+def main(args=None) -> None:
+    sys.exit(run_node(Echo, args))
+
+
+if __name__ == "__main__":
+    main()
