@@ -193,6 +193,8 @@ def resolve_topics(topics: dict[str, str], namespace: str | None, where: Path
 
 def _first_per_stamp(stamps: np.ndarray, *cols: np.ndarray) -> tuple[np.ndarray, ...]:
     """Sort by stamp and keep each stamp's first occurrence (a re-sent sample counts once)."""
+    if stamps.size < 2 or bool(np.all(stamps[1:] > stamps[:-1])):
+        return (stamps, *cols)  # the usual case: already in order, nothing to copy
     order = np.argsort(stamps, kind="stable")
     s = stamps[order]
     keep = np.ones(len(s), bool)
@@ -202,6 +204,8 @@ def _first_per_stamp(stamps: np.ndarray, *cols: np.ndarray) -> tuple[np.ndarray,
 
 def _last_per_stamp(stamps: np.ndarray, *cols: np.ndarray) -> tuple[np.ndarray, ...]:
     """Sort by stamp and keep each stamp's last value (a repeated reference sample wins)."""
+    if stamps.size < 2 or bool(np.all(stamps[1:] > stamps[:-1])):
+        return (stamps, *cols)
     order = np.argsort(stamps, kind="stable")
     s = stamps[order]
     keep = np.ones(len(s), bool)
