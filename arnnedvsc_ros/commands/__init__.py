@@ -9,6 +9,8 @@ COMMANDS: list[str] = [
     "run",
     "reproduce",
     "bench",
+    "sweep",
+    "robustness",
     "params_cmd",
     "bag_cmd",
     "analyze",

@@ -1,0 +1,193 @@
+"""Sweep specs: a YAML file that expands into a list of fully specified runs.
+
+A spec (see ``config/sweep_small.yaml``)::
+
+    base: dmr_circle.yaml          # ros__parameters preset, relative to the spec file
+    set: {sim.duration: 15.0}      # overrides for every run
+    controllers: [arnnedvsc, dvsc, pi]      # or {name: {overrides}}; controller.type = name
+    scenarios:                     # {name: {overrides}}; plant.scenario = name unless set
+      nominal: {}
+      disturbance: {scenario.disturbance_start: {uniform: [5.0, 9.0]}}
+    grid: {dvsc.beta: [0.005, 0.01]}   # parameter sets: the cartesian product (optional)
+    sets: {tuned: {arnn.ns1: 2.0}}     # named parameter sets (optional; added to the grid's)
+    seeds: 20                      # 0..19, or a list of seeds
+    random: {reference.radius: {uniform: [2.5, 3.25]}}   # Monte-Carlo, per seed
+
+Every run is scenario x controller x parameter set x seed. A value written as a one-key
+mapping ``{uniform: [a, b]}``, ``{normal: [mean, std]}``, ``{loguniform: [a, b]}`` or
+``{choice: [x, y, ...]}`` is drawn per seed, from a generator seeded by (seed, the parameter's
+name): the same seed draws the same value for every controller and scenario (paired
+comparisons), in any process, in any order. The run's ``seed`` parameter is the seed too
+(RNN initial weights, noise stream).
+
+Precedence, lowest first: base preset, ``set``, ``random``, the scenario's, the
+controller's, the parameter set's. Each run's key is a hash of its full validated
+parameter set, so a changed spec reruns exactly the runs it changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from arnnedvsc_ros import params
+from arnnedvsc_ros.params import ParameterError
+
+DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice")
+KEYS = ("base", "set", "controllers", "scenarios", "grid", "sets", "seeds", "random")
+RECORD_VERSION = 1  # bump when what a run computes changes: every key changes with it
+
+
+@dataclass
+class RunSpec:
+    """One run: its labels and its full validated parameter set."""
+
+    scenario: str
+    controller: str
+    set: str
+    seed: int
+    values: dict[str, Any]
+    drawn: dict[str, Any] = field(default_factory=dict)
+    key: str = ""
+
+    def task(self) -> dict[str, Any]:
+        """What a worker needs (plain JSON types: picklable and shippable to Dask)."""
+        return {"key": self.key, "scenario": self.scenario, "controller": self.controller,
+                "set": self.set, "seed": self.seed, "values": self.values,
+                "drawn": self.drawn}
+
+
+def run_key(values: Mapping[str, Any]) -> str:
+    """A hash of the full parameter set (and the record version)."""
+    text = json.dumps({"v": RECORD_VERSION, "values": dict(values)}, sort_keys=True,
+                      separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def is_random(value: Any) -> bool:
+    return isinstance(value, Mapping) and len(value) == 1 and next(iter(value)) in DISTRIBUTIONS
+
+
+def draw(name: str, spec: Mapping[str, Any], seed: int) -> Any:
+    """The value of a random parameter for ``seed`` (deterministic in (seed, name))."""
+    (dist, args), = spec.items()
+    rng = np.random.default_rng([int(seed), zlib.crc32(name.encode())])
+    if dist == "choice":
+        opts = list(args)
+        return opts[int(rng.integers(len(opts)))]
+    a, b = (np.asarray(x, dtype=float) for x in args)
+    if dist == "uniform":
+        out = rng.uniform(a, b)
+    elif dist == "normal":
+        out = rng.normal(a, b)
+    else:
+        out = np.exp(rng.uniform(np.log(a), np.log(b)))
+    return out.tolist() if np.ndim(out) else float(out)
+
+
+def _mapping(doc: Mapping[str, Any], key: str) -> dict[str, Any]:
+    val = doc.get(key) or {}
+    if not isinstance(val, Mapping):
+        raise ParameterError(f"sweep.{key}", val, "must be a mapping")
+    return dict(val)
+
+
+def _named(doc: Mapping[str, Any], key: str, default: list[str]) -> dict[str, dict[str, Any]]:
+    val = doc.get(key, default)
+    if isinstance(val, list | tuple):
+        return {str(n): {} for n in val}
+    if isinstance(val, Mapping):
+        return {str(n): dict(o or {}) for n, o in val.items()}
+    raise ParameterError(f"sweep.{key}", val, "must be a list of names or a mapping")
+
+
+def parameter_sets(doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The grid's cartesian product plus the named sets; {'default': {}} if neither."""
+    grid = _mapping(doc, "grid")
+    out: dict[str, dict[str, Any]] = {}
+    if grid:
+        names = list(grid)
+        lists = [v if isinstance(v, list) else [v] for v in grid.values()]
+        for combo in itertools.product(*lists):
+            label = ",".join(f"{n}={json.dumps(c)}" for n, c in zip(names, combo, strict=True))
+            out[label] = dict(zip(names, combo, strict=True))
+    for name, over in _named(doc, "sets", []).items():
+        out[name] = over
+    return out or {"default": {}}
+
+
+def seeds_of(doc: Mapping[str, Any]) -> list[int]:
+    s = doc.get("seeds", 1)
+    if isinstance(s, int) and not isinstance(s, bool):
+        if s < 1:
+            raise ParameterError("sweep.seeds", s, "needs at least 1 seed")
+        return list(range(s))
+    if isinstance(s, list) and s and all(isinstance(x, int) for x in s):
+        return [int(x) for x in s]
+    raise ParameterError("sweep.seeds", s, "a count >= 1 or a list of integers")
+
+
+def load_spec(path: str | Path) -> dict[str, Any]:
+    """Read a spec file; ``base`` is resolved against the spec's folder (then the cwd)."""
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParameterError("SPEC", str(path), f"cannot read the sweep spec: {exc}") from None
+    if not isinstance(doc, Mapping):
+        raise ParameterError("SPEC", str(path), "a sweep spec is a mapping")
+    unknown = sorted(set(doc) - set(KEYS))
+    if unknown:
+        raise ParameterError("SPEC", unknown, f"unknown keys; a spec takes {', '.join(KEYS)}")
+    doc = dict(doc)
+    if doc.get("base"):
+        base = Path(doc["base"])
+        for cand in (path.parent / base, base, path.parent.parent / "config" / base):
+            if cand.is_file():
+                doc["base"] = str(cand.resolve())
+                break
+        else:
+            raise ParameterError("sweep.base", doc["base"], "no such preset")
+    return doc
+
+
+def expand(doc: Mapping[str, Any]) -> list[RunSpec]:
+    """Every run of a spec, validated, in a fixed order (scenario, controller, set, seed)."""
+    base = params.read_preset(doc["base"]) if doc.get("base") else {}
+    common = _mapping(doc, "set")
+    rand = _mapping(doc, "random")
+    scenarios = _named(doc, "scenarios", ["nominal"])
+    controllers = _named(doc, "controllers", ["arnnedvsc"])
+    psets = parameter_sets(doc)
+    runs: list[RunSpec] = []
+    for (sc, sc_over), (ct, ct_over), (ps, ps_over), seed in itertools.product(
+            scenarios.items(), controllers.items(), psets.items(), seeds_of(doc)):
+        merged: dict[str, Any] = dict(base)
+        merged.update(common)
+        merged.update(rand)
+        merged["seed"] = seed
+        if "plant.scenario" not in sc_over:
+            merged["plant.scenario"] = sc
+        merged.update(sc_over)
+        if "controller.type" not in ct_over:
+            merged["controller.type"] = ct
+        merged.update(ct_over)
+        merged.update(ps_over)
+        drawn = {n: draw(n, v, seed) for n, v in merged.items() if is_random(v)}
+        merged.update(drawn)
+        try:
+            values = params.validate(merged)
+        except ParameterError as exc:
+            raise ParameterError(exc.name, exc.value, f"{exc.rule} (sweep run scenario={sc}, "
+                                 f"controller={ct}, set={ps}, seed={seed})") from None
+        runs.append(RunSpec(sc, ct, ps, seed, values, drawn, run_key(values)))
+    return runs
