@@ -44,16 +44,18 @@ class ARNNEDVSC(DVSC):
     def _beta(self) -> float:
         return self.beta_tilde
 
-    def _compensation(self, X_y: np.ndarray, X_u: np.ndarray, s_ref: np.ndarray,
-                      s_norm: float) -> tuple[np.ndarray | float, tuple]:
+    def _compensation(self, X_y: list[list[float]], X_u: list[list[float]],
+                      s_ref: list[float], s_norm: float
+                      ) -> tuple[list[float] | None, tuple]:
+        """sigma (Delta2_hat + Psi) of (22), learning while sigma > 0; the RNN always advances."""
         # x(k') = [Y(k'-1); U(k'-d-1); b]: the newest rows of the regressor X(k').
-        x = np.concatenate((X_y[0], X_u[0], (self.bias,)))
-        st = self.rnn.forward(x, s_ref, s_norm)
+        x = np.array([*X_y[0], *X_u[0], self.bias])
+        st = self.rnn.forward(x, np.array(s_ref), s_norm)
         sigma = sigma_blend(s_norm, self.ns1, self.ns2)
-        comp: np.ndarray | float = 0.0
+        comp = None
         learning = sigma > 0.0
         if learning:
-            comp = sigma * (st.delta_hat + self.rnn.psi(st))
+            comp = (sigma * (st.delta_hat + self.rnn.psi(st))).tolist()
             self.rnn.update(st)
         self.rnn.advance(st)
         return comp, (sigma, learning, self.rnn.norms())

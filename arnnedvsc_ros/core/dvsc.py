@@ -15,13 +15,15 @@ Both share everything else; the preview p = k' - 1 - k is d - 1 or 0.
 from __future__ import annotations
 
 import math
+import operator
 from collections import deque
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from arnnedvsc_ros.core.plants.base import NominalModel
-from arnnedvsc_ros.core.surface import surface
+from arnnedvsc_ros.core.surface import surface_values
 
 
 class SingularInputGainError(ArithmeticError):
@@ -114,32 +116,74 @@ class ControlOutput:
     y_pred: np.ndarray | None = None  # causal mode: the predicted Yhat(k+1)
 
 
+class _GainValues(NamedTuple):
+    """A :class:`Gains` as plain floats (lists for the diagonals): what ``step`` reads."""
+
+    h: list[list[float]]
+    t1: list[float]
+    t2: list[float]
+    alpha: float
+    mu: float
+    beta: float
+    c1: float
+    c2: float
+    c3: float
+    gain_form: str
+    u_max: float
+
+    @classmethod
+    def of(cls, g: Gains) -> _GainValues:
+        return cls(np.asarray(g.h, float).tolist(), np.asarray(g.t1, float).tolist(),
+                   np.asarray(g.t2, float).tolist(), float(g.alpha), float(g.mu),
+                   float(g.beta), float(g.c1), float(g.c2), float(g.c3), g.gain_form,
+                   float(g.u_max))
+
+
 class DVSC:
-    """DVSC (5)-(15) on a nominal NARMA model; ``step`` is called once per sample."""
+    """DVSC (5)-(15) on a nominal NARMA model; ``step`` is called once per sample.
+
+    The law runs on plain Python floats (n-vectors as lists, n x n matrices as lists of rows):
+    with n = 2 every numpy operation would cost more than the arithmetic it does. ``gains``
+    is read through a float copy made when it is assigned: replace it (``ctrl.gains =
+    new_gains``) rather than editing its arrays in place.
+    """
 
     def __init__(self, model: NominalModel, gains: Gains, mode: str = "causal",
                  initial_output: np.ndarray | None = None) -> None:
         if mode not in ("causal", "paper"):
             raise ValueError(f"mode must be 'causal' or 'paper', not {mode!r}")
-        if gains.h.shape[0] != model.d:
-            raise ValueError(f"the surface needs d = {model.d} matrices H_j, "
-                             f"got {gains.h.shape[0]}")
         self.model = model
+        self.n, self.d = model.n, model.d
         self.gains = gains
         self.mode = mode
-        self.n, self.d = model.n, model.d
         self.preview = model.d - 1 if mode == "causal" else 0
         self._y0 = np.zeros(self.n) if initial_output is None else np.asarray(initial_output, float)
         self.reset()
 
+    @property
+    def gains(self) -> Gains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, gains: Gains) -> None:
+        if gains.h.shape[0] != self.d:
+            raise ValueError(f"the surface needs d = {self.d} matrices H_j, "
+                             f"got {gains.h.shape[0]}")
+        self._gains = gains
+        self._g = _GainValues.of(gains)
+
     # -- state -------------------------------------------------------------------------------
     def reset(self) -> None:
-        """Zero initial conditions: past Y at the initial output, past U, S and E at 0."""
+        """Zero initial conditions: past Y at the initial output, past U, S and E at 0.
+
+        The histories are newest first: ``_y[0]`` = Y(k-1) before a step appends Y(k),
+        ``_u[0]`` the newest input U(k+p-d), ``_s[j]`` = S(k-1-j).
+        """
         n, m = self.n, self.model
-        zero = np.zeros(n)
-        self._y: deque[np.ndarray] = deque([self._y0.copy()] * m.ny, maxlen=m.ny)  # [-1] = Y(k-1)
-        self._u: deque[np.ndarray] = deque([zero] * (m.nu + m.d + 1), maxlen=m.nu + m.d + 1)
-        self._s: deque[np.ndarray] = deque([zero] * self.d, maxlen=self.d)
+        zero = [0.0] * n
+        self._y: deque[list[float]] = deque([self._y0.tolist()] * m.ny, maxlen=m.ny)
+        self._u: deque[list[float]] = deque([zero] * (m.nu + m.d + 1), maxlen=m.nu + m.d + 1)
+        self._s: deque[list[float]] = deque([zero] * self.d, maxlen=self.d)
         self._e_prev = zero
         self.k = 0
 
@@ -148,7 +192,7 @@ class DVSC:
         return s_star(self.gains.alpha, self.gains.mu, self._beta())
 
     def _beta(self) -> float:
-        return self.gains.beta
+        return self._g.beta
 
     def sample_offsets(self) -> int:
         """How many future reference samples ``step`` needs beyond Y_d(k): p + 1."""
@@ -156,80 +200,108 @@ class DVSC:
 
     # -- the law -----------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
-        """One sample: ``y`` = Y(k); ``yd[i]`` = Y_d(k+i) for i = 0..p+1 (p = preview)."""
-        g, m, p, d = self.gains, self.model, self.preview, self.d
-        y = np.asarray(y, dtype=float)
+        """One sample: ``y`` = Y(k); ``yd[i]`` = Y_d(k+i) for i = 0..p+1 (p = preview).
+
+        With k' = k + p + 1 the paper's time, it computes
+
+        * S(k) from the measurement (4), and in causal mode (p = d - 1) the predictions
+          Yhat(k+j) = F1bar(X(k+j)) + F2bar U(k+j-d), E(k+j), S(k+j) for j = 1..p;
+        * Q(k') (6) = sum_j H_j S(k'-j) - S(k'-d) + T1 [Y_d(k') - F1bar(X(k'))] + T2 E(k'-1),
+          i.e. (4) with E(k') replaced by Y_d(k') - F1bar, minus S(k'-d);
+        * U_eq = (T1 F2bar)^-1 [Q + compensation] (7) / (22), U_sw (9) / (23), and
+          U = clip(U_eq + U_sw, -u_max, u_max).
+        """
+        g, m, p, d = self._g, self.model, self.preview, self.d
+        ny, nu = m.ny, m.nu
+        y = np.asarray(y, dtype=float).tolist()
+        yd = np.asarray(yd, dtype=float).tolist()
         # S(k) from the measurement (4).
-        e = yd[0] - y
-        s_meas = surface(g.h, g.t1, g.t2, [self._s[-1 - j] for j in range(d)], e, self._e_prev)
-        self._y.append(y)
-        self._s.append(s_meas)
+        e = [r - v for r, v in zip(yd[0], y, strict=True)]
+        s_meas = surface_values(g.h, g.t1, g.t2, self._s, e, self._e_prev)
+        self._y.appendleft(y)
+        self._s.appendleft(s_meas)
         self._e_prev = e
-        # ys[f], ss[f], es[f]: Y, S, E at k+f - measured for f <= 0, predicted for 1..p.
-        ys = {-j: self._y[-1 - j] for j in range(m.ny)}
-        ss = {-j: self._s[-1 - j] for j in range(d)}
-        es = {0: e}
-        u_back = self._u  # [-1] is the newest input, U(k+p-d)
+        # Newest-first timelines: ys[0] = Y(k+f) after f predictions, likewise ss, es.
+        ys, ss, es = list(self._y), list(self._s), [e]
+        us = self._u  # us[0] = U(k+p-d); X(k+j) holds U(k+j-d-1..): us[p-j+1 ...]
         for j in range(1, p + 1):
-            yp = [ys[j - 1 - i] for i in range(m.ny)]
-            up = [u_back[-1 - (p - j + 1 + i)] for i in range(m.nu)]
-            f1, f2 = m.evaluate(np.array(yp), np.array(up))
-            ys[j] = f1 + f2 @ u_back[-1 - (p - j)]
-            es[j] = yd[j] - ys[j]
-            ss[j] = surface(g.h, g.t1, g.t2, [ss[j - 1 - i] for i in range(d)], es[j], es[j - 1])
-        kp = p + 1  # paper time k' as an offset from k
-        X_y = np.array([ys[kp - 1 - i] for i in range(m.ny)])
-        X_u = np.array([u_back[-1 - i] for i in range(m.nu)])
-        f1, f2 = m.evaluate(X_y, X_u)
-        s_ref = ss[kp - d]
-        # Q(k') (6); note sum_j H_j S(k'-j) - S(k'-d).
-        q = g.t1 * (yd[kp] - f1) + g.t2 * es[kp - 1] - s_ref
-        for j in range(1, d + 1):
-            q = q + g.h[j - 1] * ss[kp - j]
-        a = g.t1[:, None] * f2  # T1 F2bar
-        a_inv = _inverse(a)
-        s_norm = float(math.sqrt(s_ref @ s_ref))
+            f1, f2 = _evaluate(m, ys[:ny], [us[p - j + 1 + i] for i in range(nu)])
+            u_act = us[p - j]  # U(k+j-d)
+            y_j = [f + sum(map(operator.mul, row, u_act))
+                   for f, row in zip(f1, f2, strict=True)]
+            e_j = [r - v for r, v in zip(yd[j], y_j, strict=True)]
+            ss.insert(0, surface_values(g.h, g.t1, g.t2, ss[:d], e_j, es[0]))
+            ys.insert(0, y_j)
+            es.insert(0, e_j)
+        # X(k') = [Y(k'-1) ..., U(k'-d-1) ...]
+        X_y, X_u = ys[:ny], [us[i] for i in range(nu)]
+        f1, f2 = _evaluate(m, X_y, X_u)
+        s_ref = ss[d - 1]  # S(k'-d)
+        # Q(k') (6)
+        q = surface_values(g.h, g.t1, g.t2, ss[:d],
+                           [r - f for r, f in zip(yd[p + 1], f1, strict=True)], es[0])
+        q = [a - b for a, b in zip(q, s_ref, strict=True)]
+        # (T1 F2bar)^-1
+        a_inv = _inverse([[t * x for x in row] for t, row in zip(g.t1, f2, strict=True)])
+        s_norm = math.hypot(*s_ref)
         comp, extra = self._compensation(X_y, X_u, s_ref, s_norm)
-        u_eq = a_inv @ (q + comp)
+        if comp is not None:
+            q = [a + b for a, b in zip(q, comp, strict=True)]
+        u_eq = [sum(map(operator.mul, row, q)) for row in a_inv]
         xi, u_sw = self._switching(a_inv, s_ref, s_norm)
-        u_raw = u_eq + u_sw
-        u = np.clip(u_raw, -g.u_max, g.u_max)
-        saturated = bool(np.any(u != u_raw))
-        self._u.append(u)
+        u_max = g.u_max
+        u_raw = [a + b for a, b in zip(u_eq, u_sw, strict=True)]
+        u = [min(max(v, -u_max), u_max) for v in u_raw]
+        saturated = any(a != b for a, b in zip(u, u_raw, strict=True))
+        self._u.appendleft(u)
         self.k += 1
-        out = ControlOutput(u=u, u_eq=u_eq, u_sw=u_sw, s=s_meas, s_norm=s_norm, xi=xi,
-                            saturated=saturated, y_pred=ys.get(1) if p else None)
+        # One array for the published vectors (cheaper than one np.array each).
+        rows = [u, u_eq, u_sw, s_meas, ys[p - 1]] if p else [u, u_eq, u_sw, s_meas]
+        arrays = list(np.array(rows))
+        out = ControlOutput(u=arrays[0], u_eq=arrays[1], u_sw=arrays[2], s=arrays[3],
+                            s_norm=s_norm, xi=xi, saturated=saturated,
+                            y_pred=arrays[4] if p else None)
         if extra is not None:
             out.sigma, out.learning, out.w_norms = extra
         return out
 
-    def _switching(self, a_inv: np.ndarray, s_ref: np.ndarray, s_norm: float
-                   ) -> tuple[float, np.ndarray]:
+    def _switching(self, a_inv: list[list[float]], s_ref: list[float], s_norm: float
+                   ) -> tuple[float, list[float]]:
         """U_sw = xi beta (T1 F2bar)^-1 S(k-d) / ((1 - a^2) ||S(k-d)||) outside S* (9), else 0."""
-        g = self.gains
+        g = self._g
         beta = self._beta()
         if s_norm <= s_star(g.alpha, g.mu, beta):
-            return 0.0, np.zeros(self.n)
+            return 0.0, [0.0] * self.n
         xi = switching_gain(s_norm, g.alpha, g.mu, beta, g.c1, g.c2, g.c3, g.gain_form)
-        return xi, (xi * beta / ((1.0 - g.alpha * g.alpha) * s_norm)) * (a_inv @ s_ref)
+        c = xi * beta / ((1.0 - g.alpha * g.alpha) * s_norm)
+        return xi, [c * sum(map(operator.mul, row, s_ref)) for row in a_inv]
 
-    def _compensation(self, X_y: np.ndarray, X_u: np.ndarray, s_ref: np.ndarray,
-                      s_norm: float) -> tuple[np.ndarray | float, tuple | None]:
+    def _compensation(self, X_y: list[list[float]], X_u: list[list[float]],
+                      s_ref: list[float], s_norm: float
+                      ) -> tuple[list[float] | None, tuple | None]:
         """The learned term added to Q in (22); DVSC has none."""
-        return 0.0, None
+        return None, None
 
 
-def _inverse(a: np.ndarray) -> np.ndarray:
+def _evaluate(model: NominalModel, y_past: list[list[float]], u_past: list[list[float]]
+              ) -> tuple[list[float], list[list[float]]]:
+    """F1bar(X), F2bar(X) as floats for the regressor rows ``y_past``, ``u_past``."""
+    f1, f2 = model.evaluate(np.array(y_past), np.array(u_past))
+    return f1.tolist(), f2.tolist()
+
+
+def _inverse(a: list[list[float]]) -> list[list[float]]:
     """Inverse of T1 F2bar, closed form for 2x2 (the hot path), raising if singular."""
-    if a.shape == (2, 2):
-        det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
-        scale = max(abs(a[0, 0]), abs(a[0, 1]), abs(a[1, 0]), abs(a[1, 1]))
+    if len(a) == 2:
+        (a00, a01), (a10, a11) = a
+        det = a00 * a11 - a01 * a10
+        scale = max(abs(a00), abs(a01), abs(a10), abs(a11))
         if not abs(det) > 1e-12 * scale * scale:
             raise SingularInputGainError(f"T1 F2bar(X) is singular (det {det:.3g}); F2bar must be "
-                                    "nonsingular for every X")
-        return np.array([[a[1, 1], -a[0, 1]], [-a[1, 0], a[0, 0]]]) / det
+                                         "nonsingular for every X")
+        return [[a11 / det, -a01 / det], [-a10 / det, a00 / det]]
     try:
-        inv = np.linalg.inv(a)
+        inv = np.linalg.inv(np.array(a))
     except np.linalg.LinAlgError:
         raise SingularInputGainError("T1 F2bar(X) is singular; F2bar must be nonsingular") from None
-    return inv
+    return inv.tolist()

@@ -35,10 +35,27 @@ class LearningStep:
     s_norm: float
     Gamma: np.ndarray
     delta_hat: np.ndarray  # Delta2_hat = W1^T Phi_hat
+    w2x: np.ndarray        # W2^T x(k)
+    w3p: np.ndarray        # W3^T Phi_hat(k-1)
+    pp2: float             # ||Phi_hat(k-1)||^2
+
+
+def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a b^T (as a (k,1) @ (1,l) product: the cheapest numpy outer product for tiny vectors)."""
+    return a[:, None] @ b[None, :]
+
+
+def _sq(w: np.ndarray) -> float:
+    """||w||_F^2."""
+    return float(np.vdot(w, w))
 
 
 class RNN:
-    """Delta2 ~ W1^T Phi(W2^T x(k) + W3^T Phi(k-1))   (16), phi_i(s) = tanh(rho s)   (18)."""
+    """Delta2 ~ W1^T Phi(W2^T x(k) + W3^T Phi(k-1))   (16), phi_i(s) = tanh(rho s)   (18).
+
+    ``rates`` is read through a float copy made when it is assigned: replace it
+    (``rnn.rates = new_rates``) rather than editing its arrays in place.
+    """
 
     def __init__(self, n: int, m: int, rates: LearningRates, rho: float = 1.0,
                  w2_init_scale: float = 0.1, seed: int = 0,
@@ -51,6 +68,17 @@ class RNN:
         self._w2_init = rng.normal(0.0, w2_init_scale, size=(2 * n + 1, m))
         self.reset()
 
+    @property
+    def rates(self) -> LearningRates:
+        return self._rates
+
+    @rates.setter
+    def rates(self, rates: LearningRates) -> None:
+        self._rates = rates
+        # (gamma1..4, eta1..4, kappa) as Python floats
+        self._r = (*np.asarray(rates.gamma, float).tolist(), *np.asarray(rates.eta, float).tolist(),
+                   float(rates.kappa))
+
     def reset(self) -> None:
         n, m = self.n, self.m
         self.W1 = np.zeros((m, n))
@@ -61,23 +89,31 @@ class RNN:
 
     def norms(self) -> np.ndarray:
         """Frobenius norms ||W1||, ||W2||, ||W3||, ||W4||."""
-        return np.array([math.sqrt(float(np.sum(w * w)))
-                         for w in (self.W1, self.W2, self.W3, self.W4)])
+        return np.sqrt([_sq(self.W1), _sq(self.W2), _sq(self.W3), _sq(self.W4)])
 
     def forward(self, x: np.ndarray, s: np.ndarray, s_norm: float) -> LearningStep:
-        """Phi_hat(k), Phi_hat', Delta2_hat and zeta (17) for input x(k) and S(k-d)."""
-        r = self.rho
+        """Phi_hat(k), Phi_hat', Delta2_hat and zeta (17) for input x(k) and S(k-d):
+
+        Phi_hat = Phi(W2^T x + W3^T Phi_hat(k-1)), Phi_hat' = diag(rho (1 - phi_i^2)),
+        zeta = Phi_hat - Phi_hat' W2^T x - 2 Phi_hat' W3^T Phi_hat(k-1), Gamma = [1, ||Phi(k-1)||].
+        """
+        r, W1 = self.rho, self.W1
         phi_prev = self.phi_prev
-        w3p = self.W3.T @ phi_prev
-        a = self.W2.T @ x + w3p
-        phi = np.tanh(r * a)
-        dphi = r * (1.0 - phi * phi)
-        # zeta = Phi - Phi' W2^T x - 2 Phi' W3^T Phi(k-1)
-        zeta = phi - dphi * (a - w3p) - 2.0 * dphi * w3p
-        v = dphi * (self.W1 @ s)
-        Gamma = np.array([1.0, math.sqrt(float(phi_prev @ phi_prev))])
+        w2x = x @ self.W2
+        w3p = phi_prev @ self.W3
+        a = w2x + w3p
+        if r == 1.0:  # the default rho: skip two multiplications by 1 (exact)
+            phi = np.tanh(a)
+            dphi = 1.0 - phi * phi
+        else:
+            phi = np.tanh(r * a)
+            dphi = r * (1.0 - phi * phi)
+        zeta = phi - dphi * (a + w3p)  # a + W3^T Phi(k-1) = W2^T x + 2 W3^T Phi(k-1)
+        v = dphi * (W1 @ s)
+        pp2 = float(phi_prev @ phi_prev)
         return LearningStep(phi=phi, phi_prev=phi_prev, dphi=dphi, zeta=zeta, v=v, x=x, s=s,
-                            s_norm=s_norm, Gamma=Gamma, delta_hat=self.W1.T @ phi)
+                            s_norm=s_norm, Gamma=np.array((1.0, math.sqrt(pp2))),
+                            delta_hat=phi @ W1, w2x=w2x, w3p=w3p, pp2=pp2)
 
     def psi(self, st: LearningStep) -> np.ndarray:
         """Psi(k) of (27):
@@ -87,25 +123,31 @@ class RNN:
         + (1 - eta4) S W4^T Gamma / ||S||,
         with L1 = gamma1 zeta S^T/2, L2 = gamma2 x S^T W1^T Phi'/2,
         L3 = gamma3 Phi(k-1) S^T W1^T Phi'.
+
+        With v = Phi' W1 S the L-terms reduce to scalars times S or v: L1^T zeta / 2 =
+        gamma1 ||zeta||^2 S / 4, L2^T x / 2 = gamma2 ||x||^2 v / 4, L3^T Phi(k-1) =
+        gamma3 ||Phi(k-1)||^2 v, so
+        Psi = W1^T [Phi' (c_v v - eta2 W2^T x - 2 eta3 W3^T Phi(k-1)) - eta1 zeta] + c_s S.
         """
-        g, eta = self.rates.gamma, self.rates.eta
-        s, x, pp = st.s, st.x, st.phi_prev
-        W1T = self.W1.T
-        term1 = (g[0] / 4.0) * float(st.zeta @ st.zeta) * s - eta[0] * (W1T @ st.zeta)
-        inner2 = (g[1] / 4.0) * float(x @ x) * st.v - eta[1] * (self.W2.T @ x)
-        inner3 = g[2] * float(pp @ pp) * st.v - 2.0 * eta[2] * (self.W3.T @ pp)
-        term23 = W1T @ (st.dphi * (inner2 + inner3))
-        GG = float(st.Gamma @ st.Gamma)
-        term4 = (g[3] / 4.0) * GG * s
+        g1, g2, g3, g4, e1, e2, e3, e4, _ = self._r
+        zeta, x = st.zeta, st.x
+        c_v = (g2 / 4.0) * float(x @ x) + g3 * st.pp2
+        inner = c_v * st.v - (e2 * st.w2x + (2.0 * e3) * st.w3p)
+        gamma1, gamma2 = st.Gamma.tolist()
+        c_s = (g1 / 4.0) * float(zeta @ zeta) + (g4 / 4.0) * (gamma1 * gamma1 + gamma2 * gamma2)
         if st.s_norm > 1e-12:
-            term4 = term4 + ((1.0 - eta[3]) * float(self.W4 @ st.Gamma) / st.s_norm) * s
-        return term1 + term23 + term4
+            w41, w42 = self.W4.tolist()
+            c_s += (1.0 - e4) * (w41 * gamma1 + w42 * gamma2) / st.s_norm
+        return (st.dphi * inner - e1 * zeta) @ self.W1 + c_s * st.s
 
     def w4_term(self, st: LearningStep) -> float:
         return float(self.W4 @ st.Gamma)
 
     def update(self, st: LearningStep) -> None:
-        """W_i(k+1) = W_i + Lambda_i - eta_i W_i (i = 1, 2, 4) and the projected W3 law (19)-(21).
+        """W_i(k+1) = W_i + Lambda_i - eta_i W_i (i = 1, 2, 4) and the projected W3 law (19)-(21):
+
+        Lambda1 = gamma1 zeta S^T/2, Lambda2 = gamma2 x v^T/2, Lambda3 = gamma3 Phi(k-1) v^T,
+        Lambda4 = gamma4 ||S|| Gamma/2 (v = Phi' W1 S), W3(k+1) = (1 - eta3 - P_r) W3 + Lambda3.
 
         Projection (20) as printed: P_r = tr{(L3 - eta3 W3)^T W3} / (kappa + ||W3||^2) when
         ||W3|| >= bound and the trace is positive. (fix) In discrete time that term only removes
@@ -114,25 +156,26 @@ class RNN:
         what the proof needs. The print's bound sqrt(m) is lowered to ``w3_bound`` so the clamp
         is rarely active.
         """
-        g, eta, kappa = self.rates.gamma, self.rates.eta, self.rates.kappa
-        s, v = st.s, st.v
-        L1 = (g[0] / 2.0) * np.outer(st.zeta, s)
-        L2 = (g[1] / 2.0) * np.outer(st.x, v)
-        L3 = g[2] * np.outer(st.phi_prev, v)
-        L4 = (g[3] / 2.0) * st.s_norm * st.Gamma
-        self.W1 = self.W1 + L1 - eta[0] * self.W1
-        self.W2 = self.W2 + L2 - eta[1] * self.W2
-        inc3 = L3 - eta[2] * self.W3
-        n3 = math.sqrt(float(np.sum(self.W3 * self.W3)))
-        t = float(np.sum(inc3 * self.W3))
-        pr = t / (kappa + n3 * n3) if (n3 >= self.w3_bound and t > 0.0) else 0.0
-        W3 = self.W3 + inc3 - pr * self.W3
+        g1, g2, g3, g4, e1, e2, e3, e4, kappa = self._r
+        v, W3 = st.v, self.W3
+        self.W1 = self.W1 * (1.0 - e1) + _outer((g1 / 2.0) * st.zeta, st.s)
+        self.W2 = self.W2 * (1.0 - e2) + _outer((g2 / 2.0) * st.x, v)
+        L3 = _outer(g3 * st.phi_prev, v)
+        n3sq = _sq(W3)
+        pr = 0.0
+        if n3sq >= self.w3_bound * self.w3_bound:
+            t = float(np.vdot(L3, W3)) - e3 * n3sq  # tr{(L3 - eta3 W3)^T W3}
+            if t > 0.0:
+                pr = t / (kappa + n3sq)
+        W3 = W3 * (1.0 - e3 - pr) + L3
         limit = 0.99 * math.sqrt(self.m)
-        n3new = math.sqrt(float(np.sum(W3 * W3)))
+        n3new = math.sqrt(_sq(W3))
         if n3new > limit:
             W3 = W3 * (limit / n3new)
         self.W3 = W3
-        self.W4 = self.W4 + L4 - eta[3] * self.W4
+        c4 = (g4 / 2.0) * st.s_norm  # Lambda4 = c4 Gamma (a 2-vector: plain floats)
+        self.W4 = np.array([(1.0 - e4) * w + c4 * gam
+                            for w, gam in zip(self.W4.tolist(), st.Gamma.tolist(), strict=True)])
 
     def advance(self, st: LearningStep) -> None:
         """Keep Phi_hat(k) as the next step's Phi_hat(k-1) (the recurrence, learning or not)."""
