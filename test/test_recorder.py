@@ -140,7 +140,7 @@ def test_recorded_count_equals_published_count_at_400_hz(tmp_path: Path, procs) 
     assert published["counts"] == dict.fromkeys(TOPICS, n)
     assert published["wall"] < n / 400.0 * 1.2  # it really ran at ~400 Hz
     time.sleep(0.5)
-    assert _stop(rec) == 0, (tmp_path / "recorder.log").read_text()
+    assert _stop(rec, signal.SIGTERM) == 0, (tmp_path / "recorder.log").read_text()  # finishes
 
     info = bag_info(bag)  # finished: metadata.yaml and complete files
     counts = {t.name: t.count for t in info.topics}
