@@ -40,8 +40,6 @@ def test_plant_timeout_clipping_and_bad_commands(tmp_path):
             pub = probe.node.create_publisher(Float64MultiArray, "motor_voltages", COMMAND_QOS)
             probe.spin_until(lambda: pub.get_subscription_count() > 0, 30, "the plant")
             name = "/plant_simulator"
-            for bad in ([math.nan, 1.0], [math.inf, 0.0], [1.0, 2.0, 3.0], [1.0]):
-                pub.publish(_cmd(bad))
             # commands beyond the supply are clipped; keep them coming until the plant's
             # 1 Hz diagnostics show it
             end = time.monotonic() + 5.0
@@ -49,7 +47,12 @@ def test_plant_timeout_clipping_and_bad_commands(tmp_path):
                 pub.publish(_cmd([100.0, 100.0]))
                 probe.spin(0.01)
             assert probe.diag_value(name, "u_l") == 24.0, probe.diag.get(name)
-            assert probe.diag_value(name, "dropped_commands") == 4
+            # the link is up both ways now (a sample sent before the reader matched the
+            # writer could be lost in discovery): the bad ones, each dropped and counted
+            for bad in ([math.nan, 1.0], [math.inf, 0.0], [1.0, 2.0, 3.0], [1.0]):
+                pub.publish(_cmd(bad))
+            probe.spin_until(lambda: probe.diag_value(name, "dropped_commands") == 4, 5,
+                             "4 dropped commands")
             assert probe.diag_value(name, "clipped_commands") > 0
             # silence: after the timeout the driver applies 0 V and says so
             probe.spin_until(lambda: probe.diag_value(name, "timed_out") == 1
@@ -93,14 +96,25 @@ def test_controller_drops_bad_messages_and_zeroes_without_reference(tmp_path):
                 m.velocity = [float(v) for v in vel]
                 return m
 
+            # valid states first, until the controller answers (the link is up both ways)
+            k = 0
+            end = time.monotonic() + 10.0
+            while not probe.got["motor_voltages"] and time.monotonic() < end:
+                spub.publish(state(k, [0.1, 0.1]))
+                k += 1
+                probe.spin(0.0025)
+            assert probe.got["motor_voltages"], "the controller never answered"
             bad_ref = Odometry()
+            bad_ref.header.stamp.sec, bad_ref.header.stamp.nanosec = wire.split_ns(now)
             bad_ref.twist.twist.linear.x = math.nan
             rpub.publish(bad_ref)
-            for k, vel in enumerate(([math.nan, 0.0], [0.0, math.inf], [1.0])):
+            for vel in ([math.nan, 0.0], [0.0, math.inf], [1.0]):
                 spub.publish(state(k, vel))
-            spub.publish(state(3, [1.0, 1.0, 1.0], names=("a", "b", "c")))
+                k += 1
+            spub.publish(state(k, [1.0, 1.0, 1.0], names=("a", "b", "c")))
             # valid states but no reference: hold, then 0 V (never an exception)
-            for k in range(4, 60):
+            for _ in range(60):
+                k += 1
                 spub.publish(state(k, [0.1, 0.1]))
                 probe.spin(0.0025)
             name = "/controller"
