@@ -15,9 +15,10 @@ Both share everything else; the preview p = k' - 1 - k is d - 1 or 0.
 from __future__ import annotations
 
 import math
-import operator
 from collections import deque
 from dataclasses import dataclass, field
+from itertools import islice
+from operator import add, mul, sub
 from typing import NamedTuple
 
 import numpy as np
@@ -216,7 +217,7 @@ class DVSC:
         y = np.asarray(y, dtype=float).tolist()
         yd = np.asarray(yd, dtype=float).tolist()
         # S(k) from the measurement (4).
-        e = [r - v for r, v in zip(yd[0], y, strict=True)]
+        e = list(map(sub, yd[0], y))
         s_meas = surface_values(g.h, g.t1, g.t2, self._s, e, self._e_prev)
         self._y.appendleft(y)
         self._s.appendleft(s_meas)
@@ -225,34 +226,28 @@ class DVSC:
         ys, ss, es = list(self._y), list(self._s), [e]
         us = self._u  # us[0] = U(k+p-d); X(k+j) holds U(k+j-d-1..): us[p-j+1 ...]
         for j in range(1, p + 1):
-            f1, f2 = _evaluate(m, ys[:ny], [us[p - j + 1 + i] for i in range(nu)])
+            f1, f2 = _evaluate(m, ys[:ny], list(islice(us, p - j + 1, p - j + 1 + nu)))
             u_act = us[p - j]  # U(k+j-d)
-            y_j = [f + sum(map(operator.mul, row, u_act))
-                   for f, row in zip(f1, f2, strict=True)]
-            e_j = [r - v for r, v in zip(yd[j], y_j, strict=True)]
+            y_j = list(map(add, f1, _matvec(f2, u_act)))
+            e_j = list(map(sub, yd[j], y_j))
             ss.insert(0, surface_values(g.h, g.t1, g.t2, ss[:d], e_j, es[0]))
             ys.insert(0, y_j)
             es.insert(0, e_j)
         # X(k') = [Y(k'-1) ..., U(k'-d-1) ...]
-        X_y, X_u = ys[:ny], [us[i] for i in range(nu)]
+        X_y, X_u = ys[:ny], list(islice(us, nu))
         f1, f2 = _evaluate(m, X_y, X_u)
         s_ref = ss[d - 1]  # S(k'-d)
         # Q(k') (6)
-        q = surface_values(g.h, g.t1, g.t2, ss[:d],
-                           [r - f for r, f in zip(yd[p + 1], f1, strict=True)], es[0])
-        q = [a - b for a, b in zip(q, s_ref, strict=True)]
-        # (T1 F2bar)^-1
-        a_inv = _inverse([[t * x for x in row] for t, row in zip(g.t1, f2, strict=True)])
+        q = list(map(sub, surface_values(g.h, g.t1, g.t2, ss[:d], list(map(sub, yd[p + 1], f1)),
+                                         es[0]), s_ref))
+        a_inv = _inverse(g.t1, f2)  # (T1 F2bar)^-1
         s_norm = math.hypot(*s_ref)
         comp, extra = self._compensation(X_y, X_u, s_ref, s_norm)
         if comp is not None:
-            q = [a + b for a, b in zip(q, comp, strict=True)]
-        u_eq = [sum(map(operator.mul, row, q)) for row in a_inv]
+            q = list(map(add, q, comp))
+        u_eq = _matvec(a_inv, q)
         xi, u_sw = self._switching(a_inv, s_ref, s_norm)
-        u_max = g.u_max
-        u_raw = [a + b for a, b in zip(u_eq, u_sw, strict=True)]
-        u = [min(max(v, -u_max), u_max) for v in u_raw]
-        saturated = any(a != b for a, b in zip(u, u_raw, strict=True))
+        u, saturated = _clip(list(map(add, u_eq, u_sw)), g.u_max)
         self._u.appendleft(u)
         self.k += 1
         # One array for the published vectors (cheaper than one np.array each).
@@ -274,7 +269,10 @@ class DVSC:
             return 0.0, [0.0] * self.n
         xi = switching_gain(s_norm, g.alpha, g.mu, beta, g.c1, g.c2, g.c3, g.gain_form)
         c = xi * beta / ((1.0 - g.alpha * g.alpha) * s_norm)
-        return xi, [c * sum(map(operator.mul, row, s_ref)) for row in a_inv]
+        u_sw = _matvec(a_inv, s_ref)
+        for i in range(len(u_sw)):
+            u_sw[i] *= c
+        return xi, u_sw
 
     def _compensation(self, X_y: list[list[float]], X_u: list[list[float]],
                       s_ref: list[float], s_norm: float
@@ -290,10 +288,29 @@ def _evaluate(model: NominalModel, y_past: list[list[float]], u_past: list[list[
     return f1.tolist(), f2.tolist()
 
 
-def _inverse(a: list[list[float]]) -> list[list[float]]:
-    """Inverse of T1 F2bar, closed form for 2x2 (the hot path), raising if singular."""
-    if len(a) == 2:
-        (a00, a01), (a10, a11) = a
+def _matvec(a: list[list[float]], x: list[float]) -> list[float]:
+    """a @ x for a matrix as a list of rows."""
+    out = []
+    for row in a:
+        out.append(sum(map(mul, row, x)))
+    return out
+
+
+def _clip(v: list[float], limit: float) -> tuple[list[float], bool]:
+    """clip(v, -limit, limit) and whether it changed anything (also True for NaN)."""
+    out, changed = [], False
+    for x in v:
+        c = min(max(x, -limit), limit)
+        changed = changed or c != x
+        out.append(c)
+    return out, changed
+
+
+def _inverse(t1: list[float], f2: list[list[float]]) -> list[list[float]]:
+    """Inverse of a = T1 F2bar, closed form for 2x2 (the hot path), raising if singular."""
+    if len(f2) == 2:
+        (t0, t1_), ((f00, f01), (f10, f11)) = t1, f2
+        a00, a01, a10, a11 = t0 * f00, t0 * f01, t1_ * f10, t1_ * f11
         det = a00 * a11 - a01 * a10
         scale = max(abs(a00), abs(a01), abs(a10), abs(a11))
         if not abs(det) > 1e-12 * scale * scale:
@@ -301,7 +318,7 @@ def _inverse(a: list[list[float]]) -> list[list[float]]:
                                          "nonsingular for every X")
         return [[a11 / det, -a01 / det], [-a10 / det, a00 / det]]
     try:
-        inv = np.linalg.inv(np.array(a))
+        inv = np.linalg.inv(np.array(t1)[:, None] * np.array(f2))
     except np.linalg.LinAlgError:
         raise SingularInputGainError("T1 F2bar(X) is singular; F2bar must be nonsingular") from None
     return inv.tolist()

@@ -174,8 +174,8 @@ class RNN:
             W3 = W3 * (limit / n3new)
         self.W3 = W3
         c4 = (g4 / 2.0) * st.s_norm  # Lambda4 = c4 Gamma (a 2-vector: plain floats)
-        self.W4 = np.array([(1.0 - e4) * w + c4 * gam
-                            for w, gam in zip(self.W4.tolist(), st.Gamma.tolist(), strict=True)])
+        (w41, w42), (gamma1, gamma2) = self.W4.tolist(), st.Gamma.tolist()
+        self.W4 = np.array(((1.0 - e4) * w41 + c4 * gamma1, (1.0 - e4) * w42 + c4 * gamma2))
 
     def advance(self, st: LearningStep) -> None:
         """Keep Phi_hat(k) as the next step's Phi_hat(k-1) (the recurrence, learning or not)."""

@@ -29,7 +29,10 @@ def surface_values(h: Sequence[Sequence[float]], t1: Sequence[float], t2: Sequen
 
     With n = 2 a numpy operation on a 2-vector costs ~0.7 us, a float operation ~50 ns.
     """
-    s = [a * x + b * xp for a, x, b, xp in zip(t1, e, t2, e_prev, strict=True)]
-    for hj, sj in zip(h, s_past, strict=False):  # s_past may hold more than d
-        s = [acc + c * x for acc, c, x in zip(s, hj, sj, strict=True)]
+    s = []
+    for i in range(len(e)):  # (explicit loops: cheaper than comprehensions on Python 3.11)
+        v = t1[i] * e[i] + t2[i] * e_prev[i]
+        for hj, sj in zip(h, s_past, strict=False):  # s_past may hold more than d
+            v += hj[i] * sj[i]
+        s.append(v)
     return s
