@@ -24,7 +24,7 @@ def test_realtime_run_tracks_the_circle(tmp_path):
     # (a loaded machine loses real-time samples; the others must still be tracked)
     assert tr["received"].mean() > 0.5
     assert np.isfinite(tr["u"][tr["received"]]).all()
-    # bounded error: within a robot length of the circle, velocities close on average
+    # bounded error: within half the radius of the circle, velocities close on average
     assert m["max_pos_err"] < 1.5, m  # 0.13 m on an idle machine, ~1.1 m at load 7
     assert m["rms_v"] < 0.3 and m["rms_omega"] < 0.6, m
     # (the plant loses ticks when the 2 cores are shared: sim time then runs slow)
