@@ -89,7 +89,9 @@ class RNN:
 
     def norms(self) -> np.ndarray:
         """Frobenius norms ||W1||, ||W2||, ||W3||, ||W4||."""
-        return np.sqrt([_sq(self.W1), _sq(self.W2), _sq(self.W3), _sq(self.W4)])
+        vdot = np.vdot
+        W1, W2, W3, W4 = self.W1, self.W2, self.W3, self.W4
+        return np.sqrt((vdot(W1, W1), vdot(W2, W2), vdot(W3, W3), vdot(W4, W4)))
 
     def forward(self, x: np.ndarray, s: np.ndarray, s_norm: float) -> LearningStep:
         """Phi_hat(k), Phi_hat', Delta2_hat and zeta (17) for input x(k) and S(k-d):
@@ -157,10 +159,10 @@ class RNN:
         is rarely active.
         """
         g1, g2, g3, g4, e1, e2, e3, e4, kappa = self._r
-        v, W3 = st.v, self.W3
+        v_row, W3 = st.v[None, :], self.W3
         self.W1 = self.W1 * (1.0 - e1) + _outer((g1 / 2.0) * st.zeta, st.s)
-        self.W2 = self.W2 * (1.0 - e2) + _outer((g2 / 2.0) * st.x, v)
-        L3 = _outer(g3 * st.phi_prev, v)
+        self.W2 = self.W2 * (1.0 - e2) + ((g2 / 2.0) * st.x)[:, None] @ v_row
+        L3 = (g3 * st.phi_prev)[:, None] @ v_row
         n3sq = _sq(W3)
         pr = 0.0
         if n3sq >= self.w3_bound * self.w3_bound:
