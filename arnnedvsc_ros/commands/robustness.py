@@ -120,42 +120,63 @@ SCENARIO_TEXT = {
 WHY = """\
 ## Why, scenario by scenario
 
-These explanations are the mechanisms behind the numbers above; each names what it rests on.
+The numbers above are computed; this section is fixed text. It names the mechanism behind
+each result and what it rests on; where it quotes a number not in the tables, it says
+how that number was obtained.
 
-* **Start-up in the stick band (all scenarios).** From rest the robot sits inside the
-  friction stick band (0.25 m/s, 0.25 rad/s) while the 3 s ramp asks it to move. Both
-  sliding controllers are near-deadbeat: U_eq = (T1 F2bar)^-1 Q(k) with
-  F2bar = diag-ish(h^2 K_t N / (L_l M r)) ~ 4e-5 (m/s)/V, i.e. a gain of order 10^4 V per
-  m/s of predicted error. Inside the stick band the model's slip-friction prediction is
-  wrong, so they bang between the +-24 V limits until the robot breaks away; that is most
-  of the overall chattering figure (compare "chattering" with "after ramp" in the tables).
-  The PI, with 0.1 V per rad/s, never chatters, but it is slow to break the *torque*
-  stiction (4.66 N m needs 3.3 A of differential current, which only its integrator builds
-  up), so its omega error during the ramp, and the position error that follows from it, are
-  the largest in the nominal case, while in steady state on a circle it is exact (integral
-  action on a constant reference).
-* **Noise.** The same 10^4 V/(m/s) gain acts on the measurement noise: 0.005 m/s of noise
-  is ~100 V of command, so both sliding controllers saturate most of the time (see the
-  saturation column) and their chattering is the noise times that gain. ARNNEDVSC's learning
-  cannot help: the noise is not a function of the regressor it learns on. This is the
-  clearest failure of the paper's design on a real robot: it needs a filter or an
-  observer in front of it (and then its deadbeat guarantees no longer hold).
-* **Mismatch and floor change.** Doubling the friction, or +30 % resistance, makes the
-  sliding controllers' one-step prediction Yhat(k+1) (causal mode, equations.md §7) wrong
-  by more than the bound beta = beta~ = 0.005 the switching law is designed for; the loop
-  then enters a saturated limit cycle (saturation column). ARNNEDVSC's RNN is meant to learn
-  exactly this Delta2, but with the paper's learning rates and beta~ it does not learn fast
-  enough to leave the limit cycle once it is in it. A mass/inertia error alone it does
-  handle (see the first sweep of mismatch factors in the issue notes: mass x1.5 alone,
-  ARNNEDVSC halves DVSC's v error). The PI is indifferent to all of these beyond its
-  slower start.
-* **Disturbance.** A pulse in the middle of a smooth run is the case the paper's design is
-  for: the learned compensation reduces the error during and after the pulse relative to
-  DVSC. The PI's integrator takes ~0.3 s (its slowest pole, 3.8 1/s) to reject it.
+* **Chattering is the same for ARNNEDVSC and DVSC (the >= 2x expectation fails
+  everywhere).** On the DMR both sliding controllers chatter only at start-up, while the
+  robot sits inside the friction stick band (0.25 m/s, 0.25 rad/s): both are near-deadbeat,
+  U_eq = (T1 F2bar)^-1 Q(k) with F2bar of order h^2 K_t N / (L_l M r) ~ 4e-5 (m/s)/V, a gain
+  of order 10^4 V per m/s of predicted error, and inside the stick band the model's
+  slip-friction prediction is wrong, so both bang between +-24 V until the robot breaks
+  away. The RNN only learns while ||S|| < n_s1 (sigma > 0), which it is not during that
+  phase, so ARNNEDVSC's start-up is DVSC's. In the nominal steady state both are smooth
+  (after-ramp chattering ~1e-5 V per step; ARNNEDVSC's weight updates make it a little less
+  smooth than DVSC there, hence the ratio < 1). In the scenarios where both stay saturated
+  (mismatch, floor change, noise, slip) they chatter identically because they do the same
+  thing: bang-bang at the limits.
+* **Noise.** The same 10^4 V/(m/s) gain acts on the measurement: 0.005 m/s of noise is
+  ~100 V of command, so both sliding controllers sit at the limits most of the time and
+  about half the runs do not track. The RNN cannot learn noise (it is not a function of its
+  regressor). A real robot needs a filter or an observer in front of either controller (and
+  then the paper's deadbeat guarantees no longer hold). The PI is barely affected.
+* **Mismatch and floor change.** With twice the friction, or +30 % resistance, the
+  causal one-step prediction Yhat(k+1) (equations.md §7) is wrong by far more than the bound
+  beta = beta~ = 0.005 the switching law is designed for, and both sliding controllers fall
+  into a saturated limit cycle (saturation column) that the RNN, with the paper's learning
+  rates, does not learn them out of. Which factor does it (a separate check: `arnnedvsc sim
+  --config config/dmr_circle.yaml --set plant.scenario=mismatch` with three of the four
+  `scenario.*_scale` set to 1, 15 s nominal circle): friction x2 alone gives 68 %
+  saturated steps, resistance x1.3 alone 41 %, mass x1.5 alone 4 % (and there ARNNEDVSC's v
+  error is 0.028 m/s against DVSC's 0.071: the learning helps when the loop stays out of
+  saturation), inertia x1.5 alone 7 %. ARNNEDVSC's "win" here is within 1 % of DVSC: a tie.
+  The PI does not chatter but fails the after-ramp criterion on omega: with twice the
+  torque stiction its integrator needs seconds to build the differential current that
+  breaks it away, so the start-up lag spills past the 3 s ramp.
+* **Disturbance.** A pulse in a smooth run is what the paper's design is for: here
+  ARNNEDVSC has a clearly lower error than DVSC (and no failures against DVSC's 20); the
+  learned compensation is active (sigma > 0) while ||S|| stays small. The PI's integrator
+  (slowest pole 3.8 1/s) leaves an omega error for seconds after the pulse.
 * **Slip.** The sliding controllers ask for +-24 V at start-up, the wheels exceed the
-  traction limit and spin, the encoders report a velocity the body does not have, the
-  model's prediction fails, and the loop stays saturated. The PI never asks for more force
-  than the traction limit and is unaffected.
+  30 N traction limit and spin, the encoders report a velocity the body does not have, the
+  model's prediction fails, and the loop never leaves saturation. The PI never asks for more
+  than the traction limit on this circle, so its runs are its nominal runs.
+* **Where the PI loses.** It is slow: its start-up lag costs it the nominal, mismatch,
+  floor-change and disturbance medians (overall error), while its steady state on the
+  nominal robot is as good as ARNNEDVSC's. Its gains were tuned on the linear model for
+  damping >= 0.35 (baseline.py); a faster PI would close part of that gap.
+
+## The distributed engine
+
+`arnnedvsc sweep --scheduler tcp://HOST:8786` sends the same runs to a Dask distributed
+cluster. Dask over Ray: it is pure Python from PyPI (`pip install 'dask[distributed]'`,
+pinned in `requirements/dev.txt`), small, needs no daemon beyond `dask scheduler` /
+`dask worker` processes a user can start on any machines with the package installed, and
+`LocalCluster` gives the test a real multi-process cluster on loopback in a few seconds.
+Ray would bring a large binary wheel and its own object store for what is an embarrassingly
+parallel map of ~1 s tasks. Each run is a pure function of its parameter set, so a Dask
+run and a local run give identical results (tested).
 """
 
 
@@ -182,7 +203,9 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any]) ->
         "# Robustness: ARNNEDVSC vs DVSC vs a wheel PI",
         "",
         f"Generated by `arnnedvsc robustness --out {meta['out_arg']}` from "
-        f"`{meta['spec']}` at commit `{meta['commit']}`: {len(rows)} runs "
+        f"`{meta['spec']}` (page written at commit `{meta['commit']}`; the runs are kept in "
+        "the `--work` store and reused while their parameters do not change: delete it to "
+        f"recompute): {len(rows)} runs "
         f"({len(scen)} scenarios x {len(CONTROLLERS)} controllers x {meta['seeds']} seeds, "
         f"{meta['duration']:g} s each, h = 2.5 ms), computed in {meta['wall_s']:.0f} s on "
         f"{meta['workers']} worker processes ({meta['runs_per_s']:.2f} runs/s). Every number "
@@ -216,13 +239,14 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any]) ->
     for s in scen:
         d = summ[s]
         best = min(d, key=lambda c: d[c]["err"][0])
-        wins.append((s, best))
+        ties = [c for c in d if c != best and d[c]["err"][0] <= 1.01 * d[best]["err"][0]]
+        wins.append((s, best + (f" (tie with {', '.join(ties)} within 1 %)" if ties else "")))
         if "arnnedvsc" in d and "dvsc" in d:
             r_all = d["dvsc"]["chattering"][0] / d["arnnedvsc"]["chattering"][0]
             r_st = d["dvsc"]["chattering_steady"][0] / d["arnnedvsc"]["chattering_steady"][0]
             chat_ok.append((s, r_all))
             chat_ok_steady.append((s, r_st))
-    n_arnn = sum(b == "arnnedvsc" for _, b in wins)
+    n_arnn = sum(b.startswith("arnnedvsc") for _, b in wins)
     lines.append(f"* **Lowest median tracking error:** ARNNEDVSC in {n_arnn} of {len(scen)} "
                  "scenarios (" + ", ".join(f"{s}: {b}" for s, b in wins) + "). The "
                  "expectation was ARNNEDVSC in most scenarios: "
