@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test bench lint reproduce clean
+.PHONY: venv demo test bench lint reproduce robustness docs clean
 
 venv: $(STAMP)
 
@@ -30,6 +30,12 @@ lint: venv
 
 reproduce: venv
 	$(VENV)/bin/arnnedvsc reproduce --out docs/reproduction
+
+robustness: venv
+	$(VENV)/bin/arnnedvsc robustness --out docs/robustness
+
+docs: venv
+	$(VENV)/bin/arnnedvsc params --write-docs docs/parameters.md
 
 clean:
 	rm -rf $(VENV) build install log out

@@ -30,6 +30,10 @@ setup(
         "rosbags>=0.10,<0.12",
         "mcap>=1.2",
     ],
+    extras_require={
+        # `arnnedvsc sweep --scheduler ADDRESS` runs on a Dask cluster.
+        "distributed": ["distributed>=2024.1"],
+    },
     zip_safe=True,
     maintainer="arnnedvsc_ros maintainers",
     maintainer_email="maintainers@arnnedvsc.invalid",
