@@ -41,13 +41,17 @@ class LearningStep:
 
 
 def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a b^T (as a (k,1) @ (1,l) product: the cheapest numpy outer product for tiny vectors)."""
-    return a[:, None] @ b[None, :]
+    """a b^T (as a (k,1) x (1,l) product: the cheapest numpy outer product for tiny vectors).
+
+    Here and below ``x.dot(y)`` rather than ``x @ y``: on tiny arrays the method costs about
+    half of the matmul operator."""
+    return a[:, None].dot(b[None, :])
 
 
 def _sq(w: np.ndarray) -> float:
     """||w||_F^2."""
-    return float(np.vdot(w, w))
+    r = w.ravel()
+    return float(r.dot(r))
 
 
 class RNN:
@@ -89,9 +93,7 @@ class RNN:
 
     def norms(self) -> np.ndarray:
         """Frobenius norms ||W1||, ||W2||, ||W3||, ||W4||."""
-        vdot = np.vdot
-        W1, W2, W3, W4 = self.W1, self.W2, self.W3, self.W4
-        return np.sqrt((vdot(W1, W1), vdot(W2, W2), vdot(W3, W3), vdot(W4, W4)))
+        return np.sqrt((_sq(self.W1), _sq(self.W2), _sq(self.W3), _sq(self.W4)))
 
     def forward(self, x: np.ndarray, s: np.ndarray, s_norm: float) -> LearningStep:
         """Phi_hat(k), Phi_hat', Delta2_hat and zeta (17) for input x(k) and S(k-d):
@@ -101,8 +103,8 @@ class RNN:
         """
         r, W1 = self.rho, self.W1
         phi_prev = self.phi_prev
-        w2x = x @ self.W2
-        w3p = phi_prev @ self.W3
+        w2x = x.dot(self.W2)
+        w3p = phi_prev.dot(self.W3)
         a = w2x + w3p
         if r == 1.0:  # the default rho: skip two multiplications by 1 (exact)
             phi = np.tanh(a)
@@ -111,11 +113,11 @@ class RNN:
             phi = np.tanh(r * a)
             dphi = r * (1.0 - phi * phi)
         zeta = phi - dphi * (a + w3p)  # a + W3^T Phi(k-1) = W2^T x + 2 W3^T Phi(k-1)
-        v = dphi * (W1 @ s)
-        pp2 = float(phi_prev @ phi_prev)
+        v = dphi * W1.dot(s)
+        pp2 = float(phi_prev.dot(phi_prev))
         return LearningStep(phi=phi, phi_prev=phi_prev, dphi=dphi, zeta=zeta, v=v, x=x, s=s,
                             s_norm=s_norm, Gamma=np.array((1.0, math.sqrt(pp2))),
-                            delta_hat=phi @ W1, w2x=w2x, w3p=w3p, pp2=pp2)
+                            delta_hat=phi.dot(W1), w2x=w2x, w3p=w3p, pp2=pp2)
 
     def psi(self, st: LearningStep) -> np.ndarray:
         """Psi(k) of (27):
@@ -133,14 +135,14 @@ class RNN:
         """
         g1, g2, g3, g4, e1, e2, e3, e4, _ = self._r
         zeta, x = st.zeta, st.x
-        c_v = (g2 / 4.0) * float(x @ x) + g3 * st.pp2
+        c_v = (g2 / 4.0) * float(x.dot(x)) + g3 * st.pp2
         inner = c_v * st.v - (e2 * st.w2x + (2.0 * e3) * st.w3p)
         gamma1, gamma2 = st.Gamma.tolist()
-        c_s = (g1 / 4.0) * float(zeta @ zeta) + (g4 / 4.0) * (gamma1 * gamma1 + gamma2 * gamma2)
+        c_s = (g1 / 4.0) * float(zeta.dot(zeta)) + (g4 / 4.0) * (gamma1 * gamma1 + gamma2 * gamma2)
         if st.s_norm > 1e-12:
             w41, w42 = self.W4.tolist()
             c_s += (1.0 - e4) * (w41 * gamma1 + w42 * gamma2) / st.s_norm
-        return (st.dphi * inner - e1 * zeta) @ self.W1 + c_s * st.s
+        return (st.dphi * inner - e1 * zeta).dot(self.W1) + c_s * st.s
 
     def w4_term(self, st: LearningStep) -> float:
         return float(self.W4 @ st.Gamma)
@@ -161,8 +163,8 @@ class RNN:
         g1, g2, g3, g4, e1, e2, e3, e4, kappa = self._r
         v_row, W3 = st.v[None, :], self.W3
         self.W1 = self.W1 * (1.0 - e1) + _outer((g1 / 2.0) * st.zeta, st.s)
-        self.W2 = self.W2 * (1.0 - e2) + ((g2 / 2.0) * st.x)[:, None] @ v_row
-        L3 = (g3 * st.phi_prev)[:, None] @ v_row
+        self.W2 = self.W2 * (1.0 - e2) + ((g2 / 2.0) * st.x)[:, None].dot(v_row)
+        L3 = (g3 * st.phi_prev)[:, None].dot(v_row)
         n3sq = _sq(W3)
         pr = 0.0
         if n3sq >= self.w3_bound * self.w3_bound:
