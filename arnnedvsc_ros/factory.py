@@ -117,14 +117,17 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
                      ) -> DVSC | PIController:
     """DVSC, ARNNEDVSC or the PI baseline as ``controller.type`` (or ``controller``) says."""
     kind = controller or values["controller.type"]
+    delay = values["timing.compute_delay"]
     if kind == "pi":
-        return PIController(pi_gains(values), None if is_narma(values) else dmr_params(values),
-                            h=values["sample_time"])
+        pi = PIController(pi_gains(values), None if is_narma(values) else dmr_params(values),
+                          h=values["sample_time"])
+        pi.compute_delay = delay  # the PI does not predict; the loop applies it that late
+        return pi
     model = build_nominal(values)
     y0 = np.array(values["plant.initial_output"]) if is_narma(values) else None
     if kind == "dvsc":
         return DVSC(model, surface_gains(values), mode=values["controller.mode"],
-                    initial_output=y0)
+                    initial_output=y0, compute_delay=delay)
     if kind == "arnnedvsc":
         rnn = RNN(model.n, values["arnn.neurons"], learning_rates(values),
                   rho=values["arnn.rho"], w2_init_scale=values["arnn.w2_init_scale"],
@@ -133,7 +136,7 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
                          beta_tilde=values["arnn.beta_tilde"],
                          ns1=values["arnn.ns1"], ns2=values["arnn.ns2"],
                          mode=values["controller.mode"], bias=values["arnn.bias"],
-                         initial_output=y0)
+                         initial_output=y0, compute_delay=delay)
     raise ValueError(f"unknown controller {kind!r}")
 
 

@@ -131,6 +131,12 @@ SCHEMA: tuple[Param, ...] = (
     _p("timing.mode", STR, "realtime", "", "realtime: the plant steps on a wall timer; lockstep: "
        "it publishes /clock and steps when the voltage for the step has arrived.",
        ALL_NODES, choices=("realtime", "lockstep"), read_only=True),
+    _p("timing.compute_delay", INT, 0, "samples", "Samples between the measurement Y(k) and "
+       "the sample from which the command computed from it acts: 0 as in the paper (the "
+       "command acts at once), 1 for a real-time loop whose answer arrives within the period "
+       "and is applied at the next tick. The controller predicts that much further ahead; "
+       "the plant (offline and lock-step) applies commands that much later.",
+       (PLANT, CTRL), lo=0, hi=1, read_only=True),
     # --- the DMR's physical constants (Table I; 'chosen' where the print is illegible) --------
     _p("dmr.mass", DOUBLE, 20.0, "kg", "Robot mass M (chosen).", _PC, **_POS),
     _p("dmr.inertia", DOUBLE, 0.5, "kg m^2", "Yaw inertia I (chosen).", _PC, **_POS),
@@ -410,6 +416,9 @@ def _check_rules(v: Mapping[str, Any]) -> None:
     if not narma and v["plant.scenario"] == "uncertainty":
         raise ParameterError("plant.scenario", "uncertainty", "is for the NARMA examples; the "
                              "DMR's model uncertainty is 'mismatch'")
+    if v["controller.mode"] == "paper" and v["timing.compute_delay"] != 0:
+        raise ParameterError("timing.compute_delay", v["timing.compute_delay"],
+                             "paper mode computes U(k+1-d) for an immediate plant step: needs 0")
     if v["controller.mode"] == "paper" and v["plant.model"] == "dmr":
         raise ParameterError("controller.mode", "paper", "paper mode needs a NARMA plant "
                              "(plant.model example1|example2); a physical plant runs causal")

@@ -77,3 +77,26 @@ def test_offline_run_is_deterministic_for_a_seed():
     np.testing.assert_array_equal(a.u, b.u)
     c = run_values(dict(values, seed=1), 1.0)
     assert not np.array_equal(a.u, c.u)
+
+
+def test_compute_delay_is_predicted_exactly_on_the_nominal_model():
+    """With a one-sample computation delay (the real-time loop: the command computed from
+    Y(k) acts from k+1) the causal controller predicts one step further. Against its own
+    model that prediction is exact; a controller that ignores the delay mispredicts."""
+    values = params.load(CONFIG / "dmr_circle.yaml", {"controller.type": "dvsc"})
+    model = factory.build_nominal(values)
+    ref = factory.build_reference(values)
+    errors = {}
+    for name, ctrl_delay in (("predicted", 1), ("ignored", 0)):
+        ctrl = factory.build_controller(dict(values, **{"timing.compute_delay": ctrl_delay}))
+        plant = ModelPlant(model, input_lag=1)
+        offs = ctrl.sample_offsets()
+        y, pending, worst = plant.reset(), np.zeros(2), 0.0
+        for k in range(800):
+            out = ctrl.step(y, np.array([ref.output((k + i) * 0.0025) for i in range(offs + 1)]))
+            y = plant.step(pending)  # the command computed one sample earlier
+            pending = out.u
+            worst = max(worst, float(np.max(np.abs(out.y_pred - y))))
+        errors[name] = worst
+    assert errors["predicted"] < 1e-12
+    assert errors["ignored"] > 1e-4

@@ -30,12 +30,13 @@ class ARNNEDVSC(DVSC):
 
     def __init__(self, model: NominalModel, gains: Gains, rnn: RNN, beta_tilde: float,
                  ns1: float, ns2: float, mode: str = "causal", bias: float = 1.0,
-                 initial_output: np.ndarray | None = None) -> None:
+                 initial_output: np.ndarray | None = None, compute_delay: int = 0) -> None:
         self.rnn = rnn
         self.beta_tilde = beta_tilde
         self.ns1, self.ns2 = ns1, ns2
         self.bias = bias
-        super().__init__(model, gains, mode=mode, initial_output=initial_output)
+        super().__init__(model, gains, mode=mode, initial_output=initial_output,
+                         compute_delay=compute_delay)
 
     def reset(self) -> None:
         super().reset()

@@ -8,8 +8,11 @@ paper computes U(k'-d) at "paper time" k' from S(k'-1..k'-d), E(k'-1) and X(k'):
   and the result is U(k), held over the next period.
 * paper mode (NARMA simulations, as in the paper's figures): k' = k + 1. The result is
   U(k+1-d), which the simulated NARMA plant uses for Y(k+1).
+* causal mode with a computation delay of c samples (a real-time loop, where the command
+  computed from Y(k) reaches the motors at sample k + c): k' = k + d + c, predicting
+  Y(k+1..k+d+c-1); the result is U(k+c).
 
-Both share everything else; the preview p = k' - 1 - k is d - 1 or 0.
+All share everything else; the preview p = k' - 1 - k is d - 1 + c or 0.
 """
 
 from __future__ import annotations
@@ -150,14 +153,19 @@ class DVSC:
     """
 
     def __init__(self, model: NominalModel, gains: Gains, mode: str = "causal",
-                 initial_output: np.ndarray | None = None) -> None:
+                 initial_output: np.ndarray | None = None, compute_delay: int = 0) -> None:
         if mode not in ("causal", "paper"):
             raise ValueError(f"mode must be 'causal' or 'paper', not {mode!r}")
+        if compute_delay < 0 or (mode == "paper" and compute_delay):
+            raise ValueError("compute_delay must be >= 0, and 0 in paper mode")
         self.model = model
         self.n, self.d = model.n, model.d
         self.gains = gains
         self.mode = mode
-        self.preview = model.d - 1 if mode == "causal" else 0
+        # A command computed from Y(k) that only acts from sample k + delay (a real loop's
+        # computation and transport time) is U(k + delay): predict that much further ahead.
+        self.compute_delay = compute_delay
+        self.preview = model.d - 1 + compute_delay if mode == "causal" else 0
         self._y0 = np.zeros(self.n) if initial_output is None else np.asarray(initial_output, float)
         self.reset()
 
@@ -183,7 +191,8 @@ class DVSC:
         n, m = self.n, self.model
         zero = [0.0] * n
         self._y: deque[list[float]] = deque([self._y0.tolist()] * m.ny, maxlen=m.ny)
-        self._u: deque[list[float]] = deque([zero] * (m.nu + m.d + 1), maxlen=m.nu + m.d + 1)
+        depth = m.nu + self.preview + 1
+        self._u: deque[list[float]] = deque([zero] * depth, maxlen=depth)
         self._s: deque[list[float]] = deque([zero] * self.d, maxlen=self.d)
         self._e_prev = zero
         self.k = 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,6 +65,8 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     has_pose = hasattr(plant, "pose")
     yd_table = np.array([reference.output(k * h) for k in range(steps + offs + 1)])
     tick = max(1, steps // 100)
+    # A command computed at k acts from k + compute_delay (the real-time loop's timing).
+    pending = deque([np.zeros(n)] * getattr(controller, "compute_delay", 0))
     start = time.perf_counter()
     y = plant.reset()
     for k in range(steps):
@@ -76,7 +79,11 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
             out.u, out.u_eq, out.u_sw, out.s)
         s_norm[k], xi[k], sigma[k] = out.s_norm, out.xi, out.sigma
         learning[k], saturated[k], w_norms[k] = out.learning, out.saturated, out.w_norms
-        y = plant.step(out.u)
+        if pending:
+            pending.append(out.u)
+            y = plant.step(pending.popleft())
+        else:
+            y = plant.step(out.u)
         if progress is not None and k % tick == 0:
             progress(k, steps)
     wall = time.perf_counter() - start
