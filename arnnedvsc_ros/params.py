@@ -438,6 +438,17 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def read_yaml_mapping(path: Path, name: str, what: str, shape: str) -> Mapping[str, Any]:
+    """A YAML file that must hold a mapping; errors name ``name`` (the option) and the file."""
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParameterError(name, str(path), f"cannot read the {what}: {exc}") from None
+    if not isinstance(doc, Mapping):
+        raise ParameterError(name, str(path), f"a {what} is {shape}")
+    return doc
+
+
 def read_preset(path: str | Path) -> dict[str, Any]:
     """Read a ``ros__parameters`` YAML file into one flat dict of parameter values.
 
@@ -445,13 +456,8 @@ def read_preset(path: str | Path) -> dict[str, Any]:
     order; ``use_sim_time`` and other ROS-owned names are dropped. Not validated here.
     """
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError("--config", str(path), f"cannot read YAML preset: {exc}") from None
-    if not isinstance(doc, Mapping):
-        raise ParameterError("--config", str(path), "a preset is a mapping of node names to "
-                             "{ros__parameters: ...}")
+    doc = read_yaml_mapping(path, "--config", "YAML preset",
+                            "a mapping of node names to {ros__parameters: ...}")
     merged: dict[str, Any] = {}
     for node, section in doc.items():
         if not isinstance(section, Mapping) or "ros__parameters" not in section:

@@ -6,6 +6,7 @@ Every figure is measured in this run; ratios compare figures of the same run.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 import time
@@ -104,20 +105,17 @@ def run(args: argparse.Namespace) -> int:
     fig: dict[str, float] = {}
     if "core" in sections:
         fig.update(core_figures(args.steps))
-    if "ros" in sections:
+    # The ROS and bag sections live with their code; each is optional.
+    for section, module, func in (("ros", "arnnedvsc_ros.runner.bench", "ros_benchmark"),
+                                  ("bag", "arnnedvsc_ros.bag.bench", "bag_benchmark")):
+        if section not in sections:
+            continue
         try:
-            from arnnedvsc_ros.runner.bench import ros_benchmark
+            bench = getattr(importlib.import_module(module), func)
         except ImportError as exc:
-            print(f"  ros section skipped: {exc}", file=sys.stderr)
-        else:
-            fig.update(ros_benchmark(args.ros_duration))
-    if "bag" in sections:
-        try:
-            from arnnedvsc_ros.bag.bench import bag_benchmark
-        except ImportError as exc:
-            print(f"  bag section skipped: {exc}", file=sys.stderr)
-        else:
-            fig.update(bag_benchmark())
+            print(f"  {section} section skipped: {exc}", file=sys.stderr)
+            continue
+        fig.update(bench(args.ros_duration) if section == "ros" else bench())
     print(table(fig))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -37,10 +37,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.params import ParameterError
+from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice")
 KEYS = ("base", "set", "controllers", "scenarios", "grid", "sets", "seeds", "random")
@@ -139,12 +138,7 @@ def seeds_of(doc: Mapping[str, Any]) -> list[int]:
 def load_spec(path: str | Path) -> dict[str, Any]:
     """Read a spec file; ``base`` is resolved against the spec's folder (then the cwd)."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError("SPEC", str(path), f"cannot read the sweep spec: {exc}") from None
-    if not isinstance(doc, Mapping):
-        raise ParameterError("SPEC", str(path), "a sweep spec is a mapping")
+    doc = read_yaml_mapping(path, "SPEC", "sweep spec", "a mapping")
     unknown = sorted(set(doc) - set(KEYS))
     if unknown:
         raise ParameterError("SPEC", unknown, f"unknown keys; a spec takes {', '.join(KEYS)}")
