@@ -26,6 +26,13 @@ def _has(run, name: str) -> bool:
     return a is not None and len(a) > 0 and np.isfinite(np.asarray(a, float)).any()
 
 
+def draw_levels(ax, t_end: float, levels: Mapping[str, float]) -> None:
+    """Dotted horizontal lines (S*, n_s1, n_s2) with labels staggered so close ones stay legible."""
+    for i, (name, value) in enumerate(levels.items()):
+        ax.axhline(value, ls=":", lw=1, color="gray")
+        ax.annotate(name, (t_end * (1.0 - 0.1 * i), value), fontsize=8, ha="right", va="bottom")
+
+
 def plot_runs(runs: Mapping[str, object], out_dir: str | Path, *, s_lines: Mapping[str, float]
               | None = None, channel_names: tuple[str, str] = ("v [m/s]", "omega [rad/s]"),
               dpi: int = 110) -> list[Path]:
@@ -79,9 +86,7 @@ def plot_runs(runs: Mapping[str, object], out_dir: str | Path, *, s_lines: Mappi
         fig, ax = plt.subplots(figsize=(8, 3.5))
         for label, r in runs.items():
             ax.semilogy(r.t, np.maximum(r.s_norm, 1e-9), lw=0.8, label=label)
-        for name, value in (s_lines or {}).items():
-            ax.axhline(value, ls=":", lw=1, color="gray")
-            ax.annotate(name, (first.t[-1], value), fontsize=8, ha="right", va="bottom")
+        draw_levels(ax, first.t[-1], s_lines or {})
         ax.set_ylabel("||S||")
         ax.set_xlabel("t [s]")
         ax.legend(loc="best", fontsize=8)

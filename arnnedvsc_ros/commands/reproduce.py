@@ -17,6 +17,7 @@ import numpy as np
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.commands.sim import metrics_of, run_values, surface_lines
+from arnnedvsc_ros.plots import draw_levels
 
 NAME = "reproduce"
 HELP = "Reproduce the paper's Figs. 2, 3, 5, 7, 8 and write a metrics table."
@@ -67,9 +68,7 @@ def figure(trace, values: dict, caption: str, path: Path) -> None:
     a = ax[1, 1]
     if narma:
         a.semilogy(trace.t, np.maximum(trace.s_norm, 1e-9), lw=0.8, label="||S(k-d)||")
-        for name, value in surface_lines(values).items():
-            a.axhline(value, ls=":", color="gray", lw=1)
-            a.annotate(name, (trace.t[-1], value), ha="right", va="bottom", fontsize=8)
+        draw_levels(a, trace.t[-1], surface_lines(values))
         a.set_ylabel("||S||")
         a.set_title("(d)")
     else:
