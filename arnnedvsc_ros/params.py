@@ -195,6 +195,8 @@ SCHEMA: tuple[Param, ...] = (
     _p("plant.start_delay", DOUBLE, 0.5, "s", "Once the peers are connected, wait this long "
        "before sample 0, so every other subscriber (a recorder, the run monitor) has "
        "matched too.", (PLANT,), lo=0.0, hi=60.0, read_only=True),
+    _p("plant.odom_rate", DOUBLE, 50.0, "Hz", "Rate of the odom topic (the true pose; every "
+       "round(1/(rate h))-th sample). 0: every sample.", (PLANT,), lo=0.0, read_only=True),
     # --- the reference ------------------------------------------------------------------------
     _p("reference.shape", STR, "circle", "", "Reference path shape.", (TRAJ, PLANT, CTRL),
        choices=("circle", "line", "figure_eight", "narma"), read_only=True),

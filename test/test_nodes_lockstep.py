@@ -15,12 +15,14 @@ pytestmark = needs_ros
 DURATION = 1.5
 
 
-@pytest.mark.parametrize("controller", ["arnnedvsc"])
-def test_lockstep_equals_offline(tmp_path, controller):
+@pytest.mark.parametrize("compute_delay", [0, 1])
+def test_lockstep_equals_offline(tmp_path, compute_delay):
+    """compute_delay 0: the paper's timing; 1: the real-time loop's (the plant applies the
+    answer to state k from k+1, the law predicts one more step)."""
     from arnnedvsc_ros.commands.sim import metrics_of, run_values
     from arnnedvsc_ros.runner.system import run_system
 
-    overrides = {"controller.type": controller}
+    overrides = {"controller.type": "arnnedvsc", "timing.compute_delay": compute_delay}
     with ros_domain(tmp_path):
         res = run_system(CONFIG, overrides, mode="lockstep", duration=DURATION,
                          out=tmp_path / "out", progress=False)
@@ -33,8 +35,10 @@ def test_lockstep_equals_offline(tmp_path, controller):
         assert diff <= 1e-9, f"{key}: max |lockstep - offline| = {diff:.3g}"
     assert np.array_equal(off.learning, tr["learning"])
     assert np.array_equal(off.saturated, tr["saturated"])
+    # odom comes at plant.odom_rate (every 8th sample at 50 Hz), and the last sample
     finite = np.isfinite(tr["pose"]).all(axis=1)
-    assert finite.sum() > 0.9 * len(finite)
+    every = round(1.0 / (values["plant.odom_rate"] * values["sample_time"]))
+    assert finite[::every].all() and finite[-1], f"{finite.sum()} odom samples"
     assert np.max(np.abs(off.pose[finite] - tr["pose"][finite])) <= 1e-9
     # the same metric keys as `arnnedvsc sim`, plus the timing
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())

@@ -13,6 +13,14 @@ input gain) is logged and answered with 0 V. No callback raises.
 
 Lock-step: a state whose reference samples have not arrived yet waits for them; nothing is
 published unasked, since the plant takes any command as the answer to its current sample.
+
+Real time: only the newest state matters. If states queued up behind a slow callback, the
+older ones are skipped (``skipped_states``) and the newest one is answered, so one hiccup
+does not turn into a backlog of late answers. ``motor_voltages`` goes out first; the
+``controller/state`` message (reused, only stamp and values set) after it.
+
+With ``timing.compute_delay`` 1 the law predicts one more step (the command computed from
+Y(k) acts from k+1): it needs Y_d(k..k+p+1) with p one larger.
 """
 
 from __future__ import annotations
@@ -80,12 +88,20 @@ class Controller(Node):
         self.computed = self.held = self.zeroed = self.errors = 0
         self.dropped_states = self.dropped_refs = self.old_states = self.resent = 0
         self.interpolated = 0
+        self.skipped_states = 0
         self.compute_us: list[float] = []
+        # reused messages: building them is a good part of a step's Python time
+        self._cmd = Float64MultiArray()
+        self._cmd_dim = MultiArrayDimension(label="", size=2, stride=2)
+        self._cmd.layout.dim = [self._cmd_dim]
+        self._st = JointState()
+        self._st.name = list(wire.STATE_LABELS)
 
         self.cmd_pub = publisher(self, Float64MultiArray, wire.MOTOR_VOLTAGES, COMMAND_QOS)
         self.state_pub = publisher(self, JointState, wire.CONTROLLER_STATE, RECORD_QOS)
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
-        subscription(self, JointState, wire.WHEEL_STATES, self._on_state, STATE_QOS)
+        self.state_sub = subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
+                                      STATE_QOS)
         self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
                                  reference_qos(wire.REFERENCE_DEPTH))
         steady = steady_clock()
@@ -165,6 +181,13 @@ class Controller(Node):
         return wire.body_rates(left, right, *self._geom)
 
     def _on_state(self, msg: JointState) -> None:
+        if not self.lockstep:
+            # real time: answer the newest state; older ones still queued are stale
+            newer = _take_newest(self.state_sub)
+            while newer is not None:
+                self.skipped_states += 1
+                msg = newer
+                newer = _take_newest(self.state_sub)
         y = self._parse_state(msg)
         if y is None:
             self.dropped_states += 1
@@ -227,8 +250,8 @@ class Controller(Node):
         t0 = time.perf_counter()
         try:
             out = self.law.step(y, yd)
-            u = np.asarray(out.u, dtype=float)
-            if u.shape != (2,) or not np.all(np.isfinite(u)):
+            u = out.u
+            if len(u) != 2 or not (math.isfinite(u[0]) and math.isfinite(u[1])):
                 raise ArithmeticError(f"non-finite command {u}")
         except Exception as exc:
             self.errors += 1
@@ -262,17 +285,18 @@ class Controller(Node):
                 self.get_logger().warning(f"{why} for {self._timeout_ns * 1e-6:.0f} ms: 0 V")
         self._answer(ns, u, None, None, None, 0.0, held=True)
 
-    def _answer(self, ns: int, u: np.ndarray, out, y, yd, compute_us: float,
+    def _answer(self, ns: int, u, out, y, yd, compute_us: float,
                 held: bool = False) -> None:
-        self.u = u
-        cmd = Float64MultiArray()
-        cmd.layout.dim = [MultiArrayDimension(label=wire.answer_label(ns), size=2, stride=2)]
-        cmd.data = [float(u[0]), float(u[1])]
+        # the command first: the plant waits for it; the rest is for recorders
+        u0, u1 = float(u[0]), float(u[1])
+        cmd = self._cmd
+        self._cmd_dim.label = wire.answer_label(ns)
+        cmd.data = [u0, u1]
         self.cmd_pub.publish(cmd)
+        self.u = np.array([u0, u1])
         self._last_stamp, self._last_answer = ns, cmd
-        st = JointState()
+        st = self._st
         st.header.stamp.sec, st.header.stamp.nanosec = wire.split_ns(ns)
-        st.name = list(wire.STATE_LABELS)
         nan = math.nan
         if out is not None:
             s = out.s
@@ -281,12 +305,12 @@ class Controller(Node):
                     w[0], w[1], w[2], w[3], u[0], u[1], out.u_eq[0], out.u_eq[1],
                     out.u_sw[0], out.u_sw[1], float(out.saturated)]
         else:
-            vals = [nan] * 10 + [u[0], u[1]] + [nan] * 4 + [0.0]
+            vals = [nan] * 10 + [u0, u1] + [nan] * 4 + [0.0]
         vals += [compute_us,
                  y[0] if y is not None else nan, y[1] if y is not None else nan,
                  yd[0] if yd is not None else nan, yd[1] if yd is not None else nan,
                  float(held)]
-        st.position = [float(x) for x in vals]
+        st.position = list(map(float, vals))
         self.state_pub.publish(st)
 
     def _watchdog(self) -> None:
@@ -313,6 +337,7 @@ class Controller(Node):
             "errors": self.errors, "dropped_states": self.dropped_states,
             "dropped_references": self.dropped_refs, "old_states": self.old_states,
             "resent": self.resent, "interpolated": self.interpolated,
+            "skipped_states": self.skipped_states,
             "compute_p50_us": float(np.percentile(cu, 50)) if cu.size else math.nan,
             "compute_p99_us": float(np.percentile(cu, 99)) if cu.size else math.nan,
             "u_l": float(self.u[0]), "u_r": float(self.u[1]),
@@ -324,6 +349,16 @@ class Controller(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status(self, self.kind, vals, level)]
         self.diag_pub.publish(arr)
+
+
+def _take_newest(sub):
+    """One more message already queued on ``sub`` (None if there is none)."""
+    try:
+        with sub.handle:
+            got = sub.handle.take_message(sub.msg_type, sub.raw)
+    except Exception:
+        return None
+    return None if got is None else got[0]
 
 
 main = main_of(Controller)

@@ -6,10 +6,25 @@ applies the newest ``motor_voltages`` with zero-order hold, clipped to the suppl
 
 Timing (``timing.mode``):
 
-* realtime: a 2.5 ms steady timer steps the plant; late periods and the state->voltage
-  latency are measured and published in /diagnostics.
-* lockstep: the plant is the clock. It publishes /clock and the state of sample k, waits for
-  the voltage that answers it, then steps. Same numbers as ``core/simulate.py``.
+* realtime: a 2.5 ms steady timer drives the loop; late periods and the state->voltage
+  latency are measured and published in /diagnostics. ``timing.compute_delay``:
+
+  - 1 (what a motor driver does; ``arnnedvsc run --mode realtime`` sets it): at tick k the
+    driver latches the newest command (the answer to state k-1, which arrived during the
+    last period) and holds it over [k, k+1); the plant publishes Y(k) first, then integrates
+    [k, k+1) with the latched command, ready for tick k+1. The answer to Y(k) is latched at
+    tick k+1; one that arrives later is a missed deadline (the previous command is held).
+  - 0 (the idealised paper timing): at tick k the plant integrates the past period [k-1, k)
+    with the newest command, i.e. the answer to Y(k-1) acts over all of [k-1, k)
+    retroactively, then publishes Y(k).
+* lockstep: the plant is the clock. It publishes the state of sample k, waits for the
+  voltage that answers it, then steps [k, k+1) with the answer to state k - compute_delay
+  (a FIFO of compute_delay commands, zeros at the start): the numbers of
+  ``core/simulate.py``. /clock is published every ``CLOCK_EVERY`` samples (what the
+  trajectory needs to stay ahead), and at the end.
+
+``odom`` (the true pose) is published every ``round(1 / (plant.odom_rate h))``-th sample;
+the state always goes out first in a period, odom and /clock after it.
 
 Before the first step it waits (``plant.wait_for_peers``) until a controller and a
 trajectory are connected, so no sample is published into the void.
@@ -19,6 +34,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -46,7 +62,10 @@ from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
 from arnnedvsc_ros.params import ParameterError
 
 RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long (lost sample)
-START_DELAY_S = 0.1  # real time: the epoch lies this far ahead, so references are there
+START_DELAY_S = 0.25  # real time: the epoch lies this far ahead, so the trajectory has
+# received it and the references for the first samples are there
+CLOCK_EVERY = wire.REFERENCE_BURST  # lock-step: /clock every this many samples
+STATS_WINDOW = 4000  # periodic diagnostics: percentiles over the newest samples only
 
 
 def _time(ns: int) -> Time:
@@ -71,6 +90,13 @@ class PlantSimulator(Node):
         self.k = 0
         self.u = np.zeros(2)
         self.u_applied = np.zeros(2)  # what the driver applied over the last period
+        self.compute_delay = values["timing.compute_delay"]
+        # lock-step: commands not yet applied (the answer to state k acts from k + delay)
+        self._fifo: deque = deque(np.zeros(2) for _ in range(self.compute_delay))
+        # real time, delay 1: the command latched at the last tick, held over this period
+        self._latched = np.zeros(2)
+        odom_rate = values["plant.odom_rate"]
+        self._odom_every = max(1, round(1.0 / (odom_rate * self.h))) if odom_rate > 0 else 1
         self._supply = values["plant.supply_voltage"]
         self._timeout_ns = int(values["plant.command_timeout"] * 1e9)
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
@@ -107,8 +133,11 @@ class PlantSimulator(Node):
         self._gate = self.create_timer(0.02, self._try_start, clock=self._steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self._loop = None
+        self._state_msg = JointState()
+        self._state_msg.name = list(wire.JOINTS)
         self.get_logger().info(
-            f"DMR plant, {values['timing.mode']}, h = {self.h * 1e3:g} ms, {self.steps} steps"
+            f"DMR plant, {values['timing.mode']}, h = {self.h * 1e3:g} ms, {self.steps} steps, "
+            f"compute delay {self.compute_delay}"
             + (", waiting for a controller and a trajectory" if self._wait_for_peers else ""))
 
     # --- parameters -----------------------------------------------------------------------------
@@ -161,7 +190,7 @@ class PlantSimulator(Node):
 
     # --- the loop -------------------------------------------------------------------------------
     def _tick(self) -> None:
-        """Real time: one period. Step with the newest (held) voltage, publish the state."""
+        """Real time: one period (see the module docstring for the two timings)."""
         if self._pub_stamp < 0 and self.get_clock().now().nanoseconds < self.epoch_ns:
             return  # sample 0 is due at the epoch, not before: the references start there
         now = time.monotonic_ns()
@@ -172,6 +201,18 @@ class PlantSimulator(Node):
                 self.late += 1
         self._last_tick_ns = now
         if self.finished:
+            return
+        if self.compute_delay:
+            # Y(k) was integrated at the last tick: out with it first, then latch the newest
+            # command (the answer to Y(k-1)) and integrate [k, k+1) with it
+            if self._pub_stamp >= 0:
+                if not self._answered:
+                    self.missed += 1
+                if self.k >= self.steps:
+                    self._finish()
+                    return
+            self._publish_sample()
+            self._step(self._command_now(now))
             return
         if self._pub_stamp >= 0:
             if not self._answered:
@@ -201,23 +242,24 @@ class PlantSimulator(Node):
         self.k += 1
 
     def _publish_sample(self) -> None:
+        """Sample k: the state first (the controller waits for it), then odom and /clock."""
         stamp_ns = wire.sample_stamp_ns(self.epoch_ns, self.k, self.h)
-        stamp = _time(stamp_ns)
-        if self.clock_pub is not None:
-            self.clock_pub.publish(Clock(clock=stamp))
+        sec, nsec = wire.split_ns(stamp_ns)
         r, sep = self._geom
         left, right = wire.wheel_rates(self.y, r, sep)
         p = self.plant
-        msg = JointState()
-        msg.header.stamp = stamp
-        msg.name = list(wire.JOINTS)
+        msg = self._state_msg  # reused: the names stay, the rest is overwritten
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
         msg.position = [p.wheel_angle_l, p.wheel_angle_r]
         msg.velocity = [left, right]
         msg.effort = [p.torque_l, p.torque_r]
         self._pub_stamp, self._answered = stamp_ns, False
         self._pub_ns = time.monotonic_ns()
         self.state_pub.publish(msg)
-        self.odom_pub.publish(self._odom(stamp))
+        if self.k % self._odom_every == 0 or self.k >= self.steps - 1:
+            self.odom_pub.publish(self._odom(_time(stamp_ns)))
+        if self.clock_pub is not None and self.k % CLOCK_EVERY == 0:
+            self.clock_pub.publish(Clock(clock=_time(stamp_ns)))
 
     def _odom(self, stamp: Time) -> Odometry:
         p = self.plant
@@ -267,7 +309,12 @@ class PlantSimulator(Node):
         else:
             self.late_replies += 1
         if self.lockstep and self.started and not self.finished and answers_newest:
-            self._step(self.u)
+            fifo = self._fifo
+            if fifo:
+                fifo.append(self.u)
+                self._step(fifo.popleft())
+            else:
+                self._step(self.u)
             if self.k >= self.steps:
                 self._finish()
             else:
@@ -279,26 +326,31 @@ class PlantSimulator(Node):
         self._wall_end = time.perf_counter()
         if self._loop is not None:
             self._loop.cancel()
+        if self.clock_pub is not None:
+            self.clock_pub.publish(Clock(clock=_time(
+                wire.sample_stamp_ns(self.epoch_ns, self.k, self.h))))
         self.get_logger().info(f"finished {self.steps} steps ({self.steps * self.h:g} s)")
         self._publish_diagnostics()
 
-    def timing(self) -> dict:
-        per = np.asarray(self.periods)
+    def timing(self, window: int | None = None) -> dict:
+        """Timing and counters; percentiles over the newest ``window`` samples (None: all)."""
+        n_ticks = max(len(self.periods), 1)
+        per = np.asarray(self.periods[-window:] if window else self.periods)
+        lat = self.latencies[-window:] if window else self.latencies
         wall = (self._wall_end if self.finished else time.perf_counter()) - self._wall_start
-        n_ticks = max(len(per), 1)
         return {
             "steps": self.k,
             "sim_time": self.k * self.h,
             "finished": int(self.finished),
             "late_periods": self.late,
-            "late_fraction": self.late / n_ticks if len(per) else 0.0,
+            "late_fraction": self.late / n_ticks if self.periods else 0.0,
             "missed_deadlines": self.missed,
             "period_p50_ms": wire.percentile_ms(per, 50),
             "period_p99_ms": wire.percentile_ms(per, 99),
             "period_max_ms": float(per.max() * 1e3) if per.size else math.nan,
-            "latency_p50_ms": wire.percentile_ms(self.latencies, 50),
-            "latency_p99_ms": wire.percentile_ms(self.latencies, 99),
-            "latency_max_ms": float(max(self.latencies) * 1e3) if self.latencies else math.nan,
+            "latency_p50_ms": wire.percentile_ms(lat, 50),
+            "latency_p99_ms": wire.percentile_ms(lat, 99),
+            "latency_max_ms": float(max(lat) * 1e3) if lat else math.nan,
             "realtime_factor": (self.k * self.h / wall) if self.started and wall > 0
             else math.nan,
             "commands": self.commands,
@@ -307,13 +359,16 @@ class PlantSimulator(Node):
             "clipped_commands": self.clipped,
             "command_timeouts": self.timeouts,
             "resends": self.resends,
+            "compute_delay": self.compute_delay,
             "u_l": float(self.u_applied[0]),
             "u_r": float(self.u_applied[1]),
             "timed_out": int(self._timed_out),
         }
 
     def _publish_diagnostics(self) -> None:
-        t = self.timing()
+        # while running: over the newest samples (cheap; one callback, not a stall);
+        # at the end: over the whole run
+        t = self.timing(None if self.finished else STATS_WINDOW)
         level = DiagnosticStatus.WARN if (t["timed_out"] or t["dropped_commands"]) \
             else DiagnosticStatus.OK
         msg = "finished" if self.finished else ("running" if self.started else "waiting")

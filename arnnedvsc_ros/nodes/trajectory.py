@@ -7,7 +7,8 @@ float64 (the same expression ``core/simulate.py`` evaluates). Samples go out
 controller that joins late still gets the window ahead.
 
 * realtime: a steady timer of period h; the time base is the plant's epoch (``plant/epoch``).
-* lockstep: driven by /clock; sample k + lead is published when the clock reaches k h.
+* lockstep: driven by /clock (every ``wire.REFERENCE_BURST`` samples); at clock k h the
+  samples up to k + lead are published.
 """
 
 from __future__ import annotations
@@ -114,9 +115,11 @@ class Trajectory(Node):
         self._publish_up_to(max(due, 0) + wire.REFERENCE_LEAD + wire.REFERENCE_BURST)
 
     def _on_clock(self, msg: Clock) -> None:
+        # the plant publishes /clock every REFERENCE_BURST samples: top up to LEAD ahead, so
+        # at least LEAD - BURST samples lie ahead of any state until the next /clock
         t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         k = round(t_ns / (self.h * 1e9))
-        if self.next_k - k <= wire.REFERENCE_LEAD - wire.REFERENCE_BURST:
+        if self.next_k - k < wire.REFERENCE_LEAD:
             self._publish_up_to(k + wire.REFERENCE_LEAD)
 
     def _publish_up_to(self, last: int) -> None:

@@ -33,8 +33,9 @@ STATE_LABELS = (
 STATE_INDEX = {name: i for i, name in enumerate(STATE_LABELS)}
 
 # The reference is sent this many samples ahead of the state it is for: the law needs
-# Y_d(k..k+p+1) (p + 1 = 2 for the DMR); the rest is slack for transport jitter.
-REFERENCE_LEAD = 20
+# Y_d(k..k+p+1) (p + 1 = 2 for the DMR, 3 with timing.compute_delay 1); the rest is slack
+# for a trajectory process that does not get the CPU for a while (100 ms here).
+REFERENCE_LEAD = 40
 # ... published in bursts of this many samples (one wake-up of trajectory and controller per
 # burst instead of per sample)
 REFERENCE_BURST = 10

@@ -51,15 +51,33 @@ class RunResult:
     logs: dict[str, str] = field(default_factory=dict)
 
 
+def auto_settings(config: str | Path, overrides: dict[str, Any], mode: str | None
+                  ) -> dict[str, Any]:
+    """What the runner sets unless the user did: in real time ``timing.compute_delay: 1``
+    (the command computed from Y(k) acts from the tick after it, as a motor driver applies
+    it; 0 is the idealised paper timing) when neither the preset nor ``--set`` gives it."""
+    preset = params.read_preset(config)
+    eff_mode = mode or overrides.get("timing.mode") or preset.get("timing.mode", "realtime")
+    if eff_mode != "realtime" or "timing.compute_delay" in overrides \
+            or "timing.compute_delay" in preset:
+        return {}
+    if overrides.get("controller.mode", preset.get("controller.mode")) == "paper":
+        return {}  # paper mode needs 0 (the nodes say so if it is used on the DMR)
+    return {"timing.compute_delay": 1}
+
+
 def resolve_preset(config: str | Path, overrides: dict[str, Any], mode: str | None,
-                   duration: float | None, out_path: Path) -> dict[str, Any]:
+                   duration: float | None, out_path: Path, auto: bool = True
+                   ) -> dict[str, Any]:
     """Merge preset + overrides (+ mode, duration) into one ``/**`` YAML file the nodes load.
 
-    Values are not validated here (each node validates what it declares and refuses to start
-    with the reason); only names no node knows are refused, since a node would silently
-    ignore them.
+    With ``auto``, :func:`auto_settings` apply first (the user's values win). Values are not
+    validated here (each node validates what it declares and refuses to start with the
+    reason); only names no node knows are refused, since a node would silently ignore them.
     """
     merged = params.read_preset(config)
+    if auto:
+        merged.update(auto_settings(config, overrides, mode))
     merged.update(overrides)
     if mode:
         merged["timing.mode"] = mode
@@ -227,11 +245,13 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
                namespace: str | None = None, out: str | Path | None = None,
                extra_nodes: list[NodeSpec] | None = None, progress: bool = True,
                env: dict[str, str] | None = None, start_timeout: float = 30.0,
-               one_process: bool = False) -> RunResult:
-    """Run the system once; raise RunError if a node fails. Never leaves a process behind."""
+               one_process: bool = False, auto: bool = True) -> RunResult:
+    """Run the system once; raise RunError if a node fails. Never leaves a process behind.
+
+    ``auto``: apply :func:`auto_settings` (real time: compute delay 1) unless given."""
     tmp = Path(tempfile.mkdtemp(prefix="arnnedvsc_run_"))
     preset = tmp / "parameters.yaml"
-    merged = resolve_preset(config, overrides or {}, mode, duration, preset)
+    merged = resolve_preset(config, overrides or {}, mode, duration, preset, auto)
     values = _values_for_runner(merged)
     lockstep = values["timing.mode"] == "lockstep"
     h = values["sample_time"]
@@ -420,6 +440,7 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     m["samples_held"] = int((ok & trace["held"]).sum())
     m["samples_expected"] = len(ok)
     m["mode"] = values["timing.mode"]
+    m["compute_delay"] = values["timing.compute_delay"]
     m["controller"] = values["controller.type"]
     cu = trace["compute_us"][ok]
     cu = cu[np.isfinite(cu)]
