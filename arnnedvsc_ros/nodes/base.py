@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -55,17 +57,109 @@ def status(node: Node, message: str, values: dict, level: bytes = DiagnosticStat
                             message=message, hardware_id="arnnedvsc_sim", values=kv)
 
 
-def make_executor():
-    """The executor every node spins: SingleThreadedExecutor unless ARNNEDVSC_EXECUTOR=events.
+class LeanExecutor(SingleThreadedExecutor):
+    """SingleThreadedExecutor with a fast path for the entities of the control loop.
 
-    The EventsExecutor is faster but was seen to lose replies here (design.md); it is kept
-    as an option for the timing experiments only.
+    rclpy's executor rebuilds its wait set from every entity of every node on each wake-up
+    (parameter services, diagnostics timers, ...): at 400 Hz that Python work is most of a
+    node's time per period after the message conversions. Entities marked with
+    :func:`hot` (the plant's tick timer and command subscription, the controller's state
+    and reference subscriptions, ...) are waited on here in a wait set of just those and
+    called directly; the executor never sees them (``can_execute``). Everything else is
+    served by the ordinary executor (``spin_once(0)``) right after a hot message was handled,
+    when nothing hot happened for ``COLD_PERIOD_S``, and at least every ``COLD_PERIOD_S``.
     """
-    if os.environ.get("ARNNEDVSC_EXECUTOR", "") == "events":
+
+    COLD_PERIOD_S = 0.01
+
+    def can_execute(self, entity) -> bool:
+        if getattr(entity, "_arnnedvsc_hot", False):
+            return False
+        return super().can_execute(entity)
+
+    def spin(self) -> None:
+        from contextlib import ExitStack
+
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        cold_ns = int(self.COLD_PERIOD_S * 1e9)
+        last_cold = 0
+        ctx = self._context
+        while ctx.ok() and not self._is_shutdown:
+            subs, timers = [], []
+            for node in self.get_nodes():
+                subs.extend(s for s in node.subscriptions if getattr(s, "_arnnedvsc_hot", False))
+                timers.extend(t for t in node.timers if getattr(t, "_arnnedvsc_hot", False)
+                              and not t.is_canceled())
+            now = time.monotonic_ns()
+            timeout = max(0, last_cold + cold_ns - now)
+            with ExitStack() as stack:
+                live_subs, live_timers = [], []
+                pairs = [(e, live_subs) for e in subs] + [(e, live_timers) for e in timers]
+                for e, live in pairs:
+                    try:
+                        stack.enter_context(e.handle)
+                        live.append(e)
+                    except InvalidHandle:
+                        pass
+                stack.enter_context(ctx.handle)
+                ws = _rclpy.WaitSet(len(live_subs), 2, len(live_timers), 0, 0, 0, ctx.handle)
+                ws.clear_entities()
+                for sub in live_subs:
+                    ws.add_subscription(sub.handle)
+                for tmr in live_timers:
+                    ws.add_timer(tmr.handle)
+                ws.add_guard_condition(self._guard.handle)
+                ws.add_guard_condition(self._sigint_gc.handle)
+                ws.wait(timeout)
+                if self._is_shutdown or not ctx.ok():
+                    return
+                ready_subs = ws.get_ready_entities("subscription")
+                ready_timers = ws.get_ready_entities("timer")
+            handled_msg = False
+            for tmr in live_timers:
+                if tmr.handle.pointer in ready_timers:
+                    try:
+                        with tmr.handle:
+                            tmr.handle.call_timer()
+                    except InvalidHandle:
+                        continue
+                    tmr.callback()
+            for sub in live_subs:
+                if sub.handle.pointer in ready_subs:
+                    try:
+                        with sub.handle:
+                            got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    except InvalidHandle:
+                        continue
+                    if got is not None:
+                        sub.callback(got[0])
+                        handled_msg = True
+            now = time.monotonic_ns()
+            if handled_msg or now - last_cold >= cold_ns or not (ready_subs or ready_timers):
+                last_cold = now
+                self.spin_once(timeout_sec=0)
+
+
+def hot(entity):
+    """Mark a timer or subscription as part of the control loop (see LeanExecutor)."""
+    entity._arnnedvsc_hot = True
+    return entity
+
+
+def make_executor():
+    """The executor every node spins (ARNNEDVSC_EXECUTOR): ``lean`` (default, LeanExecutor),
+    ``default`` (rclpy's SingleThreadedExecutor) or ``events`` (the experimental
+    EventsExecutor: seen to lose replies and not to run the plant here; experiments only).
+    """
+    kind = os.environ.get("ARNNEDVSC_EXECUTOR", "lean")
+    if kind == "events":
         from rclpy.experimental import EventsExecutor
 
         return EventsExecutor()
-    return SingleThreadedExecutor()
+    if kind == "default":
+        return SingleThreadedExecutor()
+    return LeanExecutor()
 
 
 def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],

@@ -43,6 +43,7 @@ from arnnedvsc_ros.nodes.base import (
     RECORD_QOS,
     STATE_QOS,
     drain,
+    hot,
     main_of,
     publisher,
     reference_qos,
@@ -100,10 +101,10 @@ class Controller(Node):
         self.cmd_pub = publisher(self, Float64MultiArray, wire.MOTOR_VOLTAGES, COMMAND_QOS)
         self.state_pub = publisher(self, JointState, wire.CONTROLLER_STATE, RECORD_QOS)
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
-        self.state_sub = subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
-                                      STATE_QOS)
-        self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
-                                 reference_qos(wire.REFERENCE_DEPTH))
+        self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
+                                          STATE_QOS))
+        self.ref_sub = hot(subscription(self, Odometry, wire.REFERENCE, self._on_reference,
+                                        reference_qos(wire.REFERENCE_DEPTH)))
         steady = steady_clock()
         if not self.lockstep:
             self.create_timer(min(0.01, values["controller.input_timeout"] / 2.0),
@@ -181,14 +182,22 @@ class Controller(Node):
         return wire.body_rates(left, right, *self._geom)
 
     def _on_state(self, msg: JointState) -> None:
+        y = self._parse_state(msg)
         if not self.lockstep:
-            # real time: answer the newest state; older ones still queued are stale
+            # real time: answer the newest valid state; older ones still queued are stale
+            # (skipped), malformed ones are dropped and counted
             newer = _take_newest(self.state_sub)
             while newer is not None:
-                self.skipped_states += 1
-                msg = newer
+                y_new = self._parse_state(newer)
+                if y_new is None:
+                    self.dropped_states += 1
+                else:
+                    if y is not None:
+                        self.skipped_states += 1
+                    else:
+                        self.dropped_states += 1
+                    msg, y = newer, y_new
                 newer = _take_newest(self.state_sub)
-        y = self._parse_state(msg)
         if y is None:
             self.dropped_states += 1
             return

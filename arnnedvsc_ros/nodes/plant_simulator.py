@@ -52,6 +52,7 @@ from arnnedvsc_ros.nodes.base import (
     LATCHED_QOS,
     RECORD_QOS,
     STATE_QOS,
+    hot,
     main_of,
     publisher,
     status,
@@ -123,8 +124,8 @@ class PlantSimulator(Node):
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.clock_pub = (publisher(self, Clock, wire.CLOCK, 10)
                           if self.lockstep else None)
-        self.cmd_sub = subscription(self, Float64MultiArray, wire.MOTOR_VOLTAGES,
-                                                self._on_command, COMMAND_QOS)
+        self.cmd_sub = hot(subscription(self, Float64MultiArray, wire.MOTOR_VOLTAGES,
+                                        self._on_command, COMMAND_QOS))
         self._steady = steady_clock()
         self._wait_for_peers = values["plant.wait_for_peers"]
         self._start_delay = values["plant.start_delay"]
@@ -182,7 +183,7 @@ class PlantSimulator(Node):
         else:
             self.epoch_ns = self.get_clock().now().nanoseconds + int(START_DELAY_S * 1e9)
             self._publish_epoch()
-            self._loop = self.create_timer(self.h, self._tick, clock=self._steady)
+            self._loop = hot(self.create_timer(self.h, self._tick, clock=self._steady))
         self.get_logger().info("started")
 
     def _publish_epoch(self) -> None:

@@ -26,6 +26,7 @@ from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     LATCHED_QOS,
+    hot,
     main_of,
     publisher,
     reference_qos,
@@ -65,12 +66,12 @@ class Trajectory(Node):
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         steady = steady_clock()
         if self.lockstep:
-            subscription(self, Clock, wire.CLOCK, self._on_clock, 10)
+            hot(subscription(self, Clock, wire.CLOCK, self._on_clock, 10))
             self._publish_up_to(wire.REFERENCE_LEAD)
         else:
             subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
             # bursts of BURST samples: one wake-up per burst, not per sample
-            self.create_timer(wire.REFERENCE_BURST * self.h, self._tick, clock=steady)
+            hot(self.create_timer(wire.REFERENCE_BURST * self.h, self._tick, clock=steady))
         self.create_timer(1.0, self._diagnostics, clock=steady)
         self._publish_path(values)
         self.get_logger().info(f"{self.shape} reference, {values['timing.mode']}, "

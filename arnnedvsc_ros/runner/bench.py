@@ -22,8 +22,10 @@ import numpy as np
 REPO_CONFIG = Path(__file__).resolve().parents[2] / "config" / "dmr_circle.yaml"
 
 
-def echo_benchmark(duration_s: float = 10.0, rate_hz: float = 400.0) -> dict[str, float]:
-    """Round trips of a 400 Hz echo between this process and a child echo process."""
+def echo_benchmark(duration_s: float = 10.0, rate_hz: float = 400.0,
+                   executor: str = "default") -> dict[str, float]:
+    """Round trips of a 400 Hz echo between this process and a child echo process; the echo
+    spins ``executor`` (``ARNNEDVSC_EXECUTOR``: default = rclpy's SingleThreadedExecutor)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
@@ -34,7 +36,8 @@ def echo_benchmark(duration_s: float = 10.0, rate_hz: float = 400.0) -> dict[str
     from arnnedvsc_ros.runner.processes import NodeSpec, Process, stop_all
 
     tmp = Path(tempfile.mkdtemp(prefix="arnnedvsc_echo_"))
-    proc = Process(NodeSpec("echo", "arnnedvsc_ros.runner.echo"), tmp)
+    proc = Process(NodeSpec("echo", "arnnedvsc_ros.runner.echo",
+                            env={"ARNNEDVSC_EXECUTOR": executor}), tmp)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -100,6 +103,8 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     out: dict[str, float] = {}
     out.update(echo_benchmark(min(10.0, duration_s)))
+    lean = echo_benchmark(min(10.0, duration_s), executor="lean")
+    out.update({k.replace("echo_", "echo_lean_"): v for k, v in lean.items()})
     rt = run_system(config, mode="realtime", duration=duration_s, progress=False,
                     one_process=one_process).metrics
     out.update({
