@@ -26,7 +26,12 @@ def test_realtime_run_tracks_the_circle(tmp_path):
     assert np.isfinite(tr["u"][tr["received"]]).all()
     # bounded error: within half the radius of the circle, velocities close on average
     assert m["max_pos_err"] < 1.5, m  # 0.13 m on an idle machine, ~1.1 m at load 7
-    assert m["rms_v"] < 0.3 and m["rms_omega"] < 0.6, m
+    # a loop whose answers come a period late / that falls behind the states saturates and
+    # wobbles (rms_omega 0.45, saturation 0.8 measured); idle: ~0.03 and ~0.03
+    assert m["rms_v"] < 0.15 and m["rms_omega"] < 0.2, m
+    assert m["saturation_fraction"] < 0.5, m
+    # real time runs with the driver's timing: the command acts from the next tick
+    assert m["compute_delay"] == 1, m
     # (the plant loses ticks when the 2 cores are shared: sim time then runs slow)
     assert math.isfinite(m["latency_p50_ms"]) and m["realtime_factor"] > 0.5, m
     assert json.loads((tmp_path / "out" / "metrics.json").read_text())["mode"] == "realtime"
