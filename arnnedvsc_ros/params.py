@@ -137,6 +137,10 @@ SCHEMA: tuple[Param, ...] = (
        "and is applied at the next tick. The controller predicts that much further ahead; "
        "the plant (offline and lock-step) applies commands that much later.",
        (PLANT, CTRL), lo=0, hi=1, read_only=True),
+    _p("timing.realtime_priority", INT, 0, "", "ROS nodes: 0 ordinary scheduling; 1-99 run "
+       "the node's process SCHED_FIFO at this priority (needs CAP_SYS_NICE or an rtprio "
+       "limit; without it a warning, ordinary scheduling).", (PLANT, TRAJ, CTRL), lo=0, hi=99,
+       read_only=True),
     # --- the DMR's physical constants (Table I; 'chosen' where the print is illegible) --------
     _p("dmr.mass", DOUBLE, 20.0, "kg", "Robot mass M (chosen).", _PC, **_POS),
     _p("dmr.inertia", DOUBLE, 0.5, "kg m^2", "Yaw inertia I (chosen).", _PC, **_POS),

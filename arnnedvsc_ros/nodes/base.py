@@ -116,15 +116,9 @@ class LeanExecutor(SingleThreadedExecutor):
                     return
                 ready_subs = ws.get_ready_entities("subscription")
                 ready_timers = ws.get_ready_entities("timer")
+            # messages before timers: an answer that arrived just before the tick is the
+            # tick's to latch, not a missed deadline
             handled_msg = False
-            for tmr in live_timers:
-                if tmr.handle.pointer in ready_timers:
-                    try:
-                        with tmr.handle:
-                            tmr.handle.call_timer()
-                    except InvalidHandle:
-                        continue
-                    tmr.callback()
             for sub in live_subs:
                 if sub.handle.pointer in ready_subs:
                     try:
@@ -135,10 +129,35 @@ class LeanExecutor(SingleThreadedExecutor):
                     if got is not None:
                         sub.callback(got[0])
                         handled_msg = True
+            for tmr in live_timers:
+                if tmr.handle.pointer in ready_timers:
+                    try:
+                        with tmr.handle:
+                            tmr.handle.call_timer()
+                    except InvalidHandle:
+                        continue
+                    tmr.callback()
             now = time.monotonic_ns()
             if handled_msg or now - last_cold >= cold_ns or not (ready_subs or ready_timers):
                 last_cold = now
                 self.spin_once(timeout_sec=0)
+
+
+def realtime_priority(node: Node, priority: int) -> None:
+    """``timing.realtime_priority`` > 0: SCHED_FIFO at that priority for every thread of the
+    process (the executor's and the DDS threads), so the 2.5 ms loop is not queued behind
+    ordinary work. Without the permission (CAP_SYS_NICE / rtprio limit) it says so once and
+    runs on."""
+    if priority <= 0:
+        return
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+        for tid in tids:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        node.get_logger().info(f"SCHED_FIFO priority {priority} on {len(tids)} threads")
+    except (OSError, AttributeError) as exc:
+        node.get_logger().warning(f"timing.realtime_priority {priority} not applied ({exc}); "
+                                  "ordinary scheduling")
 
 
 def hot(entity):

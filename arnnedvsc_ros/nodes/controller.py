@@ -46,6 +46,7 @@ from arnnedvsc_ros.nodes.base import (
     hot,
     main_of,
     publisher,
+    realtime_priority,
     reference_qos,
     status,
     steady_clock,
@@ -103,13 +104,18 @@ class Controller(Node):
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
                                           STATE_QOS))
-        self.ref_sub = hot(subscription(self, Odometry, wire.REFERENCE, self._on_reference,
-                                        reference_qos(wire.REFERENCE_DEPTH)))
+        self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
+                                    reference_qos(wire.REFERENCE_DEPTH))
+        if self.lockstep:
+            hot(self.ref_sub)  # the plant may be waiting for a state that waits for these
+        # real time: the reference is 40 samples ahead; its bursts are taken right after an
+        # answer (LeanExecutor's cold path), not between a state and its answer
         steady = steady_clock()
         if not self.lockstep:
             self.create_timer(min(0.01, values["controller.input_timeout"] / 2.0),
                               self._watchdog, clock=steady)
         self.create_timer(1.0, self._diagnostics, clock=steady)
+        realtime_priority(self, values["timing.realtime_priority"])
         self.get_logger().info(f"{self.kind} ({values['controller.mode']}), "
                                f"{values['timing.mode']}, h = {self.h * 1e3:g} ms")
 

@@ -52,9 +52,11 @@ from arnnedvsc_ros.nodes.base import (
     LATCHED_QOS,
     RECORD_QOS,
     STATE_QOS,
+    drain,
     hot,
     main_of,
     publisher,
+    realtime_priority,
     status,
     steady_clock,
     subscription,
@@ -132,6 +134,7 @@ class PlantSimulator(Node):
         self._odom_subs = values["plant.wait_for_odom_subscribers"]
         self._ready_at: float | None = None
         self._gate = self.create_timer(0.02, self._try_start, clock=self._steady)
+        realtime_priority(self, values["timing.realtime_priority"])
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self._loop = None
         self._state_msg = JointState()
@@ -203,6 +206,8 @@ class PlantSimulator(Node):
         self._last_tick_ns = now
         if self.finished:
             return
+        # a command already queued arrived before this tick: it is this tick's to apply
+        drain(self.cmd_sub, self._on_command, limit=20)
         if self.compute_delay:
             # Y(k) was integrated at the last tick: out with it first, then latch the newest
             # command (the answer to Y(k-1)) and integrate [k, k+1) with it

@@ -29,6 +29,7 @@ from arnnedvsc_ros.nodes.base import (
     hot,
     main_of,
     publisher,
+    realtime_priority,
     reference_qos,
     status,
     steady_clock,
@@ -74,6 +75,7 @@ class Trajectory(Node):
             hot(self.create_timer(wire.REFERENCE_BURST * self.h, self._tick, clock=steady))
         self.create_timer(1.0, self._diagnostics, clock=steady)
         self._publish_path(values)
+        realtime_priority(self, values["timing.realtime_priority"])
         self.get_logger().info(f"{self.shape} reference, {values['timing.mode']}, "
                                f"{wire.REFERENCE_LEAD} samples ahead")
 

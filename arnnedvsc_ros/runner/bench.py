@@ -94,9 +94,11 @@ def echo_benchmark(duration_s: float = 10.0, rate_hz: float = 400.0,
 
 
 def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
-                  one_process: bool = False, lockstep_s: float = 5.0) -> dict[str, float]:
+                  one_process: bool = False, lockstep_s: float = 5.0,
+                  priority: int = 0) -> dict[str, float]:
     """The numbers of issue 3's speed section, flat (``rt_*``, ``lockstep_*``, ``echo_*``,
-    ``cpu_*_pct``). Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes."""
+    ``cpu_*_pct``). Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes.
+    ``priority`` > 0 runs the nodes SCHED_FIFO (``timing.realtime_priority``)."""
     from arnnedvsc_ros.runner.system import run_system
 
     config = config or REPO_CONFIG
@@ -105,7 +107,8 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
     out.update(echo_benchmark(min(10.0, duration_s)))
     lean = echo_benchmark(min(10.0, duration_s), executor="lean")
     out.update({k.replace("echo_", "echo_lean_"): v for k, v in lean.items()})
-    rt = run_system(config, mode="realtime", duration=duration_s, progress=False,
+    sets = {"timing.realtime_priority": priority} if priority else {}
+    rt = run_system(config, sets, mode="realtime", duration=duration_s, progress=False,
                     one_process=one_process).metrics
     out.update({
         "rt_duration_s": duration_s,
@@ -119,15 +122,19 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
         "rt_compute_p50_us": rt["compute_p50_us"],
         "rt_compute_p99_us": rt["compute_p99_us"],
         "rt_rms_pos": rt.get("rms_pos", math.nan),
+        "rt_rms_omega": rt.get("rms_omega", math.nan),
+        "rt_compute_delay": rt.get("compute_delay", math.nan),
+        "rt_load_avg_1min": os.getloadavg()[0],
     })
     for key, value in rt.items():
         if key.startswith("cpu_"):
             out[key.replace("cpu_plant_simulator", "cpu_plant")] = value
-    ls = run_system(config, mode="lockstep", duration=lockstep_s, progress=False,
+    ls = run_system(config, dict(sets), mode="lockstep", duration=lockstep_s, progress=False,
                     one_process=one_process).metrics
     out["lockstep_realtime_factor"] = ls["realtime_factor"]
     out["lockstep_latency_p50_ms"] = ls["latency_p50_ms"]
     out["one_process"] = float(one_process)
+    out["realtime_priority"] = float(priority)
     return out
 
 
@@ -135,5 +142,9 @@ if __name__ == "__main__":
     import json
     import sys
 
-    d = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
-    print(json.dumps(ros_benchmark(d, one_process="--one-process" in sys.argv), indent=2))
+    # python -m arnnedvsc_ros.runner.bench [SECONDS] [--one-process] [--priority N]
+    argv = sys.argv[1:]
+    prio = int(argv[argv.index("--priority") + 1]) if "--priority" in argv else 0
+    d = float(argv[0]) if argv and not argv[0].startswith("--") else 60.0
+    print(json.dumps(ros_benchmark(d, one_process="--one-process" in argv, priority=prio),
+                     indent=2))
