@@ -65,12 +65,16 @@ class LeanExecutor(SingleThreadedExecutor):
     node's time per period after the message conversions. Entities marked with
     :func:`hot` (the plant's tick timer and command subscription, the controller's state
     and reference subscriptions, ...) are waited on here in a wait set of just those and
-    called directly; the executor never sees them (``can_execute``). Everything else is
-    served by the ordinary executor (``spin_once(0)``) right after a hot message was handled,
-    when nothing hot happened for ``COLD_PERIOD_S``, and at least every ``COLD_PERIOD_S``.
+    called directly; the executor never sees them (``can_execute``). Everything else (the
+    "cold" entities) is served by the ordinary executor — every ready cold callback, from one
+    wait-set rebuild — right after a hot message was handled if the last such poll is
+    ``COLD_AFTER_MSG_S`` old, and at least every ``COLD_PERIOD_S``: a rebuild costs about as
+    much as the law's step, so not once per message.
     """
 
     COLD_PERIOD_S = 0.01
+    COLD_AFTER_MSG_S = 0.005
+    COLD_MAX_CALLBACKS = 20
 
     def can_execute(self, entity) -> bool:
         if getattr(entity, "_arnnedvsc_hot", False):
@@ -83,6 +87,7 @@ class LeanExecutor(SingleThreadedExecutor):
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         cold_ns = int(self.COLD_PERIOD_S * 1e9)
+        after_msg_ns = int(self.COLD_AFTER_MSG_S * 1e9)
         last_cold = 0
         ctx = self._context
         while ctx.ok() and not self._is_shutdown:
@@ -138,9 +143,23 @@ class LeanExecutor(SingleThreadedExecutor):
                         continue
                     tmr.callback()
             now = time.monotonic_ns()
-            if handled_msg or now - last_cold >= cold_ns or not (ready_subs or ready_timers):
+            since = now - last_cold
+            if since >= cold_ns or (handled_msg and since >= after_msg_ns):
                 last_cold = now
-                self.spin_once(timeout_sec=0)
+                self._spin_cold()
+
+    def _spin_cold(self) -> None:
+        """Every cold callback that is ready now (up to COLD_MAX_CALLBACKS), no waiting."""
+        from rclpy.executors import ShutdownException, TimeoutException
+
+        for _ in range(self.COLD_MAX_CALLBACKS):
+            try:
+                handler, _entity, _node = self.wait_for_ready_callbacks(timeout_sec=0)
+            except (TimeoutException, ShutdownException):
+                return
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
 
 
 def realtime_priority(node: Node, priority: int) -> None:
