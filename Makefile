@@ -16,8 +16,12 @@ $(STAMP): setup.py setup.cfg package.xml requirements/ros-wheels.txt requirement
 	$(PY) -m pip install --quiet -r requirements/ros-wheels.txt -r requirements/dev.txt -e .
 	touch $@
 
+# The paper's circle as three node processes over DDS in real time, recorded and analysed.
 demo: venv
-	$(VENV)/bin/arnnedvsc sim --config config/dmr_circle.yaml --out out/demo
+	rm -rf out/demo
+	$(VENV)/bin/arnnedvsc run --config config/dmr_circle.yaml --mode realtime --duration 15 \
+	  --out out/demo --bag out/demo/bag
+	$(VENV)/bin/arnnedvsc analyze out/demo/bag --out out/demo/analysis
 
 test: venv
 	$(PY) -m pytest -q test
