@@ -52,8 +52,7 @@ from arnnedvsc_ros.nodes.base import (
     steady_clock,
     subscription,
 )
-from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
-from arnnedvsc_ros.params import ParameterError
+from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr
 
 REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
 
@@ -62,10 +61,7 @@ class Controller(Node):
     def __init__(self) -> None:
         super().__init__("controller")
         values = declare(self, params.CTRL)
-        if values["plant.model"] != "dmr":
-            raise ParameterError("plant.model", values["plant.model"],
-                                 "the ROS controller runs the DMR only (NARMA examples: "
-                                 "arnnedvsc sim)")
+        require_dmr(values, "controller")
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"
         self.kind = values["controller.type"]

@@ -61,7 +61,7 @@ from arnnedvsc_ros.nodes.base import (
     steady_clock,
     subscription,
 )
-from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
+from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr
 from arnnedvsc_ros.params import ParameterError
 
 RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long (lost sample)
@@ -80,10 +80,7 @@ class PlantSimulator(Node):
     def __init__(self) -> None:
         super().__init__("plant_simulator")
         values = declare(self, params.PLANT)
-        if values["plant.model"] != "dmr":
-            raise ParameterError("plant.model", values["plant.model"],
-                                 "the ROS plant simulator runs the DMR only (NARMA examples: "
-                                 "arnnedvsc sim)")
+        require_dmr(values, "plant simulator")
         self.live = LiveParameters(self, values, self._apply_params)
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"

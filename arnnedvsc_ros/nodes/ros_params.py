@@ -8,7 +8,7 @@ law (``params.validate``) before it is accepted.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -167,3 +167,10 @@ class LiveParameters:
         self.node.get_logger().info(
             "parameter change applied: " + ", ".join(f"{n}={clean[n]}" for n in sorted(changed)))
         return SetParametersResult(successful=True)
+
+
+def require_dmr(values: Mapping[str, Any], who: str) -> None:
+    """The ROS nodes simulate and control the DMR; the NARMA examples run offline only."""
+    if values["plant.model"] != "dmr":
+        raise ParameterError("plant.model", values["plant.model"],
+                             f"the ROS {who} runs the DMR only (NARMA examples: arnnedvsc sim)")
