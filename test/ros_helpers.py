@@ -43,6 +43,13 @@ def ros_env(domain: int, log_dir: Path) -> dict[str, str]:
     return env
 
 
+def process_env(tmp_path: Path) -> dict[str, str]:
+    """A fresh domain for processes this test starts, which import the package from the repo."""
+    env = ros_env(fresh_domain(), tmp_path / "roslog")
+    env["PYTHONPATH"] = f"{REPO}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"
+    return env
+
+
 @contextlib.contextmanager
 def ros_domain(tmp_path: Path) -> Iterator[dict[str, str]]:
     """Set this process's ROS env to a fresh domain for the duration (the test's own nodes)."""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import signal
@@ -15,6 +14,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from ros_helpers import process_env
 
 from arnnedvsc_ros.analysis.load import provenance
 from arnnedvsc_ros.bag.reader import bag_info
@@ -24,7 +24,6 @@ pytest.importorskip("rclpy")
 
 REPO = Path(__file__).resolve().parents[1]
 TOPICS = ("wheel_states", "controller/state", "motor_voltages", "odom", "reference")
-_count = itertools.count()
 
 PUBLISHER = textwrap.dedent('''
     """Publish N messages at RATE Hz on several topics once each has a subscriber; print N."""
@@ -73,29 +72,6 @@ PUBLISHER = textwrap.dedent('''
 ''')
 
 
-def _env(tmp_path: Path) -> dict[str, str]:
-    env = dict(os.environ)
-    domain = 101 + (os.getpid() * 7 + next(_count) * 13) % 100  # apart from 1..100 of others
-    env.update({"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                "ROS_LOG_DIR": str(tmp_path / "roslog"), "PYTHONUNBUFFERED": "1",
-                "PYTHONPATH": f"{REPO}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"})
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    return env
-
-
-@pytest.fixture
-def procs():
-    started: list[subprocess.Popen] = []
-    yield started
-    for p in started:  # every process of the test, whatever happened
-        if p.poll() is None:
-            try:
-                os.killpg(p.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-        p.wait(timeout=10)
-
-
 def _start(procs, cmd: list[str], env, log: Path, **kw) -> subprocess.Popen:
     p = subprocess.Popen(cmd, env=env, stdout=kw.pop("stdout", log.open("wb")),
                          stderr=subprocess.STDOUT, start_new_session=True, **kw)
@@ -127,7 +103,7 @@ def _stop(p: subprocess.Popen, sig=signal.SIGINT, timeout: float = 20.0) -> int:
 
 
 def test_recorded_count_equals_published_count_at_400_hz(tmp_path: Path, procs) -> None:
-    env = _env(tmp_path)
+    env = process_env(tmp_path)
     preset = tmp_path / "run.yaml"
     preset.write_text("/**:\n  ros__parameters:\n    dvsc.c1: 0.7\n    sim.duration: 5.0\n")
     bag = tmp_path / "rec400"
@@ -165,7 +141,7 @@ def test_recorded_count_equals_published_count_at_400_hz(tmp_path: Path, procs) 
 
 def test_sigkill_then_reindex_recovers_messages_and_parameters(tmp_path: Path, procs,
                                                                capsys) -> None:
-    env = _env(tmp_path)
+    env = process_env(tmp_path)
     preset = tmp_path / "run.yaml"
     preset.write_text("/**:\n  ros__parameters:\n    dvsc.c1: 0.8\n")
     bag = tmp_path / "killed"

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
-import os
-import signal
 import subprocess
 import sys
 import textwrap
@@ -14,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ros_helpers import process_env
 
 from arnnedvsc_ros.bag import schema
 from arnnedvsc_ros.bag.writer import BagWriter
@@ -21,7 +19,6 @@ from arnnedvsc_ros.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config" / "dmr_circle.yaml"
-_count = itertools.count()
 
 SUBSCRIBER = textwrap.dedent('''
     """Count messages on /replay_test (and /clock) and their receive times until EXPECTED."""
@@ -53,29 +50,6 @@ SUBSCRIBER = textwrap.dedent('''
 ''')
 
 
-def _env(tmp_path: Path) -> dict[str, str]:
-    env = dict(os.environ)
-    domain = 101 + (os.getpid() * 11 + next(_count) * 17 + 50) % 100
-    env.update({"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                "ROS_LOG_DIR": str(tmp_path / "roslog"), "PYTHONUNBUFFERED": "1",
-                "PYTHONPATH": f"{REPO}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"})
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    return env
-
-
-@pytest.fixture
-def procs():
-    started: list[subprocess.Popen] = []
-    yield started
-    for p in started:
-        if p.poll() is None:
-            try:
-                os.killpg(p.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-        p.wait(timeout=10)
-
-
 def test_replay_republishes_with_the_recorded_spacing(tmp_path: Path, procs) -> None:
     pytest.importorskip("rclpy")
     n, spacing_ns, rate = 40, 20_000_000, 2.0
@@ -88,7 +62,7 @@ def test_replay_republishes_with_the_recorded_spacing(tmp_path: Path, procs) -> 
             w.write_msg("/replay_test", ns, T["std_msgs/msg/Header"](
                 stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
                 frame_id=str(k)))
-    env = _env(tmp_path)
+    env = process_env(tmp_path)
     script = tmp_path / "listener.py"
     script.write_text(SUBSCRIBER)
     sub = subprocess.Popen([sys.executable, str(script), str(n)], env=env, text=True,
