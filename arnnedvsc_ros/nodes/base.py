@@ -82,6 +82,18 @@ class LeanExecutor(SingleThreadedExecutor):
         return super().can_execute(entity)
 
     def spin(self) -> None:
+        """Spin until shutdown. SIGINT/SIGTERM shut the context down from a signal handler, so
+        any rcl call in flight may then fail on the dead context: that is the end, not an
+        error (the node still closes cleanly, e.g. the recorder finalises its bag)."""
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        try:
+            self._spin_loop()
+        except (_rclpy.RCLError, InvalidHandle):
+            if self._context.ok() and not self._is_shutdown:
+                raise
+
+    def _spin_loop(self) -> None:
         from contextlib import ExitStack
 
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
