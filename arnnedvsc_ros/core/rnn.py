@@ -144,9 +144,6 @@ class RNN:
             c_s += (1.0 - e4) * (w41 * gamma1 + w42 * gamma2) / st.s_norm
         return (st.dphi * inner - e1 * zeta).dot(self.W1) + c_s * st.s
 
-    def w4_term(self, st: LearningStep) -> float:
-        return float(self.W4 @ st.Gamma)
-
     def update(self, st: LearningStep) -> None:
         """W_i(k+1) = W_i + Lambda_i - eta_i W_i (i = 1, 2, 4) and the projected W3 law (19)-(21):
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -38,11 +39,11 @@ class Trace:
     pose: np.ndarray      # (steps, 3) true pose at k (NaN for NARMA plants)
     pose_d: np.ndarray    # (steps, 3) desired pose at k
     wall_s: float = 0.0
-    info: dict = field(default_factory=dict)
 
 
-class Controller:
-    """What ``simulate`` needs of a controller (DVSC, ARNNEDVSC, baselines)."""
+class Controller(Protocol):
+    """What ``simulate`` needs of a controller (DVSC, ARNNEDVSC, baselines); an optional
+    ``compute_delay`` attribute (samples) delays the application of each command."""
 
     def sample_offsets(self) -> int: ...
 
