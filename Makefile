@@ -19,7 +19,7 @@ $(STAMP): setup.py setup.cfg package.xml requirements/ros-wheels.txt requirement
 # The paper's circle as three node processes over DDS in real time, recorded and analysed.
 demo: venv
 	rm -rf out/demo
-	$(VENV)/bin/arnnedvsc run --config config/dmr_circle.yaml --mode realtime --duration 15 \
+	$(VENV)/bin/arnnedvsc run --config config/dmr_robot.yaml --mode realtime --duration 15 \
 	  --out out/demo --bag out/demo/bag
 	$(VENV)/bin/arnnedvsc analyze out/demo/bag --out out/demo/analysis
 

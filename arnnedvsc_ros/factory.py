@@ -41,7 +41,8 @@ def build_nominal(values: Mapping[str, Any]) -> NominalModel:
     from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
 
     return DMRNominal(dmr_params(values), h=values["sample_time"],
-                      form=values["controller.nominal_form"])
+                      form=values["controller.nominal_form"],
+                      friction_band=tuple(values["robot.friction_band"]))
 
 
 def build_plant(values: Mapping[str, Any]) -> Plant:
@@ -126,18 +127,55 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
     model = build_nominal(values)
     y0 = np.array(values["plant.initial_output"]) if is_narma(values) else None
     if kind == "dvsc":
-        return DVSC(model, surface_gains(values), mode=values["controller.mode"],
-                    initial_output=y0, compute_delay=delay)
-    if kind == "arnnedvsc":
+        law = DVSC(model, surface_gains(values), mode=values["controller.mode"],
+                   initial_output=y0, compute_delay=delay, **robot_law_options(values))
+    elif kind == "arnnedvsc":
         rnn = RNN(model.n, values["arnn.neurons"], learning_rates(values),
                   rho=values["arnn.rho"], w2_init_scale=values["arnn.w2_init_scale"],
                   seed=values["seed"])
-        return ARNNEDVSC(model, surface_gains(values), rnn,
-                         beta_tilde=values["arnn.beta_tilde"],
-                         ns1=values["arnn.ns1"], ns2=values["arnn.ns2"],
-                         mode=values["controller.mode"], bias=values["arnn.bias"],
-                         initial_output=y0, compute_delay=delay)
-    raise ValueError(f"unknown controller {kind!r}")
+        scale = values["robot.input_scale"]
+        law = ARNNEDVSC(model, surface_gains(values), rnn,
+                        beta_tilde=values["arnn.beta_tilde"],
+                        ns1=values["arnn.ns1"], ns2=values["arnn.ns2"],
+                        mode=values["controller.mode"], bias=values["arnn.bias"],
+                        initial_output=y0, compute_delay=delay,
+                        learning_law=values["robot.learning_law"],
+                        input_scale=None if scale == [1.0, 1.0, 1.0, 1.0] else scale,
+                        **robot_law_options(values))
+    else:
+        raise ValueError(f"unknown controller {kind!r}")
+    cfg = robot_loop_config(values, learn=kind == "arnnedvsc"
+                            and values["robot.learning_law"] == "innovation")
+    if cfg is None:
+        return law
+    from arnnedvsc_ros.core.robot_loop import RobotLoop
+
+    return RobotLoop(law, cfg)
+
+
+def robot_law_options(values: Mapping[str, Any]) -> dict[str, float]:
+    """The robot.* options of the law itself (neutral in the paper presets)."""
+    return {"input_hold": values["robot.input_hold"],
+            "surface_decay": values["robot.surface_decay"],
+            "switching_scale": values["robot.switching_scale"]}
+
+
+def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
+    """The robot loop's configuration, or None when every robot.* / pose_loop.* feature is
+    off (the paper presets: the law runs bare)."""
+    if values["robot.feedback"] == "measured" and values["robot.estimator_time_constant"] == 0.0 \
+            and not values["pose_loop.enabled"]:
+        return None
+    from arnnedvsc_ros.core.pose_loop import KanayamaGains
+    from arnnedvsc_ros.core.robot_loop import RobotLoopConfig
+
+    pose = KanayamaGains(values["pose_loop.k_x"], values["pose_loop.k_y"],
+                         values["pose_loop.k_theta"]) if values["pose_loop.enabled"] else None
+    return RobotLoopConfig(h=values["sample_time"], feedback=values["robot.feedback"],
+                           filter_time_constant=values["robot.filter_time_constant"],
+                           estimator_time_constant=values["robot.estimator_time_constant"],
+                           learn=learn, learn_when_saturated=values["robot.learn_when_saturated"],
+                           pose=pose)
 
 
 def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:

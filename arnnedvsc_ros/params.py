@@ -260,6 +260,63 @@ SCHEMA: tuple[Param, ...] = (
        **_POS),
     _p("arnn.ns2", DOUBLE, 0.9, "", "||S|| below which learning is fully on (sigma = 1).",
        (CTRL,), **_POS),
+    # --- beyond the paper: the robot-ready loop (core/robot_loop.py; docs/design-notes.md) -----
+    # Every one of these is off (or neutral) at its default, so the paper presets reproduce the
+    # paper exactly; config/dmr_robot.yaml turns them on.
+    _p("robot.feedback", STR, "measured", "", "What the law is closed around. measured: the "
+       "measured Y (the paper). model: internal-model control: the law drives the nominal "
+       "model's output (plus the network's learned correction), and the filtered difference "
+       "between the measurement and that model output shifts the reference (smooth, "
+       "noise-tolerant feedback; see docs/design-notes.md).", (CTRL,),
+       choices=("measured", "model"), read_only=True),
+    _p("robot.filter_time_constant", DOUBLE, 0.1, "s", "robot.feedback model: time constant "
+       "of the critically damped second-order filter on the model error (the feedback "
+       "bandwidth; larger is smoother and slower).", (CTRL,), lo=0.005, hi=10.0, read_only=True),
+    _p("robot.input_hold", DOUBLE, 0.0, "", "DMR: solve the equivalent control as if this "
+       "fraction of the new input were also the previous one (F2bar + lambda D3). The "
+       "regressor form (42) has a zero near -0.97 that the paper's one-step inverse (0) "
+       "cancels, leaving a lightly damped alternating input; 1 keeps it.", (CTRL,), lo=0.0,
+       hi=1.0, read_only=True),
+    _p("robot.surface_decay", DOUBLE, 1.0, "", "The equivalent control aims at S(k') = "
+       "lambda S(k'-d) (a linear reaching law): 1 holds S as the paper's (7) does, so only "
+       "U_sw reduces it, and only outside S* (a steady error E = S (1 - h1 - h2)/(t1 + t2) "
+       "remains); < 1 drives S to 0 smoothly.", (CTRL,), lo=0.0, hi=1.0, read_only=True),
+    _p("robot.switching_scale", DOUBLE, 1.0, "", "Multiplies the switching control U_sw "
+       "(9)/(23): 1 is the paper's; smaller values soften the start-up bang, 0 removes it.",
+       (CTRL,), lo=0.0, hi=1.0, read_only=True),
+    _p("robot.friction_band", DOUBLES, [0.0, 0.0], "m/s, rad/s", "The controller's model "
+       "only: inside |v| < band (and |w|) the nominal slip friction (40), which jumps by "
+       "2 f_s at rest, is replaced by the straight line through 0 that meets it at the band "
+       "edges. A one-step inverse of the jump bangs the supply at start-up. [0, 0]: the "
+       "paper's model.", (CTRL,), length=2, lo=0.0, hi=10.0, read_only=True),
+    _p("robot.estimator_time_constant", DOUBLE, 0.0, "s", "Velocity estimator: first-order "
+       "low-pass on the measured [v, w] before the law (encoder rates are quantised); 0: "
+       "none.", (CTRL,), lo=0.0, hi=1.0, read_only=True),
+    _p("robot.learning_law", STR, "paper", "", "How the network learns. paper: the "
+       "Lyapunov laws (17)-(21) driven by S(k-d), with Psi (27) in the control; innovation: "
+       "normalised gradient descent of the network's estimate on the model error (with "
+       "robot.feedback model), Psi off.", (CTRL,), choices=("paper", "innovation"),
+       read_only=True),
+    _p("robot.input_scale", DOUBLES, [1.0, 1.0, 1.0, 1.0], "m/s, rad/s, V, V", "The network "
+       "input x = [Y(k-1); U(k-d-1); b] is divided by these per element (volts and m/s "
+       "differ by 100x); [1, 1, 1, 1] is the paper's raw x.", (CTRL,), length=4, lo=1e-6,
+       hi=1e6, read_only=True),
+    _p("robot.learn_when_saturated", BOOL, True, "", "false: freeze the network while a "
+       "command is saturated (the model error then is the clipping, not the plant).",
+       (CTRL,), read_only=True),
+    _p("pose_loop.enabled", BOOL, False, "", "Outer kinematic loop (Kanayama et al. 1990): "
+       "turn the pose error into the [v_d, w_d] the inner law tracks. The pose is the "
+       "wheel odometry (the measured rates integrated), the desired pose the reference "
+       "rates integrated from the same start.", (CTRL,), read_only=True),
+    _p("pose_loop.k_x", DOUBLE, 2.0, "1/s", "Kanayama gain on the along-track error.",
+       (CTRL,), lo=0.0, hi=100.0, read_only=True),
+    _p("pose_loop.k_y", DOUBLE, 4.0, "1/m^2", "Kanayama gain on the cross-track error.",
+       (CTRL,), lo=0.0, hi=1000.0, read_only=True),
+    _p("pose_loop.k_theta", DOUBLE, 3.0, "1/m", "Kanayama gain on the heading error.",
+       (CTRL,), lo=0.0, hi=100.0, read_only=True),
+    _p("plant.encoder_counts", INT, 0, "counts/rev", "Wheel encoders: wheel angles quantised "
+       "to 2 pi / N and the rates the driver derives from them (difference over one "
+       "period); 0: exact rates.", (PLANT,), lo=0, hi=10_000_000, read_only=True),
     # --- the PI baseline (controller.type: pi; core/baseline.py) ------------------------------
     _p("pi.kp", DOUBLE, 0.1, "V s/rad", "Wheel PI proportional gain, volts per rad/s of "
        "wheel-rate error (NARMA: per unit of output error).", (CTRL,), lo=0.0),
@@ -278,9 +335,11 @@ SCHEMA: tuple[Param, ...] = (
        "nominal; mismatch (scenario.*_scale from the start); floor_change (friction x "
        "scenario.floor_friction_scale from scenario.floor_time); noise (scenario.noise_std); "
        "disturbance (a force/torque pulse); slip (wheel traction limit, encoder odometry); "
+       "payload (+scenario.payload_mass from scenario.payload_time); timing (a command "
+       "acts scenario.extra_delay samples late, scenario.command_loss of them lost); "
        "uncertainty (NARMA only: scenario.uncertainty_scale x the paper's).", (PLANT,),
        choices=("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip",
-                "uncertainty"), read_only=True),
+                "payload", "timing", "uncertainty"), read_only=True),
     _p("scenario.mass_scale", DOUBLE, 1.5, "", "mismatch: true mass / dmr.mass.", (PLANT,),
        read_only=True, **_POS),
     _p("scenario.inertia_scale", DOUBLE, 1.5, "", "mismatch: true inertia / dmr.inertia.",
@@ -307,6 +366,15 @@ SCHEMA: tuple[Param, ...] = (
        "the body during the pulse.", (PLANT,), read_only=True),
     _p("scenario.traction_force", DOUBLE, 30.0, "N", "slip: the most force one wheel "
        "transmits to the ground (mu x its normal load).", (PLANT,), read_only=True, **_POS),
+    _p("scenario.payload_mass", DOUBLE, 10.0, "kg", "payload: mass added to the body (at "
+       "its centre: the inertia is unchanged).", (PLANT,), read_only=True, lo=0.0, hi=1000.0),
+    _p("scenario.payload_time", DOUBLE, 7.5, "s", "payload: the mass is added from the "
+       "period starting at round(this / h) h.", (PLANT,), read_only=True, lo=0.0),
+    _p("scenario.extra_delay", INT, 1, "samples", "timing: every command acts this many "
+       "samples later than the controller expects.", (PLANT,), read_only=True, lo=0, hi=100),
+    _p("scenario.command_loss", DOUBLE, 0.05, "", "timing: the fraction of commands lost "
+       "(the driver holds the last one it received).", (PLANT,), read_only=True, lo=0.0,
+       hi=1.0),
     _p("scenario.uncertainty_scale", DOUBLE, 1.0, "", "uncertainty (NARMA): true plant = "
        "nominal + this x (the paper's Delta f, Omega); 0 = the nominal model, 1 = the "
        "paper's.", (PLANT,), read_only=True, lo=0.0),
@@ -425,6 +493,12 @@ def _check_rules(v: Mapping[str, Any]) -> None:
     if v["controller.mode"] == "paper" and v["timing.compute_delay"] != 0:
         raise ParameterError("timing.compute_delay", v["timing.compute_delay"],
                              "paper mode computes U(k+1-d) for an immediate plant step: needs 0")
+    if v["robot.input_hold"] and v["plant.model"] != "dmr":
+        raise ParameterError("robot.input_hold", v["robot.input_hold"], "is for the DMR's "
+                             "nominal model (plant.model dmr); the NARMA examples take 0")
+    if v["robot.learning_law"] == "innovation" and v["robot.feedback"] != "model":
+        raise ParameterError("robot.learning_law", "innovation", "learns the model error of "
+                             "the internal model: needs robot.feedback model")
     if v["controller.mode"] == "paper" and v["plant.model"] == "dmr":
         raise ParameterError("controller.mode", "paper", "paper mode needs a NARMA plant "
                              "(plant.model example1|example2); a physical plant runs causal")

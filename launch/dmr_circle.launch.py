@@ -64,7 +64,7 @@ def _preset_sets(config: str, name: str) -> bool:
 
 def generate_launch_description() -> LaunchDescription:
     default_config = os.path.join(get_package_share_directory(PACKAGE), "config",
-                                  "dmr_circle.yaml")
+                                  "dmr_robot.yaml")
     return LaunchDescription([
         DeclareLaunchArgument("mode", default_value="realtime",
                               description="realtime (2.5 ms wall timer) or lockstep (/clock)"),

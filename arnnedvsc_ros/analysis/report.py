@@ -32,7 +32,8 @@ def run_metrics(run) -> dict[str, Any]:
     values = run.values or params.defaults()
     m: dict[str, Any] = tracking_metrics(
         run.t, run.y, run.yd, run.u, run.pose, run.pose_d, run.saturated, run.sigma,
-        voltage_limit=values["controller.voltage_limit"])
+        voltage_limit=values["controller.voltage_limit"],
+        steady_from=values["reference.ramp_time"])
     m["wall_s"] = run.wall_s
     m["controller"] = run.controller
     m.update(run.timing)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
 from arnnedvsc_ros import params
 
@@ -12,9 +13,13 @@ NAME = "run"
 HELP = ("Start plant_simulator, trajectory and controller as ROS 2 processes (no ros2 launch "
         "needed), show progress, print a summary; --out writes metrics.json and trace.npz.")
 
+DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "dmr_robot.yaml"
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", required=True, help="ros__parameters YAML preset")
+    p.add_argument("--config", default=str(DEFAULT_CONFIG),
+                   help="ros__parameters YAML preset (default: config/dmr_robot.yaml, the "
+                   "robot-ready controller; config/dmr_circle.yaml is the paper's)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
                    help="override a parameter (repeatable)")
     p.add_argument("--mode", choices=("realtime", "lockstep"), help="override timing.mode")

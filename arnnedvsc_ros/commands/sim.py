@@ -38,7 +38,7 @@ def run_values(values: dict, duration: float | None = None, progress=None) -> Tr
 
 def metrics_of(trace: Trace, values: dict) -> dict:
     m = tracking_metrics(trace.t, trace.y, trace.yd, trace.u, trace.pose, trace.pose_d,
-                         trace.saturated, trace.sigma)
+                         trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"])
     m["wall_s"] = trace.wall_s
     return m
 

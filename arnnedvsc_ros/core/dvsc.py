@@ -153,7 +153,9 @@ class DVSC:
     """
 
     def __init__(self, model: NominalModel, gains: Gains, mode: str = "causal",
-                 initial_output: np.ndarray | None = None, compute_delay: int = 0) -> None:
+                 initial_output: np.ndarray | None = None, compute_delay: int = 0,
+                 input_hold: float = 0.0, surface_decay: float = 1.0,
+                 switching_scale: float = 1.0) -> None:
         if mode not in ("causal", "paper"):
             raise ValueError(f"mode must be 'causal' or 'paper', not {mode!r}")
         if compute_delay < 0 or (mode == "paper" and compute_delay):
@@ -165,6 +167,16 @@ class DVSC:
         # A command computed from Y(k) that only acts from sample k + delay (a real loop's
         # computation and transport time) is U(k + delay): predict that much further ahead.
         self.compute_delay = compute_delay
+        # robot.input_hold lambda: solve for U as if a fraction lambda of it were also the
+        # previous input (F2bar + lambda D3), so the inverse keeps the model's zero near -a0
+        # instead of cancelling it (0: the paper's one-step inverse)
+        self.input_hold = float(input_hold)
+        self._d3 = model.input_jacobian().tolist() if self.input_hold else None
+        # robot.surface_decay lambda: U_eq aims at S(k') = lambda S(k'-d) instead of holding S
+        # (1, the paper: only U_sw reduces S, and only outside S*); robot.switching_scale
+        # multiplies U_sw (1: the paper)
+        self.surface_decay = float(surface_decay)
+        self.switching_scale = float(switching_scale)
         self.preview = model.d - 1 + compute_delay if mode == "causal" else 0
         self._y0 = np.zeros(self.n) if initial_output is None else np.asarray(initial_output, float)
         self.reset()
@@ -203,6 +215,10 @@ class DVSC:
 
     def _beta(self) -> float:
         return self._g.beta
+
+    def inputs(self) -> list[list[float]]:
+        """The computed inputs, newest first: ``inputs()[0]`` = U(k+p+1-d) after step k."""
+        return list(self._u)
 
     def sample_offsets(self) -> int:
         """How many future reference samples ``step`` needs beyond Y_d(k): p + 1."""
@@ -249,6 +265,14 @@ class DVSC:
         # Q(k') (6)
         q = list(map(sub, surface_values(g.h, g.t1, g.t2, ss[:d], list(map(sub, yd[p + 1], f1)),
                                          es[0]), s_ref))
+        if self.surface_decay != 1.0:
+            c = 1.0 - self.surface_decay
+            q = [q[i] + c * s_ref[i] for i in range(len(q))]
+        if self._d3 is not None:
+            lam, d3, u_prev = self.input_hold, self._d3, X_u[0]
+            f2 = [[f2[i][j] + lam * d3[i][j] for j in range(2)] for i in range(2)]
+            du = _matvec(d3, u_prev)
+            q = [q[i] + lam * g.t1[i] * du[i] for i in range(2)]
         a_inv = _inverse(g.t1, f2)  # (T1 F2bar)^-1
         s_norm = math.hypot(*s_ref)
         comp, extra = self._compensation(X_y, X_u, s_ref, s_norm)
@@ -256,6 +280,8 @@ class DVSC:
             q = list(map(add, q, comp))
         u_eq = _matvec(a_inv, q)
         xi, u_sw = self._switching(a_inv, s_ref, s_norm)
+        if self.switching_scale != 1.0:
+            u_sw = [self.switching_scale * x for x in u_sw]
         u, saturated = _clip(list(map(add, u_eq, u_sw)), g.u_max)
         self._u.appendleft(u)
         self.k += 1

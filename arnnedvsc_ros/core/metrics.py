@@ -30,7 +30,9 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
 
     ``steady_from`` [s] (e.g. the reference ramp time) adds the same chattering and the RMS
     errors over t >= steady_from only: ``chattering_steady``, ``rms_v_steady``,
-    ``rms_omega_steady`` (NaN when no sample is that late).
+    ``rms_omega_steady``, and the position error after the ramp ``pos_rms_after_ramp``,
+    ``pos_max_after_ramp`` (NaN when no sample is that late or there is no pose).
+    ``du_max`` is the largest |U(k) - U(k-1)| after the first 0.1 s.
     """
     e = yd - y
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
@@ -58,6 +60,12 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
         out["rms_heading"] = _rms(wrap(pose[:, 2] - pose_d[:, 2]))
     else:
         out["rms_pos"] = out["max_pos_err"] = out["final_pos_err"] = math.nan
+    # du_max: the largest step-to-step change of any voltage after the first 0.1 s (the
+    # start-up transient), in V
+    du = np.abs(np.diff(u, axis=0)) if len(u) > 1 else np.zeros((0, u.shape[1] if u.ndim > 1
+                                                                    else 1))
+    after = t[1:] >= 0.1 - 1e-12 if len(t) > 1 else np.zeros(0, bool)
+    out["du_max"] = float(np.max(du[after])) if after.any() else math.nan
     if saturated is None and voltage_limit is not None:
         saturated = np.any(np.abs(u) >= voltage_limit * (1.0 - 1e-12), axis=1)
     out["saturation_fraction"] = float(np.mean(saturated)) if saturated is not None \
@@ -71,4 +79,10 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
             if len(ul) > 1 else math.nan
         out["rms_v_steady"] = _rms(e[late, 0])
         out["rms_omega_steady"] = _rms(e[late, 1])
+        if "rms_pos" in out and not math.isnan(out["rms_pos"]):
+            # the distance to the desired pose once the reference has ramped up, in m
+            out["pos_rms_after_ramp"] = _rms(dist[late])
+            out["pos_max_after_ramp"] = float(np.max(dist[late])) if late.any() else math.nan
+        else:
+            out["pos_rms_after_ramp"] = out["pos_max_after_ramp"] = math.nan
     return out

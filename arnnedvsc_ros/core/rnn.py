@@ -178,6 +178,30 @@ class RNN:
         (w41, w42), (gamma1, gamma2) = self.W4.tolist(), st.Gamma.tolist()
         self.W4 = np.array(((1.0 - e4) * w41 + c4 * gamma1, (1.0 - e4) * w42 + c4 * gamma2))
 
+    def update_innovation(self, st: LearningStep, err: np.ndarray) -> None:
+        """Robot preset (``robot.learning_law: innovation``): one normalised gradient step that
+        moves the estimate Delta2_hat = W1^T Phi_hat of step ``st`` by ``err`` (S units), the
+        observed model error (not in the paper; docs/design-notes.md):
+
+            g = 1 / (1 + ||Phi||^2 + ||x||^2),   b = Phi' W1 err
+            W1 <- (1 - eta1) W1 + gamma1 g Phi err^T
+            W2 <- (1 - eta2) W2 + gamma2 g x b^T
+            W3 <- (1 - eta3) W3 + gamma3 g Phi(k-1) b^T,   ||W3||_F <= 0.99 sqrt(m)
+
+        i.e. the gradient of -err^T Delta2_hat through the output layer and, truncated at one
+        step, the hidden layer (b is the error back-propagated to the pre-activations).
+        """
+        g1, g2, g3, _, e1, e2, e3, _, _ = self._r
+        phi, x = st.phi, st.x
+        g = 1.0 / (1.0 + float(phi.dot(phi)) + float(x.dot(x)))
+        b = st.dphi * self.W1.dot(err)
+        self.W1 = self.W1 * (1.0 - e1) + _outer((g1 * g) * phi, err)
+        self.W2 = self.W2 * (1.0 - e2) + _outer((g2 * g) * x, b)
+        W3 = self.W3 * (1.0 - e3) + _outer((g3 * g) * st.phi_prev, b)
+        limit = 0.99 * math.sqrt(self.m)
+        n3 = math.sqrt(_sq(W3))
+        self.W3 = W3 * (limit / n3) if n3 > limit else W3
+
     def advance(self, st: LearningStep) -> None:
         """Keep Phi_hat(k) as the next step's Phi_hat(k-1) (the recurrence, learning or not)."""
         self.phi_prev = st.phi

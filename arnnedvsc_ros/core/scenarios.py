@@ -27,10 +27,21 @@ from the ``dmr.*`` parameters. ``plant.scenario`` selects one:
   period is split; the friction sub-steps are shared out, so the integration accuracy is
   the nominal plant's): between two clamps the force can exceed the limit by at most
   k_t (u_max / L) h / SLIP_SPLIT (about 1.6 N at 24 V).
+* ``payload``: from step k_p = round(``payload_time`` / h) on, the body carries
+  ``payload_mass`` more (a load at the centre: the yaw inertia is unchanged).
+* ``timing``: the loop's timing faults. Every command acts ``extra_delay`` samples later than
+  the controller's timing model says (a FIFO in the driver), and a fraction
+  ``command_loss`` of the commands never arrives (the driver holds the last one it received;
+  each loss an independent draw from the run's seeded stream).
 * ``uncertainty`` (NARMA Examples 1-2 only): the true plant is the nominal model plus
   ``uncertainty_scale`` times the paper's uncertainty (Delta f of (30), Omega of (31) and,
   for Example 2, the terms of (32)): 0 is the exact nominal model, 1 the paper's plant
   (what ``nominal`` runs), 2 twice the paper's uncertainty.
+
+Wheel encoders (``plant.encoder_counts`` N > 0, any DMR scenario): the measured wheel angles
+are the true (rolling) angles quantised down to multiples of 2 pi / N, and the measured rates
+are what a motor driver derives from them, the count difference over one period; the
+measured Y is the body rates of those wheel rates (before any measurement noise).
 
 Every scenario plant records the true (noise-free, body) output it returns a measurement
 of in ``true_y`` (one row per ``reset``/``step``), so metrics can be computed on what the
@@ -40,6 +51,7 @@ robot did rather than on what was measured.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -49,7 +61,8 @@ import numpy as np
 from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant
 from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant, true_parts
 
-DMR_SCENARIOS = ("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip")
+DMR_SCENARIOS = ("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip",
+                 "payload", "timing")
 NARMA_SCENARIOS = ("nominal", "uncertainty")
 SCENARIOS = (*DMR_SCENARIOS, "uncertainty")
 SLIP_SPLIT = 5
@@ -72,6 +85,10 @@ class Scenario:
     disturbance_force: float = 15.0
     disturbance_torque: float = 3.0
     traction_force: float = 30.0
+    payload_mass: float = 10.0
+    payload_time: float = 7.5
+    extra_delay: int = 1
+    command_loss: float = 0.05
     uncertainty_scale: float = 1.0
 
     def __post_init__(self) -> None:
@@ -86,7 +103,8 @@ class Scenario:
             key = f"scenario.{name}"
             if key in values:
                 val = values[key]
-                kw[name] = tuple(float(x) for x in val) if name == "noise_std" else float(val)
+                kw[name] = (tuple(float(x) for x in val) if name == "noise_std"
+                            else int(val) if name == "extra_delay" else float(val))
         return cls(**kw)
 
 
@@ -130,7 +148,8 @@ class ScenarioDMRPlant:
     def __init__(self, nominal: DMRParams, scenario: Scenario, h: float = 0.0025,
                  substeps: int = 25, noise_std: Sequence[float] = (0.0, 0.0),
                  rng: np.random.Generator | int | None = None,
-                 initial_pose: Sequence[float] = (0.0, 0.0, math.pi / 2)) -> None:
+                 initial_pose: Sequence[float] = (0.0, 0.0, math.pi / 2),
+                 encoder_counts: int = 0) -> None:
         if scenario.kind not in DMR_SCENARIOS:
             raise ValueError(f"plant.scenario {scenario.kind!r} is not a DMR scenario "
                              f"({', '.join(DMR_SCENARIOS)})")
@@ -146,6 +165,12 @@ class ScenarioDMRPlant:
         self._noise = np.zeros((0, 2))
         self._noise_i = 0
         self.k_floor = round(scenario.floor_time / self.h)
+        self.k_payload = round(scenario.payload_time / self.h)
+        self.encoder_counts = int(encoder_counts)
+        # the timing scenario's losses: a stream of its own (drawn only in that scenario, so
+        # every other scenario's noise stream is what it was)
+        self._loss_rng = (np.random.default_rng(self._rng.integers(2**63))
+                          if scenario.kind == "timing" else None)
         self.k_dist = round(scenario.disturbance_start / self.h)
         self.n_dist = round(scenario.disturbance_length / self.h)
         self.reset()
@@ -179,10 +204,17 @@ class ScenarioDMRPlant:
     def set_params(self, nominal: DMRParams) -> None:
         """New nominal constants; the scenario (and a floor change already passed) applies."""
         self.nominal = nominal
-        p = true_params(nominal, self.scenario)
-        if self.scenario.kind == "floor_change" and self.k >= self.k_floor:
-            p = scale_friction(p, self.scenario.floor_friction_scale)
-        self.inner.set_params(p)
+        self.inner.set_params(self._params_at(self.k))
+
+    def _params_at(self, k: int) -> DMRParams:
+        """The true constants over the period starting at step k."""
+        sc = self.scenario
+        p = true_params(self.nominal, sc)
+        if sc.kind == "floor_change" and k >= self.k_floor:
+            p = scale_friction(p, sc.floor_friction_scale)
+        if sc.kind == "payload" and k >= self.k_payload:
+            p = replace(p, mass=p.mass + sc.payload_mass)
+        return p
 
     def set_state(self, state: Sequence[float], pose: Sequence[float] | None = None) -> None:
         self.inner.set_state(state, pose)
@@ -199,6 +231,11 @@ class ScenarioDMRPlant:
         self.inner.reset()
         self.slipping = (False, False)
         self._phi = (0.0, 0.0)
+        self._counts = (0, 0)
+        self._enc_rate = (0.0, 0.0)
+        # timing: the commands on their way (oldest first) and the one the driver holds
+        self._in_flight = deque([(0.0, 0.0)] * self.scenario.extra_delay)
+        self._held = (0.0, 0.0)
         self.true_y: list[tuple[float, float]] = [(self.inner.v, self.inner.w)]
         return self._measure()
 
@@ -212,8 +249,11 @@ class ScenarioDMRPlant:
     def step(self, u: Sequence[float]) -> np.ndarray:
         """Hold ``u`` over one period under the scenario; return the measured Y(k+1)."""
         sc, k, inner = self.scenario, self.k, self.inner
-        if sc.kind == "floor_change" and k == self.k_floor:
-            inner.set_params(scale_friction(inner.params, sc.floor_friction_scale))
+        if (sc.kind == "floor_change" and k == self.k_floor) or \
+                (sc.kind == "payload" and k == self.k_payload):
+            inner.set_params(self._params_at(k))
+        if sc.kind == "timing":
+            u = self._deliver(u)
         df, dt = self.disturbance_at(k)
         inner.set_disturbance(df + self._extra[0], dt + self._extra[1])
         if sc.kind == "slip":
@@ -225,6 +265,18 @@ class ScenarioDMRPlant:
         self.k = k + 1
         self.true_y.append((inner.v, inner.w))
         return self._measure()
+
+    def _deliver(self, u: Sequence[float]) -> tuple[float, float]:
+        """timing: the command that reaches the motors now (late, or the held one if lost)."""
+        sc = self.scenario
+        if self._loss_rng.random() >= sc.command_loss:
+            self._in_flight.append((float(u[0]), float(u[1])))
+        else:
+            self._in_flight.append(None)
+        arrived = self._in_flight.popleft()
+        if arrived is not None:
+            self._held = arrived
+        return self._held
 
     # --- slip ---------------------------------------------------------------------------------
     def _traction(self, u: Sequence[float]) -> None:
@@ -250,21 +302,42 @@ class ScenarioDMRPlant:
 
     @property
     def wheel_rate_l(self) -> float:
-        """Left wheel (encoder) rate [rad/s]: the rolling rate, or the spin rate in slip."""
-        if self.scenario.kind == "slip":
+        """Left wheel (encoder) rate [rad/s]: the rolling rate, the spin rate in slip, or the
+        rate derived from the encoder counts."""
+        if self.scenario.kind == "slip" or self.encoder_counts:
             return self._phi[0]
         return self.inner.wheel_rate_l
 
     @property
     def wheel_rate_r(self) -> float:
-        if self.scenario.kind == "slip":
+        if self.scenario.kind == "slip" or self.encoder_counts:
             return self._phi[1]
         return self.inner.wheel_rate_r
 
     # --- measurement --------------------------------------------------------------------------
+    @property
+    def wheel_angles(self) -> tuple[float, float]:
+        """The measured wheel angles: the encoder's (quantised) or the true rolling ones."""
+        if self.encoder_counts:
+            q = 2.0 * math.pi / self.encoder_counts
+            return (self._counts[0] * q, self._counts[1] * q)
+        return (self.inner.wheel_angle_l, self.inner.wheel_angle_r)
+
     def _measure(self) -> np.ndarray:
         inner = self.inner
-        if self.scenario.kind == "slip" and self.k > 0:
+        if self.encoder_counts:
+            # counts of the rolling angles (floor, like an incremental encoder), rate = the
+            # count difference over one period
+            n = self.encoder_counts / (2.0 * math.pi)
+            cl, cr = math.floor(inner.wheel_angle_l * n), math.floor(inner.wheel_angle_r * n)
+            pl = (cl - self._counts[0]) / (n * self.h) if self.k > 0 else 0.0
+            pr = (cr - self._counts[1]) / (n * self.h) if self.k > 0 else 0.0
+            self._counts = (cl, cr)
+            self._phi = (pl, pr)
+            p = inner.params
+            y = np.array([0.5 * p.wheel_radius * (pl + pr),
+                          p.wheel_radius * (pl - pr) / p.wheel_separation])
+        elif self.scenario.kind == "slip" and self.k > 0:
             p = inner.params
             r, sep = p.wheel_radius, p.wheel_separation
             pl, pr = self._phi
@@ -318,7 +391,8 @@ def build_scenario_plant(values: Mapping[str, Any], plant: Any) -> Any:
     """The plant a parameter set describes: ``plant`` itself for ``nominal``, else the
     scenario's wrapper built with the same construction parameters."""
     sc = Scenario.from_values(values)
-    if sc.kind == "nominal":
+    counts = int(values.get("plant.encoder_counts", 0))
+    if sc.kind == "nominal" and not counts:
         return plant
     if isinstance(plant, NarmaPlant):
         if sc.kind != "uncertainty":
@@ -329,6 +403,8 @@ def build_scenario_plant(values: Mapping[str, Any], plant: Any) -> Any:
     if sc.kind == "uncertainty":
         raise ValueError("plant.scenario 'uncertainty' is for the NARMA examples; the DMR's "
                          "model uncertainty is 'mismatch'")
+    if counts and isinstance(plant, NarmaPlant):
+        raise ValueError("plant.encoder_counts is for the DMR")
     return ScenarioDMRPlant(plant.params, sc, h=plant.h, substeps=plant.substeps,
                             noise_std=plant.noise_std, rng=plant._rng,
-                            initial_pose=plant.initial_pose)
+                            initial_pose=plant.initial_pose, encoder_counts=counts)

@@ -419,13 +419,16 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
         raise RunError("no sample with a reference was computed")
     m: dict[str, Any] = tracking_metrics(trace["t"][sel], trace["y"][sel], trace["yd"][sel],
                                          trace["u"][sel], None, None,
-                                         trace["saturated"][sel], trace["sigma"][sel])
+                                         trace["saturated"][sel], trace["sigma"][sel],
+                                         steady_from=values["reference.ramp_time"])
     with_pose = sel & np.isfinite(trace["pose"]).all(axis=1)
     if with_pose.any():
         mp = tracking_metrics(trace["t"][with_pose], trace["y"][with_pose],
                               trace["yd"][with_pose], trace["u"][with_pose],
-                              trace["pose"][with_pose], trace["pose_d"][with_pose])
-        for key in ("rms_pos", "max_pos_err", "final_pos_err", "rms_heading"):
+                              trace["pose"][with_pose], trace["pose_d"][with_pose],
+                              steady_from=values["reference.ramp_time"])
+        for key in ("rms_pos", "max_pos_err", "final_pos_err", "rms_heading",
+                    "pos_rms_after_ramp", "pos_max_after_ramp"):
             m[key] = mp.get(key, math.nan)
     m["pose_samples"] = int(with_pose.sum())
     m["wall_s"] = _f(plant_diag, "sim_time") / _f(plant_diag, "realtime_factor") \

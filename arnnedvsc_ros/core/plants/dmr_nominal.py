@@ -42,7 +42,8 @@ class DMRNominal:
     nu = 1
     d = 2
 
-    def __init__(self, params: DMRParams, h: float = 0.0025, form: str = "exact") -> None:
+    def __init__(self, params: DMRParams, h: float = 0.0025, form: str = "exact",
+                 friction_band: tuple[float, float] = (0.0, 0.0)) -> None:
         if form not in ("exact", "truncated"):
             raise ValueError(f"controller.nominal_form must be 'exact' or 'truncated', got "
                              f"{form!r}")
@@ -81,8 +82,17 @@ class DMRNominal:
         self._flaw, self._tlaw = params.force_law(), params.torque_law()
         self._hm, self._hi = self.h / params.mass, self.h / params.inertia
         # h/M and h/I folded into the slip-law constants: evaluate runs twice per control step
-        self._fk = _scaled_slip(self._flaw, self._hm)
-        self._tk = _scaled_slip(self._tlaw, self._hi)
+        self._fk = _scaled_slip(self._flaw, self._hm, friction_band[0])
+        self._tk = _scaled_slip(self._tlaw, self._hi, friction_band[1])
+
+    def input_jacobian(self) -> np.ndarray:
+        """D3 = dF1bar/dU(k-3) (constant: F1bar is affine in U(k-3)), the input's second tap.
+
+        Y(k) = ... + F2bar U(k-2) + D3 U(k-3) with D3 ~ a0 F2bar: the regressor form has a zero
+        near z = -a0 (-0.97), which a one-step inverse cancels (a lightly damped alternating
+        input; docs/design-notes.md, robot.input_hold)."""
+        c = self._c
+        return np.array([[c[4], c[5]], [c[10], c[11]]])
 
     def friction_terms(self, y: Sequence[float]) -> tuple[float, float]:
         """h [f(v)/M, tau(w)/I] with the nominal slip law (sign(0) = 0)."""
@@ -109,19 +119,28 @@ class DMRNominal:
         return np.array([F1v, F1w]), self._F2
 
 
-def _scaled_slip(law: FrictionLaw, scale: float) -> tuple[float, ...]:
-    """Constants of ``scale * nominal_friction(x, law)`` for :func:`_slip`."""
-    return (scale * (law.coulomb_pos - law.stribeck_pos), scale * law.stribeck_pos,
-            scale * (law.coulomb_neg - law.stribeck_neg), scale * law.stribeck_neg,
-            scale * law.viscous, 1.0 / law.stribeck_velocity)
+def _scaled_slip(law: FrictionLaw, scale: float, band: float = 0.0) -> tuple[float, ...]:
+    """Constants of ``scale * nominal_friction(x, law)`` for :func:`_slip`; with ``band`` > 0
+    (robot.friction_band) the law is replaced inside |x| < band by the straight line through 0
+    that meets it at +-band, so the model has no jump at rest."""
+    k = (scale * (law.coulomb_pos - law.stribeck_pos), scale * law.stribeck_pos,
+         scale * (law.coulomb_neg - law.stribeck_neg), scale * law.stribeck_neg,
+         scale * law.viscous, 1.0 / law.stribeck_velocity, band, 0.0, 0.0)
+    if band > 0.0:
+        k = (*k[:7], _slip(band, k) / band, -_slip(-band, k) / band)
+    return k
 
 
 def _slip(x: float, k: tuple[float, ...]) -> float:
     """``scale * nominal_friction(x, law)`` (40) inlined, with ``k = _scaled_slip(...)``."""
-    if x > 0.0:
-        return k[0] + k[1] * math.exp(-x * k[5]) + k[4] * x
-    if x < 0.0:
-        return k[2] + k[3] * math.exp(x * k[5]) + k[4] * x
+    if x >= k[6]:
+        if x > 0.0:
+            return k[0] + k[1] * math.exp(-x * k[5]) + k[4] * x
+    elif x <= -k[6]:
+        if x < 0.0:
+            return k[2] + k[3] * math.exp(x * k[5]) + k[4] * x
+    else:  # inside the band (only when band > 0)
+        return (k[7] if x > 0.0 else k[8]) * x
     return 0.0
 
 

@@ -1,0 +1,61 @@
+# The robot-ready ARNNEDVSC on the DMR (the package's default): the paper's law closed around
+# its model (internal-model feedback), a network that learns the model error, a velocity
+# estimator for 4096-count encoders and an outer pose loop. Every departure from the paper is
+# a parameter that is off in config/dmr_circle.yaml; docs/design-notes.md says why, with the
+# measurements.
+/**:
+  ros__parameters:
+    sample_time: 0.0025
+    seed: 0
+    plant:
+      model: dmr
+      initial_pose: [0.0, 0.0, 1.5707963267948966]
+      supply_voltage: 24.0
+      encoder_counts: 4096
+    reference:
+      shape: circle
+      radius: 3.0
+      omega: 0.496
+      ramp_time: 3.0
+    controller:
+      type: arnnedvsc
+      mode: causal
+      nominal_form: exact
+      voltage_limit: 24.0
+    surface:
+      h1: [0.2, 0.2]
+      h2: [-0.01, -0.01]
+      t1: [1.0, 1.0]
+      t2: [-0.9, -0.9]
+    dvsc:
+      alpha: 0.001
+      mu: 0.003
+      beta: 0.005
+      c1: 1.1
+      c2: 0.98
+      c3: 400.0
+    arnn:
+      beta_tilde: 0.005
+      kappa: 0.5
+      gamma: [0.005, 0.001, 0.001, 0.0005]
+      eta: [0.0001, 0.0001, 0.0001, 0.15]
+      ns1: 1.0
+      ns2: 0.9
+    robot:
+      feedback: model
+      input_hold: 1.0
+      surface_decay: 0.5
+      switching_scale: 0.0
+      friction_band: [0.2, 0.2]
+      filter_time_constant: 0.05
+      estimator_time_constant: 0.01
+      learning_law: innovation
+      input_scale: [1.5, 0.5, 24.0, 24.0]
+      learn_when_saturated: false
+    pose_loop:
+      enabled: true
+      k_x: 1.0
+      k_y: 1.0
+      k_theta: 1.0
+    sim:
+      duration: 15.0
