@@ -175,6 +175,10 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
                            filter_time_constant=values["robot.filter_time_constant"],
                            estimator_time_constant=values["robot.estimator_time_constant"],
                            learn=learn, learn_when_saturated=values["robot.learn_when_saturated"],
+                           learning_dead_band=tuple(values["dmr.stick_band"])
+                           if not values["robot.learn_in_stick_band"] else (0.0, 0.0),
+                           learning_filter_time_constant=values[
+                               "robot.learning_filter_time_constant"],
                            pose=pose)
 
 

@@ -304,6 +304,15 @@ SCHEMA: tuple[Param, ...] = (
     _p("robot.learn_when_saturated", BOOL, True, "", "false: freeze the network while a "
        "command is saturated (the model error then is the clipping, not the plant).",
        (CTRL,), read_only=True),
+    _p("robot.learn_in_stick_band", BOOL, True, "", "false: no learning on a channel (v or "
+       "w) whose measured rate is inside its stick band (dmr.stick_band), where the true "
+       "friction is set-valued and stick-slip makes the model error noise.", (CTRL,),
+       read_only=True),
+    _p("robot.learning_filter_time_constant", DOUBLE, 0.1, "s", "robot.learning_law "
+       "innovation: the one-step model error the network learns is computed on the measured "
+       "Y and the inputs through the same first-order low-pass of this time constant (it "
+       "commutes with the model's linear part, so it removes encoder noise without bias).",
+       (CTRL,), lo=0.0025, hi=10.0, read_only=True),
     _p("pose_loop.enabled", BOOL, False, "", "Outer kinematic loop (Kanayama et al. 1990): "
        "turn the pose error into the [v_d, w_d] the inner law tracks. The pose is the "
        "wheel odometry (the measured rates integrated), the desired pose the reference "

@@ -37,7 +37,7 @@
     arnn:
       beta_tilde: 0.005
       kappa: 0.5
-      gamma: [0.005, 0.001, 0.001, 0.0005]
+      gamma: [0.03, 0.006, 0.006, 0.0005]
       eta: [0.0001, 0.0001, 0.0001, 0.15]
       ns1: 1.0
       ns2: 0.9
@@ -52,6 +52,8 @@
       learning_law: innovation
       input_scale: [1.5, 0.5, 24.0, 24.0]
       learn_when_saturated: false
+      learn_in_stick_band: false
+      learning_filter_time_constant: 0.3
     pose_loop:
       enabled: true
       k_x: 1.0

@@ -48,6 +48,14 @@ class RobotLoopConfig:
     estimator_time_constant: float = 0.0  # s, 0: none
     learn: bool = False                 # innovation learning (needs an ARNNEDVSC law)
     learn_when_saturated: bool = True
+    # no learning on a channel whose measured rate is inside this band (the stick band:
+    # there the true friction is set-valued and the one-step error says nothing the network
+    # could carry); (0, 0): learn everywhere
+    learning_dead_band: tuple[float, float] = (0.0, 0.0)
+    # the learning's own low-pass, applied alike to the measured Y and to the inputs: it
+    # commutes with the model's linear part, so it removes encoder noise without biasing the
+    # one-step error (a filter on Y alone lags Y against U and teaches a spurious input term)
+    learning_filter_time_constant: float = 0.1
     pose: KanayamaGains | None = None   # None: no outer loop
 
 
@@ -65,6 +73,7 @@ class RobotLoop:
         self._a_e = 1.0 - math.exp(-cfg.h / cfg.estimator_time_constant) \
             if cfg.estimator_time_constant > 0.0 else 1.0
         self._t1 = np.asarray(law.gains.t1, float)
+        self._a_l = 1.0 - math.exp(-cfg.h / cfg.learning_filter_time_constant)
         self.reset()
 
     # The law's tunables (gains, beta_tilde, ns1, ns2, bias, rnn, model) are the wrapped law's:
@@ -101,24 +110,26 @@ class RobotLoop:
         self.pose_d = (0.0, 0.0, 0.0)
         self._yd_prev: np.ndarray | None = None
         m = self.law.model
-        # Yf(k), Yf(k-1), ..., Yf(k-ny): the measured history the one-step error needs
+        # L Y(k), ..., L Y(k-ny) and L U(k-d), ..., L U(k-d-nu), L the learning's low-pass:
+        # the measured history the one-step error needs
         self._hist: deque[np.ndarray] = deque(maxlen=m.ny + 1)
+        self._uhist: deque[np.ndarray] = deque(maxlen=m.nu + 1)
+        self._yl: np.ndarray | None = None
+        self._ul: np.ndarray | None = None
         self.model_error = np.zeros(2)     # eps(k), for the trace
         self.delta_hat = np.zeros(2)       # the learned correction in Y units, for Yhat(k+1)
 
     def _one_step_error(self) -> np.ndarray:
-        """e(k) = Yf(k) - [F1bar(Xf(k)) + F2bar U(k-d) + delta_hat(k)]: the nominal model's
+        """e(k) = Y(k) - [F1bar(X(k)) + F2bar U(k-d) + delta_hat(k)]: the nominal model's
         one-step error on the measured history, less the part already learned (series-parallel
         identification: the target the network learns)."""
         m = self.law.model
-        if len(self._hist) <= m.ny:
+        if len(self._hist) <= m.ny or len(self._uhist) <= m.nu:
             return np.zeros(2)
-        hist = list(self._hist)
-        us = self.law.inputs()  # newest first: inputs()[p] = U(k-d)
-        p = self.law.preview
-        f1, f2 = m.evaluate(np.array(hist[1:m.ny + 1]), np.array(us[p + 1:p + 1 + m.nu]))
+        hist, uh = list(self._hist), list(self._uhist)
+        f1, f2 = m.evaluate(np.array(hist[1:m.ny + 1]), np.array(uh[1:m.nu + 1]))
         # self.delta_hat is still the correction for output k (set at step k - 1)
-        return hist[0] - (f1 + f2 @ np.asarray(us[p])) - self.delta_hat
+        return hist[0] - (f1 + f2 @ uh[0]) - self.delta_hat
 
     # -- the loop --------------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
@@ -148,11 +159,21 @@ class RobotLoop:
         a, x = self._a_f, shift - eps
         self._z1 += a * (x - self._z1)
         self._z2 += a * (self._z1 - self._z2)
-        self._hist.appendleft(self._yf.copy())
+        if cfg.learn:
+            u_act = np.asarray(self.law.inputs()[self.law.preview])  # U(k-d)
+            a_l = self._a_l
+            self._yl = y.copy() if self._yl is None else self._yl + a_l * (y - self._yl)
+            self._ul = u_act.copy() if self._ul is None else self._ul + a_l * (u_act - self._ul)
+            self._hist.appendleft(self._yl.copy())
+            self._uhist.appendleft(self._ul.copy())
         if cfg.learn:
             st = self._steps[0]  # the estimate of the output k: made at step k - p - 1
             if st is not None and (cfg.learn_when_saturated or not self._sat[0]):
-                self.law.rnn.update_innovation(st, -self._t1 * self._one_step_error())
+                err = -self._t1 * self._one_step_error()
+                band = cfg.learning_dead_band
+                err[0] *= abs(y[0]) > band[0]
+                err[1] *= abs(y[1]) > band[1]
+                self.law.rnn.update_innovation(st, err)
         out = self.law.step(yhat, yd + self._z2)
         if cfg.learn:
             self._steps.append(self.law.last_learning_step)
