@@ -1,23 +1,48 @@
-# The robustness report's sweep (docs/robustness.md, `arnnedvsc robustness`): the three
-# controllers on six DMR scenarios x 20 seeds, 15 s runs of the 6 m circle (3 s ramp).
-# Per seed (the same draw for every controller and scenario: paired comparisons) the circle
-# varies, radius 2.5-3.25 m and rate 0.42-0.50 rad/s (v <= 1.63 m/s, inside 24 V even with
-# the mismatch), and so do the event times; the seed also sets the RNN's initial weights and
-# the noise stream. Scenario sizes are the parameter defaults (docs/parameters.md).
+# The robustness report's sweep (docs/robustness.md, `arnnedvsc robustness`): four controllers
+# and two ablations of the robot preset on thirteen DMR scenarios x 20 seeds, 15 s runs of the
+# 6 m circle (3 s ramp). Per seed (the same draw for every controller and scenario: paired
+# comparisons) the circle varies, radius 2.5-3.25 m and rate 0.42-0.50 rad/s, and so do the
+# event times; the seed also sets the RNN's initial weights and the noise stream. A scenario
+# changes the true robot only (the controllers keep the nominal model); its sizes are those
+# of issue 8 (docs/parameters.md has every scenario.* parameter).
 #   arnnedvsc sweep config/sweep_full.yaml --out out/sweep_full
 base: dmr_circle.yaml
 set:
   sim.duration: 15.0
-controllers: [arnnedvsc, dvsc, pi]
+controllers:
+  robot: {preset: dmr_robot.yaml}           # the robot-ready ARNNEDVSC (the package default)
+  paper: {controller.type: arnnedvsc}       # the paper's Fig. 8 gains
+  dvsc: {}
+  pi: {}
+  robot_no_learning:                        # ablation: learning off, the rest as robot
+    preset: dmr_robot.yaml
+    arnn.gamma: [1.0e-12, 1.0e-12, 1.0e-12, 0.0005]
+  robot_no_network:                         # ablation: the whole network off (DVSC inside)
+    preset: dmr_robot.yaml
+    controller.type: dvsc
 scenarios:
   nominal: {}
-  mismatch: {}
+  encoders_noise: {plant.scenario: noise, plant.encoder_counts: 4096}
+  mass_0.7: &mass {plant.scenario: mismatch, scenario.mass_scale: 0.7,
+                   scenario.inertia_scale: 0.7, scenario.friction_scale: 1.0,
+                   scenario.resistance_scale: 1.0}
+  mass_1.5: {<<: *mass, scenario.mass_scale: 1.5, scenario.inertia_scale: 1.5}
+  friction_0.5: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                 scenario.friction_scale: 0.5}
+  friction_1.5: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                 scenario.friction_scale: 1.5}
+  resistance_1.2: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                   scenario.resistance_scale: 1.2}
   floor_change:
+    scenario.floor_friction_scale: 1.5
     scenario.floor_time: {uniform: [5.0, 10.0]}
-  noise: {}
+  payload:
+    scenario.payload_mass: 10.0
+    scenario.payload_time: {uniform: [0.5, 12.0]}
   disturbance:
     scenario.disturbance_start: {uniform: [5.0, 9.0]}
   slip: {}
+  timing: {scenario.extra_delay: 1, scenario.command_loss: 0.05}
 seeds: 20
 random:
   reference.radius: {uniform: [2.5, 3.25]}

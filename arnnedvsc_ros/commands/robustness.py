@@ -21,12 +21,17 @@ from typing import Any
 import numpy as np
 
 NAME = "robustness"
-HELP = "Run the robustness sweep (ARNNEDVSC vs DVSC vs PI) and write docs/robustness.md."
+HELP = ("Run the robustness sweep (robot ARNNEDVSC, paper ARNNEDVSC, DVSC, PI and two "
+        "ablations) and write docs/robustness.md.")
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "config" / "sweep_full.yaml"
-CONTROLLERS = ("arnnedvsc", "dvsc", "pi")
 FAIL_V, FAIL_W = 0.05, 0.05  # steady-state true RMS error above which a run "fails to track"
+ROBOT, ABLATIONS = "robot", ("robot_no_learning", "robot_no_network")
+OTHERS = ("paper", "dvsc", "pi")  # the robot preset is compared with these
+# the scenarios with a model error (the robot's network must carry it: issue 8, "Adapts")
+MODEL_ERROR = ("mass_0.7", "mass_1.5", "friction_0.5", "friction_1.5", "resistance_1.2",
+               "floor_change", "payload")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -40,9 +45,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true")
 
 
-def tracking_error(row: Mapping[str, Any], half_track: float) -> float:
-    """RMS wheel ground-speed error sqrt(e_v^2 + (L/2)^2 e_w^2) [m/s] (true outputs)."""
-    v, w = row.get("rms_v_true"), row.get("rms_omega_true")
+
+def tracking_error(row: Mapping[str, Any], half_track: float, after_ramp: bool = False) -> float:
+    """RMS wheel ground-speed error sqrt(e_v^2 + (L/2)^2 e_w^2) [m/s] (true outputs), over the
+    whole run or after the ramp."""
+    suffix = "_steady" if after_ramp else ""
+    v, w = row.get(f"rms_v_true{suffix}"), row.get(f"rms_omega_true{suffix}")
     if not isinstance(v, float) or not isinstance(w, float):
         return math.nan
     return math.sqrt(v * v + (half_track * w) ** 2)
@@ -61,13 +69,17 @@ def failed(row: Mapping[str, Any]) -> str:
     return "+".join(why)
 
 
-def _stats(vals: Sequence[float]) -> tuple[float, float]:
+def _median(vals: Sequence[Any]) -> float:
     a = np.array([v for v in vals if isinstance(v, float) and math.isfinite(v)])
-    return (float(np.median(a)), float(np.max(a))) if a.size else (math.nan, math.nan)
+    return float(np.median(a)) if a.size else math.nan
+
+
+METRICS = ("err", "err_after", "chattering", "du_max", "saturation_fraction",
+           "pos_rms_after_ramp", "rms_v_true_steady", "rms_omega_true_steady")
 
 
 def summarise(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
-    """scenario -> controller -> {metric: (median, worst)}, failures."""
+    """scenario -> controller -> {metric: median over the seeds, n, fails}."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for sc in dict.fromkeys(r["scenario"] for r in rows):
         out[sc] = {}
@@ -76,19 +88,18 @@ def summarise(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, dict[str
             if not rs:
                 continue
             d: dict[str, Any] = {"n": len(rs)}
-            for m in ("err", "rms_v_true", "rms_omega_true", "rms_v_true_steady",
-                      "rms_omega_true_steady", "chattering", "chattering_steady",
-                      "peak_voltage", "saturation_fraction", "rms_pos"):
-                d[m] = _stats([r.get(m) for r in rs])
+            for m in METRICS:
+                d[m] = _median([r.get(m) for r in rs])
+            d["du_max_worst"] = max((r.get("du_max") for r in rs
+                                     if isinstance(r.get("du_max"), float)), default=math.nan)
             fails = [failed(r) for r in rs]
             d["fails"] = sum(bool(f) for f in fails)
-            d["fail_kinds"] = sorted({f for f in fails if f})
             out[sc][ct] = d
     return out
 
 
 def _f(x: float, nd: int = 3) -> str:
-    if not math.isfinite(x):
+    if not isinstance(x, float | int) or not math.isfinite(x):
         return "–"
     if x != 0 and (abs(x) < 10 ** -nd or abs(x) >= 1e4):
         return f"{x:.1e}"
@@ -103,84 +114,225 @@ def _git_commit() -> str:
         return "unknown"
 
 
+# --- feasibility ----------------------------------------------------------------------------
+
+def steady_voltages(values: Mapping[str, Any], v: float, w: float,
+                    extra: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float, float]:
+    """(u_l, u_r, the larger wheel force) the TRUE robot of ``values`` needs to hold the rates
+    (v, w) in steady state: slip friction (40) plus ``extra`` [N, N m] against the motion,
+    currents from (33)-(34) with zero acceleration, voltages from (35)-(36) with di/dt = 0."""
+    from arnnedvsc_ros.core.plants.dmr import DMRParams
+    from arnnedvsc_ros.core.scenarios import Scenario, scale_friction, true_params
+
+    sc = Scenario.from_values(values)
+    p = true_params(DMRParams.from_values(values), sc)
+    if sc.kind == "floor_change":
+        p = scale_friction(p, sc.floor_friction_scale)
+    force = p.force_law().slip(v) + extra[0]
+    torque = p.torque_law().slip(w) + extra[1]
+    kl, kr = p.force_gains()
+    half = 0.5 * p.wheel_separation
+    il = (force + torque / half) / (2.0 * kl)
+    ir = (force - torque / half) / (2.0 * kr)
+    el = p.back_emf[0] * p.gear_ratio[0] / p.wheel_radius
+    er = p.back_emf[1] * p.gear_ratio[1] / p.wheel_radius
+    ul = p.resistance[0] * il + el * (v + half * w)
+    ur = p.resistance[1] * ir + er * (v - half * w)
+    return ul, ur, max(abs(kl * il), abs(kr * ir))
+
+
+def feasibility(runs: Sequence[Any]) -> dict[str, tuple[float, float]]:
+    """scenario -> (largest steady |u| [V], largest wheel force [N]) over its runs' circles
+    (the disturbance pulse counted against the motion)."""
+    out: dict[str, tuple[float, float]] = {}
+    for r in runs:
+        vals = r.values
+        w = vals["reference.omega"]
+        v = vals["reference.radius"] * w
+        extra = (0.0, 0.0)
+        if vals["plant.scenario"] == "disturbance":
+            extra = (abs(vals["scenario.disturbance_force"]),
+                     abs(vals["scenario.disturbance_torque"]))
+        ul, ur, f = steady_voltages(vals, v, w, extra)
+        u0, f0 = out.get(r.scenario, (0.0, 0.0))
+        out[r.scenario] = (max(u0, abs(ul), abs(ur)), max(f0, f))
+    return out
+
+
+# --- the network's estimate against the truth -------------------------------------------------
+
+def _uncertainty_task(task: dict[str, Any]) -> dict[str, Any]:
+    from arnnedvsc_ros.sweep.uncertainty import correlation_after, uncertainty_trace
+
+    tr = uncertainty_trace(task["values"])
+    t0 = task["values"]["reference.ramp_time"]
+    corr = correlation_after(tr, t0)
+    sel = (tr["t"] >= t0) & np.isfinite(tr["delta"]).all(axis=1)
+    d, e = tr["delta"][sel], tr["delta_hat"][sel]
+    carried = [1.0 - float(np.sqrt(np.mean((d[:, i] - e[:, i]) ** 2))
+                           / np.sqrt(np.mean(d[:, i] ** 2))) for i in range(2)]
+    out = {"scenario": task["scenario"], "seed": task["seed"], "corr": corr, "carried": carried}
+    if task.get("keep"):
+        out["trace"] = {k: np.asarray(v).tolist() for k, v in tr.items()}
+    return out
+
+
+def uncertainty_study(runs: Sequence[Any], workers: int | None) -> list[dict[str, Any]]:
+    """The robot controller's runs of the model-error scenarios, rerun with the estimate and
+    the true Delta2 recorded (seed 0 keeps its whole trace for the figure)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    tasks = [{"scenario": r.scenario, "seed": r.seed, "values": r.values, "keep": r.seed == 0}
+             for r in runs if r.controller == ROBOT and r.scenario in MODEL_ERROR]
+    with ProcessPoolExecutor(workers) as ex:
+        return list(ex.map(_uncertainty_task, tasks))
+
+
+def uncertainty_figures(results: Sequence[Mapping[str, Any]], out: Path) -> list[Path]:
+    """One PNG per model-error scenario: Delta2_hat against Delta2 (seed 0), v and w."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    for res in results:
+        if "trace" not in res:
+            continue
+        tr = res["trace"]
+        t, d, e = np.array(tr["t"]), np.array(tr["delta"]), np.array(tr["delta_hat"])
+        fig, axes = plt.subplots(2, 1, figsize=(7.5, 4.2), sharex=True)
+        for i, (ax, name) in enumerate(zip(axes, ("v [m/s per step]", "w [rad/s per step]"),
+                                           strict=True)):
+            ax.plot(t, d[:, i], lw=0.8, color="tab:blue", label="true Delta2")
+            ax.plot(t, e[:, i], lw=1.2, color="tab:orange", label="network's estimate")
+            ax.set_ylabel(name, fontsize=8)
+            ax.grid(True, alpha=0.3)
+            lo, hi = np.nanpercentile(np.concatenate([d[:, i], e[:, i]]), [1, 99])
+            pad = 0.2 * (hi - lo) + 1e-9
+            ax.set_ylim(lo - pad, hi + pad)
+        axes[0].legend(fontsize=7, loc="upper right")
+        axes[0].set_title(f"{res['scenario']} (seed 0): the lumped uncertainty and its "
+                          "estimate", fontsize=9)
+        axes[1].set_xlabel("t [s]")
+        fig.tight_layout()
+        path = out / f"delta_{res['scenario']}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+# --- the page ---------------------------------------------------------------------------------
+
 SCENARIO_TEXT = {
-    "nominal": "the true robot is the nominal model's robot (Table I values).",
-    "mismatch": "mass x1.5, inertia x1.5, every friction constant x2, armature resistance "
-                "x1.3, from the start; the controllers keep the nominal model.",
-    "floor_change": "nominal, then every friction constant x2 from a time drawn in 5-10 s.",
-    "noise": "Gaussian measurement noise on [v, w], std 0.005 m/s and 0.005 rad/s (about "
-             "one count of a 1000-count wheel encoder per 2.5 ms sample).",
-    "disturbance": "an external force of 15 N and torque of 3 N m on the body for 1 s, "
-                   "starting at a time drawn in 5-9 s.",
-    "slip": "each wheel transmits at most 30 N to the ground (mu ~ 0.3 of its share of "
-            "20 kg); a wheel pushed harder spins, and the measured [v, w] is the wheel "
-            "encoders' odometry, not the body's motion.",
+    "nominal": "the true robot is the nominal model's robot (Table I values), exact rates.",
+    "encoders_noise": "4096-count wheel encoders (angles quantised to 2 pi / 4096, the rate "
+                      "the driver derives from one period's count difference: v in steps "
+                      "of 0.049 m/s, w of 0.2 rad/s) plus Gaussian noise of 0.005 m/s and "
+                      "0.005 rad/s.",
+    "mass_0.7": "mass and yaw inertia x0.7 from the start.",
+    "mass_1.5": "mass and yaw inertia x1.5 from the start.",
+    "friction_0.5": "every friction constant (Coulomb, Stribeck drop, viscous; force and "
+                    "torque) x0.5 from the start.",
+    "friction_1.5": "every friction constant x1.5 from the start.",
+    "resistance_1.2": "armature resistance x1.2 from the start.",
+    "floor_change": "nominal, then every friction constant x1.5 from a time drawn in 5-10 s.",
+    "payload": "+10 kg at the body's centre from a time drawn in 0.5-12 s (it matters only "
+               "while the robot accelerates: on the steady circle it needs no extra force).",
+    "disturbance": "an external force of 15 N and torque of 3 N m on the body for 1 s, from "
+                   "a time drawn in 5-9 s.",
+    "slip": "each wheel transmits at most 30 N to the ground; a wheel pushed harder spins and "
+            "the measured [v, w] is the wheel odometry, not the body's motion.",
+    "timing": "every command acts one sample later than the controller's timing model says, "
+              "and 5 % of them are lost (the driver holds the last one it received).",
 }
 
-WHY = """\
-## Why, scenario by scenario
-
-The numbers above are computed; this section is fixed text. It names the mechanism behind
-each result and what it rests on; where it quotes a number not in the tables, it says
-how that number was obtained.
-
-* **Chattering is the same for ARNNEDVSC and DVSC (the >= 2x expectation fails
-  everywhere).** On the DMR both sliding controllers chatter only at start-up, while the
-  robot sits inside the friction stick band (0.25 m/s, 0.25 rad/s): both are near-deadbeat,
-  U_eq = (T1 F2bar)^-1 Q(k) with F2bar of order h^2 K_t N / (L_l M r) ~ 4e-5 (m/s)/V, a gain
-  of order 10^4 V per m/s of predicted error, and inside the stick band the model's
-  slip-friction prediction is wrong, so both bang between +-24 V until the robot breaks
-  away. The RNN only learns while ||S|| < n_s1 (sigma > 0), which it is not during that
-  phase, so ARNNEDVSC's start-up is DVSC's. In the nominal steady state both are smooth
-  (after-ramp chattering ~1e-5 V per step; ARNNEDVSC's weight updates make it a little less
-  smooth than DVSC there, hence the ratio < 1). In the scenarios where both stay saturated
-  (mismatch, floor change, noise, slip) they chatter identically because they do the same
-  thing: bang-bang at the limits.
-* **Noise.** The same 10^4 V/(m/s) gain acts on the measurement: 0.005 m/s of noise is
-  ~100 V of command, so both sliding controllers sit at the limits most of the time and
-  about half the runs do not track. The RNN cannot learn noise (it is not a function of its
-  regressor). A real robot needs a filter or an observer in front of either controller (and
-  then the paper's deadbeat guarantees no longer hold). The PI is barely affected.
-* **Mismatch and floor change.** With twice the friction, or +30 % resistance, the
-  causal one-step prediction Yhat(k+1) (equations.md §7) is wrong by far more than the bound
-  beta = beta~ = 0.005 the switching law is designed for, and both sliding controllers fall
-  into a saturated limit cycle (saturation column) that the RNN, with the paper's learning
-  rates, does not learn them out of. Which factor does it (a separate check: `arnnedvsc sim
-  --config config/dmr_circle.yaml --set plant.scenario=mismatch` with three of the four
-  `scenario.*_scale` set to 1, 15 s nominal circle): friction x2 alone gives 68 %
-  saturated steps, resistance x1.3 alone 41 %, mass x1.5 alone 4 % (and there ARNNEDVSC's v
-  error is 0.028 m/s against DVSC's 0.071: the learning helps when the loop stays out of
-  saturation), inertia x1.5 alone 7 %. ARNNEDVSC's "win" here is within 1 % of DVSC: a tie.
-  The PI does not chatter but fails the after-ramp criterion on omega: with twice the
-  torque stiction its integrator needs seconds to build the differential current that
-  breaks it away, so the start-up lag spills past the 3 s ramp.
-* **Disturbance.** A pulse in a smooth run is what the paper's design is for: here
-  ARNNEDVSC has a clearly lower error than DVSC (and no failures against DVSC's 20); the
-  learned compensation is active (sigma > 0) while ||S|| stays small. The PI's integrator
-  (slowest pole 3.8 1/s) leaves an omega error for seconds after the pulse.
-* **Slip.** The sliding controllers ask for +-24 V at start-up, the wheels exceed the
-  30 N traction limit and spin, the encoders report a velocity the body does not have, the
-  model's prediction fails, and the loop never leaves saturation. The PI never asks for more
-  than the traction limit on this circle, so its runs are its nominal runs.
-* **Where the PI loses.** It is slow: its start-up lag costs it the nominal, mismatch,
-  floor-change and disturbance medians (overall error), while its steady state on the
-  nominal robot is as good as ARNNEDVSC's. Its gains were tuned on the linear model for
-  damping >= 0.35 (baseline.py); a faster PI would close part of that gap.
-
-## The distributed engine
-
-`arnnedvsc sweep --scheduler tcp://HOST:8786` sends the same runs to a Dask distributed
-cluster. Dask over Ray: it is pure Python from PyPI (`pip install 'dask[distributed]'`,
-pinned in `requirements/dev.txt`), small, needs no daemon beyond `dask scheduler` /
-`dask worker` processes a user can start on any machines with the package installed, and
-`LocalCluster` gives the test a real multi-process cluster on loopback in a few seconds.
-Ray would bring a large binary wheel and its own object store for what is an embarrassingly
-parallel map of ~1 s tasks. Each run is a pure function of its parameter set, so a Dask
-run and a local run give identical results (tested).
-"""
+CONTROLLER_TEXT = {
+    "robot": "the robot-ready ARNNEDVSC, `config/dmr_robot.yaml` (its controller "
+             "parameters: internal-model feedback, input hold, surface decay, friction band, "
+             "innovation learning, velocity estimator, pose loop; docs/design-notes.md).",
+    "paper": "ARNNEDVSC with the paper's Fig. 8 gains (`config/dmr_circle.yaml`), causal "
+             "mode, exact nominal model.",
+    "dvsc": "DVSC with the paper's Fig. 7 gains.",
+    "pi": "one PI per wheel with back-EMF feed-forward and anti-windup "
+          "(`core/baseline.py`), tuned on the nominal linear model.",
+    "robot_no_learning": "ablation: `robot` with gamma1..3 = 1e-12 (learning off; the "
+                         "network's initial output is 0, so it contributes nothing).",
+    "robot_no_network": "ablation: `robot` with DVSC as the inner law (the whole network "
+                        "off).",
+}
 
 
-def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any]) -> Path:
+def _ratio(a: float, b: float) -> float:
+    return a / b if b and math.isfinite(a) and math.isfinite(b) else math.nan
+
+
+def targets(summ: Mapping[str, Mapping[str, Mapping[str, Any]]],
+            unc: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, bool]]:
+    """Issue 8's targets: (what, measured, met)."""
+    rows: list[tuple[str, str, bool]] = []
+    scen = [s for s in summ if ROBOT in summ[s]]
+
+    def worst(metric: str, where: Sequence[str]) -> tuple[float, str]:
+        vals = [(summ[s][ROBOT][metric], s) for s in where]
+        return max(vals, key=lambda x: x[0] if math.isfinite(x[0]) else math.inf)
+
+    v, s = worst("chattering", scen)
+    rows.append(("chattering <= 0.05 V/step in every scenario", f"worst {_f(v)} ({s})",
+                 v <= 0.05))
+    v, s = worst("du_max", scen)
+    rows.append(("no step above 2 V after 0.1 s, every scenario (median du_max)",
+                 f"worst {_f(v)} V ({s})", v <= 2.0))
+    v, s = worst("saturation_fraction", scen)
+    rows.append(("<= 1 % of steps saturated, every scenario", f"worst {_f(100 * v, 2)} % ({s})",
+                 v <= 0.01))
+    if "nominal" in summ:
+        v = summ["nominal"][ROBOT]["pos_rms_after_ramp"]
+        rows.append(("path error after the ramp <= 0.02 m RMS, nominal", f"{_f(v)} m",
+                     v <= 0.02))
+    v, s = worst("pos_rms_after_ramp", [x for x in scen if x != "slip"])
+    rows.append(("path error after the ramp <= 0.05 m RMS, every scenario but slip",
+                 f"worst {_f(v)} m ({s})", v <= 0.05))
+    bad = []
+    for sc in scen:
+        best = min(summ[sc][c]["err_after"] for c in OTHERS if c in summ[sc])
+        r = _ratio(summ[sc][ROBOT]["err_after"], best)
+        if not r <= 1.2:
+            bad.append(f"{sc} {_f(r, 2)}x")
+    rows.append(("[v, w] error after the ramp within 1.2x of the best other, every scenario",
+                 "missed in " + ", ".join(bad) if bad else "all within", not bad))
+    bad = []
+    for sc in (x for x in MODEL_ERROR if x in summ):
+        mine = summ[sc][ROBOT]["err"]
+        if any(summ[sc][c]["err"] < mine for c in OTHERS if c in summ[sc]):
+            bad.append(sc)
+    rows.append(("whole-run error the lowest of the four, every model-error scenario",
+                 "not lowest in " + ", ".join(bad) if bad else "lowest in all", not bad))
+    ratios = [(sc, _ratio(summ[sc]["robot_no_learning"]["err"], summ[sc][ROBOT]["err"]))
+              for sc in MODEL_ERROR if sc in summ and "robot_no_learning" in summ[sc]]
+    ok = [r >= 2.0 for _, r in ratios]
+    rows.append(("learning off raises the whole-run error >= 2x, every model-error scenario",
+                 ", ".join(f"{sc} {_f(r, 2)}x" for sc, r in ratios), bool(ok) and all(ok)))
+    by_sc: dict[str, list[float]] = {}
+    for res in unc:
+        by_sc.setdefault(res["scenario"], []).append(res["corr"][1])
+    meds = {sc: _median(v) for sc, v in by_sc.items()}
+    rows.append(("estimate follows Delta2: correlation >= 0.8 after the ramp (w, median)",
+                 ", ".join(f"{sc} {_f(c, 2)}" for sc, c in meds.items()),
+                 bool(meds) and all(c >= 0.8 for c in meds.values())))
+    if "timing" in summ and "nominal" in summ:
+        r = _ratio(summ["timing"][ROBOT]["err_after"], summ["nominal"][ROBOT]["err_after"])
+        rp = _ratio(summ["timing"][ROBOT]["pos_rms_after_ramp"],
+                    summ["nominal"][ROBOT]["pos_rms_after_ramp"])
+        rows.append(("timing faults track within 1.5x of nominal",
+                     f"[v, w] error {_f(r, 2)}x, path {_f(rp, 2)}x", r <= 1.5 and rp <= 1.5))
+    return rows
+
+
+def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any],
+                 unc: Sequence[Mapping[str, Any]] = (),
+                 feasible: Mapping[str, tuple[float, float]] | None = None) -> Path:
     """The markdown page (``out``.md) and its PNGs (in ``out``)."""
     from arnnedvsc_ros.sweep.table import box_plots, write_table
 
@@ -188,99 +340,100 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any]) ->
     half = 0.5 * meta["wheel_separation"]
     for r in rows:
         r["err"] = tracking_error(r, half)
+        r["err_after"] = tracking_error(r, half, after_ramp=True)
         r["fail"] = failed(r)
     write_table(rows, out)
     pngs = box_plots(rows, out, metrics=(
-        ("err", "tracking error: RMS wheel ground-speed error [m/s]"),
+        ("err", "whole-run tracking error [m/s]"),
+        ("err_after", "tracking error after the ramp [m/s]"),
+        ("pos_rms_after_ramp", "path error after the ramp [m]"),
         ("chattering", "chattering, mean |dU| per step [V]"),
-        ("chattering_steady", "chattering after the ramp [V]"),
-        ("peak_voltage", "peak |U| [V]"),
-    ), dpi=60)
+        ("du_max", "largest |dU| after 0.1 s [V]"),
+    ), dpi=80)
+    pngs += uncertainty_figures(unc, out)
     summ = summarise(rows)
     scen = list(summ)
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
     rel = out.name
     lines = [
-        "# Robustness: ARNNEDVSC vs DVSC vs a wheel PI",
+        "# Robustness: the robot-ready ARNNEDVSC against the paper's, DVSC and a wheel PI",
         "",
         f"Generated by `arnnedvsc robustness --out {meta['out_arg']}` from "
         f"`{meta['spec']}` (page written at commit `{meta['commit']}`; the runs are kept in "
         "the `--work` store and reused while their parameters do not change: delete it to "
-        f"recompute): {len(rows)} runs "
-        f"({len(scen)} scenarios x {len(CONTROLLERS)} controllers x {meta['seeds']} seeds, "
-        f"{meta['duration']:g} s each, h = 2.5 ms), computed in {meta['wall_s']:.0f} s on "
-        f"{meta['workers']} worker processes ({meta['runs_per_s']:.2f} runs/s). Every number "
-        "below comes from those runs; `results.csv` beside the plots has each run.",
+        f"recompute): {len(rows)} runs ({len(scen)} scenarios x {len(ctrls)} controllers x "
+        f"{meta['seeds']} seeds, {meta['duration']:g} s each, h = 2.5 ms), computed in "
+        f"{meta['wall_s']:.0f} s on {meta['workers']} worker processes "
+        f"({meta['runs_per_s']:.2f} runs/s). Every number below comes from those runs (and, "
+        "for the estimate of the uncertainty, from the robot controller's runs of the "
+        "model-error scenarios rerun with the estimate recorded); `results.csv` beside the "
+        "plots has each run.",
         "",
         "## Setup",
         "",
-        "* **Controllers.** `arnnedvsc` and `dvsc`: the paper's Fig. 7-8 gains "
-        "(`config/dmr_circle.yaml`), causal mode, exact nominal model, +-24 V. `pi`: "
-        "one PI per wheel behind the [v, w] -> wheel-rate mapping with a back-EMF "
-        "feed-forward and back-calculation anti-windup, kp = 0.1 V/(rad/s), ki = 3 V/rad, "
-        "kaw = 30 1/s, tuned on the nominal linear model "
-        "(`arnnedvsc_ros/core/baseline.py` says how).",
+        "* **Controllers:**",
+    ]
+    lines += [f"  * `{c}`: {CONTROLLER_TEXT.get(c, '')}" for c in ctrls]
+    lines += [
         "* **Reference.** A circle from rest with a 3 s ramp; per seed radius U(2.5, 3.25) m "
         "and rate U(0.42, 0.50) rad/s, the same draw for every controller and scenario.",
-        "* **Scenarios** (`plant.scenario`; they change the true robot only):",
+        "* **Scenarios** (they change the true robot only; the controllers keep the nominal "
+        "model). Feasibility: the steady voltages the true robot needs on the fastest "
+        "circle of the scenario's runs (zero acceleration, slip friction plus any "
+        "disturbance against the motion), against the 24 V supply, and the larger wheel "
+        "force against slip's 30 N traction:",
     ]
-    lines += [f"  * `{s}`: {SCENARIO_TEXT.get(s, '')}" for s in scen]
-    lines += [
-        "* **Metrics** (on the *true* body velocity, not the measurement): tracking error = "
-        "RMS wheel ground-speed error sqrt(e_v^2 + (L/2)^2 e_w^2) over the whole run "
-        "(m/s); chattering = mean |U(k) - U(k-1)| per step and wheel over the run (V), and "
-        "the same after the 3 s ramp (`chattering_steady` in `core/metrics.py`); peak |U|. "
-        f"A run **fails** when its true RMS error after the ramp exceeds {FAIL_V} m/s (v) or "
-        f"{FAIL_W} rad/s (omega), or it diverges.",
-        "",
-        "## Verdict",
-        "",
-    ]
-    wins, chat_ok, chat_ok_steady = [], [], []
     for s in scen:
-        d = summ[s]
-        best = min(d, key=lambda c: d[c]["err"][0])
-        ties = [c for c in d if c != best and d[c]["err"][0] <= 1.01 * d[best]["err"][0]]
-        wins.append((s, best + (f" (tie with {', '.join(ties)} within 1 %)" if ties else "")))
-        if "arnnedvsc" in d and "dvsc" in d:
-            r_all = d["dvsc"]["chattering"][0] / d["arnnedvsc"]["chattering"][0]
-            r_st = d["dvsc"]["chattering_steady"][0] / d["arnnedvsc"]["chattering_steady"][0]
-            chat_ok.append((s, r_all))
-            chat_ok_steady.append((s, r_st))
-    n_arnn = sum(b.startswith("arnnedvsc") for _, b in wins)
-    lines.append(f"* **Lowest median tracking error:** ARNNEDVSC in {n_arnn} of {len(scen)} "
-                 "scenarios (" + ", ".join(f"{s}: {b}" for s, b in wins) + "). The "
-                 "expectation was ARNNEDVSC in most scenarios: "
-                 + ("**met**." if n_arnn > len(scen) / 2 else "**not met**."))
-    n2 = sum(r >= 2.0 for _, r in chat_ok)
-    lines.append("* **Chattering, DVSC / ARNNEDVSC (medians, whole run):** "
-                 + ", ".join(f"{s} {_f(r, 2)}x" for s, r in chat_ok)
-                 + f". The expectation was >= 2x less for ARNNEDVSC: met in {n2} of "
-                 f"{len(chat_ok)} scenarios"
-                 + (" — **not met**." if n2 <= len(chat_ok) / 2 else "."))
-    lines.append("* **The same after the ramp:** "
-                 + ", ".join(f"{s} {_f(r, 2)}x" for s, r in chat_ok_steady) + ".")
-    lines.append(f"* **Failures** (runs out of {meta['seeds']} that do not track after the "
-                 "ramp): "
-                 + "; ".join(s + ": " + ", ".join(f"{c} {summ[s][c]['fails']}"
-                                                  for c in summ[s]) for s in scen) + ".")
+        u, f = (feasible or {}).get(s, (math.nan, math.nan))
+        lines.append(f"  * `{s}`: {SCENARIO_TEXT.get(s, '')} Steady |u| <= {_f(u)} V, "
+                     f"wheel force <= {_f(f)} N.")
+    lines += [
+        "* **Metrics** (on the *true* body motion, not the measurement; medians over the "
+        "seeds): tracking error = RMS wheel ground-speed error sqrt(e_v^2 + (L/2)^2 e_w^2) "
+        "(m/s), over the whole run (`err`) and after the ramp (`after`); path = distance to "
+        "the desired pose after the ramp, RMS (m); chat = mean |U(k) - U(k-1)| per step and "
+        "wheel (V); du_max = the largest |U(k) - U(k-1)| after the first 0.1 s (V); sat = "
+        "fraction of steps at the voltage limit. A run **fails** when its true RMS error "
+        f"after the ramp exceeds {FAIL_V} m/s (v) or {FAIL_W} rad/s (w), or it diverges.",
+        "",
+        "## Targets (issue 8)",
+        "",
+        "| target | measured | met |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {what} | {val} | {'yes' if ok else '**no**'} |"
+              for what, val, ok in targets(summ, unc)]
+    if unc:
+        by_sc: dict[str, list[Mapping[str, Any]]] = {}
+        for res in unc:
+            by_sc.setdefault(res["scenario"], []).append(res)
+        lines += ["", "## The network's estimate against the true uncertainty", "",
+                  "Medians over the seeds, after the ramp. corr = Pearson correlation of the "
+                  "estimate with the true Delta2; carried = 1 - RMS(Delta2 - estimate) / "
+                  "RMS(Delta2), the share of the uncertainty the network carries (1: all, "
+                  "0: none, < 0: worse than none).", "",
+                  "| scenario | corr v | corr w | carried v | carried w |",
+                  "|---|---|---|---|---|"]
+        for sc, rs in by_sc.items():
+            med = [_median([r["corr"][i] for r in rs]) for i in range(2)]
+            car = [_median([r["carried"][i] for r in rs]) for i in range(2)]
+            lines.append(f"| {sc} | {_f(med[0], 2)} | {_f(med[1], 2)} | {_f(car[0], 2)} | "
+                         f"{_f(car[1], 2)} |")
     lines += ["", "## Per scenario", "",
-              "Median / worst over the seeds. err = tracking error (m/s), e_v, e_w = true RMS "
-              "errors after the ramp, chat = chattering (V/step), sat = fraction of steps "
-              "at the voltage limit, fails = runs that do not track after the ramp.", ""]
+              "Medians over the seeds (du_max: median and worst); fails = runs that do not "
+              "track after the ramp.", ""]
     for s in scen:
         lines += [f"### {s}", "", SCENARIO_TEXT.get(s, ""), "",
-                  "| controller | err median | err worst | e_v after ramp (med) | "
-                  "e_w after ramp (med) | chat median | chat worst | chat after ramp (med) | "
-                  "peak V (max) | sat (med) | fails |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| controller | err | after | e_v after | e_w after | path | chat | "
+                  "du_max (worst) | sat | fails |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for c, d in summ[s].items():
-            kinds = f" ({', '.join(d['fail_kinds'])})" if d["fail_kinds"] else ""
             lines.append(
-                f"| {c} | {_f(d['err'][0])} | {_f(d['err'][1])} | "
-                f"{_f(d['rms_v_true_steady'][0])} | {_f(d['rms_omega_true_steady'][0])} | "
-                f"{_f(d['chattering'][0])} | {_f(d['chattering'][1])} | "
-                f"{_f(d['chattering_steady'][0])} | {_f(d['peak_voltage'][1])} | "
-                f"{_f(d['saturation_fraction'][0], 2)} | {d['fails']}/{d['n']}{kinds} |")
+                f"| {c} | {_f(d['err'])} | {_f(d['err_after'])} | "
+                f"{_f(d['rms_v_true_steady'])} | {_f(d['rms_omega_true_steady'])} | "
+                f"{_f(d['pos_rms_after_ramp'])} | {_f(d['chattering'])} | "
+                f"{_f(d['du_max'])} ({_f(d['du_max_worst'])}) | "
+                f"{_f(d['saturation_fraction'], 2)} | {d['fails']}/{d['n']} |")
         lines.append("")
     lines += ["## Plots", ""]
     lines += [f"![{p.stem}]({rel}/{p.name})" for p in pngs]
@@ -292,6 +445,51 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any]) ->
     page = out.parent / f"{out.name}.md"
     page.write_text("\n".join(lines))
     return page
+
+
+WHY = """\
+## Why
+
+The numbers above are computed; this section is fixed text. It names the mechanism behind
+the results and what it rests on; numbers quoted here come from docs/design-notes.md,
+which says how each was measured.
+
+* **The paper's law bangs.** Its equivalent control inverts the nominal model over two
+  samples, in which one volt moves v by about 4e-5 m/s: every m/s of measurement noise or
+  model error becomes ~2e4 V. Closed around the measurement, it chatters at start-up in the
+  stick band, and with encoder-level noise or a model error it sits at the supply limits.
+  DVSC is the same law without the network, and behaves the same.
+* **The robot preset is smooth because the law is closed around its model** (internal-model
+  control): the measurement reaches the voltages only through a second-order filter of the
+  model error (tau = 0.05 s), and the model's -0.97 zero, its friction jump at rest and the
+  switching term's start-up bang are taken out (robot.input_hold, robot.friction_band,
+  robot.switching_scale). Its feedback has integral action (F(1) = 1), so a constant model
+  error leaves no steady-state error with or without the network.
+* **What the network adds.** It learns the nominal model's one-step error from the measured
+  history (filtered, outside the stick band) and corrects the model with it. Where the IMC
+  feedback alone is already exact in steady state, learning changes little (the ablation
+  ratios near 1); where the nominal model's damping is too high for the true robot (friction
+  x0.5) the feedback alone falls into a limit cycle in w and the learned correction removes
+  it. The estimate converges over seconds, not within the ramp, and after the ramp the true
+  Delta2 is nearly constant on a circle, so a correlation of the two measures mostly how
+  their small fluctuations align; the share carried says how much of the uncertainty the
+  network holds.
+* **The pose loop.** The paper tracks [v, w] only, so an error made during the ramp is never
+  corrected: the paper's preset ends about half a metre off the circle on a nominal robot.
+  The robot preset's Kanayama loop (on wheel odometry) brings the path error to millimetres;
+  under slip the odometry itself is wrong, which no controller on encoders can see.
+* **The PI** is smooth on every scenario but has no pose loop and a slow start.
+
+## The distributed engine
+
+`arnnedvsc sweep --scheduler tcp://HOST:8786` sends the same runs to a Dask distributed
+cluster. Dask over Ray: it is pure Python from PyPI (`pip install 'dask[distributed]'`,
+pinned in `requirements/dev.txt`), small, needs no daemon beyond `dask scheduler` /
+`dask worker` processes a user can start on any machines with the package installed, and
+`LocalCluster` gives the test a real multi-process cluster on loopback in a few seconds.
+Each run is a pure function of its parameter set, so a Dask run and a local run give
+identical results (tested).
+"""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -319,7 +517,8 @@ def run(args: argparse.Namespace) -> int:
             "wall_s": compute, "workers": args.workers or __import__("os").cpu_count(),
             "runs_per_s": len(rows) / compute if compute > 0 else math.nan,
             "wheel_separation": v0["dmr.wheel_separation"]}
-    page = write_report(rows, Path(args.out), meta)
+    unc = uncertainty_study(runs, args.workers)
+    page = write_report(rows, Path(args.out), meta, unc, feasibility(runs))
     print(json.dumps({**summary, "page": str(page)}, indent=2))
     print(f"wrote {page}", file=sys.stderr)
     return 0

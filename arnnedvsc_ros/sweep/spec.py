@@ -5,6 +5,9 @@ A spec (see ``config/sweep_small.yaml``)::
     base: dmr_circle.yaml          # ros__parameters preset, relative to the spec file
     set: {sim.duration: 15.0}      # overrides for every run
     controllers: [arnnedvsc, dvsc, pi]      # or {name: {overrides}}; controller.type = name
+                                   # {name: {preset: dmr_robot.yaml, ...}}: the controller's
+                                   # parameters of that preset (those only it uses), then
+                                   # the overrides
     scenarios:                     # {name: {overrides}}; plant.scenario = name unless set
       nominal: {}
       disturbance: {scenario.disturbance_start: {uniform: [5.0, 9.0]}}
@@ -135,8 +138,27 @@ def seeds_of(doc: Mapping[str, Any]) -> list[int]:
     raise ParameterError("sweep.seeds", s, "a count >= 1 or a list of integers")
 
 
+def _resolve_preset(path: Path, name: str, value: Any) -> str:
+    """A preset named in a spec, resolved against the spec's folder, the cwd, then config/."""
+    rel = Path(str(value))
+    for cand in (path.parent / rel, rel, path.parent.parent / "config" / rel):
+        if cand.is_file():
+            return str(cand.resolve())
+    raise ParameterError(name, value, "no such preset")
+
+
+def controller_part(preset: Mapping[str, Any]) -> dict[str, Any]:
+    """The parameters of a preset that only the controller node uses (its law and loop):
+    what a controller of a sweep takes from ``preset:``, leaving the plant, the reference
+    and the timing to the spec."""
+    ctrl = frozenset({params.CTRL})
+    return {n: v for n, v in preset.items()
+            if n in params.BY_NAME and params.BY_NAME[n].nodes == ctrl}
+
+
 def load_spec(path: str | Path) -> dict[str, Any]:
-    """Read a spec file; ``base`` is resolved against the spec's folder (then the cwd)."""
+    """Read a spec file; ``base`` (and a controller's ``preset``) is resolved against the
+    spec's folder (then the cwd, then config/)."""
     path = Path(path)
     doc = read_yaml_mapping(path, "SPEC", "sweep spec", "a mapping")
     unknown = sorted(set(doc) - set(KEYS))
@@ -144,13 +166,16 @@ def load_spec(path: str | Path) -> dict[str, Any]:
         raise ParameterError("SPEC", unknown, f"unknown keys; a spec takes {', '.join(KEYS)}")
     doc = dict(doc)
     if doc.get("base"):
-        base = Path(doc["base"])
-        for cand in (path.parent / base, base, path.parent.parent / "config" / base):
-            if cand.is_file():
-                doc["base"] = str(cand.resolve())
-                break
-        else:
-            raise ParameterError("sweep.base", doc["base"], "no such preset")
+        doc["base"] = _resolve_preset(path, "sweep.base", doc["base"])
+    if isinstance(doc.get("controllers"), Mapping):
+        ctls = {}
+        for name, over in doc["controllers"].items():
+            over = dict(over or {})
+            if "preset" in over:
+                over["preset"] = _resolve_preset(path, f"sweep.controllers.{name}.preset",
+                                                 over["preset"])
+            ctls[name] = over
+        doc["controllers"] = ctls
     return doc
 
 
@@ -172,6 +197,9 @@ def expand(doc: Mapping[str, Any]) -> list[RunSpec]:
         if "plant.scenario" not in sc_over:
             merged["plant.scenario"] = sc
         merged.update(sc_over)
+        if "preset" in ct_over:
+            ct_over = {**controller_part(params.read_preset(ct_over["preset"])),
+                       **{n: v for n, v in ct_over.items() if n != "preset"}}
         if "controller.type" not in ct_over:
             merged["controller.type"] = ct
         merged.update(ct_over)

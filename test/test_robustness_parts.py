@@ -1,0 +1,69 @@
+"""The pieces of the robustness page: controller presets in sweep specs, the feasibility check,
+and the true lumped uncertainty the network's estimate is judged against."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arnnedvsc_ros import params
+from arnnedvsc_ros.commands.robustness import steady_voltages
+from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
+from arnnedvsc_ros.sweep import expand, load_spec
+from arnnedvsc_ros.sweep.spec import controller_part
+from arnnedvsc_ros.sweep.uncertainty import uncertainty_trace
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+def test_a_controller_preset_brings_only_the_controllers_parameters(tmp_path):
+    spec = tmp_path / "s.yaml"
+    spec.write_text(f"base: {CONFIG / 'dmr_circle.yaml'}\n"
+                    f"controllers: {{robot: {{preset: {CONFIG / 'dmr_robot.yaml'}}}, dvsc: {{}}}}\n"
+                    "scenarios: {nominal: {}}\nseeds: 1\n")
+    runs = {r.controller: r.values for r in expand(load_spec(spec))}
+    robot_preset = params.read_preset(CONFIG / "dmr_robot.yaml")
+    assert runs["robot"]["robot.feedback"] == "model" == robot_preset["robot.feedback"]
+    assert runs["robot"]["pose_loop.enabled"] is True
+    # the plant is the spec's (the robot preset has encoders; the sweep's nominal does not)
+    assert robot_preset["plant.encoder_counts"] == 4096
+    assert runs["robot"]["plant.encoder_counts"] == 0
+    assert runs["dvsc"]["robot.feedback"] == "measured"
+    part = controller_part(robot_preset)
+    assert "plant.encoder_counts" not in part and "reference.radius" not in part
+    assert all(params.BY_NAME[n].nodes == frozenset({params.CTRL}) for n in part)
+
+
+def test_steady_voltages_on_the_paper_circle():
+    """equations.md section 9: the 6 m circle at 0.496 rad/s needs about u_l = 18.6 V,
+    u_r = 15.1 V in steady state."""
+    v = params.load(CONFIG / "dmr_circle.yaml")
+    ul, ur, _ = steady_voltages(v, 3.0 * 0.496, 0.496)
+    assert ul == pytest.approx(18.6, abs=0.1)
+    assert ur == pytest.approx(15.1, abs=0.1)
+
+
+def test_true_uncertainty_of_a_friction_error_is_what_the_model_structure_says():
+    """With every friction constant x1.5, on the steady circle the nominal model's one-step
+    error in w is -(1 - a0^2) h dtau / I: the exact form (42) infers the current from the
+    last velocity differences, which already carry all but a (1 - a0^2) share of a constant
+    torque error (derived from dmr_nominal.py's residual K p(k-3), K = a0^2 I)."""
+    v = params.load(CONFIG / "dmr_circle.yaml", {
+        **params.read_preset(CONFIG / "dmr_robot.yaml"), "plant.encoder_counts": 0,
+        "plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
+        "scenario.inertia_scale": 1.0, "scenario.resistance_scale": 1.0,
+        "scenario.friction_scale": 1.5, "sim.duration": 8.0})
+    tr = uncertainty_trace(v)
+    late = tr["t"] >= 6.0
+    p = DMRParams()
+    w = 0.496
+    dtau = 0.5 * p.torque_law().slip(w)
+    a0 = DMRNominal(p).coefficients["a0"]
+    expected = -(1.0 - a0 * a0) * v["sample_time"] * dtau / p.inertia
+    assert np.mean(tr["delta"][late, 1]) == pytest.approx(expected, rel=0.05)
+    # and the network carries a good part of it, with the right sign
+    est = np.mean(tr["delta_hat"][late, 1])
+    assert 0.3 * abs(expected) < abs(est) < 1.5 * abs(expected) and est * expected > 0
