@@ -42,6 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the sweep's run store (resumable)")
     p.add_argument("--workers", type=int, default=None, help="local processes (all cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    p.add_argument("--seeds", type=int, default=None,
+                   help="use seeds 0..N-1 instead of the spec's (a quicker, coarser page)")
     p.add_argument("--quiet", action="store_true")
 
 
@@ -495,7 +497,14 @@ identical results (tested).
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.sweep import execute, expand, load_results, load_spec, rows_of
 
-    runs = expand(load_spec(args.spec))
+    spec = load_spec(args.spec)
+    if args.seeds is not None:
+        if args.seeds < 1:
+            print(f"arnnedvsc robustness: --seeds {args.seeds}: needs at least 1",
+                  file=sys.stderr)
+            return 2
+        spec["seeds"] = args.seeds
+    runs = expand(spec)
     t0 = time.perf_counter()
     summary = execute([r.task() for r in runs], args.work, args.workers, args.scheduler,
                       progress=not args.quiet)
