@@ -7,7 +7,6 @@ No ROS runtime is needed: rosbags ships the Jazzy message definitions, and its
 
 from __future__ import annotations
 
-import re
 from functools import cache
 from typing import TYPE_CHECKING
 
@@ -16,7 +15,7 @@ from rosbags.typesys import Stores, get_typestore
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
 
-_SHORT_NAME = re.compile(r"^MSG: ([A-Za-z0-9_]+)/([A-Za-z0-9_]+)$", re.MULTILINE)
+_DELIMITER = "=" * 80 + "\n"
 
 
 @cache
@@ -28,12 +27,15 @@ def typestore() -> Typestore:
 def message_definition(msgtype: str) -> str:
     """The complete ``ros2msg`` definition of ``msgtype``: its own fields, then every dependency.
 
-    rosbags names dependencies ``MSG: pkg/Type``; rosbag2's message-definition
-    encoding document asks for the package resource name ``MSG: pkg/msg/Type``,
-    so the delimiter lines are rewritten (every reader accepts both).
+    Spelled as rosbag2 Jazzy stores it (``LocalMessageDefinitionSource``): each
+    dependency follows an empty line, a line of 80 ``=`` and ``MSG: pkg/Type`` -- the
+    short name, the way the field lines spell the type. Foxglove's parser resolves a
+    field's type by exactly that spelling, so ``MSG: pkg/msg/Type`` leaves it unresolved.
     """
     text, _ = typestore().generate_msgdef(msgtype, ros_version=2)
-    return _SHORT_NAME.sub(r"MSG: \1/msg/\2", text)
+    parts = text.split(_DELIMITER)
+    # rosbag2 appends "\n" + delimiter after each definition's own final newline
+    return ("\n" + _DELIMITER).join(p if p.endswith("\n") else p + "\n" for p in parts)
 
 
 def type_hash(msgtype: str) -> str:
