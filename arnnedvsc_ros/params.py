@@ -444,6 +444,17 @@ def s_star(alpha: float, mu: float, beta: float) -> float:
     return 2.0 * (1.0 + alpha) * beta / ((1.0 - alpha) * gamma_of(alpha, mu))
 
 
+def surface_lines(values: Mapping[str, Any]) -> dict[str, float]:
+    """The levels plotted with ||S||: S* (14), and n_s1, n_s2 for ARNNEDVSC (shared by the
+    offline run's plots and the analysis of a bag, so both draw the same lines)."""
+    beta = values["arnn.beta_tilde"] if values["controller.type"] == "arnnedvsc" \
+        else values["dvsc.beta"]
+    lines = {"S*": s_star(values["dvsc.alpha"], values["dvsc.mu"], beta)}
+    if values["controller.type"] == "arnnedvsc":
+        lines.update({"n_s1": values["arnn.ns1"], "n_s2": values["arnn.ns2"]})
+    return lines
+
+
 def validate(values: Mapping[str, Any]) -> dict[str, Any]:
     """Check every parameter and every rule between them; return the cleaned full set.
 

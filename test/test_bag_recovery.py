@@ -18,8 +18,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
+from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
-from arnnedvsc_ros.bag.reader import bag_info, open_bag, read_arrays
+from arnnedvsc_ros.bag.reader import bag_info, open_bag
 from arnnedvsc_ros.bag.reindex import reindex
 from arnnedvsc_ros.commands import bag_cmd
 

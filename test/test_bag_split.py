@@ -12,7 +12,8 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from arnnedvsc_ros.bag import schema
-from arnnedvsc_ros.bag.reader import bag_info, read_arrays
+from arnnedvsc_ros.bag.arrays import read_arrays
+from arnnedvsc_ros.bag.reader import bag_info
 from arnnedvsc_ros.bag.writer import BagWriter
 
 T = schema.typestore().types

@@ -40,3 +40,88 @@ def test_offline_commands_run_with_rclpy_unimportable(tmp_path):
                           timeout=120)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "metrics.json").exists()
+
+
+# --- the package's own import graph ------------------------------------------------------------
+# Each part may import only parts of a lower layer (or itself). Every import counts, also the
+# ones inside functions: a lazy import still couples the layers.
+LAYERS = [
+    ["__init__", "core"],
+    ["params", "topics"],
+    ["factory"],
+    ["bag", "plots"],
+    ["analysis", "sweep", "nodes"],
+    ["runner"],
+    ["commands"],
+    ["cli"],
+]
+RANK = {part: i for i, layer in enumerate(LAYERS) for part in layer}
+
+
+def _module(path: Path) -> str:
+    parts = list(path.relative_to(PKG.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _graph() -> dict[str, set[str]]:
+    """Module -> the package modules it imports (``from pkg import mod`` names the module)."""
+    modules = {_module(f): f for f in PKG.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        deps: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names if a.name.startswith("arnnedvsc_ros"))
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+                    "arnnedvsc_ros"):
+                for a in node.names:
+                    sub = f"{node.module}.{a.name}"
+                    deps.add(sub if sub in modules else node.module)
+        graph[name] = {d for d in deps if d in modules and d != name}
+    return graph
+
+
+def _part(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def test_every_part_has_a_layer():
+    parts = {_part(m) for m in _graph()}
+    assert parts - set(RANK) == set(), "add the new part of the package to LAYERS"
+
+
+def test_imports_only_go_down_the_layers():
+    bad = sorted(f"{m} imports {d}" for m, deps in _graph().items() for d in deps
+                 if _part(m) != _part(d) and RANK[_part(d)] >= RANK[_part(m)])
+    assert bad == []
+
+
+def test_the_named_couplings_are_gone():
+    """What issue 12 found: bag/analysis reading node modules, report and bench commands."""
+    graph = _graph()
+    for m, deps in graph.items():
+        if _part(m) in ("bag", "analysis"):
+            assert not {d for d in deps if _part(d) in ("nodes", "commands")}, m
+    assert "arnnedvsc_ros.topics" in graph["arnnedvsc_ros.nodes.wire"]
+    assert "arnnedvsc_ros.topics" in graph["arnnedvsc_ros.analysis.load"]
+
+
+def test_no_import_cycles():
+    graph = _graph()
+    seen: dict[str, int] = {}  # 1 = on the current path, 2 = done
+    cycles: list[list[str]] = []
+
+    def visit(node: str, path: list[str]) -> None:
+        seen[node] = 1
+        for dep in sorted(graph[node]):
+            if seen.get(dep) == 1:
+                cycles.append(path[path.index(dep):] + [dep])
+            elif dep not in seen:
+                visit(dep, path + [dep])
+        seen[node] = 2
+
+    for node in sorted(graph):
+        if node not in seen:
+            visit(node, [node])
+    assert cycles == []

@@ -31,14 +31,20 @@ import numpy as np
 import yaml
 
 from arnnedvsc_ros import params
+from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
-from arnnedvsc_ros.bag.reader import bag_info, open_bag, read_arrays
+from arnnedvsc_ros.bag.reader import bag_info, open_bag
 from arnnedvsc_ros.bag.simbag import CUSTOM_PREFIX, RECORD
-from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.topics import (
+    CONTROLLER_STATE,
+    EPOCH,
+    MOTOR_VOLTAGES,
+    ODOM,
+    REFERENCE,
+    STATE_LABELS,
+    WHEEL_STATES,
+)
 
-WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM = (
-    wire.WHEEL_STATES, wire.CONTROLLER_STATE, wire.REFERENCE, wire.ODOM)
-MOTOR_VOLTAGES, EPOCH = wire.MOTOR_VOLTAGES, wire.EPOCH
 BASES = (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, MOTOR_VOLTAGES, EPOCH)
 EXPECTED_TYPES = {
     WHEEL_STATES: "sensor_msgs/msg/JointState", CONTROLLER_STATE: "sensor_msgs/msg/JointState",
@@ -318,7 +324,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     if cs is not None:
         col = {n: i for i, n in enumerate(labels or [])}
         if not col and cs["position"].size:
-            col = {n: i for i, n in enumerate(wire.STATE_LABELS)}
+            col = {n: i for i, n in enumerate(STATE_LABELS)}
             notes.append("controller/state has no labels: assumed the package's order")
         cs_stamps, cs_log, cs_pos = _first_per_stamp(cs["header.stamp"], cs["log_time"],
                                                      cs["position"])

@@ -157,12 +157,10 @@ def decimate(run, points: int = 20_000) -> _Decimated:
 
 def surface_lines_of(run) -> dict[str, float]:
     """S* (and n_s1, n_s2 for ARNNEDVSC) from the recorded parameters (defaults if none)."""
-    from arnnedvsc_ros.commands.sim import surface_lines
-
     values = dict(run.values or params.defaults())
     if run.controller in ("arnnedvsc", "dvsc"):
         values["controller.type"] = run.controller
-    return surface_lines(values)
+    return params.surface_lines(values)
 
 
 def plot(runs: Mapping[str, Any], out: Path, points: int = 20_000) -> list[Path]:

@@ -17,6 +17,7 @@ from arnnedvsc_ros.bag import metadata, schema
 from arnnedvsc_ros.bag.cdrlayout import Layout, LayoutError, layout
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.mcapindex import ChannelChunk, channel_chunks
+from arnnedvsc_ros.bag.reader import find_topic, open_bag
 
 _INDEX = re.compile(r"^(\w+)\[(\d+)\]$")
 
@@ -122,8 +123,6 @@ def read_arrays(path: str | Path, topic: str, fields: list[str]) -> dict[str, np
     array, Time messages int64 nanoseconds. Raises BagError for a missing topic
     or field, or when a sequence changes length within the topic.
     """
-    from arnnedvsc_ros.bag.reader import find_topic, open_bag  # reader imports us
-
     directory = Path(path)
     info = metadata.read(directory) if directory.is_dir() else None
     if info is None:

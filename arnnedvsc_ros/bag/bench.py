@@ -21,10 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from arnnedvsc_ros import params
+from arnnedvsc_ros import params, topics
 from arnnedvsc_ros.bag import simbag
 from arnnedvsc_ros.bag.writer import BagWriter
-from arnnedvsc_ros.nodes import wire
 
 RATE_HZ = 400
 EPOCH_NS = 1_700_000_000_000_000_000
@@ -39,25 +38,25 @@ def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int 
     r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
     radius, omega = values["reference.radius"], values["reference.omega"]
     rng = np.random.default_rng(seed)
-    enc_ws = simbag.joint_state_encoder(wire.JOINTS, effort=True)
-    enc_cs = simbag.joint_state_encoder(wire.STATE_LABELS, velocity=False)
-    enc_mv = simbag.float_array_encoder(wire.answer_label(EPOCH_NS))  # constant label length
-    label_at = enc_mv.template.tobytes().index(wire.answer_label(EPOCH_NS).encode())
+    enc_ws = simbag.joint_state_encoder(topics.JOINTS, effort=True)
+    enc_cs = simbag.joint_state_encoder(topics.STATE_LABELS, velocity=False)
+    enc_mv = simbag.float_array_encoder(topics.answer_label(EPOCH_NS))  # constant label length
+    label_at = enc_mv.template.tobytes().index(topics.answer_label(EPOCH_NS).encode())
     with BagWriter(path) as bag:
         simbag.store_provenance(bag, simbag.provenance(values, "synthetic benchmark"))
-        bag.add_topic(wire.REFERENCE_PATH, simbag.PATH, transient_local=True, qos="latched")
-        bag.write_msg(wire.REFERENCE_PATH, EPOCH_NS, simbag.path_message(
+        bag.add_topic(topics.REFERENCE_PATH, simbag.PATH, transient_local=True, qos="latched")
+        bag.write_msg(topics.REFERENCE_PATH, EPOCH_NS, simbag.path_message(
             simbag.reference_path(values), EPOCH_NS))
-        bag.add_topic(wire.EPOCH, "std_msgs/msg/Header", qos="latched")
+        bag.add_topic(topics.EPOCH, "std_msgs/msg/Header", qos="latched")
         T = simbag.schema.typestore().types
-        bag.write_msg(wire.EPOCH, EPOCH_NS, T["std_msgs/msg/Header"](
+        bag.write_msg(topics.EPOCH, EPOCH_NS, T["std_msgs/msg/Header"](
             stamp=T["builtin_interfaces/msg/Time"](sec=EPOCH_NS // 10**9, nanosec=0),
-            frame_id=wire.ODOM_FRAME))
+            frame_id=topics.ODOM_FRAME))
         for topic, kind in (("wheel_states", simbag.JOINT_STATE),
                             ("motor_voltages", simbag.FLOAT_ARRAY),
                             ("reference", simbag.ODOMETRY), ("odom", simbag.ODOMETRY),
                             ("controller/state", simbag.JOINT_STATE),
-                            (wire.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray")):
+                            (topics.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray")):
             bag.add_topic(topic, kind)
         diag = T["diagnostic_msgs/msg/DiagnosticArray"](
             header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](
@@ -87,8 +86,8 @@ def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int 
             ws = enc_ws.encode(m, {"header.stamp.sec": sec, "header.stamp.nanosec": nsec,
                                    "position": rates * t[:, None], "velocity": rates,
                                    "effort": u * 0.9})
-            state = np.zeros((m, len(wire.STATE_LABELS)))
-            ix = wire.STATE_INDEX
+            state = np.zeros((m, len(topics.STATE_LABELS)))
+            ix = topics.STATE_INDEX
             state[:, ix["s_norm"]] = np.abs(rng.normal(0.0, 0.3, m))
             state[:, ix["sigma"]] = np.clip(10 * (1.0 - state[:, ix["s_norm"]]), 0, 1)
             state[:, ix["learning"]] = state[:, ix["sigma"]] > 0
@@ -104,7 +103,7 @@ def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int 
             rf = simbag.encode_odometry(stamps, pose_d, yd)
             od = simbag.encode_odometry(stamps, pose, y)
             mvb = np.tile(enc_mv.template, (m, 1))
-            digits = np.frombuffer("".join(wire.answer_label(int(s)) for s in stamps).encode(),
+            digits = np.frombuffer("".join(topics.answer_label(int(s)) for s in stamps).encode(),
                                    dtype=np.uint8).reshape(m, -1)
             mvb[:, label_at:label_at + digits.shape[1]] = digits
             slot = enc_mv.layout.slots["data"]
@@ -119,7 +118,7 @@ def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int 
                 write("controller/state", a, next(cs))
                 write("reference", ts - 50_000_000, next(rf))  # sent ahead (20 samples)
                 if int(k[i]) % RATE_HZ == 0:
-                    write(wire.DIAGNOSTICS, ts, simbag.schema.typestore().serialize_cdr(
+                    write(topics.DIAGNOSTICS, ts, simbag.schema.typestore().serialize_cdr(
                         diag, "diagnostic_msgs/msg/DiagnosticArray"))
             if progress:
                 print(f"\r  writing the synthetic bag: {100 * (start + m) / n:5.1f} %", end="",
@@ -132,7 +131,7 @@ def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int 
 _ANALYZE = """
 import json, resource, sys, time
 t0 = time.perf_counter()
-from arnnedvsc_ros.commands.analyze import analyze
+from arnnedvsc_ros.analysis.batch import analyze
 metrics, errors = analyze([sys.argv[1]], sys.argv[2], progress=True, echo=lambda *a: None)
 wall = time.perf_counter() - t0
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

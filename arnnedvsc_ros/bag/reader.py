@@ -4,7 +4,8 @@
 AnyReader (messages are read chunk by chunk, never all at once);
 :func:`bag_info` summarises a bag, including the MCAP metadata records that
 hold the run's parameters. Every problem with the files on disk surfaces as a
-:class:`BagError` that says what to do; see :func:`read_arrays` for bulk numbers.
+:class:`BagError` that says what to do; bulk numbers come from
+:func:`arnnedvsc_ros.bag.arrays.read_arrays` (which builds on this module).
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader, AnyReaderError
 
 from arnnedvsc_ros.bag import metadata, schema
-from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -230,4 +230,4 @@ def open_bag(path: str | Path, *, files: list[str] | None = None) -> Bag:
 
 
 __all__ = ["Bag", "BagError", "BagInfo", "TopicSummary", "bag_info", "check_file",
-           "find_topic", "open_bag", "read_arrays"]
+           "find_topic", "open_bag"]

@@ -11,7 +11,7 @@ topic                       type                            content at sample k
 ``/motor_voltages``         std_msgs/msg/Float64MultiArray  [u_l, u_r], label ``answers=<ns>``
 ``/reference``              nav_msgs/msg/Odometry           desired pose, twist [v_d, w_d]
 ``/odom``                   nav_msgs/msg/Odometry           true pose, twist = measured [v, w]
-``/controller/state``       sensor_msgs/msg/JointState      ``wire.STATE_LABELS``
+``/controller/state``       sensor_msgs/msg/JointState      ``topics.STATE_LABELS``
 ``/reference_path``         nav_msgs/msg/Path               once, transient-local
 ==========================  ==============================  ===================================
 
@@ -30,11 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from arnnedvsc_ros import params
+from arnnedvsc_ros import params, topics
 from arnnedvsc_ros.bag import schema
 from arnnedvsc_ros.bag.cdrlayout import layout
 from arnnedvsc_ros.bag.writer import BagWriter
-from arnnedvsc_ros.nodes import wire
 
 # the MCAP metadata record (and metadata.yaml custom_data prefix) of a run's provenance
 RECORD = "arnnedvsc"
@@ -138,8 +137,8 @@ def odometry_encoder() -> Encoder:
         twist=T["geometry_msgs/msg/Twist"](linear=vec(x=0.0, y=0.0, z=0.0),
                                            angular=vec(x=0.0, y=0.0, z=0.0)),
         covariance=np.zeros(36))
-    return Encoder(ODOMETRY, T[ODOMETRY](header=_header(wire.ODOM_FRAME),
-                                         child_frame_id=wire.BASE_FRAME, pose=pose, twist=twist))
+    return Encoder(ODOMETRY, T[ODOMETRY](header=_header(topics.ODOM_FRAME),
+                                         child_frame_id=topics.BASE_FRAME, pose=pose, twist=twist))
 
 
 def float_array_encoder(label: str, size: int = 2) -> Encoder:
@@ -168,7 +167,7 @@ def encode_answers(stamps: np.ndarray, u: np.ndarray) -> Iterator[bytes]:
 
     The label's length changes with the number of digits, so one template per length."""
     stamps = np.asarray(stamps, dtype=np.int64)
-    labels = [wire.answer_label(int(s)) for s in stamps]
+    labels = [topics.answer_label(int(s)) for s in stamps]
     lengths = np.array([len(s) for s in labels])
     out: list[bytes | None] = [None] * len(stamps)
     for length in np.unique(lengths):
@@ -192,7 +191,7 @@ def path_message(poses: np.ndarray, stamp_ns: int = 0) -> object:
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=sec,
                                                                              nanosec=nsec),
-                                      frame_id=wire.ODOM_FRAME)
+                                      frame_id=topics.ODOM_FRAME)
     items = []
     for x, y, th in np.nan_to_num(np.asarray(poses, float)):
         items.append(T["geometry_msgs/msg/PoseStamped"](
@@ -232,7 +231,7 @@ def state_rows(trace) -> np.ndarray:
         "y_v": trace.y[:, 0], "y_omega": trace.y[:, 1],
         "yd_v": trace.yd[:, 0], "yd_omega": trace.yd[:, 1], "held": np.zeros(n),
     }
-    return np.column_stack([cols[name] for name in wire.STATE_LABELS])
+    return np.column_stack([cols[name] for name in topics.STATE_LABELS])
 
 
 def write_trace(trace, values: Mapping[str, Any], path: str | Path, *,
@@ -243,15 +242,15 @@ def write_trace(trace, values: Mapping[str, Any], path: str | Path, *,
 
     h = values["sample_time"]
     n = len(trace.t)
-    stamps = np.array([wire.sample_stamp_ns(0, k, h) for k in range(n)], dtype=np.int64)
+    stamps = np.array([topics.sample_stamp_ns(0, k, h) for k in range(n)], dtype=np.int64)
     sec, nsec = _ns(stamps)
     dmr = not factory.is_narma(values)
     streams: list[tuple[str, Iterator[bytes]]] = []
     if dmr:
         r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
-        rates = np.array([wire.wheel_rates(y, r, sep) for y in trace.y])
+        rates = np.array([topics.wheel_rates(y, r, sep) for y in trace.y])
         angles = np.vstack([np.zeros((1, 2)), np.cumsum(rates[:-1] * h, axis=0)])
-        streams.append(("wheel_states", joint_state_encoder(wire.JOINTS).encode(n, {
+        streams.append(("wheel_states", joint_state_encoder(topics.JOINTS).encode(n, {
             "header.stamp.sec": sec, "header.stamp.nanosec": nsec,
             "position": angles, "velocity": rates})))
     streams.append(("motor_voltages", encode_answers(stamps, trace.u)))
@@ -259,7 +258,7 @@ def write_trace(trace, values: Mapping[str, Any], path: str | Path, *,
     if dmr:
         streams.append(("odom", encode_odometry(stamps, trace.pose, trace.y)))
     streams.append(("controller/state", joint_state_encoder(
-        wire.STATE_LABELS, velocity=False).encode(n, {
+        topics.STATE_LABELS, velocity=False).encode(n, {
             "header.stamp.sec": sec, "header.stamp.nanosec": nsec,
             "position": state_rows(trace)})))
     types = {"wheel_states": JOINT_STATE, "motor_voltages": FLOAT_ARRAY, "reference": ODOMETRY,
@@ -269,8 +268,8 @@ def write_trace(trace, values: Mapping[str, Any], path: str | Path, *,
         store_provenance(bag, record)
         poses = reference_path(values)
         if poses is not None:
-            bag.add_topic(wire.REFERENCE_PATH, PATH, transient_local=True, qos="latched")
-            bag.write_msg(wire.REFERENCE_PATH, 0, path_message(poses))
+            bag.add_topic(topics.REFERENCE_PATH, PATH, transient_local=True, qos="latched")
+            bag.write_msg(topics.REFERENCE_PATH, 0, path_message(poses))
         for topic, _ in streams:
             bag.add_topic(topic, types[topic])
         tick = max(1, n // 100)

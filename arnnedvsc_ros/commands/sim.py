@@ -10,6 +10,7 @@ from pathlib import Path
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.metrics import tracking_metrics
 from arnnedvsc_ros.core.simulate import Trace, simulate
+from arnnedvsc_ros.params import surface_lines
 
 NAME = "sim"
 HELP = "Run one closed loop offline (no ROS): metrics.json and PNG plots."
@@ -41,15 +42,6 @@ def metrics_of(trace: Trace, values: dict) -> dict:
                          trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"])
     m["wall_s"] = trace.wall_s
     return m
-
-
-def surface_lines(values: dict) -> dict[str, float]:
-    beta = values["arnn.beta_tilde"] if values["controller.type"] == "arnnedvsc" \
-        else values["dvsc.beta"]
-    lines = {"S*": params.s_star(values["dvsc.alpha"], values["dvsc.mu"], beta)}
-    if values["controller.type"] == "arnnedvsc":
-        lines.update({"n_s1": values["arnn.ns1"], "n_s2": values["arnn.ns2"]})
-    return lines
 
 
 def _progress(k: int, steps: int) -> None:
