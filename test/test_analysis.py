@@ -75,8 +75,11 @@ def test_offline_bag_reads_with_the_mcap_ros2_decoder(tmp_path: Path, capsys) ->
 
 def _known_bag(path: Path, e: np.ndarray, *, ns: str = "", v0: float = 0.5, w0: float = 0.2,
                topics: tuple[str, ...] = ("wheel_states", "reference", "motor_voltages"),
-               second_ns: str | None = None) -> None:
-    """A ros2-bag-record-like bag (no arnnedvsc metadata): Y constant, Y_d = Y + e(t)."""
+               second_ns: str | None = None, odd_every: int = 0) -> None:
+    """A ros2-bag-record-like bag (no arnnedvsc metadata): Y constant, Y_d = Y + e(t).
+
+    ``odd_every`` k > 0: after every k-th state, one more wheel_states message with three
+    joints (stamped 1 us later, absurd rates), as a hand-published message would be."""
     n = len(e)
     stamps = 10**9 + np.arange(n, dtype=np.int64) * round(H * 1e9)
     sec, nsec = simbag._ns(stamps)
@@ -102,9 +105,15 @@ def _known_bag(path: Path, e: np.ndarray, *, ns: str = "", v0: float = 0.5, w0: 
             }
             for base in topics:
                 bag.add_topic(f"{space}/{base}", streams[base][0])
+            odd = simbag.joint_state_encoder(("a", "b", "c")).encode(n, {
+                "header.stamp.sec": sec, "header.stamp.nanosec": nsec + 1000,
+                "position": np.zeros((n, 3)), "velocity": np.full((n, 3), 1e3)})
             for k in range(n):
                 for base in topics:
                     bag.write(f"{space}/{base}", int(stamps[k]) + 100_000, next(streams[base][1]))
+                odd_msg = next(odd)
+                if odd_every and k % odd_every == 0:
+                    bag.write(f"{space}/wheel_states", int(stamps[k]) + 200_000, odd_msg)
 
 
 def test_constant_error_gives_rms_e_and_iae_e_t(tmp_path: Path, capsys) -> None:
@@ -127,6 +136,20 @@ def test_constant_error_gives_rms_e_and_iae_e_t(tmp_path: Path, capsys) -> None:
     assert m["rms_pos"] is None and m["source"].startswith("ros2 bag")
     assert any("defaults" in note for note in m["notes"])
     assert "/robot1/odom not in the bag" in printed
+
+
+def test_a_field_that_changes_length_skips_those_messages(tmp_path: Path, capsys) -> None:
+    """50 of 4050 wheel_states have three joints: they are dropped and counted, not fatal."""
+    n, ev = 4000, 0.05
+    _known_bag(tmp_path / "odd", np.tile([ev, 0.0], (n, 1)), odd_every=80)
+    assert main(["analyze", str(tmp_path / "odd"), "--out", str(tmp_path / "an"), "--quiet",
+                 "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    m = json.loads((tmp_path / "an" / "metrics.json").read_text())["odd"]
+    assert m["steps"] == n and m["rms_v"] == pytest.approx(ev, rel=1e-9)
+    said = "/wheel_states: 50 of 4050 messages skipped: field 'velocity' has shape [3] (50)"
+    assert any(note.startswith(said) for note in m["notes"]), m["notes"]
+    assert said in printed
 
 
 def test_sinusoidal_error_gives_rms_amplitude_over_sqrt2(tmp_path: Path) -> None:

@@ -116,9 +116,9 @@ def test_no_import_cycles():
         seen[node] = 1
         for dep in sorted(graph[node]):
             if seen.get(dep) == 1:
-                cycles.append(path[path.index(dep):] + [dep])
+                cycles.append([*path[path.index(dep):], dep])
             elif dep not in seen:
-                visit(dep, path + [dep])
+                visit(dep, [*path, dep])
         seen[node] = 2
 
     for node in sorted(graph):

@@ -292,11 +292,12 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     if not have_state and MOTOR_VOLTAGES in found:
         wanted.append(MOTOR_VOLTAGES)
     bar = Progress(sum(counts[found[b]] for b in wanted), path.name, progress)
+    skipped: list[str] = []  # what read_arrays could not read: said in the notes, not fatal
     bar.show("")
 
     def read(base: str, fields: list[str]) -> dict[str, np.ndarray]:
         bar.show(f"reading {found[base]}")
-        data = read_arrays(path, found[base], fields)
+        data = read_arrays(path, found[base], fields, problems=skipped)
         bar.advance(counts[found[base]], f"read {found[base]}")
         if on_progress is not None:
             on_progress(base)
@@ -312,6 +313,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     epoch = read(EPOCH, ["stamp"]) if EPOCH in found else None
     mv = read(MOTOR_VOLTAGES, ["data"]) if MOTOR_VOLTAGES in wanted else None
     bar.end()
+    notes.extend(skipped)
 
     # what degrades the analysis when absent (motor_voltages only matters without
     # controller/state, and then its absence is an error below; plant/epoch is optional)

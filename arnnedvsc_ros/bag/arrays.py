@@ -9,13 +9,14 @@ deserializer one message at a time, giving the same numbers, only slower.
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from arnnedvsc_ros.bag import metadata, schema
 from arnnedvsc_ros.bag.cdrlayout import Layout, LayoutError, layout
-from arnnedvsc_ros.bag.errors import BagError
+from arnnedvsc_ros.bag.errors import BagError, BagWarning
 from arnnedvsc_ros.bag.mcapindex import ChannelChunk, channel_chunks
 from arnnedvsc_ros.bag.reader import find_topic, open_bag
 
@@ -115,13 +116,16 @@ def _slow_rows(chunk: ChannelChunk, rows: np.ndarray, msgtype: str,
     return {name: np.asarray([np.asarray(extract(m, name)) for m in msgs]) for name in fields}
 
 
-def read_arrays(path: str | Path, topic: str, fields: list[str]) -> dict[str, np.ndarray]:
+def read_arrays(path: str | Path, topic: str, fields: list[str], *,
+                problems: list[str] | None = None) -> dict[str, np.ndarray]:
     """Numeric ``fields`` of every ``topic`` message, in log-time order, plus ``log_time``.
 
     A field is a dotted path into the message (``position``, ``header.stamp``,
     ``pose.pose.position.x``, ``layout.dim[0].size``); sequences give an (n, k)
     array, Time messages int64 nanoseconds. Raises BagError for a missing topic
-    or field, or when a sequence changes length within the topic.
+    or field. What cannot be read is skipped and said in one line each, appended to
+    ``problems`` (else issued as :class:`BagWarning`): messages whose sequence has another
+    length than most of the topic's, and damaged chunks (with their message counts).
     """
     directory = Path(path)
     info = metadata.read(directory) if directory.is_dir() else None
@@ -145,21 +149,59 @@ def read_arrays(path: str | Path, topic: str, fields: list[str]) -> dict[str, np
                 sink["log_time"].append(np.asarray([stamp], dtype=np.int64))
                 for f in fields:
                     sink[f].append(np.asarray([extract(msg, f)]))
-    return _finish(sink, topic)
+    return _finish(sink, topic, problems)
 
 
-def _finish(sink: dict[str, list[np.ndarray]], topic: str) -> dict[str, np.ndarray]:
+def _finish(sink: dict[str, list[np.ndarray]], topic: str,
+            problems: list[str] | None) -> dict[str, np.ndarray]:
     if not sink["log_time"]:
         return {k: np.zeros(0) if k != "log_time" else np.zeros(0, dtype=np.int64) for k in sink}
-    times = np.concatenate(sink["log_time"])
+    keep = _common_shapes(sink, topic, problems)
+    times = np.concatenate([t for t, k in zip(sink["log_time"], keep, strict=True) if k])
     order = np.argsort(times, kind="stable")
     out = {"log_time": times[order]}
     for name, parts in sink.items():
+        if name != "log_time":
+            out[name] = np.concatenate([p for p, k in zip(parts, keep, strict=True) if k])[order]
+    return out
+
+
+def _common_shapes(sink: dict[str, list[np.ndarray]], topic: str,
+                   problems: list[str] | None) -> list[bool]:
+    """Which batches to keep: those whose every field has the shape most messages have.
+
+    A sequence that changes length within a topic (a node restarted with other joints, a
+    hand-published message) must not cost the whole topic; the odd messages are dropped
+    and counted instead.
+    """
+    sizes = [len(t) for t in sink["log_time"]]
+    keep = [True] * len(sizes)
+    for name, parts in sink.items():
         if name == "log_time":
             continue
-        shapes = {p.shape[1:] for p in parts}
-        if len(shapes) > 1:
-            raise BagError(f"{topic}: field {name!r} changes length within the bag "
-                           f"({sorted(shapes)}); read it with open_bag() instead")
-        out[name] = np.concatenate(parts)[order]
-    return out
+        votes: dict[tuple[int, ...], int] = {}
+        for part, n in zip(parts, sizes, strict=True):
+            votes[part.shape[1:]] = votes.get(part.shape[1:], 0) + n
+        if len(votes) < 2:
+            continue
+        common = max(votes, key=votes.get)
+        odd = {shape: n for shape, n in votes.items() if shape != common}
+        for i, part in enumerate(parts):
+            if part.shape[1:] != common:
+                keep[i] = False
+        _warn(problems, f"{topic}: {sum(odd.values())} of {sum(sizes)} messages skipped: "
+                        f"field {name!r} has shape {_shapes(odd)} in them, {list(common)} in "
+                        "the others")
+    return keep
+
+
+def _shapes(shapes: dict[tuple[int, ...], int]) -> str:
+    return ", ".join(f"{list(s)} ({n})" for s, n in sorted(shapes.items()))
+
+
+def _warn(problems: list[str] | None, text: str) -> None:
+    """Report something read_arrays skipped: into ``problems``, else as a BagWarning."""
+    if problems is not None:
+        problems.append(text)
+    else:
+        warnings.warn(BagWarning(text), stacklevel=3)

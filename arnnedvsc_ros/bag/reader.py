@@ -170,10 +170,9 @@ class Bag:
 
     def __enter__(self) -> Bag:
         try:
-            if self._files == [self.path / r for r in self.info["relative_file_paths"]]:
-                self._reader = AnyReader([self.path], default_typestore=schema.typestore())
-            else:  # a subset of the files: read them as plain MCAP files
-                self._reader = AnyReader(self._files, default_typestore=schema.typestore())
+            # the storage files, not the directory: AnyReader takes a path ending in ".bag"
+            # for a ROS 1 bag file, so a directory named "run.bag" would not open
+            self._reader = AnyReader(self._files, default_typestore=schema.typestore())
             self._reader.open()
         except (AnyReaderError, McapError, ValueError, KeyError, OSError) as exc:
             raise BagError(f"{self.path}: cannot open bag ({exc}); {_hint(self.path)}") from None

@@ -38,6 +38,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.bag import schema
+from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.simbag import provenance, store_provenance
 from arnnedvsc_ros.bag.writer import BagWriter
 from arnnedvsc_ros.nodes import wire
@@ -103,10 +104,17 @@ class Recorder(Node):
             "arnnedvsc_%Y_%m_%d-%H_%M_%S")
         self.depth = values["recorder.queue_depth"]
         comp = values["recorder.compression"]
-        self.bag = BagWriter(out, compression=None if comp == "none" else comp,
-                             split_size=split or None,
-                             split_duration=values["recorder.split_duration"] or None,
-                             flush_interval=values["recorder.flush_interval"])
+        try:
+            self.bag = BagWriter(out, compression=None if comp == "none" else comp,
+                                 split_size=split or None,
+                                 split_duration=values["recorder.split_duration"] or None,
+                                 flush_interval=values["recorder.flush_interval"])
+        except BagError:  # run_node turns a ParameterError into one line and exit 2
+            raise ParameterError("recorder.output", out, "the bag directory exists already; "
+                                 "a bag is never overwritten, choose a new one") from None
+        except OSError as exc:
+            raise ParameterError("recorder.output", out, f"cannot create the bag there "
+                                 f"({exc.strerror or exc})") from None
         self.closed = False
         self.received: dict[str, int] = {}
         self._subs: dict[str, Any] = {}
