@@ -145,8 +145,14 @@ def provenance(path: str | Path, info=None
             record[key[len(CUSTOM_PREFIX):]] = value
     notes: list[str] = []
     values = None
+    raw = None
     if record.get("parameters"):
-        raw = parse_parameters(record["parameters"])
+        try:
+            raw = parse_parameters(record["parameters"])
+        except Exception as exc:  # a damaged record: analyse without, and say so
+            notes.append(f"recorded parameters unreadable ({type(exc).__name__}); schema "
+                         "defaults used")
+    if raw is not None:
         known = {k: v for k, v in raw.items() if k in params.BY_NAME}
         unknown = sorted(set(raw) - set(known))
         if unknown:
@@ -251,20 +257,28 @@ def _yaw(z: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def _labels(path: Path, topic: str, files: list[Path]) -> list[str]:
-    """The ``name`` field of the first message on ``topic`` (the controller/state labels)."""
-    from mcap.reader import make_reader
-
+    """The ``name`` field of the first readable message on ``topic`` (the controller/state
+    labels), from checked chunks only (a damaged chunk is reported by the topic's read)."""
     from arnnedvsc_ros.bag import schema
+    from arnnedvsc_ros.bag.mcapindex import channel_chunks
 
+    store = schema.typestore()
     for file in files:
         with file.open("rb") as fh:
-            for _s, _c, message in make_reader(fh).iter_messages(topics=[topic]):
-                msg = schema.typestore().deserialize_cdr(message.data,
-                                                         "sensor_msgs/msg/JointState")
+            chunks = channel_chunks(fh, topic)
+            for chunk in chunks or ():
+                for start, length in zip(chunk.start, chunk.length, strict=True):
+                    try:
+                        msg = store.deserialize_cdr(chunk.buffer[start:start + length].tobytes(),
+                                                    "sensor_msgs/msg/JointState")
+                    except Exception:  # not a JointState after all: try the next one
+                        continue
+                    return list(msg.name)
+            if chunks is not None:
+                continue
+        with open_bag(path, files=[file.name]) as bag:  # an unindexed file
+            for _, _, _, msg in bag.messages([topic]):
                 return list(msg.name)
-    with open_bag(path) as bag:  # pragma: no cover - an unindexed file
-        for _, _, _, msg in bag.messages([topic]):
-            return list(msg.name)
     return []
 
 
@@ -284,6 +298,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     ns, found = resolve_topics(topics, namespace, path)
     found = {b: n for b, n in found.items() if counts.get(n, 0) > 0}
     record, values, notes = provenance(path, info)
+    notes.extend(info.warnings)
     defaults = params.defaults()
     geom_values = values or defaults
 

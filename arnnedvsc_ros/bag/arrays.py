@@ -16,9 +16,10 @@ import numpy as np
 
 from arnnedvsc_ros.bag import metadata, schema
 from arnnedvsc_ros.bag.cdrlayout import Layout, LayoutError, layout
+from arnnedvsc_ros.bag.chunks import DamagedChunk
 from arnnedvsc_ros.bag.errors import BagError, BagWarning
 from arnnedvsc_ros.bag.mcapindex import ChannelChunk, channel_chunks
-from arnnedvsc_ros.bag.reader import find_topic, open_bag
+from arnnedvsc_ros.bag.reader import check_file, find_topic, open_bag
 
 _INDEX = re.compile(r"^(\w+)\[(\d+)\]$")
 
@@ -89,31 +90,44 @@ def extract(msg: object, name: str) -> object:
 
 
 def _decode_chunk(chunk: ChannelChunk, msgtype: str, fields: list[str],
-                  sink: dict[str, list[np.ndarray]]) -> None:
+                  sink: dict[str, list[np.ndarray]]) -> int:
+    """Decode every message of ``chunk`` into ``sink``; returns how many did not decode."""
     order = np.arange(len(chunk.start))
+    bad = 0
     for size in np.unique(chunk.length):
         rows = order[chunk.length == size]
         while len(rows):
             try:
                 values, rows_left = _fast_rows(chunk, rows, msgtype, fields)
             except LayoutError:
-                values, rows_left = _slow_rows(chunk, rows[:1], msgtype, fields), rows[1:]
-                good = rows[:1]
+                one = _slow_row(chunk, int(rows[0]), msgtype, fields)
+                rows_left = rows[1:]
+                if one is None:
+                    bad += 1
+                    rows = rows_left
+                    continue
+                values, good = one, rows[:1]
             else:
                 good = rows[~np.isin(rows, rows_left)]
             sink["log_time"].append(chunk.log_time[good])
             for name in fields:
                 sink[name].append(values[name])
             rows = rows_left
+    return bad
 
 
-def _slow_rows(chunk: ChannelChunk, rows: np.ndarray, msgtype: str,
-               fields: list[str]) -> dict[str, np.ndarray]:
-    store = schema.typestore()
-    msgs = [store.deserialize_cdr(
-        chunk.buffer[chunk.start[r]:chunk.start[r] + chunk.length[r]].tobytes(), msgtype)
-        for r in rows]
-    return {name: np.asarray([np.asarray(extract(m, name)) for m in msgs]) for name in fields}
+def _slow_row(chunk: ChannelChunk, row: int, msgtype: str,
+              fields: list[str]) -> dict[str, np.ndarray] | None:
+    """One message through rosbags' deserializer; None if its bytes are not a ``msgtype``."""
+    data = chunk.buffer[chunk.start[row]:chunk.start[row] + chunk.length[row]].tobytes()
+    try:
+        msg = schema.typestore().deserialize_cdr(data, msgtype)
+    except Exception:  # rosbags raises assorted errors for bytes that are not the type
+        return None
+    try:
+        return {name: np.asarray([np.asarray(extract(msg, name))]) for name in fields}
+    except (AttributeError, IndexError):
+        raise BagError(f"{msgtype} has no field {', '.join(fields)}") from None
 
 
 def read_arrays(path: str | Path, topic: str, fields: list[str], *,
@@ -138,11 +152,20 @@ def read_arrays(path: str | Path, topic: str, fields: list[str], *,
         if not file.is_file():
             raise BagError(f"{file}: listed in metadata.yaml but missing; "
                            f"run `arnnedvsc bag reindex {directory}`")
+        check_file(file, directory)  # the summary's own CRC, before trusting its indexes
+        damaged: list[DamagedChunk] = []
         with file.open("rb") as fh:
-            chunks = channel_chunks(fh, name) if rel.endswith(".mcap") else None
+            chunks = channel_chunks(fh, name, damaged) if rel.endswith(".mcap") else None
             if chunks is not None:
-                for chunk in chunks:
-                    _decode_chunk(chunk, msgtype, fields, sink)
+                bad = sum(_decode_chunk(chunk, msgtype, fields, sink) for chunk in chunks)
+                for d in damaged:
+                    counts = [d.messages.get(i) for i in d.messages]
+                    n = "an unknown number of" if None in counts or not counts \
+                        else str(sum(c or 0 for c in counts))
+                    _warn(problems, f"{name}: {n} messages skipped in damaged {d.where()}")
+                if bad:
+                    _warn(problems, f"{name}: {bad} messages in {rel} are not valid {msgtype} "
+                                    "and were skipped")
                 continue
         with open_bag(directory, files=[rel]) as bag:  # unindexed: the slow, general path
             for _, _, stamp, msg in bag.messages(topics=[name]):

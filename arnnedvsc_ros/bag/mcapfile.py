@@ -120,4 +120,7 @@ class McapFile:
         """Close the file handle without a summary (after an error); reindex can repair it."""
         if not self._closed:
             self._closed = True
-            self._stream.close()
+            try:
+                self._stream.close()  # flushes what is buffered: fails again on a full disk
+            except OSError:
+                pass  # the handle is closed all the same; reindex repairs what is on disk

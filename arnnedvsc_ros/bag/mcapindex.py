@@ -5,19 +5,30 @@ a 1-hour 400 Hz run has 1.44 M messages per topic. With the summary's chunk
 indexes and each chunk's message index we can instead jump to the chunk,
 decompress it once and find every message of one channel by vectorised
 offset arithmetic, never touching the other topics' records.
+
+Every chunk is checked first (:mod:`~arnnedvsc_ros.bag.chunks`: framing, size, CRC); a
+damaged one is skipped and listed in ``damaged`` with its message counts. A message index
+that does not fit its (intact) chunk is not trusted: the chunk's records are walked instead.
 """
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
 from mcap.reader import make_reader
 
-from arnnedvsc_ros.bag.errors import BagError
+from arnnedvsc_ros.bag.chunks import (
+    MESSAGE,
+    ChunkError,
+    DamagedChunk,
+    message_index,
+    read_chunk,
+    walk_messages,
+)
 
 _MESSAGE_DATA = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log, publish
 
@@ -32,73 +43,87 @@ class ChannelChunk:
     length: np.ndarray  # int64 data length
 
 
-def _decompress(compression: str, data: bytes, size: int) -> bytes:
-    if compression == "":
-        return data
-    if compression == "zstd":
-        import zstandard
+def channel_chunks(fh: BinaryIO, topic: str, damaged: list[DamagedChunk] | None = None
+                   ) -> Iterator[ChannelChunk] | None:
+    """Chunks of ``topic`` in file order, or None when the file lacks the needed indexes.
 
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        import lz4.frame  # type: ignore[import-not-found]
-
-        return lz4.frame.decompress(data)
-    raise BagError(f"unsupported MCAP chunk compression {compression!r}")
-
-
-def _chunk_records(fh: BinaryIO, offset: int, length: int) -> bytes:
-    fh.seek(offset)
-    raw = fh.read(length)
-    # opcode(1) len(8) start(8) end(8) uncompressed_size(8) crc(4) compression(str) records(u64+)
-    pos = 1 + 8 + 8 + 8
-    (size,) = struct.unpack_from("<Q", raw, pos)
-    pos += 8 + 4
-    (clen,) = struct.unpack_from("<I", raw, pos)
-    compression = raw[pos + 4:pos + 4 + clen].decode()
-    pos += 4 + clen
-    (rlen,) = struct.unpack_from("<Q", raw, pos)
-    return _decompress(compression, raw[pos + 8:pos + 8 + rlen], size)
-
-
-def _message_index(fh: BinaryIO, offset: int) -> np.ndarray:
-    fh.seek(offset)
-    head = fh.read(1 + 8 + 2 + 4)
-    (count_bytes,) = struct.unpack_from("<I", head, 11)
-    pairs = np.frombuffer(fh.read(count_bytes), dtype="<u8").reshape(-1, 2)
-    return pairs
-
-
-def channel_chunks(fh: BinaryIO, topic: str) -> Iterator[ChannelChunk] | None:
-    """Chunks of ``topic`` in file order, or None when the file lacks the needed indexes."""
+    Chunks that fail their checks are appended to ``damaged`` (when given) and skipped.
+    """
     try:
         summary = make_reader(fh).get_summary()
     except Exception:  # any unreadable summary just means "use the slow path"
         return None
     if summary is None or not summary.chunk_indexes:
         return None
-    ids = [c.id for c in summary.channels.values() if c.topic == topic]
+    ids = {c.id for c in summary.channels.values() if c.topic == topic}
     if not ids:
         return iter(())
     if any(not ci.message_index_offsets for ci in summary.chunk_indexes):
         return None
     indexes = sorted(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset)
-    return _iterate(fh, indexes, set(ids))
+    return _iterate(fh, indexes, ids, [] if damaged is None else damaged)
 
 
-def _iterate(fh: BinaryIO, indexes: list, ids: set[int]) -> Iterator[ChannelChunk]:
-    for ci in indexes:
-        offsets = [ci.message_index_offsets[i] for i in ids if i in ci.message_index_offsets]
+def _iterate(fh: BinaryIO, indexes: list, ids: set[int], damaged: list[DamagedChunk]
+             ) -> Iterator[ChannelChunk]:
+    name = getattr(fh, "name", "?")
+    for number, ci in enumerate(indexes, start=1):
+        offsets = {i: ci.message_index_offsets[i] for i in ids if i in ci.message_index_offsets}
         if not offsets:
             continue
-        pairs = np.concatenate([_message_index(fh, o) for o in offsets])
-        if len(pairs) == 0:
+        index_end = ci.chunk_start_offset + ci.chunk_length + ci.message_index_length
+        counts: dict[int, int | None] = {}
+        pairs_by_id: dict[int, np.ndarray | None] = {}
+        for cid, off in offsets.items():
+            try:
+                pairs_by_id[cid] = message_index(fh, off, cid, index_end)
+                counts[cid] = len(pairs_by_id[cid])
+            except ChunkError:
+                pairs_by_id[cid], counts[cid] = None, None
+        try:
+            records = read_chunk(fh, ci.chunk_start_offset, ci.chunk_length)
+            buf = np.frombuffer(records, dtype=np.uint8)
+            found = _indexed(buf, pairs_by_id, ids)
+            if found is None:  # the index does not fit the checked data: trust the data
+                found = _walked(records, ids)
+        except ChunkError as exc:
+            damaged.append(DamagedChunk(Path(str(name)).name, number, len(indexes),
+                                        ci.chunk_start_offset, str(exc), counts))
             continue
-        pairs = pairs[np.argsort(pairs[:, 1], kind="stable")]  # file order inside the chunk
-        records = np.frombuffer(_chunk_records(fh, ci.chunk_start_offset, ci.chunk_length),
-                                dtype=np.uint8)
-        rec = pairs[:, 1].astype(np.int64)
-        # record length: 8 little-endian bytes after the opcode, gathered for every message
-        length_bytes = records[rec[:, None] + 1 + np.arange(8)]
-        reclen = length_bytes.copy().view("<u8").ravel().astype(np.int64)
-        yield ChannelChunk(records, pairs[:, 0].astype(np.int64), rec + _MESSAGE_DATA,
-                           reclen - (_MESSAGE_DATA - 9))
+        if len(found[0]):
+            yield ChannelChunk(buf, *found)
+
+
+def _indexed(buf: np.ndarray, pairs_by_id: dict[int, np.ndarray | None], ids: set[int]
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(log time, data start, data length) from the message index, or None if it lies."""
+    if any(p is None for p in pairs_by_id.values()):
+        return None
+    parts = [p for p in pairs_by_id.values() if p is not None and len(p)]
+    if not parts:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    pairs = np.concatenate(parts)
+    pairs = pairs[np.argsort(pairs[:, 1], kind="stable")]  # file order inside the chunk
+    rec = pairs[:, 1].astype(np.int64)
+    if rec.min() < 0 or rec.max() + _MESSAGE_DATA > len(buf):
+        return None
+    # record length: 8 little-endian bytes after the opcode, gathered for every message
+    reclen = buf[rec[:, None] + 1 + np.arange(8)].copy().view("<u8").ravel()
+    channel = buf[rec[:, None] + 9 + np.arange(2)].copy().view("<u2").ravel()
+    log_time = buf[rec[:, None] + 15 + np.arange(8)].copy().view("<u8").ravel()
+    ok = ((buf[rec] == MESSAGE) & np.isin(channel, list(ids))
+          & (reclen >= _MESSAGE_DATA - 9) & (reclen <= len(buf) - rec - 9)
+          & (log_time == pairs[:, 0]))
+    if not ok.all():
+        return None
+    reclen = reclen.astype(np.int64)
+    return pairs[:, 0].astype(np.int64), rec + _MESSAGE_DATA, reclen - (_MESSAGE_DATA - 9)
+
+
+def _walked(records: bytes, ids: set[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The same from the chunk's own records (ChunkError if they do not parse either)."""
+    rows = [(t, start, n) for cid, t, start, n in walk_messages(records) if cid in ids]
+    if not rows:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    a = np.asarray(rows, dtype=np.int64)
+    return a[:, 0], a[:, 1], a[:, 2]

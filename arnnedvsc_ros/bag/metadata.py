@@ -112,11 +112,15 @@ class BagSummary:
         tmp = target.with_suffix(".yaml.tmp")
         text = yaml.safe_dump({"rosbag2_bagfile_information": self.to_dict()},
                               sort_keys=False, default_flow_style=False)
-        with tmp.open("w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        tmp.replace(target)
+        try:
+            with tmp.open("w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            tmp.replace(target)
+        except BaseException:  # a full disk (or a signal): no half-written file is left
+            tmp.unlink(missing_ok=True)
+            raise
         return target
 
 

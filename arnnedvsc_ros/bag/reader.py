@@ -16,11 +16,11 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.highlevel import AnyReader
 
 from arnnedvsc_ros.bag import metadata, schema
+from arnnedvsc_ros.bag.chunks import check_summary_crc, describe_counts, verify_chunks
 from arnnedvsc_ros.bag.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -56,10 +56,18 @@ def check_file(file: Path, directory: Path) -> None:
             raise BagError(f"{file}: truncated MCAP file (no footer: the recorder was "
                            f"killed?); {_hint(directory)}")
         try:
+            check_summary_crc(fh, size)
             fh.seek(0)
             make_reader(fh).get_summary()
-        except (McapError, ValueError, OSError, EOFError) as exc:
-            raise BagError(f"{file}: corrupt MCAP summary ({exc}); {_hint(directory)}") from None
+        except Exception as exc:  # the mcap parser raises anything on flipped bytes
+            raise BagError(f"{file}: corrupt MCAP summary ({_short(exc)}); "
+                           f"{_hint(directory)}") from None
+
+
+def _short(exc: BaseException) -> str:
+    """An exception as a few words for a one-line message (type name if it has no text)."""
+    text = " ".join(str(exc).split())
+    return (text[:120] + "...") if len(text) > 120 else (text or type(exc).__name__)
 
 
 def find_topic(info: dict[str, Any], topic: str, directory: Path) -> tuple[str, str]:
@@ -102,6 +110,7 @@ class BagInfo:
     topics: list[TopicSummary]
     custom_data: dict[str, str]
     records: dict[str, dict[str, str]]
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def duration_ns(self) -> int:
@@ -117,13 +126,18 @@ def _qos(raw: Any) -> list[dict[str, Any]]:
     return list(raw or [])
 
 
-def bag_info(path: str | Path) -> BagInfo:
-    """Summarise a bag from metadata.yaml and its MCAP files (which must be complete)."""
+def bag_info(path: str | Path, *, verify: bool = False) -> BagInfo:
+    """Summarise a bag from metadata.yaml and its MCAP files (which must be complete).
+
+    ``verify``: also check every chunk (reads the whole bag); damaged ones are listed in
+    ``BagInfo.warnings`` with their message counts.
+    """
     directory = _check_directory(path)
     info = metadata.read(directory)
     files = [directory / rel for rel in info["relative_file_paths"]]
     records: dict[str, dict[str, str]] = {}
     compressions: set[str] = set()
+    warnings: list[str] = []
     for file in files:
         check_file(file, directory)
         with file.open("rb") as fh:
@@ -131,9 +145,26 @@ def bag_info(path: str | Path) -> BagInfo:
             summary = reader.get_summary()
             for index in summary.chunk_indexes if summary else []:
                 compressions.add(index.compression or "none")
-            for record in reader.iter_metadata():
-                if record.name not in ("rosbag2", "custom_data"):
-                    records.setdefault(record.name, dict(record.metadata))
+            try:
+                for record in reader.iter_metadata():
+                    if record.name not in ("rosbag2", "custom_data"):
+                        records.setdefault(record.name, dict(record.metadata))
+            except Exception as exc:  # a flipped byte in a record: the rest is still a bag
+                warnings.append(f"{file.name}: metadata records unreadable ({_short(exc)})")
+            if verify and summary is not None:
+                topics = {cid: c.topic for cid, c in summary.channels.items()}
+                warnings += [f"damaged {d.where()}: {describe_counts(d, topics)} lost"
+                             for d in verify_chunks(fh, summary)]
+    try:
+        return _info(directory, info, files, records, compressions, warnings)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise BagError(f"{directory / 'metadata.yaml'}: malformed ({_short(exc)}); "
+                       f"run `arnnedvsc bag reindex {directory}` to rebuild it") from None
+
+
+def _info(directory: Path, info: dict[str, Any], files: list[Path],
+          records: dict[str, dict[str, str]], compressions: set[str],
+          warnings: list[str]) -> BagInfo:
     start = int(info.get("starting_time", {}).get("nanoseconds_since_epoch", 0))
     duration = int(info.get("duration", {}).get("nanoseconds", 0))
     topics = [
@@ -153,7 +184,9 @@ def bag_info(path: str | Path) -> BagInfo:
         size=sum(f.stat().st_size for f in files), start_ns=start, end_ns=start + duration,
         message_count=int(info.get("message_count", 0)),
         compression=f"{info.get('compression_format')} ({mode})" if mode else f"chunk: {chunk}",
-        topics=topics, custom_data=dict(info.get("custom_data") or {}), records=records)
+        topics=topics, custom_data={str(k): str(v) for k, v in
+                                    (info.get("custom_data") or {}).items()},
+        records=records, warnings=warnings)
 
 
 class Bag:
@@ -174,8 +207,9 @@ class Bag:
             # for a ROS 1 bag file, so a directory named "run.bag" would not open
             self._reader = AnyReader(self._files, default_typestore=schema.typestore())
             self._reader.open()
-        except (AnyReaderError, McapError, ValueError, KeyError, OSError) as exc:
-            raise BagError(f"{self.path}: cannot open bag ({exc}); {_hint(self.path)}") from None
+        except Exception as exc:  # rosbags/mcap raise anything on flipped bytes
+            raise BagError(f"{self.path}: cannot open bag ({_short(exc)}); "
+                           f"{_hint(self.path)}") from None
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
@@ -213,8 +247,9 @@ class Bag:
         try:
             for conn, stamp, raw in reader.messages(connections=conns):
                 yield conn.topic, conn.msgtype, stamp, reader.deserialize(raw, conn.msgtype)
-        except (AnyReaderError, McapError, ValueError, KeyError, EOFError) as exc:
-            raise BagError(f"{self.path}: bag is damaged ({exc}); {_hint(self.path)}") from None
+        except Exception as exc:  # the same: a damaged record, whatever the parser raises
+            raise BagError(f"{self.path}: bag is damaged ({_short(exc)}); "
+                           f"{_hint(self.path)}") from None
 
     def __iter__(self) -> Iterator[tuple[str, str, int, object]]:
         return self.messages()

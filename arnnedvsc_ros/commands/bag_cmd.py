@@ -15,6 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     info = sub.add_parser("info", help="summarise a bag directory like `ros2 bag info`")
     info.add_argument("directory", metavar="DIR")
     info.add_argument("--qos", action="store_true", help="also print each topic's offered QoS")
+    info.add_argument("--no-verify", action="store_true",
+                      help="do not check every chunk's CRC (faster on huge bags)")
     reindex = sub.add_parser("reindex", help="recover a crashed recording and write metadata.yaml")
     reindex.add_argument("directory", metavar="DIR")
     reindex.add_argument("--no-backup", action="store_true",
@@ -34,10 +36,10 @@ def _size(n: int) -> str:
     return f"{n} B"
 
 
-def _print_info(directory: str, show_qos: bool) -> None:
+def _print_info(directory: str, show_qos: bool, verify: bool = True) -> None:
     from arnnedvsc_ros.bag.reader import bag_info
 
-    info = bag_info(directory)
+    info = bag_info(directory, verify=verify)
     files = "\n".join(f"{'':19}{f.name}" for f in info.files).lstrip()
     print(f"Files:             {files}")
     print(f"Bag size:          {_size(info.size)}")
@@ -62,6 +64,11 @@ def _print_info(directory: str, show_qos: bool) -> None:
         print(f"Custom data:       {key}: {first}{more}")
     for name, data in info.records.items():
         print(f"Metadata record:   {name} ({', '.join(data)})")
+    for warning in info.warnings:
+        print(f"arnnedvsc bag info: warning: {warning}", file=sys.stderr)
+    if info.warnings:
+        print(f"arnnedvsc bag info: warning: `arnnedvsc bag reindex {directory}` rewrites the "
+              "files without the damaged parts", file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         if args.bag_command == "info":
-            _print_info(args.directory, args.qos)
+            _print_info(args.directory, args.qos, verify=not args.no_verify)
         else:
             from arnnedvsc_ros.bag.reindex import reindex
 
