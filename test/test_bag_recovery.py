@@ -22,8 +22,10 @@ from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.reader import bag_info, open_bag
 from arnnedvsc_ros.bag.reindex import reindex
+from arnnedvsc_ros.bag.writer import BagWriter
 from arnnedvsc_ros.commands import bag_cmd
 
+pytest_plugins = ["disk_helpers"]  # the small_disk fixture
 FLUSH_INTERVAL = 0.25
 REPO = Path(__file__).resolve().parents[1]
 
@@ -179,3 +181,60 @@ def test_unknown_topic_and_field(small_bag: Path) -> None:
         read_arrays(small_bag, "clock", ["bogus"])
     assert read_arrays(small_bag, "clock", ["clock"])["clock"].tolist() == [
         i * 10**9 for i in range(5000)]
+
+
+def _fill(directory: Path) -> Path:
+    """Write one file until the filesystem holding ``directory`` is full."""
+    filler = directory / "filler"
+    with filler.open("wb") as fh:
+        try:
+            while True:
+                fh.write(b"\0" * 65536)
+                fh.flush()
+        except OSError:
+            pass
+    try:
+        filler.open("ab").close()
+    except OSError:
+        pass
+    return filler
+
+
+def test_reindex_on_a_full_disk_leaves_the_bag_untouched(tmp_path: Path, small_disk) -> None:
+    where = small_disk if small_disk is not None else tmp_path
+    path = where / "cut"
+    with BagWriter(path) as bag:
+        bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+        for i in range(30_000):  # ~0.9 MB of uncompressed chunks
+            bag.write("/clock", i, bytes([0, 1, 0, 0]) + i.to_bytes(4, "little") + bytes(4))
+    mcap = path / "cut_0.mcap"
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) * 2 // 3])  # a crash: no summary, needs a rewrite
+    (path / "metadata.yaml").unlink()
+    before = sorted(p.name for p in path.iterdir())
+    cut = mcap.read_bytes()
+    cmd = [sys.executable, "-m", "arnnedvsc_ros.cli", "bag", "reindex", str(path)]
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    if small_disk is not None:
+        filler = _fill(where)
+        done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+    else:  # no filesystem of our own: a file size limit gives EFBIG instead of ENOSPC
+        import resource
+
+        def limit() -> None:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+            resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+
+        filler = None
+        done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120,
+                              preexec_fn=limit)
+    assert done.returncode == 1, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
+    assert lines[0].startswith("arnnedvsc bag reindex: ") and "untouched" in lines[0]
+    assert ("no space left on device" if filler else "file too large") in lines[0]
+    assert sorted(p.name for p in path.iterdir()) == before  # no .reindex.tmp, no .orig
+    assert mcap.read_bytes() == cut
+    if filler is not None:  # once there is space, the same bag reindexes
+        filler.unlink()
+        assert reindex(path).message_count > 0

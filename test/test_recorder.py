@@ -20,6 +20,7 @@ from arnnedvsc_ros.analysis.load import provenance
 from arnnedvsc_ros.bag.reader import bag_info
 from arnnedvsc_ros.cli import main
 
+pytest_plugins = ["disk_helpers"]  # the small_disk fixture
 pytest.importorskip("rclpy")
 
 REPO = Path(__file__).resolve().parents[1]
@@ -167,3 +168,92 @@ def test_sigkill_then_reindex_recovers_messages_and_parameters(tmp_path: Path, p
     assert len(info.files) > 1  # split files, each recovered or indexed
     _, values, _ = provenance(bag)
     assert values is not None and values["dvsc.c1"] == 0.8
+
+
+def _signal_until_exit(p: subprocess.Popen, signals: list[int], period: float = 0.003,
+                       timeout: float = 30.0) -> tuple[int, int]:
+    """Send ``signals`` in turn every ``period`` s until ``p`` exits; (exit code, signals sent).
+
+    A user pressing Ctrl-C twice, or ``timeout -s INT`` then a supervisor's SIGTERM: the
+    later signals land while the recorder is closing the bag, destroying the node or
+    shutting rclpy down, whichever phase it is in.
+    """
+    sent, deadline = 0, time.monotonic() + timeout
+    while p.poll() is None and time.monotonic() < deadline:
+        try:
+            os.kill(p.pid, signals[sent % len(signals)])
+        except ProcessLookupError:
+            break
+        sent += 1
+        time.sleep(period)
+    return p.wait(timeout=5), sent
+
+
+@pytest.mark.parametrize("signals", [[signal.SIGINT], [signal.SIGTERM, signal.SIGINT]],
+                         ids=["sigint", "sigterm-then-sigint"])
+def test_repeated_signals_still_finish_the_bag(tmp_path: Path, procs, signals) -> None:
+    env = process_env(tmp_path)
+    bag = tmp_path / "twice"
+    rec = _recorder(procs, tmp_path, env, bag)
+    pub = _publisher(procs, tmp_path, env, 4000)
+    assert pub.stdout.readline().strip() == "started"
+    time.sleep(1.5)
+    code, sent = _signal_until_exit(rec, signals)
+    log = (tmp_path / "recorder.log").read_text()
+    assert code == 0, log
+    assert sent >= 2  # the second signal really came while it was still running
+    assert "Traceback" not in log and "KeyboardInterrupt" not in log, log
+    info = bag_info(bag)  # metadata.yaml and complete files
+    counts = {t.name: t.count for t in info.topics}
+    assert counts["/wheel_states"] >= 200, counts
+    assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", f"{bag.name}_0.mcap"]
+    with (bag / f"{bag.name}_0.mcap").open("rb") as fh:
+        seen = sum(1 for _ in make_reader(fh).iter_messages(topics=["/wheel_states"]))
+    assert seen == counts["/wheel_states"]
+
+
+def _limit_file_size(limit: int):
+    def set_limit() -> None:
+        import resource
+
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # EFBIG instead of being killed
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return set_limit
+
+
+def test_full_disk_stops_recording_and_keeps_a_readable_bag(tmp_path: Path, procs,
+                                                            small_disk) -> None:
+    env = process_env(tmp_path)
+    where = small_disk if small_disk is not None else tmp_path
+    bag = where / "full"
+    args = [sys.executable, "-m", "arnnedvsc_ros.nodes.recorder", "--ros-args",
+            "-p", f"recorder.output:={bag}"]
+    kw = {} if small_disk is not None else {"preexec_fn": _limit_file_size(2 << 20)}
+    rec = _start(procs, args, env, tmp_path / "recorder.log", **kw)
+    pub = _publisher(procs, tmp_path, env, 4000)  # 10 s, ~1.5 kB per sample: > 2 MB
+    pub.communicate(timeout=120)
+    assert pub.returncode == 0
+    log = (tmp_path / "recorder.log").read_text()
+    assert rec.poll() is None, log  # the recorder is still up: the run is not disturbed
+    stopped = [line for line in log.splitlines() if "recording stopped" in line]
+    assert len(stopped) == 1, log
+    assert _stop(rec, signal.SIGINT) == 0
+    log = (tmp_path / "recorder.log").read_text()
+    assert "Traceback" not in log, log
+    if small_disk is not None:  # ENOSPC: the reserve finished the bag at once
+        assert "no space left on device" in stopped[0]
+        assert "the bag is complete" in stopped[0]
+    else:  # EFBIG: a file size limit leaves no room for the ending; reindex recovers
+        assert "file too large" in stopped[0] and "bag reindex" in stopped[0]
+        assert main(["bag", "reindex", str(bag)]) == 0
+    info = bag_info(bag)
+    counts = {t.name: t.count for t in info.topics}
+    assert counts["/wheel_states"] >= 200, counts  # what came before the disk filled
+    assert counts["/wheel_states"] < 4000  # ... and it really did fill
+    assert not (bag / ".reserve").exists()
+    read = 0
+    for file in info.files:
+        with file.open("rb") as fh:
+            read += sum(1 for _ in make_reader(fh, decoder_factories=[DecoderFactory()])
+                        .iter_decoded_messages())
+    assert read == info.message_count

@@ -21,6 +21,8 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
+from arnnedvsc_ros.bag.diskspace import GuardedFile, Reserve
+
 
 def _library() -> str:
     """The MCAP header's free-form writer name (for whoever debugs a file later)."""
@@ -44,10 +46,13 @@ class McapFile:
 
     def __init__(self, path: Path, *, compression: str | None = None,
                  chunk_size: int = 1 << 20, flush_interval: float = 0.25,
-                 flush_messages: int = 1000) -> None:
+                 flush_messages: int = 1000, reserve: Reserve | None = None) -> None:
         self.check_compression(compression)
         self.path = path
-        self._stream = path.open("xb")
+        # with a reserve, a full disk still leaves room for the summary (see diskspace)
+        self._stream = path.open("xb") if reserve is None else GuardedFile(path, reserve)
+        self._reserve = reserve
+        self._chunks = 0
         self._writer = Writer(self._stream, chunk_size=chunk_size,
                               compression=_COMPRESSION[compression])
         self._writer.start(profile=PROFILE, library=LIBRARY)
@@ -100,6 +105,10 @@ class McapFile:
 
     def flush(self) -> None:
         """Close the open chunk and hand it to the OS."""
+        if self._pending_messages:
+            self._chunks += 1
+            if self._reserve is not None:
+                self._reserve.for_chunks(self._chunks)  # the summary indexes every chunk
         self._writer.flush()
         self._last_flush = time.monotonic()
         self._pending_messages = 0

@@ -46,7 +46,7 @@ from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.mcapfile import McapFile
 from arnnedvsc_ros.bag.metadata import BagSummary, FileRecord, TopicRecord
 from arnnedvsc_ros.bag.reader import check_file
-from arnnedvsc_ros.bag.writer import CUSTOM_DATA_RECORD
+from arnnedvsc_ros.bag.writer import CUSTOM_DATA_RECORD, RESERVE_NAME
 
 ROSBAG2_RECORD = "rosbag2"
 _SCHEMA, _CHANNEL, _MESSAGE, _METADATA = 0x03, 0x04, 0x05, 0x0C
@@ -373,6 +373,8 @@ def reindex(path: str | Path, *, keep_original: bool = True) -> ReindexReport:
     files = sorted(directory.glob("*.mcap"), key=_split_index)
     if not files:
         raise BagError(f"{directory}: no .mcap files to reindex")
+    # a killed recorder's disk reserve: never part of the bag, and its space helps here
+    (directory / RESERVE_NAME).unlink(missing_ok=True)
     state = _State()
     report = ReindexReport(directory)
     rewrites: list[_Rewrite] = []

@@ -18,6 +18,7 @@ from typing import Any
 
 from arnnedvsc_ros.bag import qos as qos_mod
 from arnnedvsc_ros.bag import schema
+from arnnedvsc_ros.bag.diskspace import Reserve
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.mcapfile import McapFile
 from arnnedvsc_ros.bag.metadata import BagSummary, FileRecord, TopicRecord
@@ -25,6 +26,7 @@ from arnnedvsc_ros.bag.metadata import BagSummary, FileRecord, TopicRecord
 # metadata.yaml is written only at close, so custom_data also goes into each file
 # as this MCAP metadata record at once: reindex restores it after a crash.
 CUSTOM_DATA_RECORD = "custom_data"
+RESERVE_NAME = ".reserve"  # disk space kept for the ending while recording
 
 
 def absolute_topic(topic: str) -> str:
@@ -47,13 +49,16 @@ class BagWriter:
     transparent to every reader, so metadata.yaml keeps ``compression_mode: ''``).
     ``split_size`` (bytes) and ``split_duration`` (s of message time) start a new
     ``DIR_<n>.mcap`` when exceeded. ``flush_interval`` / ``flush_messages`` bound
-    what a SIGKILL can lose.
+    what a SIGKILL can lose. ``reserve=True`` keeps disk space back for the ending
+    (:mod:`~arnnedvsc_ros.bag.diskspace`): once the disk is full, :attr:`disk_full` says
+    so and :meth:`close` still finishes a readable bag with what was written.
     """
 
     def __init__(self, path: str | Path, *, compression: str | None = None,
                  split_size: int | None = None, split_duration: float | None = None,
                  custom_data: dict[str, str] | None = None, flush_interval: float = 0.25,
-                 flush_messages: int = 1000, chunk_size: int = 1 << 20) -> None:
+                 flush_messages: int = 1000, chunk_size: int = 1 << 20,
+                 reserve: bool = False) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"{self.path} exists already; choose a new bag directory")
@@ -74,6 +79,8 @@ class BagWriter:
         self._file_record: FileRecord | None = None
         self._closed = False
         self.path.mkdir(parents=True)
+        self._reserve = Reserve(self.path / RESERVE_NAME) if reserve else None
+        self._file_options["reserve"] = self._reserve
         self._open_file()
 
     # -- topics and metadata -------------------------------------------------
@@ -155,8 +162,32 @@ class BagWriter:
         if self._closed:
             return
         self._closed = True
-        self._close_file()
-        self._summary.write(self.path)
+        if self._reserve is not None:
+            self._reserve.release("closing")  # its space is what the ending is written in
+        try:
+            self._close_file()
+            self._summary.write(self.path)
+        finally:
+            if self._reserve is not None:
+                self._reserve.close()
+
+    @property
+    def disk_full(self) -> str | None:
+        """Why the reserve was used (e.g. ``No space left on device``), or None."""
+        if self._reserve is None or self._closed:
+            return None
+        return self._reserve.full
+
+    def abandon(self) -> None:
+        """Stop without a summary (after a write error): what is on disk stays for reindex."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._file is not None:
+            self._file.abandon()
+            self._file = None
+        if self._reserve is not None:
+            self._reserve.close()
 
     def __enter__(self) -> BagWriter:
         return self

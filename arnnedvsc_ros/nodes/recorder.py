@@ -26,8 +26,12 @@ and the MCAP metadata record ``arnnedvsc``) with the package version, so
 from __future__ import annotations
 
 import importlib
+import os
+import signal
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from datetime import datetime
 from typing import Any
 
@@ -42,7 +46,7 @@ from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.simbag import provenance, store_provenance
 from arnnedvsc_ros.bag.writer import BagWriter
 from arnnedvsc_ros.nodes import wire
-from arnnedvsc_ros.nodes.base import main_of, steady_clock
+from arnnedvsc_ros.nodes.base import run_node, steady_clock
 from arnnedvsc_ros.nodes.ros_params import declare
 from arnnedvsc_ros.params import ParameterError
 
@@ -108,7 +112,8 @@ class Recorder(Node):
             self.bag = BagWriter(out, compression=None if comp == "none" else comp,
                                  split_size=split or None,
                                  split_duration=values["recorder.split_duration"] or None,
-                                 flush_interval=values["recorder.flush_interval"])
+                                 flush_interval=values["recorder.flush_interval"],
+                                 reserve=True)
         except BagError:  # run_node turns a ParameterError into one line and exit 2
             raise ParameterError("recorder.output", out, "the bag directory exists already; "
                                  "a bag is never overwritten, choose a new one") from None
@@ -116,6 +121,9 @@ class Recorder(Node):
             raise ParameterError("recorder.output", out, f"cannot create the bag there "
                                  f"({exc.strerror or exc})") from None
         self.closed = False
+        self.stopped: str | None = None  # why recording stopped before the end (disk full)
+        self._busy = False  # writing to the bag: a signal waits until the write is done
+        self._interrupted = False
         self.received: dict[str, int] = {}
         self._subs: dict[str, Any] = {}
         self._added: set[str] = set()
@@ -128,7 +136,7 @@ class Recorder(Node):
         self._answered: dict[str, bool] = {}
         self._param_record_written = False
         self._t0 = time.monotonic()
-        self._store_parameters()
+        self._save_parameters()
         # ... and what the nodes say they have
         self._peer_clients = {}
         self._asked: set[str] = set()
@@ -148,6 +156,8 @@ class Recorder(Node):
                 self._subscribe(full, msgtype)
         self.create_timer(values["recorder.flush_interval"], self._flush, clock=steady)
         self.create_timer(values["recorder.discovery_period"], self._discover, clock=steady)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
         self.get_logger().info(f"recording to {self.bag.path} "
                                f"({'all topics' if values['recorder.all_topics'] else ''}"
                                f"{', '.join(self._pending)})")
@@ -209,18 +219,19 @@ class Recorder(Node):
         self._subs[full] = holder["sub"]
 
     def _write(self, full: str, msgtype: str, data: bytes, info) -> None:
-        if self.closed:
+        if self.closed or self.stopped:
             return
-        if full not in self._added:
-            infos = self.get_publishers_info_by_topic(full)
-            offered = [_offered(i.qos_profile) for i in infos] or None
-            self.bag.add_topic(full, msgtype, offered,
-                               transient_local=self._base(full) in LATCHED and not offered)
-            self._added.add(full)
-        stamp = info.get("received_timestamp") if isinstance(info, dict) else None
-        src = info.get("source_timestamp") if isinstance(info, dict) else None
-        self.bag.write(full, stamp or time.time_ns(), data, src or None)
-        self.received[full] += 1
+        with self._guard():
+            if full not in self._added:
+                infos = self.get_publishers_info_by_topic(full)
+                offered = [_offered(i.qos_profile) for i in infos] or None
+                self.bag.add_topic(full, msgtype, offered,
+                                   transient_local=self._base(full) in LATCHED and not offered)
+                self._added.add(full)
+            stamp = info.get("received_timestamp") if isinstance(info, dict) else None
+            src = info.get("source_timestamp") if isinstance(info, dict) else None
+            self.bag.write(full, stamp or time.time_ns(), data, src or None)
+            self.received[full] += 1
 
     def _discover(self) -> None:
         if self.closed:
@@ -235,15 +246,60 @@ class Recorder(Node):
                     self._subscribe(full, types[0])
 
     def _flush(self) -> None:
-        if not self.closed:
-            self.bag.flush()
+        if not self.closed and not self.stopped:
+            with self._guard():
+                self.bag.flush()
+
+    # --- disk full and signals ----------------------------------------------------------------
+    @contextmanager
+    def _guard(self) -> Iterator[None]:
+        """Around every bag write: a full disk stops the recording (the run goes on), and a
+        signal that came meanwhile takes effect only once the write is complete."""
+        self._busy = True
+        try:
+            yield
+        except OSError as exc:  # even the reserve did not help (or EFBIG, EIO, ...)
+            self._stop_recording(exc.strerror or str(exc), finished=False)
+        finally:
+            self._busy = False
+        if self.bag.disk_full and not self.stopped:
+            self._stop_recording(self.bag.disk_full, finished=True)
+        if self._interrupted:
+            raise KeyboardInterrupt  # run_node ends the spin and closes the bag
+
+    def _stop_recording(self, why: str, finished: bool) -> None:
+        """Keep what is written: finish the bag in the reserved space (or leave it to
+        reindex), say so in one line, and stay up until the run ends."""
+        self.stopped = why
+        total = sum(self.received.values())
+        try:
+            if finished:
+                self._close_bag()
+        except OSError:
+            finished = False
+        if not finished:
+            self.bag.abandon()
+        self.closed = True
+        end = (f"the bag is complete with the {total} messages recorded so far" if finished
+               else f"run `arnnedvsc bag reindex {self.bag.path}` once there is space")
+        self.get_logger().error(f"recording stopped: {why.lower()} writing {self.bag.path}; "
+                                f"{end}")
+
+    def _on_signal(self, signum: int, _frame) -> None:
+        """SIGINT/SIGTERM: the first one ends the spin; any later one is ignored, so the bag
+        is always finished (a user pressing Ctrl-C twice, ``timeout -s INT``, ...)."""
+        _ignore_signals()
+        if self._busy:
+            self._interrupted = True  # raised by _guard once the write is complete
+            return
+        raise KeyboardInterrupt
 
     # --- parameters -------------------------------------------------------------------------
     def _ask_parameters(self) -> None:
         pending = [p for p, done in self._answered.items() if not done]
         if not pending or time.monotonic() - self._t0 > PARAMS_TIMEOUT_S:
             self._param_timer.cancel()
-            self._store_parameters(final=True)
+            self._save_parameters(final=True)
             return
         for peer in pending:
             client = self._peer_clients[peer]
@@ -266,7 +322,14 @@ class Recorder(Node):
             if v is not None:
                 self.run_values[name] = _plain(v)
         self._answered[peer] = True
-        self._store_parameters(final=all(self._answered.values()))
+        self._save_parameters(final=all(self._answered.values()))
+
+    def _save_parameters(self, final: bool = False) -> None:
+        """_store_parameters from a callback: not once the bag is closed, and guarded."""
+        if self.closed or self.stopped:
+            return
+        with self._guard():
+            self._store_parameters(final)
 
     def _store_parameters(self, final: bool = False) -> None:
         merged = params.defaults()
@@ -296,16 +359,20 @@ class Recorder(Node):
     # --- end ------------------------------------------------------------------------------------
     def close(self) -> None:
         """Finish the bag (called by run_node on SIGINT/SIGTERM/shutdown)."""
-        if self.closed:
-            return
+        _ignore_signals()  # nothing may interrupt the ending now
+        if not self.closed:
+            self._close_bag()
+            self.closed = True
+        counts = ", ".join(f"{t}: {n}" for t, n in self.received.items() if n)
+        stopped = f" (recording stopped early: {self.stopped})" if self.stopped else ""
+        # rclpy may be shut down already (SIGINT): plain stderr, not the ROS logger
+        print(f"[recorder] closed {self.bag.path}: {counts or 'no messages'}{stopped}",
+              file=sys.stderr, flush=True)
+
+    def _close_bag(self) -> None:
         if not self._param_record_written:
             self._store_parameters(final=True)
-        self.closed = True
         self.bag.close()
-        counts = ", ".join(f"{t}: {n}" for t, n in self.received.items() if n)
-        # rclpy may be shut down already (SIGINT): plain stderr, not the ROS logger
-        print(f"[recorder] closed {self.bag.path}: {counts or 'no messages'}", file=sys.stderr,
-              flush=True)
 
 
 def _plain(value: Any) -> Any:
@@ -316,7 +383,28 @@ def _plain(value: Any) -> Any:
     return value
 
 
-main = main_of(Recorder)
+def _ignore_signals() -> None:
+    # a Python handler that does nothing rather than SIG_IGN: a signal that arrived just
+    # before is still dispatched to a Python handler, and with SIG_IGN in place CPython
+    # would print "Signal 2 ignored due to race condition"
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _no_op)
+
+
+def _no_op(_signum: int, _frame) -> None:
+    """Heed no more signals: the bag is being finished."""
+
+
+def main(args: list[str] | None = None) -> None:
+    """The ``recorder`` executable: run_node, then exit without heeding further signals."""
+    code = run_node(Recorder, args)
+    _ignore_signals()  # rclpy's shutdown restored the handlers it had replaced
+    # and the interpreter's own finalisation would restore SIGINT's default action, which
+    # kills: the bag is finished and rclpy shut down, so leave without finalising
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
 
 if __name__ == "__main__":
     main()
