@@ -238,3 +238,32 @@ def test_reindex_on_a_full_disk_leaves_the_bag_untouched(tmp_path: Path, small_d
     if filler is not None:  # once there is space, the same bag reindexes
         filler.unlink()
         assert reindex(path).message_count > 0
+
+
+def test_reindex_writes_the_rosbag2_record_into_rewritten_files(small_bag: Path) -> None:
+    """A Jazzy `ros2 bag reindex` reads metadata back from this record: keep it complete."""
+    mcap = small_bag / "small_0.mcap"
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])
+    (small_bag / "metadata.yaml").unlink()
+    report = reindex(small_bag)
+    assert [f.status for f in report.files] == ["recovered"]
+    with mcap.open("rb") as fh:
+        records = {r.name: r.metadata for r in make_reader(fh).iter_metadata()}
+    stored = yaml.safe_load(records["rosbag2"]["serialized_metadata"])
+    on_disk = yaml.safe_load((small_bag / "metadata.yaml").read_text())
+    assert stored == on_disk["rosbag2_bagfile_information"]
+    assert stored["ros_distro"] == "jazzy" and stored["version"] == 9
+    assert stored["message_count"] == report.message_count > 0
+    assert stored["relative_file_paths"] == ["small_0.mcap"]
+
+
+def test_a_bag_directory_named_dot_bag_opens(small_bag: Path, tmp_path: Path) -> None:
+    """AnyReader takes a path ending in .bag for a ROS 1 file; the directory must still open."""
+    dotbag = tmp_path / "run.bag"
+    small_bag.rename(dotbag)
+    with open_bag(dotbag) as bag:
+        assert sum(1 for _ in bag.messages()) == 5000
+    assert len(read_arrays(dotbag, "/clock", ["clock.sec"])["log_time"]) == 5000
+    assert bag_info(dotbag).message_count == 5000
+    assert run_cli("info", str(dotbag)) == 0

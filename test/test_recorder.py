@@ -257,3 +257,17 @@ def test_full_disk_stops_recording_and_keeps_a_readable_bag(tmp_path: Path, proc
             read += sum(1 for _ in make_reader(fh, decoder_factories=[DecoderFactory()])
                         .iter_decoded_messages())
     assert read == info.message_count
+
+
+def test_an_existing_bag_directory_is_a_one_line_refusal(tmp_path: Path, procs) -> None:
+    env = process_env(tmp_path)
+    bag = tmp_path / "taken"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("keep me\n")
+    rec = _recorder(procs, tmp_path, env, bag)
+    assert rec.wait(timeout=60) == 2
+    log = (tmp_path / "recorder.log").read_text()
+    assert "Traceback" not in log and "BagError" not in log, log
+    assert (f"invalid parameters: parameter 'recorder.output' = '{bag}': the bag directory "
+            "exists already") in log
+    assert (bag / "metadata.yaml").read_text() == "keep me\n"
