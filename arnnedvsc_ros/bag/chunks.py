@@ -14,9 +14,15 @@ import os
 import struct
 import zlib
 from dataclasses import dataclass, field
-from typing import BinaryIO
+from pathlib import Path
+from typing import TYPE_CHECKING, BinaryIO
+
+import numpy as np
 
 from arnnedvsc_ros.bag.errors import BagError
+
+if TYPE_CHECKING:
+    from mcap.summary import Summary
 
 CHUNK, MESSAGE_INDEX, MESSAGE, FOOTER = 0x06, 0x07, 0x05, 0x02
 MAGIC = b"\x89MCAP0\r\n"
@@ -117,14 +123,12 @@ def read_chunk(fh: BinaryIO, offset: int, length: int) -> bytes:
     return data
 
 
-def message_index(fh: BinaryIO, offset: int, channel_id: int, end: int) -> object:
+def message_index(fh: BinaryIO, offset: int, channel_id: int, end: int) -> np.ndarray:
     """(log_time, offset) pairs of one message index record, as a (n, 2) uint64 array.
 
     ChunkError when the record is not a message index of ``channel_id`` or runs past
     ``end`` (the end of the chunk's index block).
     """
-    import numpy as np
-
     fh.seek(offset)
     head = fh.read(1 + 8 + 2 + 4)
     if len(head) < 15 or head[0] != MESSAGE_INDEX:
@@ -182,10 +186,10 @@ def check_summary_crc(fh: BinaryIO, size: int) -> None:
         raise BagError("summary CRC mismatch")
 
 
-def verify_chunks(fh: BinaryIO, summary) -> list[DamagedChunk]:
+def verify_chunks(fh: BinaryIO, summary: Summary) -> list[DamagedChunk]:
     """Check every chunk the summary indexes; the damaged ones with their message counts."""
     indexes = sorted(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset)
-    name = str(getattr(fh, "name", "?")).rsplit("/", 1)[-1]
+    name = Path(str(getattr(fh, "name", "?"))).name
     out: list[DamagedChunk] = []
     for number, ci in enumerate(indexes, start=1):
         try:

@@ -25,6 +25,7 @@ import struct
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 from mcap.data_stream import ReadDataStream
@@ -47,6 +48,9 @@ from arnnedvsc_ros.bag.mcapfile import McapFile
 from arnnedvsc_ros.bag.metadata import BagSummary, FileRecord, TopicRecord
 from arnnedvsc_ros.bag.reader import check_file
 from arnnedvsc_ros.bag.writer import CUSTOM_DATA_RECORD, RESERVE_NAME
+
+if TYPE_CHECKING:
+    from mcap.summary import Summary
 
 ROSBAG2_RECORD = "rosbag2"
 _SCHEMA, _CHANNEL, _MESSAGE, _METADATA = 0x03, 0x04, 0x05, 0x0C
@@ -152,7 +156,7 @@ def _index_complete(file: Path, state: _State) -> FileReport:
     return FileReport(file.name, "complete", stats.message_count)
 
 
-def _needs_rewrite(file: Path) -> tuple[bool, object | None, str]:
+def _needs_rewrite(file: Path) -> tuple[bool, Summary | None, str]:
     """(rewrite?, the trusted summary or None, why) for a file that passed check_file."""
     with file.open("rb") as fh:
         reader = make_reader(fh)
@@ -207,7 +211,7 @@ def _chunk_records(records: bytes) -> list[object]:
 class _Rewrite:
     """One damaged file being copied, record by record, into ``<file>.reindex.tmp``."""
 
-    def __init__(self, file: Path, state: _State, summary: object | None) -> None:
+    def __init__(self, file: Path, state: _State, summary: Summary | None) -> None:
         self.file, self.state = file, state
         self.tmp = file.with_name(file.name + ".reindex.tmp")
         self.tmp.unlink(missing_ok=True)
@@ -342,7 +346,7 @@ class _Rewrite:
         self.tmp.replace(self.file)
 
 
-def _classify(file: Path, directory: Path) -> tuple[str, object | None, str]:
+def _classify(file: Path, directory: Path) -> tuple[str, Summary | None, str]:
     """("complete" | "rewrite" | "unreadable", trusted summary, why) of one storage file."""
     try:
         check_file(file, directory)
