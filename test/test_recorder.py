@@ -271,3 +271,34 @@ def test_an_existing_bag_directory_is_a_one_line_refusal(tmp_path: Path, procs) 
     assert (f"invalid parameters: parameter 'recorder.output' = '{bag}': the bag directory "
             "exists already") in log
     assert (bag / "metadata.yaml").read_text() == "keep me\n"
+
+
+def test_a_run_whose_bag_fills_the_disk_still_finishes(tmp_path: Path, procs,
+                                                       small_disk) -> None:
+    """`arnnedvsc run --bag` onto a full disk: the recorder stops in one line, the run goes
+    on to the end and writes its metrics, and the bag holds the start of the run."""
+    if small_disk is None:  # no filesystem of our own to fill (see the test above)
+        bag_parent = tmp_path
+        kw = {"preexec_fn": _limit_file_size(2 << 20)}  # the recorder inherits the limit
+    else:
+        bag_parent, kw = small_disk, {}
+    env = process_env(tmp_path)
+    bag, out = bag_parent / "run", tmp_path / "out"
+    duration = 8.0  # 3200 samples of 5+ topics: well over 2 MB of bag
+    run = _start(procs, [sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config",
+                         str(REPO / "config" / "dmr_circle.yaml"), "--mode", "lockstep",
+                         "--duration", str(duration), "--bag", str(bag), "--out", str(out),
+                         "--quiet"], env, tmp_path / "run.log", **kw)
+    code = run.wait(timeout=300)
+    log = (tmp_path / "run.log").read_text()
+    assert code == 0, log
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["steps"] >= round(duration / 0.0025) - 1, metrics  # the whole run
+    recorder_log = (out / "recorder.log").read_text()
+    assert recorder_log.count("recording stopped") == 1, recorder_log
+    assert "Traceback" not in recorder_log
+    if small_disk is None:
+        assert main(["bag", "reindex", str(bag)]) == 0
+    info = bag_info(bag)
+    counts = {t.name: t.count for t in info.topics}
+    assert 200 <= counts["/wheel_states"] < round(duration / 0.0025), counts
