@@ -361,8 +361,15 @@ class Recorder(Node):
         """Finish the bag (called by run_node on SIGINT/SIGTERM/shutdown)."""
         _ignore_signals()  # nothing may interrupt the ending now
         if not self.closed:
-            self._close_bag()
             self.closed = True
+            try:
+                self._close_bag()
+            except OSError as exc:  # the disk filled beyond the reserve, or failed
+                self.bag.abandon()
+                self.stopped = exc.strerror or str(exc)
+                print(f"[recorder] could not finish {self.bag.path} ({self.stopped}); run "
+                      f"`arnnedvsc bag reindex {self.bag.path}` once there is space",
+                      file=sys.stderr, flush=True)
         counts = ", ".join(f"{t}: {n}" for t, n in self.received.items() if n)
         stopped = f" (recording stopped early: {self.stopped})" if self.stopped else ""
         # rclpy may be shut down already (SIGINT): plain stderr, not the ROS logger
