@@ -295,7 +295,7 @@ def test_a_run_whose_bag_fills_the_disk_still_finishes(tmp_path: Path, procs,
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["steps"] >= round(duration / 0.0025) - 1, metrics  # the whole run
     recorder_log = (out / "recorder.log").read_text()
-    assert recorder_log.count("recording stopped") == 1, recorder_log
+    assert recorder_log.count("recording stopped:") == 1, recorder_log
     assert "Traceback" not in recorder_log
     if small_disk is None:
         assert main(["bag", "reindex", str(bag)]) == 0
