@@ -33,12 +33,15 @@ def _sim_and_analyze(tmp_path: Path, capsys, *extra: str) -> tuple[dict, dict, P
     return direct, through, an_out
 
 
+def _nan_or_none(x) -> bool:
+    return x is None or (isinstance(x, float) and math.isnan(x))
+
+
 def _same(a, b) -> bool:
+    # sim writes a metric it cannot compute as NaN, analyze as null (its JSON policy)
+    if _nan_or_none(a) or _nan_or_none(b):
+        return _nan_or_none(a) and _nan_or_none(b)
     if isinstance(a, float) or isinstance(b, float):
-        if a is None or b is None:
-            return a is None and b is None
-        if math.isnan(a):
-            return b is None or math.isnan(b)
         return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
     return a == b
 
