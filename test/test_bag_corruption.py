@@ -156,10 +156,12 @@ def _positions(file: Path, n: int) -> list[int]:
 def test_flipped_bytes_never_give_a_traceback(bags, tmp_path: Path, capsys, kind: str) -> None:
     src = bags[kind]
     file0 = next(src.glob("*.mcap"))
+    intact = json.loads(_analyze(capsys, src, tmp_path / "intact"))[kind]
     outcomes = {"error": 0, "warning": 0, "clean": 0}
     for i, offset in enumerate(_positions(file0, 12)):
         bag, file = _copy(src, tmp_path / f"b{i}")
         _flip(file, offset)
+        repaired_with_loss = False
         for argv in (["bag", "info", str(bag)],
                      ["analyze", str(bag), "--out", str(tmp_path / f"a{i}"), "--quiet",
                       "--no-plots"],
@@ -167,20 +169,38 @@ def test_flipped_bytes_never_give_a_traceback(bags, tmp_path: Path, capsys, kind
                      ["analyze", str(bag), "--out", str(tmp_path / f"r{i}"), "--quiet",
                       "--no-plots"]):
             try:
-                code, _out, err = _cli(capsys, *argv)
+                code, out, err = _cli(capsys, *argv)
             except Exception as exc:  # a traceback would be this, in a process
                 pytest.fail(f"byte {offset} flipped: {' '.join(argv[:2])} raised {exc!r}")
             assert code in (0, 1), (offset, argv, err)
             _one_line_errors(err)
             if argv[0] == "bag" and argv[1] == "info":
                 outcomes["error" if code else ("warning" if err else "clean")] += 1
+            if argv[1] == "reindex":
+                repaired_with_loss = "skipped" in out or "stopped" in out
+            if argv[0] == "analyze" and code == 0 and not (
+                    argv[3].endswith(f"r{i}") and repaired_with_loss):  # reindex said so
+                _same_unless_said(intact, argv[3], bag.name, offset)
         shutil.rmtree(bag)
     # the flips hit chunks, indexes and the summary alike: all three outcomes occur
     assert outcomes["error"] and outcomes["warning"], outcomes
 
 
+def _same_unless_said(intact: dict, out: str, name: str, offset: int) -> None:
+    """No silent wrong numbers: metrics differ from the intact bag's only with a note."""
+    m = json.loads((Path(out) / "metrics.json").read_text())[name]
+    said = [n for n in m["notes"] if "skipped" in n or "unreadable" in n or "damaged" in n]
+    if said:
+        return
+    skip = {"wall_s", "notes", "missing", "inputs"}
+    diff = {k: (v, m.get(k)) for k, v in intact.items() if k not in skip and m.get(k) != v}
+    assert not diff, (f"byte {offset} flipped: metrics of {out} changed without a note: "
+                      f"{diff}; notes: {m['notes']}")
+
+
 def test_flipped_metadata_yaml_is_one_line(bags, tmp_path: Path, capsys) -> None:
     src = bags["plain"]
+    intact = json.loads(_analyze(capsys, src, tmp_path / "intact"))["plain"]
     text = (src / "metadata.yaml").read_bytes()
     for i, offset in enumerate(range(0, len(text), max(1, len(text) // 12))):
         bag, _ = _copy(src, tmp_path / f"m{i}")
@@ -194,4 +214,6 @@ def test_flipped_metadata_yaml_is_one_line(bags, tmp_path: Path, capsys) -> None
                 pytest.fail(f"metadata.yaml byte {offset} flipped: {argv[0]} raised {exc!r}")
             assert code in (0, 1)
             _one_line_errors(err)
+            if argv[0] == "analyze" and code == 0:
+                _same_unless_said(intact, argv[3], bag.name, offset)
         shutil.rmtree(bag)
