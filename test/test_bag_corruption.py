@@ -125,6 +125,11 @@ def test_changed_data_with_the_old_crc_is_skipped_and_named(bags, tmp_path: Path
     assert f"skipped damaged chunk 2 in {file.name}" in out and "CRC mismatch" in out
     code, _out, err = _cli(capsys, "bag", "info", str(bag))
     assert code == 0 and err == ""  # the rewritten file is whole again
+    _analyze(capsys, bag, tmp_path / "an_repaired")  # ... and remembers what it lost
+    m = json.loads((tmp_path / "an_repaired" / "metrics.json").read_text())["changed"]
+    assert m["steps"] == good["steps"] - lost
+    assert any(n.startswith("repaired by `arnnedvsc bag reindex`, which skipped: "
+                            f"{file.name}: damaged chunk 2 in {file.name}") for n in m["notes"])
     with file.open("rb") as fh:
         counts = make_reader(fh).get_summary().statistics.channel_message_counts
     total = sum(_summary(intact).statistics.channel_message_counts.values())
@@ -161,7 +166,6 @@ def test_flipped_bytes_never_give_a_traceback(bags, tmp_path: Path, capsys, kind
     for i, offset in enumerate(_positions(file0, 12)):
         bag, file = _copy(src, tmp_path / f"b{i}")
         _flip(file, offset)
-        repaired_with_loss = False
         for argv in (["bag", "info", str(bag)],
                      ["analyze", str(bag), "--out", str(tmp_path / f"a{i}"), "--quiet",
                       "--no-plots"],
@@ -169,17 +173,14 @@ def test_flipped_bytes_never_give_a_traceback(bags, tmp_path: Path, capsys, kind
                      ["analyze", str(bag), "--out", str(tmp_path / f"r{i}"), "--quiet",
                       "--no-plots"]):
             try:
-                code, out, err = _cli(capsys, *argv)
+                code, _out, err = _cli(capsys, *argv)
             except Exception as exc:  # a traceback would be this, in a process
                 pytest.fail(f"byte {offset} flipped: {' '.join(argv[:2])} raised {exc!r}")
             assert code in (0, 1), (offset, argv, err)
             _one_line_errors(err)
             if argv[0] == "bag" and argv[1] == "info":
                 outcomes["error" if code else ("warning" if err else "clean")] += 1
-            if argv[1] == "reindex":
-                repaired_with_loss = "skipped" in out or "stopped" in out
-            if argv[0] == "analyze" and code == 0 and not (
-                    argv[3].endswith(f"r{i}") and repaired_with_loss):  # reindex said so
+            if argv[0] == "analyze" and code == 0:  # also after reindex: the bag says
                 _same_unless_said(intact, argv[3], bag.name, offset)
         shutil.rmtree(bag)
     # the flips hit chunks, indexes and the summary alike: all three outcomes occur
@@ -189,7 +190,8 @@ def test_flipped_bytes_never_give_a_traceback(bags, tmp_path: Path, capsys, kind
 def _same_unless_said(intact: dict, out: str, name: str, offset: int) -> None:
     """No silent wrong numbers: metrics differ from the intact bag's only with a note."""
     m = json.loads((Path(out) / "metrics.json").read_text())[name]
-    said = [n for n in m["notes"] if "skipped" in n or "unreadable" in n or "damaged" in n]
+    said = [n for n in m["notes"] if "skipped" in n or "unreadable" in n or "damaged" in n
+            or "repaired" in n]
     if said:
         return
     skip = {"wall_s", "notes", "missing", "inputs"}

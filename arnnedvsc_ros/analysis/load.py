@@ -299,6 +299,8 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     found = {b: n for b, n in found.items() if counts.get(n, 0) > 0}
     record, values, notes = provenance(path, info)
     notes.extend(info.warnings)
+    if record.get("repaired"):  # custom_data arnnedvsc.repaired, written by bag reindex
+        notes.append(f"repaired by `arnnedvsc bag reindex`, which skipped: {record['repaired']}")
     defaults = params.defaults()
     geom_values = values or defaults
 

@@ -53,6 +53,7 @@ if TYPE_CHECKING:
     from mcap.summary import Summary
 
 ROSBAG2_RECORD = "rosbag2"
+REPAIRED_KEY = "arnnedvsc.repaired"  # custom_data: what reindex had to skip
 _SCHEMA, _CHANNEL, _MESSAGE, _METADATA = 0x03, 0x04, 0x05, 0x0C
 _DATA_END, _FOOTER = 0x0F, 0x02
 _KNOWN_OPCODES = set(range(0x01, 0x10))
@@ -228,6 +229,7 @@ class _Rewrite:
         self.damaged: list[DamagedChunk] = []
         self.orphans = 0  # messages whose channel was defined in a damaged chunk
         self.last_damaged = False  # the message indexes that follow count its messages
+        self.gaps: list[str] = []  # byte ranges lost to damaged record framing
         self.next_chunks: list[int] = []
         if summary is not None:  # intact summary: channels known, and where chunks start
             self.schemas.update(summary.schemas)
@@ -279,14 +281,18 @@ class _Rewrite:
                 end = pos + 9 + length
                 if opcode not in _KNOWN_OPCODES or end > size:
                     jump = next((o for o in self.next_chunks if o > pos), None)
-                    if jump is None:
-                        stopped = (f"stopped at byte {pos}: incomplete last record"
-                                   if opcode in _KNOWN_OPCODES else
-                                   f"stopped at byte {pos}: damaged record framing")
-                        break
-                    stopped = f"bytes {pos}-{jump} damaged, skipped to the next chunk"
-                    pos = jump
-                    continue
+                    if jump is not None:
+                        self.gaps.append(f"bytes {pos}-{jump} of {self.file.name} (damaged "
+                                         "record framing; resumed at the next chunk)")
+                        pos = jump
+                        continue
+                    if opcode in _KNOWN_OPCODES:  # what a killed recorder leaves
+                        stopped = f"stopped at byte {pos}: incomplete last record"
+                    else:
+                        stopped = f"stopped at byte {pos}: damaged record framing"
+                        self.gaps.append(f"bytes {pos}-{size} of {self.file.name} (damaged "
+                                         "record framing)")
+                    break
                 if opcode in (_DATA_END, _FOOTER):
                     break
                 body = fh.read(length)
@@ -310,6 +316,7 @@ class _Rewrite:
         topics = {cid: c.topic for cid, c in self.channels.items()}
         report.skipped = [f"damaged {d.where()}: {describe_counts(d, topics)} lost"
                           for d in self.damaged]
+        report.skipped += self.gaps
         if self.orphans:
             report.skipped.append(f"{self.orphans} messages whose channel was defined in a "
                                   "damaged chunk")
@@ -395,6 +402,9 @@ def reindex(path: str | Path, *, keep_original: bool = True) -> ReindexReport:
                 report.files.append(job.run())
         if not state.summary.files:
             raise BagError(f"{directory}: none of the .mcap files is readable MCAP")
+        losses = [f"{f.name}: {s}" for f in report.files for s in f.skipped]
+        if losses:  # the repaired bag says what it lost, so a later analysis can say it too
+            state.summary.custom_data[REPAIRED_KEY] = "; ".join(losses)
         text = state.summary.to_text()
         for job in rewrites:
             job.finish(text)
