@@ -31,14 +31,20 @@ import numpy as np
 import yaml
 
 from arnnedvsc_ros import params
+from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
-from arnnedvsc_ros.bag.reader import bag_info, open_bag, read_arrays
+from arnnedvsc_ros.bag.reader import bag_info, open_bag
 from arnnedvsc_ros.bag.simbag import CUSTOM_PREFIX, RECORD
-from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.topics import (
+    CONTROLLER_STATE,
+    EPOCH,
+    MOTOR_VOLTAGES,
+    ODOM,
+    REFERENCE,
+    STATE_LABELS,
+    WHEEL_STATES,
+)
 
-WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM = (
-    wire.WHEEL_STATES, wire.CONTROLLER_STATE, wire.REFERENCE, wire.ODOM)
-MOTOR_VOLTAGES, EPOCH = wire.MOTOR_VOLTAGES, wire.EPOCH
 BASES = (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, MOTOR_VOLTAGES, EPOCH)
 EXPECTED_TYPES = {
     WHEEL_STATES: "sensor_msgs/msg/JointState", CONTROLLER_STATE: "sensor_msgs/msg/JointState",
@@ -139,8 +145,14 @@ def provenance(path: str | Path, info=None
             record[key[len(CUSTOM_PREFIX):]] = value
     notes: list[str] = []
     values = None
+    raw = None
     if record.get("parameters"):
-        raw = parse_parameters(record["parameters"])
+        try:
+            raw = parse_parameters(record["parameters"])
+        except Exception as exc:  # a damaged record: analyse without, and say so
+            notes.append(f"recorded parameters unreadable ({type(exc).__name__}); schema "
+                         "defaults used")
+    if raw is not None:
         known = {k: v for k, v in raw.items() if k in params.BY_NAME}
         unknown = sorted(set(raw) - set(known))
         if unknown:
@@ -245,20 +257,28 @@ def _yaw(z: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def _labels(path: Path, topic: str, files: list[Path]) -> list[str]:
-    """The ``name`` field of the first message on ``topic`` (the controller/state labels)."""
-    from mcap.reader import make_reader
-
+    """The ``name`` field of the first readable message on ``topic`` (the controller/state
+    labels), from checked chunks only (a damaged chunk is reported by the topic's read)."""
     from arnnedvsc_ros.bag import schema
+    from arnnedvsc_ros.bag.mcapindex import channel_chunks
 
+    store = schema.typestore()
     for file in files:
         with file.open("rb") as fh:
-            for _s, _c, message in make_reader(fh).iter_messages(topics=[topic]):
-                msg = schema.typestore().deserialize_cdr(message.data,
-                                                         "sensor_msgs/msg/JointState")
+            chunks = channel_chunks(fh, topic)
+            for chunk in chunks or ():
+                for start, length in zip(chunk.start, chunk.length, strict=True):
+                    try:
+                        msg = store.deserialize_cdr(chunk.buffer[start:start + length].tobytes(),
+                                                    "sensor_msgs/msg/JointState")
+                    except Exception:  # not a JointState after all: try the next one
+                        continue
+                    return list(msg.name)
+            if chunks is not None:
+                continue
+        with open_bag(path, files=[file.name]) as bag:  # an unindexed file
+            for _, _, _, msg in bag.messages([topic]):
                 return list(msg.name)
-    with open_bag(path) as bag:  # pragma: no cover - an unindexed file
-        for _, _, _, msg in bag.messages([topic]):
-            return list(msg.name)
     return []
 
 
@@ -278,6 +298,9 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     ns, found = resolve_topics(topics, namespace, path)
     found = {b: n for b, n in found.items() if counts.get(n, 0) > 0}
     record, values, notes = provenance(path, info)
+    notes.extend(info.warnings)
+    if record.get("repaired"):  # custom_data arnnedvsc.repaired, written by bag reindex
+        notes.append(f"repaired by `arnnedvsc bag reindex`, which skipped: {record['repaired']}")
     defaults = params.defaults()
     geom_values = values or defaults
 
@@ -286,11 +309,12 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     if not have_state and MOTOR_VOLTAGES in found:
         wanted.append(MOTOR_VOLTAGES)
     bar = Progress(sum(counts[found[b]] for b in wanted), path.name, progress)
+    skipped: list[str] = []  # what read_arrays could not read: said in the notes, not fatal
     bar.show("")
 
     def read(base: str, fields: list[str]) -> dict[str, np.ndarray]:
         bar.show(f"reading {found[base]}")
-        data = read_arrays(path, found[base], fields)
+        data = read_arrays(path, found[base], fields, problems=skipped)
         bar.advance(counts[found[base]], f"read {found[base]}")
         if on_progress is not None:
             on_progress(base)
@@ -306,6 +330,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     epoch = read(EPOCH, ["stamp"]) if EPOCH in found else None
     mv = read(MOTOR_VOLTAGES, ["data"]) if MOTOR_VOLTAGES in wanted else None
     bar.end()
+    notes.extend(skipped)
 
     # what degrades the analysis when absent (motor_voltages only matters without
     # controller/state, and then its absence is an error below; plant/epoch is optional)
@@ -318,7 +343,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     if cs is not None:
         col = {n: i for i, n in enumerate(labels or [])}
         if not col and cs["position"].size:
-            col = {n: i for i, n in enumerate(wire.STATE_LABELS)}
+            col = {n: i for i, n in enumerate(STATE_LABELS)}
             notes.append("controller/state has no labels: assumed the package's order")
         cs_stamps, cs_log, cs_pos = _first_per_stamp(cs["header.stamp"], cs["log_time"],
                                                      cs["position"])
