@@ -12,6 +12,7 @@ No rclpy here: the ROS descriptor is built in ``arnnedvsc_ros.nodes.ros_params``
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,11 +29,31 @@ DOUBLE, INT, STR, BOOL, DOUBLES = "double", "integer", "string", "bool", "double
 
 
 class ParameterError(ValueError):
-    """A parameter value breaks a rule. The message names the parameter, its value and the rule."""
+    """A parameter value breaks a rule. The message names the parameter, its value and the rule.
 
-    def __init__(self, name: str, value: Any, rule: str) -> None:
+    ``partners`` are the other parameters of a rule between several (``n_s1 > n_s2 > S*``):
+    :func:`validate` re-words the error on the one of them that was set (``changed``).
+    """
+
+    def __init__(self, name: str, value: Any, rule: str,
+                 partners: Mapping[str, Any] | None = None) -> None:
         self.name, self.value, self.rule = name, value, rule
-        super().__init__(f"parameter '{name}' = {value!r}: {rule}")
+        self.partners = dict(partners or {})
+        with_ = ", ".join(f"{n} = {v!r}" for n, v in self.partners.items())
+        super().__init__(f"parameter '{name}' = {value!r}: {rule}"
+                         + (f" (with {with_})" if with_ else ""))
+
+    def naming(self, changed: Iterable[str]) -> ParameterError:
+        """The same broken rule, told on the first of ``changed`` it involves, with its
+        partners' values (a change of ``arnn.ns1`` is refused naming ``arnn.ns1``)."""
+        if self.name in changed:
+            return self
+        involved = {self.name: self.value, **self.partners}
+        for name in changed:
+            if name in self.partners:
+                return ParameterError(name, self.partners[name], self.rule,
+                                      {n: v for n, v in involved.items() if n != name})
+        return self
 
 
 @dataclass(frozen=True)
@@ -83,14 +104,25 @@ class Param:
         return v
 
 
+def _is_number(x: Any) -> bool:
+    """An int or a float, never a bool or a string: the one rule for every reader.
+
+    ROS takes an integer for a double parameter (``ros_params`` widens it) but no string and
+    no double for an integer, so offline takes the same: ``substeps: 25.0`` and
+    ``c3: '400.0'`` are refused by ``sim`` and by every node alike.
+    """
+    return isinstance(x, int | float | np.integer | np.floating) and not isinstance(
+        x, bool | np.bool_)
+
+
 def _coerce(p: Param, value: Any) -> Any:
     try:
         if p.type == DOUBLE:
-            if isinstance(value, bool):
+            if not _is_number(value):
                 raise TypeError
             return float(value)
         if p.type == INT:
-            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+            if not _is_number(value) or isinstance(value, float | np.floating):
                 raise TypeError
             return int(value)
         if p.type == BOOL:
@@ -104,10 +136,10 @@ def _coerce(p: Param, value: Any) -> Any:
         if p.type == DOUBLES:
             if isinstance(value, str | bytes) or not isinstance(value, Iterable):
                 raise TypeError
-            out = [float(x) for x in value if not isinstance(x, bool)]
-            if len(out) != len(list(value)):
+            items = list(value)
+            if not all(_is_number(x) for x in items):
                 raise TypeError
-            return out
+            return [float(x) for x in items]
     except (TypeError, ValueError):
         raise ParameterError(p.name, value, f"must be of type {p.type}") from None
     raise AssertionError(p.type)
@@ -125,9 +157,9 @@ _POS = {"lo": 0.0, "lo_open": True}
 SCHEMA: tuple[Param, ...] = (
     # --- the loop -----------------------------------------------------------------------------
     _p("sample_time", DOUBLE, 0.0025, "s", "Control period h (the paper's 2.5 ms).",
-       ALL_NODES, lo=0.0, hi=1.0, lo_open=True, read_only=True),
+       ALL_NODES, lo=1e-4, hi=1.0, read_only=True),
     _p("seed", INT, 0, "", "Seed of every random choice (RNN initial weights, noise).",
-       (PLANT, CTRL), lo=0, read_only=True),
+       (PLANT, CTRL), lo=0, hi=2**32 - 1, read_only=True),
     _p("timing.mode", STR, "realtime", "", "realtime: the plant steps on a wall timer; lockstep: "
        "it publishes /clock and steps when the voltage for the step has arrived.",
        ALL_NODES, choices=("realtime", "lockstep"), read_only=True),
@@ -142,36 +174,38 @@ SCHEMA: tuple[Param, ...] = (
        "limit; without it a warning, ordinary scheduling).", (PLANT, TRAJ, CTRL), lo=0, hi=99,
        read_only=True),
     # --- the DMR's physical constants (Table I; 'chosen' where the print is illegible) --------
-    _p("dmr.mass", DOUBLE, 20.0, "kg", "Robot mass M (chosen).", _PC, **_POS),
-    _p("dmr.inertia", DOUBLE, 0.5, "kg m^2", "Yaw inertia I (chosen).", _PC, **_POS),
-    _p("dmr.wheel_separation", DOUBLE, 0.25, "m", "Wheel separation L.", _PC, **_POS),
-    _p("dmr.wheel_radius", DOUBLE, 0.08, "m", "Wheel radius r_w.", _PC, **_POS),
+    _p("dmr.mass", DOUBLE, 20.0, "kg", "Robot mass M (chosen).", _PC, hi=1e4, **_POS),
+    _p("dmr.inertia", DOUBLE, 0.5, "kg m^2", "Yaw inertia I (chosen).", _PC, hi=1e4, **_POS),
+    _p("dmr.wheel_separation", DOUBLE, 0.25, "m", "Wheel separation L.", _PC, hi=10.0, **_POS),
+    _p("dmr.wheel_radius", DOUBLE, 0.08, "m", "Wheel radius r_w.", _PC, hi=2.0, **_POS),
     _p("dmr.inductance", DOUBLES, [0.082, 0.082], "H", "Armature inductance [L_l, L_r].",
-       _PC, length=2, **_POS),
+       _PC, length=2, hi=10.0, **_POS),
     _p("dmr.resistance", DOUBLES, [1.0, 1.0], "ohm", "Armature resistance [R_l, R_r] (chosen).",
-       _PC, length=2, **_POS),
+       _PC, length=2, hi=1000.0, **_POS),
     _p("dmr.back_emf", DOUBLES, [0.03, 0.03], "V s/rad", "Back-EMF constant [K_bl, K_br] "
-       "(chosen).", _PC, length=2, **_POS),
+       "(chosen).", _PC, length=2, hi=10.0, **_POS),
     _p("dmr.torque_constant", DOUBLES, [0.03, 0.03], "N m/A", "Torque constant [K_tl, K_tr] "
-       "(chosen).", _PC, length=2, **_POS),
+       "(chosen).", _PC, length=2, hi=10.0, **_POS),
     _p("dmr.gear_ratio", DOUBLES, [30.0, 30.0], "", "Total gear ratio [N_l, N_r].",
-       _PC, length=2, **_POS),
+       _PC, length=2, hi=1e4, **_POS),
     _p("dmr.force_coulomb", DOUBLES, [4.53, -4.26], "N", "Coulomb (breakaway) force "
-       "[f_s+, f_s-]; f_s+ > 0 > f_s-.", _PC, length=2),
+       "[f_s+, f_s-]; f_s+ > 0 > f_s-.", _PC, length=2, lo=-1e4, hi=1e4),
     _p("dmr.force_stribeck", DOUBLES, [2.07, -1.76], "N", "Stribeck drop [delta_f+, delta_f-]: "
-       "the friction magnitude falls by this much at high speed.", _PC, length=2),
-    _p("dmr.force_viscous", DOUBLE, 0.47, "N s/m", "Viscous force coefficient C_f.", _PC, lo=0.0),
+       "the friction magnitude falls by this much at high speed.", _PC, length=2, lo=-1e4,
+       hi=1e4),
+    _p("dmr.force_viscous", DOUBLE, 0.47, "N s/m", "Viscous force coefficient C_f.", _PC, lo=0.0,
+       hi=1e4),
     _p("dmr.torque_coulomb", DOUBLES, [4.66, -4.38], "N m", "Coulomb torque [tau_s+, tau_s-].",
-       _PC, length=2),
+       _PC, length=2, lo=-1e4, hi=1e4),
     _p("dmr.torque_stribeck", DOUBLES, [1.96, -1.78], "N m", "Stribeck torque drop "
-       "[delta_tau+, delta_tau-].", _PC, length=2),
+       "[delta_tau+, delta_tau-].", _PC, length=2, lo=-1e4, hi=1e4),
     _p("dmr.torque_viscous", DOUBLE, 0.5, "N m s/rad", "Viscous torque coefficient C_tau.",
-       _PC, lo=0.0),
+       _PC, lo=0.0, hi=1e4),
     _p("dmr.stick_band", DOUBLES, [0.25, 0.25], "m/s, rad/s", "Stick bands [delta_v, delta_w]: "
        "inside them friction balances the applied force up to breakaway.",
-       _PC, length=2, **_POS),
+       _PC, length=2, hi=100.0, **_POS),
     _p("dmr.stribeck_velocity", DOUBLES, [0.1, 0.1], "m/s, rad/s", "Stribeck velocities "
-       "[x1, x2] (chosen).", _PC, length=2, **_POS),
+       "[x1, x2] (chosen).", _PC, length=2, hi=100.0, **_POS),
     # --- the plant simulator / motor driver ---------------------------------------------------
     _p("plant.model", STR, "dmr", "", "Which plant: the DMR (33)-(41), or the NARMA "
        "Examples 1-2 (28)-(32).", (PLANT, CTRL), choices=("dmr", "example1", "example2"),
@@ -180,15 +214,15 @@ SCHEMA: tuple[Param, ...] = (
        "(friction is discontinuous).", (PLANT,), lo=1, hi=10000, read_only=True),
     _p("plant.initial_pose", DOUBLES, [0.0, 0.0, math.pi / 2], "m, m, rad",
        "Initial pose [x, y, theta] in the odom frame.", (PLANT, TRAJ), length=3,
-       read_only=True),
+       lo=-1e6, hi=1e6, read_only=True),
     _p("plant.initial_output", DOUBLES, [0.0, 0.0], "", "NARMA examples: Y at k0 = -1, -2, -3 "
-       "(Fig. 3 uses [2.5, -2.5]).", (PLANT, CTRL), length=2, read_only=True),
+       "(Fig. 3 uses [2.5, -2.5]).", (PLANT, CTRL), length=2, lo=-1e6, hi=1e6, read_only=True),
     _p("plant.noise_std", DOUBLES, [0.0, 0.0], "m/s, rad/s", "Std-dev of the measurement "
-       "noise DeltaX on [v, w].", (PLANT,), length=2, lo=0.0),
+       "noise DeltaX on [v, w].", (PLANT,), length=2, lo=0.0, hi=100.0),
     _p("plant.supply_voltage", DOUBLE, 24.0, "V", "Motor driver supply: commands beyond "
-       "+-this are clipped.", (PLANT,), **_POS),
+       "+-this are clipped.", (PLANT,), hi=1000.0, **_POS),
     _p("plant.command_timeout", DOUBLE, 0.05, "s", "Motor driver: with no command for this "
-       "long it applies 0 V.", (PLANT,), **_POS),
+       "long it applies 0 V.", (PLANT,), hi=10.0, **_POS),
     _p("plant.wait_for_peers", BOOL, True, "", "Start stepping only once a controller "
        "(motor_voltages publisher, wheel_states subscriber) and a trajectory (reference "
        "publisher) are connected; false starts at once (tests, a plant driven by hand).",
@@ -200,17 +234,18 @@ SCHEMA: tuple[Param, ...] = (
        "before sample 0, so every other subscriber (a recorder, the run monitor) has "
        "matched too.", (PLANT,), lo=0.0, hi=60.0, read_only=True),
     _p("plant.odom_rate", DOUBLE, 50.0, "Hz", "Rate of the odom topic (the true pose; every "
-       "round(1/(rate h))-th sample). 0: every sample.", (PLANT,), lo=0.0, read_only=True),
+       "round(1/(rate h))-th sample). 0: every sample.", (PLANT,), lo=0.0, hi=1e4,
+       read_only=True),
     # --- the reference ------------------------------------------------------------------------
-    _p("reference.shape", STR, "circle", "", "Reference path shape.", (TRAJ, PLANT, CTRL),
+    _p("reference.shape", STR, "circle", "", "Reference path shape.", (TRAJ,),
        choices=("circle", "line", "figure_eight", "narma"), read_only=True),
     _p("reference.radius", DOUBLE, 3.0, "m", "Circle radius r1 (figure-eight: lobe size).",
-       (TRAJ, PLANT, CTRL), **_POS),
+       (TRAJ,), hi=1e4, **_POS),
     _p("reference.omega", DOUBLE, 0.496, "rad/s", "Circle angular rate r2 (figure-eight: "
-       "phase rate).", (TRAJ, PLANT, CTRL), **_POS),
-    _p("reference.speed", DOUBLE, 1.0, "m/s", "Line speed.", (TRAJ, PLANT, CTRL), **_POS),
+       "phase rate).", (TRAJ,), hi=100.0, **_POS),
+    _p("reference.speed", DOUBLE, 1.0, "m/s", "Line speed.", (TRAJ,), hi=100.0, **_POS),
     _p("reference.ramp_time", DOUBLE, 3.0, "s", "Smooth ramp from rest; 0 gives the paper's "
-       "step.", (TRAJ, PLANT, CTRL), lo=0.0),
+       "step.", (TRAJ,), lo=0.0, hi=3600.0),
     # --- the controller -----------------------------------------------------------------------
     _p("controller.type", STR, "arnnedvsc", "", "Control law.", (CTRL,),
        choices=("arnnedvsc", "dvsc", "pi"), read_only=True),
@@ -221,45 +256,49 @@ SCHEMA: tuple[Param, ...] = (
        "Euler-consistent form, or the printed truncation of (42).", (CTRL,),
        choices=("exact", "truncated"), read_only=True),
     _p("controller.voltage_limit", DOUBLE, 24.0, "V", "Saturation of each voltage.",
-       (CTRL,), **_POS),
+       (CTRL,), hi=1000.0, **_POS),
     _p("controller.input_timeout", DOUBLE, 0.05, "s", "Hold the last voltage this long "
-       "without fresh state/reference, then command 0 V.", (CTRL,), **_POS),
+       "without fresh state/reference, then command 0 V.", (CTRL,), hi=10.0, **_POS),
     _p("surface.h1", DOUBLES, [0.2, 0.2], "", "diag H1 of the switching surface (4).",
-       (CTRL,), length=2),
+       (CTRL,), length=2, lo=-10.0, hi=10.0),
     _p("surface.h2", DOUBLES, [-0.01, -0.01], "", "diag H2 of the switching surface (4).",
-       (CTRL,), length=2),
-    _p("surface.t1", DOUBLES, [1.0, 1.0], "", "diag T1 (nonsingular).", (CTRL,), length=2),
-    _p("surface.t2", DOUBLES, [-0.9, -0.9], "", "diag T2, |t2/t1| < 1.", (CTRL,), length=2),
+       (CTRL,), length=2, lo=-10.0, hi=10.0),
+    _p("surface.t1", DOUBLES, [1.0, 1.0], "", "diag T1 (nonsingular).", (CTRL,), length=2,
+       lo=-1e3, hi=1e3),
+    _p("surface.t2", DOUBLES, [-0.9, -0.9], "", "diag T2, |t2/t1| < 1.", (CTRL,), length=2,
+       lo=-1e3, hi=1e3),
     _p("dvsc.alpha", DOUBLE, 0.001, "", "Bound alpha on ||Delta1||_F (8).", (CTRL,),
        lo=0.0, hi=1.0, lo_open=True, hi_open=True),
     _p("dvsc.mu", DOUBLE, 0.003, "", "Convergence rate mu; gamma = 1 - mu(1+a)^2/(1-a)^2.",
        (CTRL,), lo=0.0, hi=1.0, lo_open=True, hi_open=True),
-    _p("dvsc.beta", DOUBLE, 0.005, "", "Bound beta on ||Delta2|| (DVSC).", (CTRL,), **_POS),
+    _p("dvsc.beta", DOUBLE, 0.005, "", "Bound beta on ||Delta2|| (DVSC).", (CTRL,), hi=1e3, **_POS),
     _p("dvsc.c1", DOUBLE, 1.1, "", "Switching gain (15): position in (xi1, xi2).", (CTRL,),
        lo=0.0, hi=2.0, lo_open=True),
     _p("dvsc.c2", DOUBLE, 0.98, "", "Switching gain (15): depth of the exponential.", (CTRL,),
        lo=0.0, hi=1.0, lo_open=True),
     _p("dvsc.c3", DOUBLE, 400.0, "", "Switching gain (15): rate of the exponential in ||S||.",
-       (CTRL,), **_POS),
+       (CTRL,), hi=1e6, **_POS),
     _p("dvsc.gain_form", STR, "shifted", "", "shifted: xi = xi1 + c1 r f (equations.md); "
        "literal: xi = g1 + c1 r f as printed.", (CTRL,), choices=("shifted", "literal")),
     _p("arnn.beta_tilde", DOUBLE, 0.005, "", "Bound on the residual uncertainty after "
-       "learning (ARNNEDVSC).", (CTRL,), **_POS),
+       "learning (ARNNEDVSC).", (CTRL,), hi=1e3, **_POS),
     _p("arnn.neurons", INT, 6, "", "Hidden neurons m of the RNN.", (CTRL,), lo=1, hi=256,
        read_only=True),
-    _p("arnn.rho", DOUBLE, 1.0, "", "Activation slope: phi(s) = tanh(rho s).", (CTRL,), **_POS),
-    _p("arnn.bias", DOUBLE, 1.0, "", "Bias input b of the RNN.", (CTRL,)),
+    _p("arnn.rho", DOUBLE, 1.0, "", "Activation slope: phi(s) = tanh(rho s).", (CTRL,), hi=1e3,
+       **_POS),
+    _p("arnn.bias", DOUBLE, 1.0, "", "Bias input b of the RNN.", (CTRL,), lo=-100.0, hi=100.0),
     _p("arnn.w2_init_scale", DOUBLE, 0.1, "", "Std-dev of the random initial W2 (must not be "
-       "0, else nothing learns).", (CTRL,), **_POS, read_only=True),
-    _p("arnn.kappa", DOUBLE, 0.5, "", "Projection constant kappa (20).", (CTRL,), lo=0.0),
+       "0, else nothing learns).", (CTRL,), hi=100.0, **_POS, read_only=True),
+    _p("arnn.kappa", DOUBLE, 0.5, "", "Projection constant kappa (20).", (CTRL,), lo=0.0,
+       hi=1e3),
     _p("arnn.gamma", DOUBLES, [0.001, 0.002, 0.004, 0.0005], "", "Learning rates "
-       "[gamma1..gamma4].", (CTRL,), length=4, **_POS),
+       "[gamma1..gamma4].", (CTRL,), length=4, hi=10.0, **_POS),
     _p("arnn.eta", DOUBLES, [0.15, 0.15, 0.15, 0.15], "", "e-modification rates "
        "[eta1..eta4].", (CTRL,), length=4, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
     _p("arnn.ns1", DOUBLE, 1.0, "", "||S|| above which learning is off (sigma = 0).", (CTRL,),
-       **_POS),
+       hi=1e6, **_POS),
     _p("arnn.ns2", DOUBLE, 0.9, "", "||S|| below which learning is fully on (sigma = 1).",
-       (CTRL,), **_POS),
+       (CTRL,), hi=1e6, **_POS),
     # --- beyond the paper: the robot-ready loop (core/robot_loop.py; docs/design-notes.md) -----
     # Every one of these is off (or neutral) at its default, so the paper presets reproduce the
     # paper exactly; config/dmr_robot.yaml turns them on.
@@ -328,11 +367,11 @@ SCHEMA: tuple[Param, ...] = (
        "period); 0: exact rates.", (PLANT,), lo=0, hi=10_000_000, read_only=True),
     # --- the PI baseline (controller.type: pi; core/baseline.py) ------------------------------
     _p("pi.kp", DOUBLE, 0.1, "V s/rad", "Wheel PI proportional gain, volts per rad/s of "
-       "wheel-rate error (NARMA: per unit of output error).", (CTRL,), lo=0.0),
+       "wheel-rate error (NARMA: per unit of output error).", (CTRL,), lo=0.0, hi=1e4),
     _p("pi.ki", DOUBLE, 3.0, "V/rad", "Wheel PI integral gain, volts per rad of integrated "
-       "wheel-rate error.", (CTRL,), lo=0.0),
+       "wheel-rate error.", (CTRL,), lo=0.0, hi=1e5),
     _p("pi.kaw", DOUBLE, 30.0, "1/s", "Back-calculation anti-windup gain (1/T_t).", (CTRL,),
-       lo=0.0),
+       lo=0.0, hi=1e5),
     _p("pi.anti_windup", STR, "back_calculation", "", "Anti-windup: back-calculation, "
        "conditional integration, or none (plain integrator).", (CTRL,),
        choices=("back_calculation", "conditional", "none")),
@@ -350,35 +389,39 @@ SCHEMA: tuple[Param, ...] = (
        choices=("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip",
                 "payload", "timing", "uncertainty"), read_only=True),
     _p("scenario.mass_scale", DOUBLE, 1.5, "", "mismatch: true mass / dmr.mass.", (PLANT,),
-       read_only=True, **_POS),
+       read_only=True, hi=100.0, **_POS),
     _p("scenario.inertia_scale", DOUBLE, 1.5, "", "mismatch: true inertia / dmr.inertia.",
-       (PLANT,), read_only=True, **_POS),
+       (PLANT,), read_only=True, hi=100.0, **_POS),
     _p("scenario.friction_scale", DOUBLE, 2.0, "", "mismatch: every friction constant "
        "(Coulomb, Stribeck drop, viscous; force and torque) x this.", (PLANT,),
-       read_only=True, lo=0.0),
+       read_only=True, lo=0.0, hi=100.0),
     _p("scenario.resistance_scale", DOUBLE, 1.3, "", "mismatch: true armature resistance / "
-       "dmr.resistance.", (PLANT,), read_only=True, **_POS),
+       "dmr.resistance.", (PLANT,), read_only=True, hi=100.0, **_POS),
     _p("scenario.floor_time", DOUBLE, 7.5, "s", "floor_change: the friction changes from the "
-       "period starting at round(this / h) h.", (PLANT,), read_only=True, lo=0.0),
+       "period starting at round(this / h) h.", (PLANT,), read_only=True, lo=0.0,
+       hi=86400.0),
     _p("scenario.floor_friction_scale", DOUBLE, 2.0, "", "floor_change: every friction "
-       "constant x this from scenario.floor_time on.", (PLANT,), read_only=True, lo=0.0),
+       "constant x this from scenario.floor_time on.", (PLANT,), read_only=True, lo=0.0,
+       hi=100.0),
     _p("scenario.noise_std", DOUBLES, [0.005, 0.005], "m/s, rad/s", "noise: std of the "
        "measurement noise on [v, w] (in quadrature with plant.noise_std).", (PLANT,),
-       length=2, lo=0.0, read_only=True),
+       length=2, lo=0.0, hi=100.0, read_only=True),
     _p("scenario.disturbance_start", DOUBLE, 6.0, "s", "disturbance: pulse start.", (PLANT,),
-       read_only=True, lo=0.0),
+       read_only=True, lo=0.0, hi=86400.0),
     _p("scenario.disturbance_length", DOUBLE, 1.0, "s", "disturbance: pulse length.",
-       (PLANT,), read_only=True, lo=0.0),
+       (PLANT,), read_only=True, lo=0.0, hi=86400.0),
     _p("scenario.disturbance_force", DOUBLE, 15.0, "N", "disturbance: external force on the "
-       "body during the pulse.", (PLANT,), read_only=True),
+       "body during the pulse.", (PLANT,), read_only=True, lo=-1e4, hi=1e4),
     _p("scenario.disturbance_torque", DOUBLE, 3.0, "N m", "disturbance: external torque on "
-       "the body during the pulse.", (PLANT,), read_only=True),
+       "the body during the pulse.", (PLANT,), read_only=True, lo=-1e4, hi=1e4),
     _p("scenario.traction_force", DOUBLE, 30.0, "N", "slip: the most force one wheel "
-       "transmits to the ground (mu x its normal load).", (PLANT,), read_only=True, **_POS),
+       "transmits to the ground (mu x its normal load).", (PLANT,), read_only=True, hi=1e5,
+       **_POS),
     _p("scenario.payload_mass", DOUBLE, 10.0, "kg", "payload: mass added to the body (at "
        "its centre: the inertia is unchanged).", (PLANT,), read_only=True, lo=0.0, hi=1000.0),
     _p("scenario.payload_time", DOUBLE, 7.5, "s", "payload: the mass is added from the "
-       "period starting at round(this / h) h.", (PLANT,), read_only=True, lo=0.0),
+       "period starting at round(this / h) h.", (PLANT,), read_only=True, lo=0.0,
+       hi=86400.0),
     _p("scenario.extra_delay", INT, 1, "samples", "timing: every command acts this many "
        "samples later than the controller expects.", (PLANT,), read_only=True, lo=0, hi=100),
     _p("scenario.command_loss", DOUBLE, 0.05, "", "timing: the fraction of commands lost "
@@ -386,10 +429,10 @@ SCHEMA: tuple[Param, ...] = (
        hi=1.0),
     _p("scenario.uncertainty_scale", DOUBLE, 1.0, "", "uncertainty (NARMA): true plant = "
        "nominal + this x (the paper's Delta f, Omega); 0 = the nominal model, 1 = the "
-       "paper's.", (PLANT,), read_only=True, lo=0.0),
+       "paper's.", (PLANT,), read_only=True, lo=0.0, hi=100.0),
     # --- the offline run ----------------------------------------------------------------------
     _p("sim.duration", DOUBLE, 15.0, "s", "Length of an offline or launched run "
-       "(NARMA examples: steps x sample_time).", (PLANT,), **_POS),
+       "(NARMA examples: steps x sample_time).", (PLANT,), hi=86400.0, **_POS),
     # --- the recorder (nodes/recorder.py; docs/bags.md) ---------------------------------------
     _p("recorder.output", STR, "", "", "Bag directory to create (must not exist); empty: "
        "arnnedvsc_<date>-<time> in the working directory.", (REC,), read_only=True),
@@ -400,15 +443,15 @@ SCHEMA: tuple[Param, ...] = (
     _p("recorder.all_topics", BOOL, False, "", "Also record every other topic that appears "
        "(like ros2 bag record -a).", (REC,), read_only=True),
     _p("recorder.discovery_period", DOUBLE, 0.5, "s", "How often to look for new topics.",
-       (REC,), read_only=True, **_POS),
+       (REC,), read_only=True, hi=60.0, **_POS),
     _p("recorder.compression", STR, "none", "", "MCAP chunk compression.", (REC,),
        choices=("none", "zstd", "lz4"), read_only=True),
     _p("recorder.split_size", INT, 0, "bytes", "Start a new .mcap file beyond this size "
-       "(0: never; else at least 1024).", (REC,), lo=0, read_only=True),
+       "(0: never; else at least 1024).", (REC,), lo=0, hi=2**53, read_only=True),
     _p("recorder.split_duration", DOUBLE, 0.0, "s", "Start a new .mcap file after this much "
-       "message time (0: never).", (REC,), lo=0.0, read_only=True),
+       "message time (0: never).", (REC,), lo=0.0, hi=86400.0, read_only=True),
     _p("recorder.flush_interval", DOUBLE, 0.25, "s", "Hand the open chunk to the OS this "
-       "often: the most a SIGKILL can lose.", (REC,), read_only=True, **_POS),
+       "often: the most a SIGKILL can lose.", (REC,), read_only=True, hi=60.0, **_POS),
     _p("recorder.queue_depth", INT, 1000, "", "Depth of each (reliable, keep-last) "
        "subscription queue.", (REC,), lo=1, hi=1000000, read_only=True),
     _p("recorder.params_from_nodes", BOOL, True, "", "Ask plant_simulator, trajectory and "
@@ -425,8 +468,24 @@ def defaults() -> dict[str, Any]:
 
 
 def for_node(node: str) -> tuple[Param, ...]:
-    """The parameters a node declares."""
+    """The parameters a node may use (the docs' nodes column; the recorder asks for these)."""
     return tuple(p for p in SCHEMA if node in p.nodes)
+
+
+# The controller's law-specific groups: a node declares a group only if its law uses it, so
+# ``pi.kp`` cannot be set, to no effect, on a controller that runs ARNNEDVSC.
+_LAW_GROUPS = {"pi.": ("pi",), "arnn.": ("arnnedvsc",), "dvsc.": ("dvsc", "arnnedvsc"),
+               "surface.": ("dvsc", "arnnedvsc")}
+
+
+def declared_by(node: str, controller_type: str) -> tuple[Param, ...]:
+    """The parameters ``node`` declares: those it uses with this ``controller.type``."""
+    def used(p: Param) -> bool:
+        if node != CTRL:
+            return True
+        group = next((g for g in _LAW_GROUPS if p.name.startswith(g)), None)
+        return group is None or controller_type in _LAW_GROUPS[group]
+    return tuple(p for p in for_node(node) if used(p))
 
 
 def schur_roots(h1: float, h2: float) -> np.ndarray:
@@ -455,11 +514,14 @@ def surface_lines(values: Mapping[str, Any]) -> dict[str, float]:
     return lines
 
 
-def validate(values: Mapping[str, Any]) -> dict[str, Any]:
+def validate(values: Mapping[str, Any], changed: Iterable[str] | None = None
+             ) -> dict[str, Any]:
     """Check every parameter and every rule between them; return the cleaned full set.
 
     ``values`` may be partial: missing names take their defaults. Unknown names are an error.
-    Raises :class:`ParameterError` naming the parameter, its value and the rule broken.
+    Raises :class:`ParameterError` naming the parameter, its value and the rule broken; a rule
+    between parameters is told on the first of ``changed`` it involves (default: the names
+    given), so a live change of ``arnn.ns1`` is refused naming ``arnn.ns1``.
     """
     for name in values:
         if name not in BY_NAME:
@@ -467,8 +529,16 @@ def validate(values: Mapping[str, Any]) -> dict[str, Any]:
     v = defaults()
     for name, value in values.items():
         v[name] = BY_NAME[name].check(value)
-    _check_rules(v)
+    try:
+        _check_rules(v)
+    except ParameterError as exc:
+        raise exc.naming(list(values) if changed is None else list(changed)) from None
     return v
+
+
+# Offline runs preallocate every sample (core/simulate.py): bound the count, so a typo such
+# as sample_time 1e-9 is refused in one line instead of a MemoryError.
+MAX_STEPS = 4_000_000  # 2.8 h at 400 Hz, about 1 GB of offline trace
 
 
 def _check_rules(v: Mapping[str, Any]) -> None:
@@ -477,21 +547,25 @@ def _check_rules(v: Mapping[str, Any]) -> None:
             raise ParameterError("surface.t1", v["surface.t1"], "T1 must be nonsingular (no 0)")
         if abs(t2 / t1) >= 1.0:
             raise ParameterError("surface.t2", v["surface.t2"],
-                                 f"|t2/t1| < 1 is required (element {i}: {abs(t2 / t1):.4g})")
+                                 f"|t2/t1| < 1 is required (element {i}: {abs(t2 / t1):.4g})",
+                                 {"surface.t1": v["surface.t1"]})
     for i, (h1, h2) in enumerate(zip(v["surface.h1"], v["surface.h2"], strict=True)):
         r = float(np.max(np.abs(schur_roots(h1, h2))))
         if r >= 1.0:
-            raise ParameterError("surface.h1", [v["surface.h1"], v["surface.h2"]],
+            raise ParameterError("surface.h1", v["surface.h1"],
                                  f"H must be Schur stable: roots of z^2 - h1 z - h2 inside the "
-                                 f"unit circle (element {i}: largest |root| {r:.4g})")
+                                 f"unit circle (element {i}: largest |root| {r:.4g})",
+                                 {"surface.h2": v["surface.h2"]})
     a, mu = v["dvsc.alpha"], v["dvsc.mu"]
     if not 0.0 < gamma_of(a, mu) < 1.0:
         raise ParameterError("dvsc.mu", mu, f"0 < gamma < 1 needs mu < (1-alpha)^2/(1+alpha)^2 "
-                             f"= {(1 - a) ** 2 / (1 + a) ** 2:.6g}")
+                             f"= {(1 - a) ** 2 / (1 + a) ** 2:.6g}", {"dvsc.alpha": a})
     sd = s_star(a, mu, v["arnn.beta_tilde"])
     if not v["arnn.ns1"] > v["arnn.ns2"] > sd:
-        raise ParameterError("arnn.ns2", [v["arnn.ns1"], v["arnn.ns2"]],
-                             f"n_s1 > n_s2 > S* is required (S* = {sd:.6g})")
+        raise ParameterError("arnn.ns2", v["arnn.ns2"],
+                             f"n_s1 > n_s2 > S* is required (S* = {sd:.6g})",
+                             {"arnn.ns1": v["arnn.ns1"], "arnn.beta_tilde": v["arnn.beta_tilde"],
+                              "dvsc.alpha": a, "dvsc.mu": mu})
     for name in ("dmr.force_coulomb", "dmr.torque_coulomb"):
         pos, neg = v[name]
         if not pos > 0.0 > neg:
@@ -502,26 +576,36 @@ def _check_rules(v: Mapping[str, Any]) -> None:
             drop, fs = v[name][i], v[coul][i]
             if drop * fs < 0.0 or abs(drop) > abs(fs):
                 raise ParameterError(name, v[name], f"element {i} must have the sign of {coul} "
-                                     "and a magnitude at most its magnitude")
+                                     "and a magnitude at most its magnitude", {coul: v[coul]})
     narma = v["plant.model"] != "dmr"
     if narma and v["plant.scenario"] not in ("nominal", "uncertainty"):
         raise ParameterError("plant.scenario", v["plant.scenario"], "the NARMA examples take "
-                             "nominal|uncertainty (the other scenarios are the DMR's)")
+                             "nominal|uncertainty (the other scenarios are the DMR's)",
+                             {"plant.model": v["plant.model"]})
     if not narma and v["plant.scenario"] == "uncertainty":
         raise ParameterError("plant.scenario", "uncertainty", "is for the NARMA examples; the "
-                             "DMR's model uncertainty is 'mismatch'")
+                             "DMR's model uncertainty is 'mismatch'", {"plant.model": "dmr"})
     if v["controller.mode"] == "paper" and v["timing.compute_delay"] != 0:
         raise ParameterError("timing.compute_delay", v["timing.compute_delay"],
-                             "paper mode computes U(k+1-d) for an immediate plant step: needs 0")
+                             "paper mode computes U(k+1-d) for an immediate plant step: needs 0",
+                             {"controller.mode": "paper"})
     if v["robot.input_hold"] and v["plant.model"] != "dmr":
         raise ParameterError("robot.input_hold", v["robot.input_hold"], "is for the DMR's "
-                             "nominal model (plant.model dmr); the NARMA examples take 0")
+                             "nominal model (plant.model dmr); the NARMA examples take 0",
+                             {"plant.model": v["plant.model"]})
     if v["robot.learning_law"] == "innovation" and v["robot.feedback"] != "model":
         raise ParameterError("robot.learning_law", "innovation", "learns the model error of "
-                             "the internal model: needs robot.feedback model")
+                             "the internal model: needs robot.feedback model",
+                             {"robot.feedback": v["robot.feedback"]})
     if v["controller.mode"] == "paper" and v["plant.model"] == "dmr":
         raise ParameterError("controller.mode", "paper", "paper mode needs a NARMA plant "
-                             "(plant.model example1|example2); a physical plant runs causal")
+                             "(plant.model example1|example2); a physical plant runs causal",
+                             {"plant.model": "dmr"})
+    steps = v["sim.duration"] / v["sample_time"]
+    if v["sim.duration"] > 0 and steps > MAX_STEPS:
+        raise ParameterError("sim.duration", v["sim.duration"],
+                             f"sim.duration / sample_time = {steps:.4g} samples; at most "
+                             f"{MAX_STEPS:g} per run", {"sample_time": v["sample_time"]})
 
 
 # --- YAML presets -----------------------------------------------------------------------------
@@ -538,10 +622,37 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+class StrictLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last one
+    silently) and reads ``1e-3`` as the number rcl's parser makes of it, not a string."""
+
+    def construct_mapping(self, node, deep=False):
+        seen: dict[Any, Any] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r} (first at line {seen[key] + 1})",
+                    key_node.start_mark)
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
+StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)$"),
+    list("-+0123456789."))
+
+
+def load_yaml(text: str) -> Any:
+    """YAML text as every reader of the package reads it (:class:`StrictLoader`)."""
+    return yaml.load(text, Loader=StrictLoader)  # a SafeLoader subclass: no object tags
+
+
 def read_yaml_mapping(path: Path, name: str, what: str, shape: str) -> Mapping[str, Any]:
     """A YAML file that must hold a mapping; errors name ``name`` (the option) and the file."""
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = load_yaml(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise ParameterError(name, str(path), f"cannot read the {what}: {exc}") from None
     if not isinstance(doc, Mapping):
@@ -549,21 +660,57 @@ def read_yaml_mapping(path: Path, name: str, what: str, shape: str) -> Mapping[s
     return doc
 
 
+def section_nodes(section: str) -> frozenset[str] | None:
+    """The nodes a ``ros__parameters`` section applies to, as rcl matches node names
+    (``/**``, ``controller``, ``/robot1/controller``, ``/**/controller``); None if none."""
+    last = section.strip("/").split("/")[-1]
+    if last in ("**", "*"):
+        return ALL_NODES
+    return frozenset({last}) if last in ALL_NODES else None
+
+
 def read_preset(path: str | Path) -> dict[str, Any]:
     """Read a ``ros__parameters`` YAML file into one flat dict of parameter values.
 
-    Every node section (``/**``, ``controller``, ``/ns/plant_simulator`` …) is merged, in file
-    order; ``use_sim_time`` and other ROS-owned names are dropped. Not validated here.
+    The offline tools run every node's part at once, so the file must give every node the
+    same values, as the nodes would see them: a section that matches no node, a value that
+    two nodes using the parameter would see differently (two sections, or one section and
+    the default), or one given in a section of a node that does not use it, is an error
+    naming the parameter and the sections; put such a value once under ``/**``.
+    ``use_sim_time`` and other ROS-owned names are dropped. Values are not validated here.
     """
     path = Path(path)
     doc = read_yaml_mapping(path, "--config", "YAML preset",
                             "a mapping of node names to {ros__parameters: ...}")
-    merged: dict[str, Any] = {}
-    for node, section in doc.items():
-        if not isinstance(section, Mapping) or "ros__parameters" not in section:
-            raise ParameterError("--config", str(path), f"section '{node}' has no "
+    views: dict[str, dict[str, tuple[Any, str]]] = {n: {} for n in ALL_NODES}
+    given: dict[str, tuple[Any, str]] = {}
+    for section, body in doc.items():
+        if not isinstance(body, Mapping) or "ros__parameters" not in body:
+            raise ParameterError("--config", str(path), f"section '{section}' has no "
                                  "ros__parameters")
-        merged.update(flatten(section["ros__parameters"] or {}))
+        targets = section_nodes(str(section))
+        if targets is None:
+            raise ParameterError("--config", str(path), f"section '{section}' matches no node "
+                                 f"(one of {', '.join(sorted(ALL_NODES))}, or /** for all)")
+        for name, value in flatten(body["ros__parameters"] or {}).items():
+            p = BY_NAME.get(name)
+            if p is not None and targets is not ALL_NODES and not targets & p.nodes:
+                raise ParameterError(name, value, f"set in section '{section}', whose node "
+                                     f"does not use it (used by {', '.join(sorted(p.nodes))});"
+                                     " put it under /** or that node's section")
+            for n in targets:  # later sections win for a node, as in rcl
+                views[n][name] = (value, str(section))
+            given[name] = (value, str(section))
+    for name in given:
+        p = BY_NAME.get(name)
+        if p is None:
+            continue  # unknown names: validate() refuses them, by name
+        seen = {n: views[n].get(name, (p.default, "the default")) for n in sorted(p.nodes)}
+        if len({repr(v) for v, _ in seen.values()}) > 1:
+            told = "; ".join(f"{n} gets {v!r} ({src})" for n, (v, src) in seen.items())
+            raise ParameterError(name, given[name][0], f"the nodes would disagree: {told}; "
+                                 "put it once under /**")
+    merged = {name: v for name, (v, _) in given.items()}
     merged.pop("use_sim_time", None)
     return merged
 
@@ -575,7 +722,10 @@ def parse_set(items: Iterable[str]) -> dict[str, Any]:
         name, sep, text = item.partition("=")
         if not sep or not name:
             raise ParameterError(item, item, "--set takes NAME=VALUE")
-        out[name.strip()] = yaml.safe_load(text)
+        try:
+            out[name.strip()] = load_yaml(text)
+        except yaml.YAMLError as exc:
+            raise ParameterError(name.strip(), text, f"not a YAML value ({exc})") from None
     return out
 
 
