@@ -52,7 +52,7 @@ from arnnedvsc_ros.nodes.base import (
     steady_clock,
     subscription,
 )
-from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr
+from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
 REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
 
@@ -68,7 +68,7 @@ class Controller(Node):
         self.law = factory.build_controller(values)
         self.offs = self.law.sample_offsets()
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
-        self._timeout_ns = int(values["controller.input_timeout"] * 1e9)
+        self._timeout_ns = seconds_ns(values["controller.input_timeout"])
         self.live = LiveParameters(self, values, self._apply_params)
         # reference buffer: stamps in arrival (= time) order, values by stamp
         self._ref_keys: list[int] = []
@@ -125,7 +125,7 @@ class Controller(Node):
             self.law.bias = values["arnn.bias"]
             self.law.rnn.rates = factory.learning_rates(values)
             self.law.rnn.rho = values["arnn.rho"]
-        self._timeout_ns = int(values["controller.input_timeout"] * 1e9)
+        self._timeout_ns = seconds_ns(values["controller.input_timeout"])
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         if any(n.startswith("dmr.") for n in changed):
             # the nominal model holds the physical constants: a new model, same law state

@@ -61,7 +61,7 @@ from arnnedvsc_ros.nodes.base import (
     steady_clock,
     subscription,
 )
-from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr
+from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 from arnnedvsc_ros.params import ParameterError
 
 RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long (lost sample)
@@ -98,7 +98,7 @@ class PlantSimulator(Node):
         odom_rate = values["plant.odom_rate"]
         self._odom_every = max(1, round(1.0 / (odom_rate * self.h))) if odom_rate > 0 else 1
         self._supply = values["plant.supply_voltage"]
-        self._timeout_ns = int(values["plant.command_timeout"] * 1e9)
+        self._timeout_ns = seconds_ns(values["plant.command_timeout"])
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self.epoch_ns = 0
         self.started = self.finished = False
@@ -151,7 +151,7 @@ class PlantSimulator(Node):
             self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self.plant.noise_std = tuple(values["plant.noise_std"])
         self._supply = values["plant.supply_voltage"]
-        self._timeout_ns = int(values["plant.command_timeout"] * 1e9)
+        self._timeout_ns = seconds_ns(values["plant.command_timeout"])
 
     # --- start ----------------------------------------------------------------------------------
     def _peers_ready(self) -> bool:
@@ -366,6 +366,8 @@ class PlantSimulator(Node):
             "u_l": float(self.u_applied[0]),
             "u_r": float(self.u_applied[1]),
             "timed_out": int(self._timed_out),
+            "rejected_parameter_changes": self.live.rejected,
+            "accepted_parameter_changes": self.live.accepted,
         }
 
     def _publish_diagnostics(self) -> None:

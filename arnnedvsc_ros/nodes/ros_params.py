@@ -1,9 +1,16 @@
 """ROS parameters of a node, declared from the one schema in :mod:`arnnedvsc_ros.params`.
 
-``declare(node, name)`` declares every parameter ``params.for_node(name)`` lists, with a
-ParameterDescriptor (type, description with the unit, range, read-only), reads them back and
-validates the whole set; ``LiveParameters`` then checks each live change against the whole
-law (``params.validate``) before it is accepted.
+``declare(node, name)`` declares every parameter the node uses (``params.declared_by``),
+with a ParameterDescriptor (type, description with the unit, range, read-only), reads them
+back and validates the whole set, including the values given for the other nodes, so every
+node refuses a bad preset alike; ``LiveParameters`` then checks each live change against the
+whole law (``params.validate``) before it is accepted.
+
+``LiveParameters`` also stands in front of rclpy's set_parameters services, because rclpy
+accepts the empty name as a new parameter, refuses an unknown name with an empty list
+("undeclared parameter(s): []"), names no parameter in a type error, refuses an integer for
+a double and a read-only value set to what it already is (so ``ros2 param load`` of a
+``ros2 param dump`` fails): here each of those is decided, named, logged and counted.
 """
 
 from __future__ import annotations
@@ -103,6 +110,18 @@ def _widen_integer_overrides(node: Node, plist: tuple[params.Param, ...]) -> Non
                                           [float(x) for x in ov.value])
 
 
+def _override_values(node: Node) -> dict[str, Any]:
+    """The values the params file and ``-p`` gave this node for schema names."""
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    return {n: _from_ros(p.value) for n, p in overrides.items() if n in params.BY_NAME}
+
+
+def seconds_ns(seconds: float) -> int:
+    """A timeout in integer nanoseconds; the schema bounds it, this keeps ``int()`` finite
+    whatever reaches it."""
+    return int(min(max(seconds, 0.0), 1e6) * 1e9)
+
+
 def declare(node: Node, node_name: str) -> dict[str, Any]:
     """Declare ``node_name``'s parameters on ``node``; return the validated full values dict.
 
@@ -110,8 +129,12 @@ def declare(node: Node, node_name: str) -> dict[str, Any]:
     command line or the params file is of the wrong type, out of range, or breaks a rule
     between parameters. Call this before creating any publisher.
     """
-    plist = params.for_node(node_name)
-    _widen_integer_overrides(node, plist)
+    given = _override_values(node)
+    ctype = params.BY_NAME["controller.type"].check(
+        given.get("controller.type", params.BY_NAME["controller.type"].default))
+    plist = params.declared_by(node_name, ctype)
+    _widen_integer_overrides(node, params.SCHEMA)
+    given = _override_values(node)
     overrides = getattr(node, "_parameter_overrides", {}) or {}
     for p in plist:
         try:
@@ -124,7 +147,8 @@ def declare(node: Node, node_name: str) -> dict[str, Any]:
                                  + (f" in {p.range_text()}" if p.range_text() else "")
                                  + f" ({type(exc).__name__})") from None
     values = {p.name: _from_ros(node.get_parameter(p.name).value) for p in plist}
-    return params.validate(values)
+    # the names of the other nodes too: a preset one node refuses, every node refuses
+    return params.validate({**given, **values})
 
 
 class LiveParameters:
@@ -142,7 +166,85 @@ class LiveParameters:
         self._apply = apply
         self.rejected = 0
         self.accepted = 0
+        self._counted = False  # the refusal in flight was counted by _on_set already
         node.add_on_set_parameters_callback(self._on_set)
+        self._guard_services()
+
+    # --- in front of rclpy's set_parameters services -------------------------------------------
+    def _guard_services(self) -> None:
+        for srv in self.node.services:
+            kind = srv.srv_name.rsplit("/", 1)[-1]
+            if kind == "set_parameters":
+                srv.callback = self._serve_set
+            elif kind == "set_parameters_atomically":
+                srv.callback = self._serve_set_atomically
+
+    def _refuse(self, reason: str) -> SetParametersResult:
+        self.rejected += 1
+        self.node.get_logger().warning(f"rejected parameter change: {reason}")
+        return SetParametersResult(successful=False, reason=reason)
+
+    def _screen(self, msg) -> Parameter | SetParametersResult | None:
+        """One requested parameter: the Parameter to set, a refusal, or None (nothing to do:
+        a read-only value set to what it is)."""
+        name = msg.name
+        if not name:
+            return self._refuse("parameter '': the empty name is not a parameter")
+        if not self.node.has_parameter(name):
+            p = params.BY_NAME.get(name)
+            why = (f"not used by this node (used by {', '.join(sorted(p.nodes))})" if p
+                   else "unknown parameter (see docs/parameters.md)")
+            return self._refuse(f"parameter '{name}': {why} on "
+                                f"{self.node.get_fully_qualified_name()}")
+        prm = Parameter.from_parameter_msg(msg)
+        p = params.BY_NAME.get(name)
+        if p is None:  # use_sim_time and other ROS-owned parameters: rclpy decides, except
+            # that a read-only one set to what it is (a loaded dump) is no change at all
+            unchanged = prm.value == self.node.get_parameter(name).value
+            return None if unchanged and self.node.describe_parameter(name).read_only else prm
+        value = _from_ros(prm.value)
+        try:
+            clean = p.check(value)  # the schema's type rule: an integer is a double too
+        except ParameterError as exc:
+            return self._refuse(str(exc))
+        if p.read_only:
+            if clean == self.values.get(name):
+                return None
+            return self._refuse(f"parameter '{name}' = {value!r}: read-only (set at start-up; "
+                                f"it is {self.values.get(name)!r})")
+        return Parameter(name, _RCLPY_TYPE.get(p.type, prm.type_), _to_ros(p, clean))
+
+    def _set(self, plist: list[Parameter]) -> SetParametersResult:
+        self._counted = False
+        result = self.node.set_parameters_atomically(plist)
+        if not result.successful and not self._counted:
+            self.rejected += 1  # refused by rclpy itself (e.g. use_sim_time of a wrong type)
+            self.node.get_logger().warning(f"rejected parameter change: {result.reason}")
+        self._counted = False
+        return result
+
+    def _serve_set(self, request, response):
+        for msg in request.parameters:
+            got = self._screen(msg)
+            if got is None:
+                response.results.append(SetParametersResult(successful=True))
+            elif isinstance(got, SetParametersResult):
+                response.results.append(got)
+            else:
+                response.results.append(self._set([got]))
+        return response
+
+    def _serve_set_atomically(self, request, response):
+        plist = []
+        for msg in request.parameters:
+            got = self._screen(msg)
+            if isinstance(got, SetParametersResult):
+                response.result = got
+                return response
+            if got is not None:
+                plist.append(got)
+        response.result = self._set(plist) if plist else SetParametersResult(successful=True)
+        return response
 
     def _on_set(self, changes: list[Parameter]) -> SetParametersResult:
         candidate = dict(self.values)
@@ -155,11 +257,12 @@ class LiveParameters:
         if not changed:
             return SetParametersResult(successful=True)
         try:
-            clean = params.validate(candidate)
+            clean = params.validate(candidate, changed=sorted(changed))
             if self._apply is not None:
                 self._apply(clean, changed)
         except ParameterError as exc:
             self.rejected += 1
+            self._counted = True
             self.node.get_logger().warning(f"rejected parameter change: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
         self.values = clean
