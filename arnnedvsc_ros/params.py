@@ -488,6 +488,26 @@ def declared_by(node: str, controller_type: str) -> tuple[Param, ...]:
     return tuple(p for p in for_node(node) if used(p))
 
 
+# A measured or desired speed beyond this many times the no-load speed is not physical (noise
+# and slip included): such a message is dropped like a NaN, before it reaches the law.
+PLAUSIBLE_SPEED_FACTOR = 5.0
+
+
+def plausible_wheel_rate(values: Mapping[str, Any], voltage: str = "controller.voltage_limit"
+                         ) -> float:
+    """The largest plausible wheel rate [rad/s]: PLAUSIBLE_SPEED_FACTOR x the no-load rate
+    V / (K_b N) of the faster motor at the ``voltage`` parameter's value."""
+    no_load = max(values[voltage] / (kb * n) for kb, n in
+                  zip(values["dmr.back_emf"], values["dmr.gear_ratio"], strict=True))
+    return PLAUSIBLE_SPEED_FACTOR * no_load
+
+
+def plausible_body_rates(values: Mapping[str, Any]) -> tuple[float, float]:
+    """The largest plausible |v| [m/s] and |w| [rad/s] (both wheels at the plausible rate)."""
+    wheel = plausible_wheel_rate(values) * values["dmr.wheel_radius"]
+    return wheel, 2.0 * wheel / values["dmr.wheel_separation"]
+
+
 def schur_roots(h1: float, h2: float) -> np.ndarray:
     """Roots of z^2 - h1 z - h2, the characteristic polynomial of the surface (4) with d = 2."""
     return np.roots([1.0, -h1, -h2])

@@ -270,12 +270,16 @@ def publisher(node: Node, msg_type, topic: str, qos):
                                      use_default_callbacks=False))
 
 
-def subscription(node: Node, msg_type, topic: str, callback, qos):
+def subscription(node: Node, msg_type, topic: str, callback, qos,
+                 message_lost: Callable[[int], None] | None = None):
+    """``message_lost(n)``: the middleware reports n more messages of this topic lost (one
+    more waitable: only for the inputs whose counters must add up)."""
     from rclpy.event_handler import SubscriptionEventCallbacks
 
+    lost = None if message_lost is None else (lambda info: message_lost(info.total_count_change))
     return node.create_subscription(msg_type, topic, callback, qos,
                                     event_callbacks=SubscriptionEventCallbacks(
-                                        use_default_callbacks=False))
+                                        message_lost=lost, use_default_callbacks=False))
 
 
 def drain(sub, callback, limit: int = 1000) -> int:

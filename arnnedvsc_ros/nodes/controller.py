@@ -6,7 +6,13 @@ Each ``wheel_states`` message is one sample k: [v, w] is recovered from the whee
 ``motor_voltages`` answers with the state's stamp in its layout label. Internals go to
 ``controller/state`` (JointState, name = ``wire.STATE_LABELS``).
 
-Safety: malformed or non-finite messages are dropped and counted; without a usable
+Safety: malformed, non-finite or physically implausible messages (a speed beyond
+``params.plausible_body_rates``) are dropped and counted; so is a message whose stamp does not
+fit the current run (see ``_state_misfit`` / ``_reference_fits``), which never resets
+anything: a new run is told by the plant's epoch (``plant/epoch``) alone. If the law's state
+goes non-finite anyway, the law is reset, logged and counted (``law_resets``), and the next
+sample is computed from rest. Messages the middleware reports lost are counted
+(``lost_states``, ``lost_references``). Without a usable
 reference the last voltage is held for ``controller.input_timeout``, then 0 V; without
 states for that long (real time) 0 V is published; an exception of the law (e.g. a singular
 input gain) is logged and answered with 0 V. No callback raises.
@@ -34,12 +40,13 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
+    LATCHED_QOS,
     RECORD_QOS,
     STATE_QOS,
     drain,
@@ -55,6 +62,12 @@ from arnnedvsc_ros.nodes.base import (
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
 REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
+# Real time: a state stamped later than now + this is a forgery (the plant stamps a sample
+# when it is due, and delivery only makes it older).
+STATE_AHEAD_NS = 25_000_000
+# A reference this far ahead of the newest known time is not one the trajectory sends
+# (it runs wire.REFERENCE_LEAD samples ahead, at most trajectory.MAX_BURST in one go).
+REFERENCE_AHEAD_NS = 2_000_000_000
 
 
 class Controller(Node):
@@ -69,6 +82,8 @@ class Controller(Node):
         self.offs = self.law.sample_offsets()
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
+        self._v_max, self._w_max = params.plausible_body_rates(values)
+        self._wheel_max = params.plausible_wheel_rate(values)
         self.live = LiveParameters(self, values, self._apply_params)
         # reference buffer: stamps in arrival (= time) order, values by stamp
         self._ref_keys: list[int] = []
@@ -81,12 +96,17 @@ class Controller(Node):
         self._last_good_ns: int | None = None
         self.u = np.zeros(2)
         self._stale_logged = False
-        self._error_logged = False
         # counters for /diagnostics
         self.computed = self.held = self.zeroed = self.errors = 0
         self.dropped_states = self.dropped_refs = self.old_states = self.resent = 0
         self.interpolated = 0
         self.skipped_states = 0
+        self.misstamped_states = self.misstamped_refs = 0
+        self.lost_states = self.lost_refs = 0
+        self.law_resets = self.runs = 0
+        self._epoch: int | None = None  # the plant's current run, from plant/epoch
+        self._misfit_logged: set[str] = set()
+        self._reset_logged_ns = 0
         self.compute_us: list[float] = []
         # reused messages: building them is a good part of a step's Python time
         self._cmd = Float64MultiArray()
@@ -99,9 +119,11 @@ class Controller(Node):
         self.state_pub = publisher(self, JointState, wire.CONTROLLER_STATE, RECORD_QOS)
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
-                                          STATE_QOS))
+                                          STATE_QOS, message_lost=self._lost_states))
         self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
-                                    reference_qos(wire.REFERENCE_DEPTH))
+                                    reference_qos(wire.REFERENCE_DEPTH),
+                                    message_lost=self._lost_refs)
+        subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
         if self.lockstep:
             hot(self.ref_sub)  # the plant may be waiting for a state that waits for these
         # real time: the reference is 40 samples ahead; its bursts are taken right after an
@@ -127,6 +149,8 @@ class Controller(Node):
             self.law.rnn.rho = values["arnn.rho"]
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        self._v_max, self._w_max = params.plausible_body_rates(values)
+        self._wheel_max = params.plausible_wheel_rate(values)
         if any(n.startswith("dmr.") for n in changed):
             # the nominal model holds the physical constants: a new model, same law state
             self.law.model = factory.build_nominal(values)
@@ -139,28 +163,54 @@ class Controller(Node):
         if self._pending is not None:
             self._try_compute()
 
+    def _lost_states(self, n: int) -> None:
+        self.lost_states += n
+
+    def _lost_refs(self, n: int) -> None:
+        self.lost_refs += n
+
+    def _on_epoch(self, msg: Header) -> None:
+        """plant/epoch: published once per run of the plant. Any after the first is a new run:
+        the law starts from rest, and the samples of the old run go."""
+        ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        if self._epoch is not None:
+            self.runs += 1
+            self.law.reset()
+            self._last_stamp, self._last_answer, self._pending = -1, None, None
+            keep = ns > self._epoch  # real time: a later epoch; lock-step: 0 again
+            old = [k for k in self._ref_keys if not keep or k < ns]
+            for k in old:
+                del self._ref_val[k]
+            self._ref_keys = [k for k in self._ref_keys if keep and k >= ns]
+            self.get_logger().info(f"a new run of the plant (epoch {ns * 1e-9:.3f} s): "
+                                   "the law starts from rest")
+        self._epoch = ns
+
+    def _reference_fits(self, ns: int) -> bool:
+        """A reference sample of the current run: not before its epoch, not far ahead."""
+        if self._epoch is not None and ns < self._epoch:
+            return False
+        now = self.get_clock().now().nanoseconds  # lock-step: /clock (0 before the first)
+        base = max(now, self._last_stamp) if self.lockstep else now
+        return base <= 0 or ns <= base + REFERENCE_AHEAD_NS
+
     def _add_reference(self, msg: Odometry) -> None:
         tw = msg.twist.twist
         v, w = tw.linear.x, tw.angular.z
-        if not (math.isfinite(v) and math.isfinite(w)):
+        if not (abs(v) <= self._v_max and abs(w) <= self._w_max):  # NaN fails this too
             self.dropped_refs += 1
             return
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         keys = self._ref_keys
+        if not self._reference_fits(ns) or (keys and ns < keys[0]):
+            self.misstamped_refs += 1  # not this run's, or older than the whole buffer
+            return
         if keys and ns <= keys[-1]:
-            if ns in self._ref_val:
-                self._ref_val[ns] = (v, w)  # a repeated sample: the newest value wins
-                self._ref_rx_ns = time.monotonic_ns()
-                return
-            if ns < keys[0] or keys[-1] - ns > 10**9:
-                # far behind the buffer: a new run started (new epoch); start over
-                keys.clear()
-                self._ref_val.clear()
-            else:
+            if ns not in self._ref_val:
                 bisect.insort(keys, ns)
-                self._ref_val[ns] = (v, w)
-                self._ref_rx_ns = time.monotonic_ns()
-                return
+            self._ref_val[ns] = (v, w)  # a repeated sample: the newest value wins
+            self._ref_rx_ns = time.monotonic_ns()
+            return
         keys.append(ns)
         self._ref_val[ns] = (v, w)
         self._ref_rx_ns = time.monotonic_ns()
@@ -179,42 +229,71 @@ class Controller(Node):
             left, right = vel[0], vel[1]
         else:
             return None
-        if not (math.isfinite(left) and math.isfinite(right)):
+        if not (abs(left) <= self._wheel_max and abs(right) <= self._wheel_max):  # and NaN
             return None
         return wire.body_rates(left, right, *self._geom)
 
-    def _on_state(self, msg: JointState) -> None:
+    def _state_misfit(self, ns: int) -> str | None:
+        """Why a state's stamp does not fit the current run (None: it fits). Such a state is
+        dropped and counted; it never resets anything."""
+        if self._epoch is not None:
+            if ns < self._epoch:
+                return "stamped before the run's epoch"
+            k = round((ns - self._epoch) / (self.h * 1e9))
+            if wire.sample_stamp_ns(self._epoch, k, self.h) != ns:
+                return "stamped off the run's sample grid"
+        if self.lockstep:
+            # the plant sends sample k+1 only after the answer to k: the next one, or the
+            # same again (a re-send), or the first this controller sees
+            last = self._last_stamp
+            if last >= 0 and ns > last and abs(ns - last - round(self.h * 1e9)) > 1:
+                return "not the sample after the last one answered"
+        elif ns > self.get_clock().now().nanoseconds + STATE_AHEAD_NS:
+            return "stamped in the future"
+        return None
+
+    def _usable(self, msg: JointState) -> tuple[int, np.ndarray] | None:
+        """(stamp, [v, w]) of a state the law may take; None (counted) if it is malformed,
+        implausible or stamped outside the current run."""
         y = self._parse_state(msg)
-        if not self.lockstep:
-            # real time: answer the newest valid state; older ones still queued are stale
-            # (skipped), malformed ones are dropped and counted
-            newer = _take_newest(self.state_sub)
-            while newer is not None:
-                y_new = self._parse_state(newer)
-                if y_new is None:
-                    self.dropped_states += 1
-                else:
-                    if y is not None:
-                        self.skipped_states += 1
-                    else:
-                        self.dropped_states += 1
-                    msg, y = newer, y_new
-                newer = _take_newest(self.state_sub)
         if y is None:
             self.dropped_states += 1
-            return
+            return None
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        why = self._state_misfit(ns)
+        if why is not None:
+            self.misstamped_states += 1
+            if why not in self._misfit_logged:  # once per reason: a flood must not flood /rosout
+                self._misfit_logged.add(why)
+                self.get_logger().warning(f"wheel_states {why} ({ns} ns): dropped (counted "
+                                          "in misstamped_states)")
+            return None
+        return ns, y
+
+    def _on_state(self, msg: JointState) -> None:
+        got = self._usable(msg)
+        if not self.lockstep:
+            # real time: answer the newest usable state; older ones still queued are stale
+            # (skipped), unusable ones are dropped and counted
+            newer = _take_newest(self.state_sub)
+            while newer is not None:
+                got_new = self._usable(newer)
+                if got_new is not None:
+                    if got is not None:
+                        self.skipped_states += 1
+                    got = got_new
+                newer = _take_newest(self.state_sub)
+        if got is None:
+            return
+        ns, y = got
         if ns <= self._last_stamp:
             if ns == self._last_stamp and self._last_answer is not None and self.lockstep:
                 # the plant re-sent a sample whose answer it missed: answer the same again
                 self.resent += 1
                 self.cmd_pub.publish(self._last_answer)
                 return
-            if self._last_stamp - ns < 10**9:
-                self.old_states += 1
-                return
-            # far older: the plant restarted; the law starts from rest again
-            self.law.reset()
+            self.old_states += 1
+            return
         self._last_state_rx = time.monotonic_ns()
         self._pending = (ns, y)
         self._try_compute()
@@ -262,18 +341,14 @@ class Controller(Node):
         try:
             out = self.law.step(y, yd)
             u = out.u
-            if len(u) != 2 or not (math.isfinite(u[0]) and math.isfinite(u[1])):
-                raise ArithmeticError(f"non-finite command {u}")
+            bad = _non_finite(out)
         except Exception as exc:
-            self.errors += 1
-            if not self._error_logged:
-                self._error_logged = True
-                self.get_logger().error(f"control law failed ({type(exc).__name__}: {exc}); "
-                                        "commanding 0 V")
+            bad = f"{type(exc).__name__}: {exc}"
+        if bad is not None:
+            self._reset_law(bad)
             self.zeroed += 1
             self._answer(ns, np.zeros(2), None, y, yd[0], (time.perf_counter() - t0) * 1e6)
             return
-        self._error_logged = False
         dt_us = (time.perf_counter() - t0) * 1e6
         self.compute_us.append(dt_us)
         if len(self.compute_us) > 100_000:
@@ -282,6 +357,18 @@ class Controller(Node):
         self._last_good_ns = now
         self._stale_logged = False
         self._answer(ns, u, out, y, yd[0], dt_us)
+
+    def _reset_law(self, why: str) -> None:
+        """The law failed or its state is no longer finite: it must not stay poisoned. Reset it
+        (the next sample starts from rest), say so (at most once a second) and count it."""
+        self.errors += 1
+        self.law_resets += 1
+        self.law.reset()
+        now = time.monotonic_ns()
+        if now - self._reset_logged_ns > 1_000_000_000:
+            self._reset_logged_ns = now
+            self.get_logger().error(f"control law failed ({why}): law reset, 0 V for this "
+                                    f"sample, resuming (law_resets {self.law_resets})")
 
     def _hold(self, ns: int, now: int, why: str) -> None:
         """Real time, no usable input: the last voltage for input_timeout, then 0 V."""
@@ -349,17 +436,36 @@ class Controller(Node):
             "dropped_references": self.dropped_refs, "old_states": self.old_states,
             "resent": self.resent, "interpolated": self.interpolated,
             "skipped_states": self.skipped_states,
+            "misstamped_states": self.misstamped_states,
+            "misstamped_references": self.misstamped_refs,
+            "lost_states": self.lost_states, "lost_references": self.lost_refs,
+            "law_resets": self.law_resets, "runs": self.runs,
             "compute_p50_us": float(np.percentile(cu, 50)) if cu.size else math.nan,
             "compute_p99_us": float(np.percentile(cu, 99)) if cu.size else math.nan,
             "u_l": float(self.u[0]), "u_r": float(self.u[1]),
             "rejected_parameter_changes": self.live.rejected,
             "accepted_parameter_changes": self.live.accepted,
         }
-        level = DiagnosticStatus.WARN if (self.errors or self.zeroed) else DiagnosticStatus.OK
+        level = DiagnosticStatus.WARN if (self.errors or self.zeroed or self.law_resets) \
+            else DiagnosticStatus.OK
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [status(self, self.kind, vals, level)]
+        msg = self.kind if not self.law_resets else \
+            f"{self.kind}: law reset {self.law_resets}x after a non-finite state"
+        arr.status = [status(self, msg, vals, level)]
         self.diag_pub.publish(arr)
+
+
+def _non_finite(out) -> str | None:
+    """What in a step's output is not finite (the law's state shows in S, U_eq and the
+    weight norms; U alone may look fine after saturation)."""
+    for name in ("u", "u_eq", "s", "w_norms"):
+        a = np.asarray(getattr(out, name), dtype=float)
+        if not np.all(np.isfinite(a)):
+            return f"non-finite {name} {a.tolist()}"
+    if len(out.u) != 2:
+        return f"command of length {len(out.u)}"
+    return None
 
 
 def _take_newest(sub):
