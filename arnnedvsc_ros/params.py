@@ -183,11 +183,12 @@ SCHEMA: tuple[Param, ...] = (
     _p("dmr.resistance", DOUBLES, [1.0, 1.0], "ohm", "Armature resistance [R_l, R_r] (chosen).",
        _PC, length=2, hi=1000.0, **_POS),
     _p("dmr.back_emf", DOUBLES, [0.03, 0.03], "V s/rad", "Back-EMF constant [K_bl, K_br] "
-       "(chosen).", _PC, length=2, hi=10.0, **_POS),
+       "(chosen); it sets the no-load speed, hence the plausible speeds.", _PC, length=2,
+       lo=1e-4, hi=10.0),
     _p("dmr.torque_constant", DOUBLES, [0.03, 0.03], "N m/A", "Torque constant [K_tl, K_tr] "
        "(chosen).", _PC, length=2, hi=10.0, **_POS),
     _p("dmr.gear_ratio", DOUBLES, [30.0, 30.0], "", "Total gear ratio [N_l, N_r].",
-       _PC, length=2, hi=1e4, **_POS),
+       _PC, length=2, lo=0.1, hi=1e4),
     _p("dmr.force_coulomb", DOUBLES, [4.53, -4.26], "N", "Coulomb (breakaway) force "
        "[f_s+, f_s-]; f_s+ > 0 > f_s-.", _PC, length=2, lo=-1e4, hi=1e4),
     _p("dmr.force_stribeck", DOUBLES, [2.07, -1.76], "N", "Stribeck drop [delta_f+, delta_f-]: "

@@ -3,7 +3,9 @@ a killed and restarted controller."""
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import time
 
 from ros_helpers import Nodes, Probe, needs_ros, ros_domain
@@ -161,3 +163,192 @@ def test_killed_controller_leads_to_0V_and_a_restarted_one_takes_over(tmp_path):
             if probe is not None:
                 probe.close()
             nodes.stop()
+
+
+# --- hostile input (issue 11): each attack sent to the real nodes over DDS -----------------
+
+# Each system runs in a namespace of its own: another test session on this machine may have
+# drawn the same domain id, and its /controller must not answer for ours.
+NS = f"/hostile{os.getpid()}"
+PLANT, CTRL = f"{NS}/plant_simulator", f"{NS}/controller"
+
+
+@contextlib.contextmanager
+def running_system(tmp_path, mode: str = "realtime", duration: float = 120.0):
+    """Trajectory, controller and plant as processes (in namespace NS), and a probe that
+    watches /diagnostics and controller/state; everything stopped on exit."""
+    from sensor_msgs.msg import JointState
+
+    with ros_domain(tmp_path) as env:
+        nodes = Nodes(tmp_path, env)
+        probe = None
+        try:
+            sets = {"timing.mode": mode, "sim.duration": str(duration)}
+            lock = {"use_sim_time": "true"} if mode == "lockstep" else {}
+            nodes.start("trajectory", sets={**sets, **lock}, namespace=NS)
+            nodes.start("controller", sets={**sets, **lock}, namespace=NS)
+            probe = Probe(namespace=NS)
+            probe.watch_diagnostics()
+            probe.collect(JointState, "controller/state")
+            nodes.start("plant_simulator", sets=sets, namespace=NS)
+            probe.spin_until(lambda: probe.diag_value(PLANT, "commands") > 400, 60,
+                             "the loop running")
+            yield nodes, probe
+        finally:
+            if probe is not None:
+                probe.close()
+            nodes.stop()
+
+
+def _state_msg(ns: int, vel):
+    from sensor_msgs.msg import JointState
+
+    from arnnedvsc_ros.nodes import wire
+
+    m = JointState()
+    m.header.stamp.sec, m.header.stamp.nanosec = wire.split_ns(ns)
+    m.name = list(wire.JOINTS)
+    m.velocity = [float(v) for v in vel]
+    return m
+
+
+def _ref_msg(ns: int, v: float, w: float):
+    from nav_msgs.msg import Odometry
+
+    from arnnedvsc_ros.nodes import wire
+
+    m = Odometry()
+    m.header.stamp.sec, m.header.stamp.nanosec = wire.split_ns(ns)
+    m.twist.twist.linear.x, m.twist.twist.angular.z = float(v), float(w)
+    return m
+
+
+def _attack_publishers(probe):
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from arnnedvsc_ros.nodes import wire
+    from arnnedvsc_ros.nodes.base import COMMAND_QOS, reference_qos
+
+    spub = probe.node.create_publisher(JointState, "wheel_states", COMMAND_QOS)
+    rpub = probe.node.create_publisher(Odometry, "reference", reference_qos(wire.REFERENCE_DEPTH))
+    cpub = probe.node.create_publisher(Float64MultiArray, "motor_voltages", COMMAND_QOS)
+    probe.spin_until(lambda: spub.get_subscription_count() >= 1
+                     and rpub.get_subscription_count() >= 1
+                     and cpub.get_subscription_count() >= 1, 20, "the attack links")
+    return spub, rpub, cpub
+
+
+def _epoch(probe) -> int:
+    """The plant's epoch (plant/epoch, latched)."""
+    from std_msgs.msg import Header
+
+    from arnnedvsc_ros.nodes import wire
+    from arnnedvsc_ros.nodes.base import LATCHED_QOS
+
+    got: list = []
+    sub = probe.node.create_subscription(Header, wire.EPOCH, got.append, LATCHED_QOS)
+    probe.spin_until(lambda: bool(got), 10, "plant/epoch")
+    probe.node.destroy_subscription(sub)
+    return got[-1].stamp.sec * 1_000_000_000 + got[-1].stamp.nanosec
+
+
+def _tracking_error(probe, last: int = 400) -> float:
+    """RMS of v - v_d over the newest controller/state samples (computed ones)."""
+    from arnnedvsc_ros.nodes import wire
+
+    i_y, i_yd = wire.STATE_INDEX["y_v"], wire.STATE_INDEX["yd_v"]
+    rows = [m.position for m in probe.got["controller/state"][-last:]]
+    err = [r[i_y] - r[i_yd] for r in rows if math.isfinite(r[i_y] - r[i_yd])]
+    assert len(err) > last // 2, f"only {len(err)} computed samples"
+    return math.sqrt(sum(e * e for e in err) / len(err))
+
+
+def test_absurd_but_finite_inputs_are_dropped_and_never_poison_the_law(tmp_path):
+    with running_system(tmp_path) as (nodes, probe):
+        spub, rpub, _ = _attack_publishers(probe)
+        probe.spin(1.0)
+        before = {k: probe.diag_value(CTRL, k) for k in ("dropped_states", "dropped_references",
+                                                         "errors", "computed")}
+        now = probe.node.get_clock().now().nanoseconds
+        for i in range(5):   # 1e308 rad/s, stamped now: it would turn the weights to NaN
+            spub.publish(_state_msg(now + i * 2_500_000, [1e308, 1e308]))
+        for i in range(10):  # a reference twist of 1e308: 0 V for the rest of the run before
+            rpub.publish(_ref_msg(now + 50_000_000 + i * 2_500_000, 1e308, 1e308))
+        # implausible, not only huge: 1000 rad/s is 60x the wheels' no-load speed
+        spub.publish(_state_msg(now + 20_000_000, [1000.0, 0.0]))
+        probe.spin_until(lambda: probe.diag_value(CTRL, "dropped_states")
+                         == before["dropped_states"] + 6
+                         and probe.diag_value(CTRL, "dropped_references")
+                         == before["dropped_references"] + 10, 10, "the drops counted")
+        probe.spin(3.0)
+        assert probe.diag_value(CTRL, "errors") == before["errors"] == 0
+        assert probe.diag_value(CTRL, "law_resets") == 0
+        assert probe.diag_value(CTRL, "computed") > before["computed"] + 200
+        assert _tracking_error(probe) < 0.05  # still tracking (clean runs: about 0.01 m/s)
+        assert probe.diag_value(PLANT, "command_timeouts") == 0
+        assert "control law failed" not in nodes.procs["controller"].output()
+
+
+def test_stamps_that_do_not_fit_the_run_are_dropped_and_reset_nothing(tmp_path):
+    from arnnedvsc_ros.nodes import wire
+
+    with running_system(tmp_path) as (nodes, probe):
+        spub, rpub, _ = _attack_publishers(probe)
+        probe.spin(1.0)
+        keys = ("misstamped_states", "misstamped_references", "old_states", "held", "zeroed",
+                "interpolated", "runs", "law_resets")
+        before = {k: probe.diag_value(CTRL, k) for k in keys}
+        timeouts = probe.diag_value(PLANT, "command_timeouts")
+        now = probe.node.get_clock().now().nanoseconds
+        epoch = _epoch(probe)
+
+        def on_grid(ns):  # the forger knows the run's sample grid
+            return wire.sample_stamp_ns(epoch, (ns - epoch) // 2_500_000, 0.0025)
+
+        # one each: stamped 0, 10 s ago, 5 s ahead and 0.5 s ahead, with a state that asks
+        # for full reverse (-24 V) if answered
+        for ns in (0, now - 10**10, on_grid(now + 5 * 10**9), on_grid(now + 5 * 10**8)):
+            spub.publish(_state_msg(ns, [-100.0, -100.0]))
+            probe.spin(0.05)
+        # references of no sample of this run: stamped 0, long ago, and off the sample grid
+        for ns in (0, now - 20 * 10**9, now - 10**9 + 1_234_567):
+            rpub.publish(_ref_msg(ns, 0.5, 0.1))
+        try:
+            probe.spin_until(lambda: probe.diag_value(CTRL, "misstamped_states")
+                             == before["misstamped_states"] + 4
+                             and probe.diag_value(CTRL, "misstamped_references")
+                             == before["misstamped_references"] + 3, 10, "the misstamped")
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}: {before} -> {probe.diag.get(CTRL)}") from None
+        probe.spin(3.0)
+        after = {k: probe.diag_value(CTRL, k) for k in keys}
+        for k in ("runs", "law_resets", "interpolated"):
+            assert after[k] == before[k], (k, before, after)
+        # (a plant starved of CPU on a loaded machine may still cost a held sample or two)
+        assert after["held"] + after["zeroed"] - before["held"] - before["zeroed"] < 10
+        assert after["old_states"] - before["old_states"] < 10, (before, after)
+        assert probe.diag_value(PLANT, "command_timeouts") == timeouts
+        # no answer of -24 V went out: the commands stayed near the clean ones
+        i_u = wire.STATE_INDEX["u_l"]
+        assert min(m.position[i_u] for m in probe.got["controller/state"][-2000:]) > -20.0
+        assert _tracking_error(probe) < 0.05
+        out = nodes.procs["controller"].output()
+        assert "new run" not in out and "stamped in the future" in out
+
+
+def test_a_new_plant_epoch_is_a_new_run_for_the_controller(tmp_path):
+    with running_system(tmp_path) as (nodes, probe):
+        nodes.kill("plant_simulator")
+        probe.spin(0.5)
+        runs = probe.diag_value(CTRL, "runs")
+        assert runs == 0
+        # a restarted plant publishes a new epoch: that, not any one state, starts a run
+        nodes.start("plant_simulator", sets={"timing.mode": "realtime",
+                                             "sim.duration": "120.0"}, namespace=NS)
+        probe.spin_until(lambda: probe.diag_value(CTRL, "runs") == 1, 30, "the new run seen")
+        probe.spin_until(lambda: probe.diag_value(PLANT, "commands") > 400, 30,
+                         "the new run tracking")
+        assert probe.diag_value(PLANT, "command_timeouts") <= 1
+        assert "a new run of the plant" in nodes.procs["controller"].output()

@@ -187,8 +187,9 @@ class Controller(Node):
         self._epoch = ns
 
     def _reference_fits(self, ns: int) -> bool:
-        """A reference sample of the current run: not before its epoch, not far ahead."""
-        if self._epoch is not None and ns < self._epoch:
+        """A reference sample of the current run: on its sample grid from its epoch on (the
+        trajectory stamps every sample so), and not far ahead."""
+        if self._epoch is not None and (ns < self._epoch or not self._on_grid(ns)):
             return False
         now = self.get_clock().now().nanoseconds  # lock-step: /clock (0 before the first)
         base = max(now, self._last_stamp) if self.lockstep else now
@@ -233,14 +234,18 @@ class Controller(Node):
             return None
         return wire.body_rates(left, right, *self._geom)
 
+    def _on_grid(self, ns: int) -> bool:
+        """ns is epoch + k h for some k, by the formula every node stamps with."""
+        k = round((ns - self._epoch) / (self.h * 1e9))
+        return wire.sample_stamp_ns(self._epoch, k, self.h) == ns
+
     def _state_misfit(self, ns: int) -> str | None:
         """Why a state's stamp does not fit the current run (None: it fits). Such a state is
         dropped and counted; it never resets anything."""
         if self._epoch is not None:
             if ns < self._epoch:
                 return "stamped before the run's epoch"
-            k = round((ns - self._epoch) / (self.h * 1e9))
-            if wire.sample_stamp_ns(self._epoch, k, self.h) != ns:
+            if not self._on_grid(ns):
                 return "stamped off the run's sample grid"
         if self.lockstep:
             # the plant sends sample k+1 only after the answer to k: the next one, or the
