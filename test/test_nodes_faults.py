@@ -352,3 +352,82 @@ def test_a_new_plant_epoch_is_a_new_run_for_the_controller(tmp_path):
                          "the new run tracking")
         assert probe.diag_value(PLANT, "command_timeouts") <= 1
         assert "a new run of the plant" in nodes.procs["controller"].output()
+
+
+def test_one_misstamped_message_cannot_deadlock_lockstep(tmp_path):
+    with running_system(tmp_path, mode="lockstep", duration=600.0) as (_nodes, probe):
+        spub, rpub, _ = _attack_publishers(probe)
+        probe.spin(0.5)
+        last = probe.got["controller/state"][-1].header.stamp
+        now = last.sec * 1_000_000_000 + last.nanosec
+        # a state 50 ms (20 samples) ahead, on the grid: answered, it made every real state
+        # after it "old" and the plant waited for ever; a reference 1000 s ahead cleared the
+        # buffer the waiting state needed
+        spub.publish(_state_msg(now + 50_000_000, [1.0, 1.0]))
+        rpub.publish(_ref_msg(now + 1000 * 10**9, 0.5, 0.1))
+        probe.spin_until(lambda: probe.diag_value(CTRL, "misstamped_states") >= 1
+                         and probe.diag_value(CTRL, "misstamped_references") >= 1, 10,
+                         "the two misstamped counted")
+        steps = probe.diag_value(PLANT, "steps")
+        probe.spin_until(lambda: probe.diag_value(PLANT, "steps") > steps + 2000, 30,
+                         "the clock moving on")
+        assert probe.diag_value(CTRL, "old_states") == 0
+
+
+def _children(pid: int) -> list[int]:
+    out: list[int] = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        with open(f"/proc/{pid}/task/{task}/children") as f:
+            for c in f.read().split():
+                out += [int(c), *_children(int(c))]
+    return out
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline") as f:
+            return f.read().replace("\0", " ")
+    except OSError:
+        return ""
+
+
+def test_runner_reports_a_stalled_lockstep_clock_naming_what_it_waits_for(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    from ros_helpers import CONFIG, REPO, process_env
+
+    proc = subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config",
+                             str(CONFIG), "--mode", "lockstep", "--duration", "600", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=process_env(tmp_path), cwd=REPO, start_new_session=True)
+    stopped: list[int] = []
+    try:
+        end = time.monotonic() + 90
+        ctrl = None
+        while ctrl is None and time.monotonic() < end and proc.poll() is None:
+            time.sleep(0.5)
+            ctrl = next((c for c in _children(proc.pid)
+                         if "arnnedvsc_ros.nodes.controller" in _cmdline(c)), None)
+        assert ctrl is not None, "no controller process"
+        time.sleep(8.0)  # running (the plant waits for the controller before sample 0)
+        os.kill(ctrl, signal.SIGSTOP)  # the controller stops answering: the clock stalls
+        stopped.append(ctrl)
+        t0 = time.monotonic()
+        _out, err = proc.communicate(timeout=60)
+        waited = time.monotonic() - t0
+        assert proc.returncode not in (0, None), err
+        assert "the simulated clock stalled at t = " in err, err
+        assert "waits for the controller's motor_voltages answer" in err, err
+        assert waited < 20.0, waited
+        assert "Traceback" not in err, err
+    finally:
+        for pid in stopped:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()

@@ -445,6 +445,7 @@ class Controller(Node):
             "misstamped_references": self.misstamped_refs,
             "lost_states": self.lost_states, "lost_references": self.lost_refs,
             "law_resets": self.law_resets, "runs": self.runs,
+            "waiting_for_reference": int(self._pending is not None),
             "compute_p50_us": float(np.percentile(cu, 50)) if cu.size else math.nan,
             "compute_p99_us": float(np.percentile(cu, 99)) if cu.size else math.nan,
             "u_l": float(self.u[0]), "u_r": float(self.u[1]),

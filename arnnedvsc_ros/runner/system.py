@@ -313,6 +313,7 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
         rt_budget = steps * h * (1.5 if not lockstep else 20.0) + start_timeout + 10.0
         last_print = 0.0
         t_fin = 0.0
+        seen_k, seen_at = -2, time.monotonic()  # stall watch: the newest sample, and when
         while True:
             # handle callbacks for ~50 ms, then look after the processes
             t_spin = time.monotonic() + 0.05
@@ -346,6 +347,11 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
                                  + "\n".join(f"--- {q.spec.name} ---\n" + _tail(q.output())
                                              for q in procs))
                 break
+            if rec.epoch_ns is None or rec.last_k != seen_k:
+                seen_k, seen_at = rec.last_k, now
+            elif lockstep and now - seen_at > STALL_S and rec.plant_diag.get("finished") != "1":
+                error = RunError(_stall_message(rec, h, now - seen_at))
+                break
             if progress and now - last_print > 0.25:
                 last_print = now
                 _progress_line(rec, steps, h)
@@ -375,6 +381,23 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
     if out is not None:
         write_outputs(result, Path(out), preset)
     return result
+
+
+STALL_S = 5.0  # no new sample for this long (wall time) once running: report the stall
+
+
+def _stall_message(rec: _Recorder, h: float, waited: float) -> str:
+    """What a stalled clock waits for, from the newest diagnostics of plant and controller."""
+    k = int(float(rec.plant_diag.get("steps", rec.last_k + 1)))
+    c = rec.ctrl_diag
+    if c.get("waiting_for_reference") == "1":
+        what = "the controller waits for the reference samples of it (trajectory on /clock?)"
+    else:
+        what = "the plant waits for the controller's motor_voltages answer to it"
+    seen = ", ".join(f"{n} {c[n]}" for n in ("computed", "misstamped_states", "old_states",
+                                             "dropped_states") if n in c)
+    return (f"the simulated clock stalled at t = {k * h:.4f} s (sample {k}) for {waited:.0f} "
+            f"s: {what}" + (f" (controller: {seen})" if seen else ""))
 
 
 def _cpu_pct(pid: int, wall_s: float) -> float:
