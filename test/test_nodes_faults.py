@@ -431,3 +431,36 @@ def test_runner_reports_a_stalled_lockstep_clock_naming_what_it_waits_for(tmp_pa
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def test_a_flood_is_counted_with_what_the_transport_lost_and_tracking_recovers(tmp_path):
+    n = 10_000
+    with running_system(tmp_path) as (_nodes, probe):
+        spub, rpub, cpub = _attack_publishers(probe)
+        probe.spin(1.0)
+        keys = ("misstamped_states", "lost_states", "misstamped_references", "lost_references")
+        before = {k: probe.diag_value(CTRL, k) for k in keys}
+        dropped = probe.diag_value(PLANT, "dropped_commands")
+        for i in range(n):  # as fast as rclpy publishes: states and references of no run,
+            spub.publish(_state_msg(0, [0.0, 0.0]))  # NaN commands
+            rpub.publish(_ref_msg(0, 0.0, 0.0))
+            cpub.publish(_cmd([math.nan, 0.0]))
+            if i % 200 == 0:
+                probe.spin(0.0)
+
+        def counted(kind: str) -> float:
+            return sum(probe.diag_value(CTRL, k) - before[k] for k in keys if kind in k)
+
+        # every forged message is either taken and counted or reported lost by the
+        # middleware (the surplus: the plant's and the trajectory's own messages it lost)
+        probe.spin_until(lambda: counted("states") >= n and counted("references") >= n, 30,
+                         "every forged message accounted for")
+        assert probe.diag_value(CTRL, "misstamped_states") - before["misstamped_states"] <= n
+        assert probe.diag_value(PLANT, "dropped_commands") - dropped <= n
+        # and the loop tracks again as before the flood
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end:
+            probe.spin(1.0)
+            if _tracking_error(probe, 200) < 0.05:
+                break
+        assert _tracking_error(probe, 200) < 0.05

@@ -39,6 +39,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
@@ -68,6 +69,13 @@ STATE_AHEAD_NS = 25_000_000
 # A reference this far ahead of the newest known time is not one the trajectory sends
 # (it runs wire.REFERENCE_LEAD samples ahead, at most trajectory.MAX_BURST in one go).
 REFERENCE_AHEAD_NS = 2_000_000_000
+# The inputs are read KEEP_ALL (a reliable reader then never overwrites a message unseen:
+# Fast DDS reports a writer's drops as lost messages, but not a KEEP_LAST reader's own
+# overwrites), so a flood is either taken and counted here or counted as lost. Real time
+# still answers only the newest state (the rest are skipped or dropped, each counted);
+# lock-step has one state in flight. Measured with 10,000 forged states: counted + lost =
+# 10,070 (the surplus: the plant's own states the flood pushed out).
+INPUT_DEPTH = 1000
 
 
 class Controller(Node):
@@ -119,9 +127,9 @@ class Controller(Node):
         self.state_pub = publisher(self, JointState, wire.CONTROLLER_STATE, RECORD_QOS)
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
-                                          STATE_QOS, message_lost=self._lost_states))
+                                          _deeper(STATE_QOS), message_lost=self._lost_states))
         self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
-                                    reference_qos(wire.REFERENCE_DEPTH),
+                                    _deeper(reference_qos(wire.REFERENCE_DEPTH)),
                                     message_lost=self._lost_refs)
         subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
         if self.lockstep:
@@ -460,6 +468,12 @@ class Controller(Node):
             f"{self.kind}: law reset {self.law_resets}x after a non-finite state"
         arr.status = [status(self, msg, vals, level)]
         self.diag_pub.publish(arr)
+
+
+def _deeper(qos: QoSProfile) -> QoSProfile:
+    """``qos`` read KEEP_ALL (see INPUT_DEPTH); it matches the same writers."""
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=INPUT_DEPTH,
+                      reliability=qos.reliability, durability=qos.durability)
 
 
 def _non_finite(out) -> str | None:

@@ -106,6 +106,7 @@ class PlantSimulator(Node):
         self._timed_out = False
         # statistics for /diagnostics
         self.dropped = self.clipped = self.timeouts = self.resends = 0
+        self.lost_commands = 0  # what the middleware reports lost (a flood, a slow tick)
         self.late = self.missed = self.late_replies = self.commands = 0
         self.periods: list[float] = []
         self.latencies: list[float] = []
@@ -124,7 +125,8 @@ class PlantSimulator(Node):
         self.clock_pub = (publisher(self, Clock, wire.CLOCK, 10)
                           if self.lockstep else None)
         self.cmd_sub = hot(subscription(self, Float64MultiArray, wire.MOTOR_VOLTAGES,
-                                        self._on_command, COMMAND_QOS))
+                                        self._on_command, COMMAND_QOS,
+                                        message_lost=self._lost_commands))
         self._steady = steady_clock()
         self._wait_for_peers = values["plant.wait_for_peers"]
         self._start_delay = values["plant.start_delay"]
@@ -284,6 +286,9 @@ class PlantSimulator(Node):
             self._publish_sample()
 
     # --- commands -------------------------------------------------------------------------------
+    def _lost_commands(self, n: int) -> None:
+        self.lost_commands += n
+
     def _on_command(self, msg: Float64MultiArray) -> None:
         now = time.monotonic_ns()
         data = msg.data
@@ -358,6 +363,7 @@ class PlantSimulator(Node):
             else math.nan,
             "commands": self.commands,
             "dropped_commands": self.dropped,
+            "lost_commands": self.lost_commands,
             "late_replies": self.late_replies,
             "clipped_commands": self.clipped,
             "command_timeouts": self.timeouts,
