@@ -8,7 +8,7 @@ import math
 import os
 import time
 
-from ros_helpers import Nodes, Probe, needs_ros, ros_domain
+from ros_helpers import Nodes, Probe, fresh_domain, needs_ros, ros_domain
 
 pytestmark = needs_ros
 
@@ -464,3 +464,48 @@ def test_a_flood_is_counted_with_what_the_transport_lost_and_tracking_recovers(t
             if _tracking_error(probe, 200) < 0.05:
                 break
         assert _tracking_error(probe, 200) < 0.05
+
+
+def test_a_poisoned_law_is_reset_said_and_resumes(capfd):
+    """The last line of defence, inside the real controller node: no input within the bounds
+    poisons the law (the tests above), so poison its weights the way a 1e308 velocity did."""
+    import numpy as np
+    import rclpy
+    from ros_helpers import CONFIG
+
+    from arnnedvsc_ros.nodes.controller import Controller
+
+    # the node's own (default) context, in this process, with a private domain
+    rclpy.init(args=["--ros-args", "--params-file", str(CONFIG), "-p", "timing.mode:=lockstep"],
+               domain_id=fresh_domain())
+    node = None
+    try:
+        node = Controller()
+        h_ns = 2_500_000
+        for k in range(400):
+            node._add_reference(_ref_msg(k * h_ns, 0.5, 0.1))
+        k = 0
+
+        def step():
+            nonlocal k
+            node._on_state(_state_msg(k * h_ns, [1.0, 1.0]))
+            k += 1
+
+        for _ in range(20):
+            step()
+        assert node.computed == 20 and node.law_resets == 0
+        assert not np.array_equal(node.law.rnn.W2, node.law.rnn._w2_init)  # it has learnt
+        node.law.rnn.W2[:] = np.nan  # what wheel_states of 1e308 rad/s did to the weights
+        step()
+        assert node.law_resets == 1 and node.zeroed == 1
+        assert list(node.u) == [0.0, 0.0]
+        assert np.array_equal(node.law.rnn.W2, node.law.rnn._w2_init)  # from rest again
+        for _ in range(20):
+            step()
+        assert node.computed == 40 and node.law_resets == 1  # resumed
+        assert np.all(np.isfinite(node.law.rnn.W2)) and np.any(node.u != 0.0)
+        assert "law reset" in capfd.readouterr().err
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
