@@ -674,6 +674,11 @@ def read_yaml_mapping(path: Path, name: str, what: str, shape: str) -> Mapping[s
     """A YAML file that must hold a mapping; errors name ``name`` (the option) and the file."""
     try:
         doc = load_yaml(path.read_text())
+    except yaml.MarkedYAMLError as exc:  # one line: what and where
+        where = exc.problem_mark
+        at = f" at line {where.line + 1}, column {where.column + 1}" if where else ""
+        raise ParameterError(name, str(path), f"cannot read the {what}: {exc.problem}{at}"
+                             ) from None
     except (OSError, yaml.YAMLError) as exc:
         raise ParameterError(name, str(path), f"cannot read the {what}: {exc}") from None
     if not isinstance(doc, Mapping):

@@ -215,3 +215,34 @@ def test_preset_sections_that_agree_or_use_the_wildcard_are_fine(tmp_path):
                              "    plant.substeps: 10\n")
     assert params.read_preset(path) == {"sample_time": 0.005, "dvsc.c1": 0.5,
                                         "plant.substeps": 10}
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    (["--set", "sim.duration=1e9"], "'sim.duration' = 1000000000.0: must lie in (0, 86400]"),
+    (["--set", "sample_time=1e-9"], "'sample_time' = 1e-09: must lie in [0.0001, 1]"),
+    (["--set", "sim.duration=86400"], "at most 4e+06 per run"),
+    (["--set", "controller.input_timeout=1e300"], "'controller.input_timeout' = 1e+300"),
+])
+def test_sim_refuses_absurd_runs_in_one_line_before_allocating(tmp_path, args, said):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "arnnedvsc_ros.cli", "sim", "--config",
+                        str(CONFIG / "dmr_circle.yaml"), *args, "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert said in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_sim_refuses_a_preset_with_a_duplicate_key_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    path = _preset(tmp_path, "/**:\n  ros__parameters:\n    seed: 1\n    seed: 2\n")
+    r = subprocess.run([sys.executable, "-m", "arnnedvsc_ros.cli", "sim", "--config", str(path),
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert "duplicate key 'seed' (first at line 3) at line 4" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
