@@ -256,8 +256,8 @@ SCHEMA: tuple[Param, ...] = (
     _p("controller.nominal_form", STR, "exact", "", "DMR nominal model: the exact "
        "Euler-consistent form, or the printed truncation of (42).", (CTRL,),
        choices=("exact", "truncated"), read_only=True),
-    _p("controller.voltage_limit", DOUBLE, 24.0, "V", "Saturation of each voltage.",
-       (CTRL,), hi=1000.0, **_POS),
+    _p("controller.voltage_limit", DOUBLE, 24.0, "V", "Saturation of each voltage (1e6: "
+       "none, for analysis).", (CTRL,), hi=1e6, **_POS),
     _p("controller.input_timeout", DOUBLE, 0.05, "s", "Hold the last voltage this long "
        "without fresh state/reference, then command 0 V.", (CTRL,), hi=10.0, **_POS),
     _p("surface.h1", DOUBLES, [0.2, 0.2], "", "diag H1 of the switching surface (4).",
@@ -416,8 +416,8 @@ SCHEMA: tuple[Param, ...] = (
     _p("scenario.disturbance_torque", DOUBLE, 3.0, "N m", "disturbance: external torque on "
        "the body during the pulse.", (PLANT,), read_only=True, lo=-1e4, hi=1e4),
     _p("scenario.traction_force", DOUBLE, 30.0, "N", "slip: the most force one wheel "
-       "transmits to the ground (mu x its normal load).", (PLANT,), read_only=True, hi=1e5,
-       **_POS),
+       "transmits to the ground (mu x its normal load); 1e6: no slip.", (PLANT,),
+       read_only=True, hi=1e6, **_POS),
     _p("scenario.payload_mass", DOUBLE, 10.0, "kg", "payload: mass added to the body (at "
        "its centre: the inertia is unchanged).", (PLANT,), read_only=True, lo=0.0, hi=1000.0),
     _p("scenario.payload_time", DOUBLE, 7.5, "s", "payload: the mass is added from the "

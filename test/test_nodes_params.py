@@ -20,6 +20,7 @@ pytestmark = needs_ros
     ("controller", "controller.input_timeout:=1e300", "controller.input_timeout"),
     ("plant_simulator", "plant.command_timeout:=1e300", "plant.command_timeout"),
     ("controller", "controller.voltage_limit:=1e308", "controller.voltage_limit"),
+    ("controller", "controller.voltage_limit:=2e6", "controller.voltage_limit"),
     ("plant_simulator", "plant.noise_std:=[1.0e308,0.0]", "plant.noise_std"),
     # the type rule sim applies too (test_params): no double for an integer, no quoted number
     ("plant_simulator", "plant.substeps:=25.0", "plant.substeps"),
