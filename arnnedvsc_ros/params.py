@@ -80,8 +80,9 @@ class Param:
             return "|".join(self.choices)
         if self.lo is None and self.hi is None:
             return ""
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        fmt = (lambda x: str(int(x))) if self.type == INT else (lambda x: f"{x:g}")
+        lo = "-inf" if self.lo is None else fmt(self.lo)
+        hi = "inf" if self.hi is None else fmt(self.hi)
         return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}" + (
             ")" if self.hi_open or self.hi is None else "]"
         )

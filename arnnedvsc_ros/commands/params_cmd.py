@@ -28,6 +28,16 @@ uses. Ranges: `(` `)` strict, `[` `]` inclusive. "live": may change while the no
 (`ros2 param set`); the controller validates a change against the whole law and rejects it
 with the reason.
 
+Every number has a finite range. One type rule holds for `sim`, `run` and every node: a
+double takes an integer (`c3: 400` is 400.0), an integer takes no double (`substeps: 25.0`
+is refused), and a quoted number is a string (`c3: '400.0'` is refused). A preset may also
+have node sections (`controller:`, `/robot1/plant_simulator:`); it is refused if a key
+repeats, a section matches no node, a section sets a name its node does not use, or two
+nodes that use a name would see different values (two sections, or one section and the
+default): give such a value once under `/**`. The controller declares only the names of its
+`controller.type` (no `pi.*` on ARNNEDVSC, no `arnn.*` on DVSC). A run is at most
+4,000,000 samples (`sim.duration / sample_time`).
+
 """
 
 
