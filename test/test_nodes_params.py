@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -58,28 +59,35 @@ def test_run_with_bad_config_exits_with_the_nodes_message(tmp_path):
     assert "arnn.ns2" in r.stderr and "controller" in r.stderr, r.stderr
 
 
-def _set(probe: Probe, node: str, **values):
-    from rcl_interfaces.srv import SetParameters
+def _call(probe: Probe, srv_type, node: str, service: str, request):
+    """One call of a node's parameter service (``node``: a name, or a full /ns/name)."""
+    path = node if node.startswith("/") else f"/{node}"
+    client = probe.node.create_client(srv_type, f"{path}/{service}")
+    probe.spin_until(lambda: client.service_is_ready(), 30, f"{path}/{service}")
+    fut = client.call_async(request)
+    probe.spin_until(fut.done, 10, f"{service} reply")
+    return fut.result()
+
+
+def _msgs(values: dict) -> list:
     from rclpy.parameter import Parameter
 
-    client = probe.node.create_client(SetParameters, f"/{node}/set_parameters")
-    probe.spin_until(lambda: client.service_is_ready(), 30, "set_parameters service")
-    req = SetParameters.Request()
-    req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
-    fut = client.call_async(req)
-    probe.spin_until(fut.done, 10, "set_parameters reply")
-    return fut.result().results
+    return [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+
+
+def _set(probe: Probe, node: str, **values):
+    from rcl_interfaces.srv import SetParameters
+
+    return _call(probe, SetParameters, node, "set_parameters",
+                 SetParameters.Request(parameters=_msgs(values))).results
 
 
 def _get(probe: Probe, node: str, name: str):
     from rcl_interfaces.srv import GetParameters
     from rclpy.parameter import parameter_value_to_python
 
-    client = probe.node.create_client(GetParameters, f"/{node}/get_parameters")
-    probe.spin_until(lambda: client.service_is_ready(), 30, "get_parameters service")
-    fut = client.call_async(GetParameters.Request(names=[name]))
-    probe.spin_until(fut.done, 10, "get_parameters reply")
-    return parameter_value_to_python(fut.result().values[0])
+    res = _call(probe, GetParameters, node, "get_parameters", GetParameters.Request(names=[name]))
+    return parameter_value_to_python(res.values[0])
 
 
 def test_live_changes_are_validated_against_the_whole_law(tmp_path):
@@ -111,7 +119,6 @@ def test_live_changes_are_validated_against_the_whole_law(tmp_path):
 
 def test_sim_and_run_take_one_decision_on_a_double_for_an_integer(tmp_path):
     env = ros_env(52, tmp_path)
-    outs = []
     for cmd in (["sim", "--out", str(tmp_path / "sim")],
                 ["run", "--duration", "1", "--quiet", "--out", str(tmp_path / "run")]):
         r = subprocess.run([sys.executable, "-m", "arnnedvsc_ros.cli", *cmd, "--config",
@@ -120,31 +127,20 @@ def test_sim_and_run_take_one_decision_on_a_double_for_an_integer(tmp_path):
         assert r.returncode != 0, r.stderr
         assert "'plant.substeps' = 25.0: must be of type integer" in r.stderr, r.stderr
         assert "Traceback" not in r.stderr, r.stderr
-        outs.append(r.stderr)
 
 
 def _set_atomically(probe: Probe, node: str, **values):
     from rcl_interfaces.srv import SetParametersAtomically
-    from rclpy.parameter import Parameter
 
-    client = probe.node.create_client(SetParametersAtomically,
-                                      f"/{node}/set_parameters_atomically")
-    probe.spin_until(lambda: client.service_is_ready(), 30, "set_parameters_atomically")
-    req = SetParametersAtomically.Request()
-    req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
-    fut = client.call_async(req)
-    probe.spin_until(fut.done, 10, "set_parameters_atomically reply")
-    return fut.result().result
+    return _call(probe, SetParametersAtomically, node, "set_parameters_atomically",
+                 SetParametersAtomically.Request(parameters=_msgs(values))).result
 
 
 def _names(probe: Probe, node: str) -> set[str]:
     from rcl_interfaces.srv import ListParameters
 
-    client = probe.node.create_client(ListParameters, f"/{node}/list_parameters")
-    probe.spin_until(lambda: client.service_is_ready(), 30, "list_parameters service")
-    fut = client.call_async(ListParameters.Request())
-    probe.spin_until(fut.done, 10, "list_parameters reply")
-    return set(fut.result().result.names)
+    return set(_call(probe, ListParameters, node, "list_parameters",
+                     ListParameters.Request()).result.names)
 
 
 def _dump(probe: Probe, node: str) -> dict:
@@ -153,10 +149,8 @@ def _dump(probe: Probe, node: str) -> dict:
     from rclpy.parameter import parameter_value_to_python
 
     names = sorted(_names(probe, node))
-    client = probe.node.create_client(GetParameters, f"/{node}/get_parameters")
-    fut = client.call_async(GetParameters.Request(names=names))
-    probe.spin_until(fut.done, 10, "get_parameters reply")
-    vals = [parameter_value_to_python(v) for v in fut.result().values]
+    res = _call(probe, GetParameters, node, "get_parameters", GetParameters.Request(names=names))
+    vals = [parameter_value_to_python(v) for v in res.values]
     return {n: (list(v) if hasattr(v, "tolist") or isinstance(v, list) else v)
             for n, v in zip(names, vals, strict=True)}
 
@@ -182,45 +176,48 @@ def test_hostile_live_parameters_are_refused_by_name_and_counted(tmp_path):
         nodes = Nodes(tmp_path, env)
         probe = None
         try:
-            ctrl = nodes.start("controller")
-            plant = nodes.start("plant_simulator", sets={"plant.wait_for_peers": "false",
-                                                         "sim.duration": "600.0"})
+            # a namespace of our own: another session may have drawn the same domain
+            ns = f"/hostile{os.getpid()}"
+            c, p = f"{ns}/controller", f"{ns}/plant_simulator"
+            ctrl = nodes.start("controller", namespace=ns)
+            plant = nodes.start("plant_simulator", namespace=ns,
+                                sets={"plant.wait_for_peers": "false", "sim.duration": "600.0"})
             probe = Probe()
             probe.watch_diagnostics()
             # each node declares only what it uses
-            names = _names(probe, "controller")
+            names = _names(probe, c)
             assert "dvsc.c1" in names and "arnn.eta" in names
             assert not any(n.startswith(("pi.", "reference.", "scenario.")) for n in names)
-            assert not any(n.startswith("reference.") for n in _names(probe, "plant_simulator"))
+            assert not any(n.startswith("reference.") for n in _names(probe, p))
             for name, value, said in CONTROLLER_ATTACKS:
-                (res,) = _set(probe, "controller", **{name: value})
+                (res,) = _set(probe, c, **{name: value})
                 assert not res.successful, name
                 assert said in res.reason, (name, res.reason)
-            (res,) = _set(probe, "controller", **{"arnn.ns2": 0.001})
+            (res,) = _set(probe, c, **{"arnn.ns2": 0.001})
             assert not res.successful and "(with arnn.ns1 = 1.0" in res.reason, res.reason
-            assert "" not in _names(probe, "controller")
+            assert "" not in _names(probe, c)
             # an integer for a double is that double, live as at start-up
-            (res,) = _set(probe, "controller", **{"dvsc.c1": 1})
+            (res,) = _set(probe, c, **{"dvsc.c1": 1})
             assert res.successful, res.reason
-            got = _get(probe, "controller", "dvsc.c1")
+            got = _get(probe, c, "dvsc.c1")
             assert got == 1.0 and isinstance(got, float)
             # ros2 param load of a ros2 param dump: the unchanged read-only values pass
-            dump = _dump(probe, "controller")
-            results = _set(probe, "controller", **dump)
+            dump = _dump(probe, c)
+            results = _set(probe, c, **dump)
             assert all(r.successful for r in results), [r.reason for r in results
                                                         if not r.successful]
-            assert _set_atomically(probe, "controller", **dump).successful
+            assert _set_atomically(probe, c, **dump).successful
             # the plant: the same guards and the same counter
-            (res,) = _set(probe, "plant_simulator", **{"plant.command_timeout": 1e300})
+            (res,) = _set(probe, p, **{"plant.command_timeout": 1e300})
             assert not res.successful and "plant.command_timeout" in res.reason
-            (res,) = _set(probe, "plant_simulator", **{"plant.noise_std": [1e308, 0.0]})
+            (res,) = _set(probe, p, **{"plant.noise_std": [1e308, 0.0]})
             assert not res.successful and "plant.noise_std" in res.reason
             refused = len(CONTROLLER_ATTACKS) + 1
             probe.spin_until(
-                lambda: probe.diag_value("/controller", "rejected_parameter_changes") == refused
-                and probe.diag_value("/plant_simulator", "rejected_parameter_changes") == 2,
+                lambda: probe.diag_value(c, "rejected_parameter_changes") == refused
+                and probe.diag_value(p, "rejected_parameter_changes") == 2,
                 10, f"{refused} and 2 refusals counted")
-            assert probe.diag_value("/controller", "accepted_parameter_changes") >= 1
+            assert probe.diag_value(c, "accepted_parameter_changes") >= 1
             assert ctrl.poll() is None, ctrl.output()
             assert plant.poll() is None, plant.output()
             assert "Traceback" not in ctrl.output() + plant.output()
