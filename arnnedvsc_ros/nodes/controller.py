@@ -199,8 +199,10 @@ class Controller(Node):
         trajectory stamps every sample so), and not far ahead."""
         if self._epoch is not None and (ns < self._epoch or not self._on_grid(ns)):
             return False
-        now = self.get_clock().now().nanoseconds  # lock-step: /clock (0 before the first)
-        base = max(now, self._last_stamp) if self.lockstep else now
+        if self.lockstep:  # sim time: /clock (0 before the first) or the newest state
+            base = max(self.get_clock().now().nanoseconds, self._last_stamp)
+        else:
+            base = time.time_ns()  # real time: the ROS clock is system time
         return base <= 0 or ns <= base + REFERENCE_AHEAD_NS
 
     def _add_reference(self, msg: Odometry) -> None:
@@ -261,7 +263,7 @@ class Controller(Node):
             last = self._last_stamp
             if last >= 0 and ns > last and abs(ns - last - round(self.h * 1e9)) > 1:
                 return "not the sample after the last one answered"
-        elif ns > self.get_clock().now().nanoseconds + STATE_AHEAD_NS:
+        elif ns > time.time_ns() + STATE_AHEAD_NS:  # real time: the ROS clock is system time
             return "stamped in the future"
         return None
 
