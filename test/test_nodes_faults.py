@@ -512,6 +512,25 @@ def test_a_poisoned_law_is_reset_said_and_resumes(capfd):
         assert node.computed == 40 and node.law_resets == 1  # resumed
         assert np.all(np.isfinite(node.law.rnn.W2)) and np.any(node.u != 0.0)
         assert "law reset" in capfd.readouterr().err
+        # and /diagnostics says so, as a real subscriber receives it
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from rclpy.executors import SingleThreadedExecutor
+
+        got: list = []
+        listener = rclpy.create_node("diag_listener")
+        listener.create_subscription(DiagnosticArray, "/diagnostics", got.append, 10)
+        executor = SingleThreadedExecutor()
+        executor.add_node(listener)
+        end = time.monotonic() + 10.0
+        while not got and time.monotonic() < end:
+            node._diagnostics()
+            executor.spin_once(timeout_sec=0.1)
+        executor.shutdown()
+        listener.destroy_node()
+        assert got, "no /diagnostics"
+        st = got[-1].status[0]
+        assert st.level == DiagnosticStatus.WARN and "law reset 1x" in st.message, st
+        assert {kv.key: kv.value for kv in st.values}["law_resets"] == "1"
     finally:
         if node is not None:
             node.destroy_node()
