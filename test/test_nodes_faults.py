@@ -315,7 +315,8 @@ def test_stamps_that_do_not_fit_the_run_are_dropped_and_reset_nothing(tmp_path):
 
         # one each: stamped 0, 10 s ago, 5 s ahead and 0.5 s ahead, with a state that asks
         # for full reverse (-24 V) if answered
-        for ns in (0, now - 10**10, on_grid(now + 5 * 10**9), on_grid(now + 5 * 10**8)):
+        forged = (0, now - 10**10, on_grid(now + 5 * 10**9), on_grid(now + 5 * 10**8))
+        for ns in forged:
             spub.publish(_state_msg(ns, [-100.0, -100.0]))
             probe.spin(0.05)
         # references of no sample of this run: stamped 0, long ago, and off the sample grid
@@ -340,6 +341,10 @@ def test_stamps_that_do_not_fit_the_run_are_dropped_and_reset_nothing(tmp_path):
         i_w2 = wire.STATE_INDEX["w2"]
         w2 = [m.position[i_w2] for m in probe.got["controller/state"][n_before:]]
         assert w2 and max(x for x in w2 if math.isfinite(x)) < 0.3, max(w2)
+        # and none of them was answered (the answer's stamp is the state's)
+        answered = {m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                    for m in probe.got["controller/state"][n_before:]}
+        assert not answered & set(forged)
         out = nodes.procs["controller"].output()
         assert "new run" not in out and "stamped in the future" in out
 
