@@ -341,10 +341,12 @@ def test_stamps_that_do_not_fit_the_run_are_dropped_and_reset_nothing(tmp_path):
         i_w2 = wire.STATE_INDEX["w2"]
         w2 = [m.position[i_w2] for m in probe.got["controller/state"][n_before:]]
         assert w2 and max(x for x in w2 if math.isfinite(x)) < 0.3, max(w2)
-        # and none of them was answered (the answer's stamp is the state's)
-        answered = {m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-                    for m in probe.got["controller/state"][n_before:]}
-        assert not answered & set(forged)
+        # and none of them was answered: an answer at a forged stamp (the run reaches the
+        # future ones) is to the plant's own state, not to the forged -8 m/s
+        i_y = wire.STATE_INDEX["y_v"]
+        at_forged = [m.position[i_y] for m in probe.got["controller/state"][n_before:]
+                     if m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec in forged]
+        assert all(not y < -1.0 for y in at_forged), at_forged
         out = nodes.procs["controller"].output()
         assert "new run" not in out and "stamped in the future" in out
 
