@@ -15,18 +15,23 @@ pytestmark = needs_ros
 DURATION = 1.5
 
 
-@pytest.mark.parametrize("compute_delay", [0, 1])
-def test_lockstep_equals_offline(tmp_path, compute_delay):
+ROBOT = CONFIG.parent / "dmr_robot.yaml"
+
+
+@pytest.mark.parametrize("config, compute_delay", [(CONFIG, 0), (CONFIG, 1), (ROBOT, 1)])
+def test_lockstep_equals_offline(tmp_path, config, compute_delay):
     """compute_delay 0: the paper's timing; 1: the real-time loop's (the plant applies the
-    answer to state k from k+1, the law predicts one more step)."""
+    answer to state k from k+1, the law predicts one more step). The robot preset: its
+    loop (model feedback, learning, pose loop on odometry) and 4096-count encoders give the
+    same numbers over DDS as offline too."""
     from arnnedvsc_ros.commands.sim import metrics_of, run_values
     from arnnedvsc_ros.runner.system import run_system
 
     overrides = {"controller.type": "arnnedvsc", "timing.compute_delay": compute_delay}
     with ros_domain(tmp_path):
-        res = run_system(CONFIG, overrides, mode="lockstep", duration=DURATION,
+        res = run_system(config, overrides, mode="lockstep", duration=DURATION,
                          out=tmp_path / "out", progress=False)
-    values = params.load(CONFIG, {**overrides, "sim.duration": DURATION})
+    values = params.load(config, {**overrides, "sim.duration": DURATION})
     off = run_values(values)
     tr = res.trace
     assert tr["received"].all(), f"{(~tr['received']).sum()} samples not recorded"
