@@ -23,16 +23,16 @@ controllers:
 scenarios:
   nominal: {}
   encoders_noise: {plant.scenario: noise, plant.encoder_counts: 4096}
-  mass_0.7: &mass {plant.scenario: mismatch, scenario.mass_scale: 0.7,
-                   scenario.inertia_scale: 0.7, scenario.friction_scale: 1.0,
-                   scenario.resistance_scale: 1.0}
-  mass_1.5: {<<: *mass, scenario.mass_scale: 1.5, scenario.inertia_scale: 1.5}
-  friction_0.5: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
-                 scenario.friction_scale: 0.5}
-  friction_1.5: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
-                 scenario.friction_scale: 1.5}
-  resistance_1.2: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
-                   scenario.resistance_scale: 1.2}
+  mass_0.7: {plant.scenario: mismatch, scenario.mass_scale: 0.7, scenario.inertia_scale: 0.7,
+             scenario.friction_scale: 1.0, scenario.resistance_scale: 1.0}
+  mass_1.5: {plant.scenario: mismatch, scenario.mass_scale: 1.5, scenario.inertia_scale: 1.5,
+             scenario.friction_scale: 1.0, scenario.resistance_scale: 1.0}
+  friction_0.5: {plant.scenario: mismatch, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                 scenario.friction_scale: 0.5, scenario.resistance_scale: 1.0}
+  friction_1.5: {plant.scenario: mismatch, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                 scenario.friction_scale: 1.5, scenario.resistance_scale: 1.0}
+  resistance_1.2: {plant.scenario: mismatch, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                   scenario.friction_scale: 1.0, scenario.resistance_scale: 1.2}
   floor_change:
     scenario.floor_friction_scale: 1.5
     scenario.floor_time: {uniform: [5.0, 10.0]}

@@ -67,3 +67,14 @@ def test_true_uncertainty_of_a_friction_error_is_what_the_model_structure_says()
     # and the network carries a good part of it, with the right sign
     est = np.mean(tr["delta_hat"][late, 1])
     assert 0.3 * abs(expected) < abs(est) < 1.5 * abs(expected) and est * expected > 0
+
+
+def test_the_robustness_spec_expands_to_issue_8s_study():
+    """12 scenarios x (4 controllers + 2 ablations) x 20 seeds, each run valid."""
+    runs = expand(load_spec(CONFIG / "sweep_full.yaml"))
+    assert len({r.scenario for r in runs}) == 12
+    assert {r.controller for r in runs} == {"robot", "paper", "dvsc", "pi",
+                                            "robot_no_learning", "robot_no_network"}
+    assert len(runs) == 12 * 6 * 20
+    heavy = next(r.values for r in runs if r.scenario == "mass_1.5")
+    assert (heavy["scenario.mass_scale"], heavy["scenario.friction_scale"]) == (1.5, 1.0)
