@@ -33,6 +33,8 @@ setup(
     extras_require={
         # `arnnedvsc sweep --scheduler ADDRESS` runs on a Dask cluster.
         "distributed": ["distributed>=2024.1"],
+        # `arnnedvsc tune`: Optuna studies; cmaes for --sampler cmaes.
+        "tune": ["optuna==5.0.0", "cmaes==0.13.1"],
     },
     zip_safe=True,
     maintainer="arnnedvsc_ros maintainers",

@@ -10,6 +10,7 @@ COMMANDS: list[str] = [
     "reproduce",
     "bench",
     "sweep",
+    "tune",
     "robustness",
     "params_cmd",
     "bag_cmd",

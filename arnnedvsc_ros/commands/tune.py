@@ -1,0 +1,77 @@
+"""``arnnedvsc tune``: search a preset's gains with Optuna; write best.yaml and the study."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+NAME = "tune"
+HELP = ("Tune a preset's parameters with Optuna over scenarios x seeds (resumable, parallel); "
+        "write best.yaml, trials.csv and plots (docs/tuning.md).")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", metavar="SPEC.yaml", help="tune spec (see config/tune_robot.yaml)")
+    p.add_argument("--trials", type=int, required=True,
+                   help="finished trials the study in DIR should hold (earlier ones count)")
+    p.add_argument("--out", metavar="DIR", required=True,
+                   help="output directory; its study.db is resumed when run again")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: all cores); with --scheduler, "
+                        "trials in flight at once")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run the trials' runs on a Dask distributed scheduler")
+    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe",
+                   help="Optuna sampler (seeded by the spec's seed; default tpe)")
+    p.add_argument("--resume", action="store_true",
+                   help="require an existing study in DIR and continue it")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def best_run_plots(spec, values: dict, out: Path) -> list[Path]:
+    """The best set's run on the spec's first scenario and seed, plotted like Fig. 8."""
+    from arnnedvsc_ros import params
+    from arnnedvsc_ros.commands.sim import run_values, surface_lines
+    from arnnedvsc_ros.plots import plot_runs
+
+    (scenario, tasks), = spec.groups(values)[:1]
+    run = params.validate(tasks[0]["values"])
+    trace = run_values(run)
+    return plot_runs({f"best ({scenario}, seed {tasks[0]['seed']})": trace}, out / "best_run",
+                     s_lines=surface_lines(run))
+
+
+def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.tune import run_tune
+    from arnnedvsc_ros.tune.outputs import best_trial, plot_study, write_best, write_trials
+    from arnnedvsc_ros.tune.space import overrides_of
+    from arnnedvsc_ros.tune.study import TuneError
+
+    out = Path(args.out)
+    try:
+        spec, study, c = run_tune(args.spec, out, args.trials, args.workers, args.scheduler,
+                                  args.sampler, args.resume, progress=not args.quiet)
+    except TuneError as exc:
+        print(f"arnnedvsc tune: {exc}", file=sys.stderr)
+        return 1
+    written = [write_trials(spec, study, out)]
+    best = write_best(spec, study, out)
+    if best is not None:
+        written.append(best)
+    if not args.no_plots:
+        written += plot_study(study, out)
+        trial = best_trial(study)
+        if trial is not None:
+            written += best_run_plots(spec, overrides_of(spec.space, trial.params,
+                                                         spec.base_values), out)
+    summary = {k: c[k] for k in ("finished", "complete", "pruned", "invalid", "errors",
+                                 "failed_runs", "best", "best_number", "wall_s")}
+    summary["written"] = [str(p) for p in written]
+    print(json.dumps(summary, indent=2))
+    if best is None:
+        print("arnnedvsc tune: no trial completed, so there is no best.yaml", file=sys.stderr)
+        return 3
+    return 0

@@ -1,0 +1,175 @@
+"""What a tune writes in DIR: best.yaml, trials.csv, and the study's PNG plots.
+
+The best trial's own run (Fig. 8 style) needs the simulator and the plotting helpers; the
+command draws it (``arnnedvsc_ros.commands.tune``), from :func:`best_values`.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import math
+from pathlib import Path
+from typing import Any
+
+from arnnedvsc_ros import params
+from arnnedvsc_ros.tune.space import overrides_of
+from arnnedvsc_ros.tune.spec import TuneSpec
+
+BEST, TRIALS = "best.yaml", "trials.csv"
+
+
+def best_trial(study: Any) -> Any | None:
+    """The finished trial with the lowest score (None if none completed)."""
+    from optuna.trial import TrialState
+
+    done = [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+            if t.value is not None and math.isfinite(t.value)]
+    return min(done, key=lambda t: (t.value, t.number)) if done else None
+
+
+def best_values(spec: TuneSpec, trial: Any) -> dict[str, Any]:
+    """The preset best.yaml holds: the base, the spec's ``set`` and the trial's values."""
+    return spec.preset(overrides_of(spec.space, trial.params, spec.base_values))
+
+
+def write_best(spec: TuneSpec, study: Any, out: Path) -> Path | None:
+    """``best.yaml``: a complete ``/**: ros__parameters:`` preset with a header comment."""
+    trial = best_trial(study)
+    if trial is None:
+        return None
+    n_done = sum(t.state.is_finished() for t in study.get_trials(deepcopy=False))
+    tuned = ", ".join(f"{k} = {_fmt(v)}" for k, v in trial.params.items())
+    fails = trial.user_attrs.get("failed_runs", 0)
+    header = [
+        f"# arnnedvsc tune: the best of {n_done} trials is #{trial.number}, score "
+        f"{trial.value:.6g} (the mean over its {trial.user_attrs.get('runs', '?')} runs, "
+        f"{fails} failed; lower is better)",
+        f"# spec: {spec.path} (sha256 {spec.digest[:16]})",
+        f"# date: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%dT%H:%M:%SZ')}",
+        f"# tuned: {tuned}",
+        "# Check it: arnnedvsc sim --config best.yaml --out out/check (docs/tuning.md).",
+    ]
+    path = out / BEST
+    tmp = path.with_suffix(".yaml.tmp")
+    tmp.write_text("\n".join(header) + "\n" + params.to_preset(best_values(spec, trial)))
+    tmp.replace(path)  # never a half-written best.yaml
+    return path
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def _reason(t: Any, redone_as: dict[int, int]) -> str:
+    a = t.user_attrs
+    if "invalid" in a:
+        return f"invalid: {a['invalid']}"
+    if "pruned_after" in a:
+        return f"pruned after scenario {a['pruned_after']}"
+    if "error" in a:
+        return f"error: {a['error']}"
+    if t.number in redone_as:
+        return f"interrupted; redone as #{redone_as[t.number]}"
+    if t.state.name == "RUNNING":
+        return "running"
+    return "; ".join(a.get("failures", []))
+
+
+def trial_rows(spec: TuneSpec, study: Any) -> list[dict[str, Any]]:
+    """One row per trial: number, state, score (a pruned trial's running mean is its
+    partial_score), reason, runs, failed runs, every searched key, and the mean score of
+    each scenario it ran."""
+    trials = study.get_trials(deepcopy=False)
+    redone_as = {t.user_attrs["redo_of"]: t.number for t in trials
+                 if "redo_of" in t.user_attrs}
+    scen = [s for s, _ in spec.groups({})]
+    rows = []
+    for t in trials:
+        row: dict[str, Any] = {
+            "number": t.number, "state": t.state.name,
+            "score": t.value if t.state.name == "COMPLETE" else None,
+            "partial_score": t.value if t.state.name == "PRUNED" else None,
+            "reason": _reason(t, redone_as), "runs": t.user_attrs.get("runs", 0),
+            "failed_runs": t.user_attrs.get("failed_runs", 0),
+            "redo_of": t.user_attrs.get("redo_of", ""),
+            "duration_s": t.duration.total_seconds() if t.duration else None}
+        for d in spec.space:
+            row[d.key] = t.params.get(d.key)
+        for s in scen:
+            row[f"score:{s}"] = t.user_attrs.get(f"score:{s}")
+        rows.append(row)
+    return rows
+
+
+def write_trials(spec: TuneSpec, study: Any, out: Path) -> Path:
+    rows = trial_rows(spec, study)
+    path = out / TRIALS
+    cols = list(rows[0]) if rows else ["number", "state", "score", "reason"]
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def importances(study: Any) -> dict[str, float]:
+    """Parameter importances (PED-ANOVA, no scikit-learn); {} with too few trials."""
+    import optuna
+
+    try:
+        return optuna.importance.get_param_importances(
+            study, evaluator=optuna.importance.PedAnovaImportanceEvaluator())
+    except (ValueError, RuntimeError, ZeroDivisionError):
+        return {}
+
+
+def plot_study(study: Any, out: Path, dpi: int = 100) -> list[Path]:
+    """history.png (every trial's score and the best so far) and importances.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from optuna.trial import TrialState
+
+    written = []
+    trials = study.get_trials(deepcopy=False)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    done = [t for t in trials if t.state == TrialState.COMPLETE and t.value is not None]
+    pruned = [t for t in trials if t.state == TrialState.PRUNED and t.value is not None]
+    if done:
+        ax.plot([t.number for t in done], [t.value for t in done], "o", ms=3, label="complete")
+        best, xs, ys = math.inf, [], []
+        for t in sorted(done, key=lambda t: t.number):
+            best = min(best, t.value)
+            xs.append(t.number)
+            ys.append(best)
+        ax.step(xs, ys, where="post", color="k", lw=1.2, label="best so far")
+    if pruned:
+        ax.plot([t.number for t in pruned], [t.value for t in pruned], "x", ms=3, color="gray",
+                label="pruned (last partial score)")
+    if done and min(t.value for t in done) > 0:
+        ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("score (lower is better)")
+    ax.set_title("optimisation history")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    written.append(out / "history.png")
+    fig.savefig(written[-1], dpi=dpi)
+    plt.close(fig)
+
+    imp = importances(study)
+    fig, ax = plt.subplots(figsize=(7, 0.35 * max(len(imp), 3) + 1.2))
+    if imp:
+        names = list(imp)[::-1]
+        ax.barh(names, [imp[n] for n in names])
+        ax.set_xlabel("importance (PED-ANOVA, normalised)")
+    else:
+        ax.text(0.5, 0.5, "too few complete trials", ha="center", va="center")
+    ax.set_title("parameter importances")
+    fig.tight_layout()
+    written.append(out / "importances.png")
+    fig.savefig(written[-1], dpi=dpi)
+    plt.close(fig)
+    return written
