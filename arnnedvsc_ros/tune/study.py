@@ -171,7 +171,8 @@ def counts(study: Any) -> dict[str, Any]:
 
 def requeue_interrupted(study: Any) -> int:
     """Every RUNNING trial (its process is gone: we own DIR) -> FAIL, its point enqueued
-    again once. Safe to repeat after a kill in the middle of it."""
+    again once. A trial killed before all of its point was drawn is redone with the part
+    it had. Safe to repeat after a kill in the middle of it."""
     from optuna.trial import TrialState
 
     trials = study.get_trials(deepcopy=False)
