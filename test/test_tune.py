@@ -156,6 +156,10 @@ def test_a_sampled_set_that_breaks_a_rule_is_pruned_with_the_rule(tmp_path):
             assert t.user_attrs.get("runs", 0) == 0  # nothing ran
     assert invalid >= 1 and c["invalid"] == invalid
     assert c["finished"] == 10 and len(rows) == 10
+    # trial 0 is the base preset's own point (config/dmr_circle.yaml), so the best is never
+    # worse than the base
+    assert study.trials[0].params == {"dvsc.c1": 1.1, "arnn.eta[*]": 0.15, "arnn.ns2": 0.9}
+    assert study.best_value <= study.trials[0].value
 
 
 def test_a_failing_run_scores_as_a_failure_and_the_study_goes_on(tmp_path):
@@ -253,11 +257,14 @@ def tuned(tmp_path_factory):
     out = tmp_path_factory.mktemp("tuned")
     r = _cli(str(TINY), "--trials", "6", "--out", str(out), "--workers", "1")
     assert r.returncode == 0, r.stderr
-    return out, json.loads(r.stdout)
+    return out, json.loads(r.stdout), r.stderr
 
 
 def test_the_tune_writes_best_yaml_trials_csv_and_plots(tuned):
-    out, summary = tuned
+    out, summary, stderr = tuned
+    # not a terminal: whole progress lines, no carriage returns; the last one is the total
+    assert "\r" not in stderr
+    assert stderr.strip().splitlines()[-1].startswith("tune: 6/6 trials (")
     for name in ("best.yaml", "trials.csv", "history.png", "importances.png",
                  "best_run/outputs.png", "best_run/voltages.png", "best_run/path.png"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
@@ -273,7 +280,7 @@ def test_the_tune_writes_best_yaml_trials_csv_and_plots(tuned):
 def test_best_yaml_runs_in_sim_with_the_score_the_tune_gave_it(tuned, tmp_path):
     """``arnnedvsc sim`` on best.yaml, at each seed's drawn radius, reproduces the nominal
     scenario's score from its own metrics.json with the documented weighted sum."""
-    out, summary = tuned
+    out, summary, _ = tuned
     study = optuna.load_study(study_name="arnnedvsc-tune",
                               storage=f"sqlite:///{out / 'study.db'}")
     best = study.trials[summary["best_number"]]
@@ -291,7 +298,7 @@ def test_best_yaml_runs_in_sim_with_the_score_the_tune_gave_it(tuned, tmp_path):
 
 
 def test_best_yaml_runs_in_arnnedvsc_run(tuned, tmp_path):
-    out, _ = tuned
+    out, _, _ = tuned
     env = process_env(tmp_path)
     r = subprocess.run([sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config",
                         str(out / "best.yaml"), "--mode", "lockstep", "--duration", "0.2",
@@ -305,7 +312,7 @@ def test_best_yaml_runs_in_arnnedvsc_run(tuned, tmp_path):
 def test_best_yaml_starts_a_real_controller_node(tuned, tmp_path):
     from test_nodes_params import _get
 
-    out, _ = tuned
+    out, _, _ = tuned
     tuned_c1 = yaml.safe_load((out / "best.yaml").read_text())["/**"]["ros__parameters"][
         "dvsc.c1"]
     with ros_domain(tmp_path) as env:
@@ -322,3 +329,25 @@ def test_best_yaml_starts_a_real_controller_node(tuned, tmp_path):
             probe.close()
             nodes.stop()
 
+
+
+def test_the_robot_spec_covers_15_gains_over_10_scenarios_x_2_seeds():
+    from arnnedvsc_ros.tune import load_tune_spec
+
+    spec = load_tune_spec(REPO / "config" / "tune_robot.yaml")
+    groups = spec.groups({})
+    assert len(spec.space) >= 15
+    assert len(groups) >= 10 and all(len(tasks) >= 2 for _, tasks in groups)
+
+
+def test_dask_trials_equal_local_trials(tmp_path):
+    import distributed
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        _, dask_study, _ = run_tune(TINY, tmp_path / "dask", 4, workers=1,
+                                    scheduler=cluster.scheduler_address, progress=False)
+    _, local_study, _ = run_tune(TINY, tmp_path / "local", 4, workers=1, progress=False)
+    # one trial at a time and the same seeded sampler: the same points, the same scores
+    got = [(t.state.name, t.params, t.value) for t in dask_study.trials]
+    assert got == [(t.state.name, t.params, t.value) for t in local_study.trials]
+    assert sum(t.state.name == "COMPLETE" for t in dask_study.trials) >= 2

@@ -13,6 +13,7 @@ from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.tune import workers as wk
 from arnnedvsc_ros.tune.evaluate import evaluate_runs
 from arnnedvsc_ros.tune.progress import Progress
+from arnnedvsc_ros.tune.space import base_point
 from arnnedvsc_ros.tune.spec import TuneSpec, load_tune_spec
 from arnnedvsc_ros.tune.study import (
     TuneError,
@@ -47,6 +48,9 @@ def run_tune(spec_path: str | Path, out: str | Path, trials: int, workers: int |
         if not held:
             raise TuneError(f"{out} is in use by another running tune")
         study = open_study(spec, out, sampler)
+        if not study.trials:  # trial 0 is the base preset itself: the best is never worse
+            study.enqueue_trial(base_point(spec.space, spec.base_values),
+                                user_attrs={"base": True})
         requeue_interrupted(study)
         bar = Progress(trials, counts(study), enabled=progress)
         n = workers or os.cpu_count() or 1

@@ -73,6 +73,8 @@ def _reason(t: Any, redone_as: dict[int, int]) -> str:
         return f"interrupted; redone as #{redone_as[t.number]}"
     if t.state.name == "RUNNING":
         return "running"
+    if a.get("base"):
+        return "the base preset's values"
     return "; ".join(a.get("failures", []))
 
 

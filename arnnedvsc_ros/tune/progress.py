@@ -25,7 +25,8 @@ class Progress:
 
     def __init__(self, total: int, start: Mapping[str, Any], stream: TextIO | None = None,
                  enabled: bool = True, every: float = 5.0) -> None:
-        self.total, self.start = total, int(start["finished"])
+        self.total = total
+        self.start = int(start["finished"]) - int(start["invalid"])
         self.stream = stream or sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.enabled, self.every = enabled, every
@@ -36,7 +37,8 @@ class Progress:
     def text(self, c: Mapping[str, Any]) -> str:
         done = int(c["finished"])
         dt = time.perf_counter() - self.t0
-        rate = (done - self.start) / dt if dt > 0 else 0.0
+        # invalid sets take no time: the rate counts the trials that ran
+        rate = (done - int(c["invalid"]) - self.start) / dt if dt > 0 else 0.0
         eta = (self.total - done) / rate if rate > 0 else math.nan
         best = (f"best {c['best']:.5g} (#{c['best_number']})"
                 if c.get("best_number") is not None else "best -")

@@ -164,3 +164,24 @@ def overrides_of(dims: list[Dim], sampled: Mapping[str, Any], base: Mapping[str,
         else:
             out[d.name] = value
     return out
+
+
+def base_point(dims: list[Dim], base: Mapping[str, Any]) -> dict[str, Any]:
+    """The base preset's own values as a point of the space (the first trial of a study, so
+    a tune never ends worse than its base). A dimension whose base value is outside its
+    range, or a tied array whose elements differ, is left out (the sampler draws it)."""
+    point: dict[str, Any] = {}
+    for d in dims:
+        value = base[d.name]
+        if d.tied:
+            if len(set(value)) != 1:
+                continue
+            value = value[0]
+        elif d.index is not None:
+            value = value[d.index]
+        if d.kind == "choice":
+            if value in d.choices:
+                point[d.key] = value
+        elif d.low <= value <= d.high:
+            point[d.key] = int(value) if d.kind == "int" else float(value)
+    return point
