@@ -44,11 +44,27 @@ def best_run_plots(spec, values: dict, out: Path) -> list[Path]:
                      s_lines=surface_lines(run))
 
 
-def run(args: argparse.Namespace) -> int:
-    from arnnedvsc_ros.tune import run_tune
+def write_outputs(spec, study, out: Path, plots: bool) -> tuple[list[Path], bool]:
+    """trials.csv, best.yaml (if a trial completed) and the plots; (paths, has best)."""
     from arnnedvsc_ros.tune.outputs import best_trial, plot_study, write_best, write_trials
     from arnnedvsc_ros.tune.space import overrides_of
-    from arnnedvsc_ros.tune.study import TuneError
+
+    written = [write_trials(spec, study, out)]
+    best = write_best(spec, study, out)
+    if best is not None:
+        written.append(best)
+    if plots:
+        written += plot_study(study, out)
+        trial = best_trial(study)
+        if trial is not None:
+            written += best_run_plots(spec, overrides_of(spec.space, trial.params,
+                                                         spec.base_values), out)
+    return written, best is not None
+
+
+def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.tune import load_tune_spec, run_tune
+    from arnnedvsc_ros.tune.study import TuneError, open_study
 
     out = Path(args.out)
     try:
@@ -57,21 +73,19 @@ def run(args: argparse.Namespace) -> int:
     except TuneError as exc:
         print(f"arnnedvsc tune: {exc}", file=sys.stderr)
         return 1
-    written = [write_trials(spec, study, out)]
-    best = write_best(spec, study, out)
-    if best is not None:
-        written.append(best)
-    if not args.no_plots:
-        written += plot_study(study, out)
-        trial = best_trial(study)
-        if trial is not None:
-            written += best_run_plots(spec, overrides_of(spec.space, trial.params,
-                                                         spec.base_values), out)
+    except KeyboardInterrupt:
+        # what finished is kept: write it out, then stop (running again goes on)
+        spec = load_tune_spec(args.spec)
+        written, _ = write_outputs(spec, open_study(spec, out, args.sampler), out, False)
+        print(f"arnnedvsc tune: interrupted; wrote {', '.join(map(str, written))}; run the "
+              "same command again to go on", file=sys.stderr)
+        return 130
+    written, has_best = write_outputs(spec, study, out, not args.no_plots)
     summary = {k: c[k] for k in ("finished", "complete", "pruned", "invalid", "errors",
                                  "failed_runs", "best", "best_number", "wall_s")}
     summary["written"] = [str(p) for p in written]
     print(json.dumps(summary, indent=2))
-    if best is None:
+    if not has_best:
         print("arnnedvsc tune: no trial completed, so there is no best.yaml", file=sys.stderr)
         return 3
     return 0
