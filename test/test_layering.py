@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "arnnedvsc_ros"
-NO_ROS = ["core", "bag", "analysis", "sweep", "params.py", "factory.py", "plots.py"]
+NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "params.py", "factory.py", "plots.py"]
 
 
 def _imports(path: Path) -> set[str]:

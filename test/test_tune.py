@@ -3,6 +3,7 @@ and a best.yaml that sim, run and a real controller node accept as is."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
@@ -198,6 +199,17 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _states(db: Path) -> dict[int, str]:
+    """Trial number -> state, read straight from the SQLite file, read-only."""
+    import sqlite3
+
+    try:
+        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as c:
+            return dict(c.execute("SELECT number, state FROM trials").fetchall())
+    except sqlite3.OperationalError:  # not created yet
+        return {}
+
+
 def test_kill_9_mid_study_then_resume_loses_and_repeats_no_trial(tmp_path, procs):
     spec = _spec(tmp_path, set={"sim.duration": 0.5, "reference.ramp_time": 0.1})
     out, n = tmp_path / "out", 14
@@ -207,29 +219,29 @@ def test_kill_9_mid_study_then_resume_loses_and_repeats_no_trial(tmp_path, procs
                          cwd=REPO, env=env, start_new_session=True,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     procs.append(p)
-    storage = f"sqlite:///{out / 'study.db'}"
     deadline = time.monotonic() + 120
-    before = None
+    workers: list[int] = []
     while time.monotonic() < deadline and p.poll() is None:
         time.sleep(0.2)
-        try:
-            trials = optuna.load_study(study_name="arnnedvsc-tune", storage=storage).trials
-        except Exception:  # not created yet
-            continue
-        done = [t for t in trials if t.state.is_finished()]
-        if len(done) >= 3 and any(t.state.name == "RUNNING" for t in trials):
+        states = _states(out / "study.db")  # read-only: never races the tune's own writes
+        done = [k for k, s in states.items() if s in ("COMPLETE", "PRUNED")]
+        if len(done) >= 3 and "RUNNING" in states.values():
             workers = _children(p.pid)
             os.kill(p.pid, signal.SIGKILL)  # the tune process only: its workers must follow
             p.wait(10)
-            before = {t.number: (t.state.name, t.value, t.params) for t in done}
             break
-    assert before is not None, "the study never had 3 finished trials and one running"
+    assert p.returncode == -signal.SIGKILL, f"the study never had 3 finished trials and " \
+        f"one running (tune exit code {p.returncode})"
     assert len(workers) == 2
     end = time.monotonic() + 10
     while any(_alive(w) for w in workers) and time.monotonic() < end:
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers), "a worker outlived the killed tune"
-
+    running = [k for k, s in _states(out / "study.db").items() if s == "RUNNING"]
+    before = {t.number: (t.state.name, t.value, t.params)
+              for t in optuna.load_study(study_name="arnnedvsc-tune",
+                                         storage=f"sqlite:///{out / 'study.db'}").trials
+              if t.state.is_finished()}
     spec_obj, study, c = run_tune(spec, out, n, workers=1, resume=True, progress=False)
     trials = study.trials
     finished = [t for t in trials if t.state.name in ("COMPLETE", "PRUNED")]
@@ -239,7 +251,7 @@ def test_kill_9_mid_study_then_resume_loses_and_repeats_no_trial(tmp_path, procs
         t = trials[num]
         assert (t.state.name, t.value, t.params) == (state, value, params)
     interrupted = [t for t in trials if t.state.name == "FAIL"]
-    assert interrupted
+    assert running and [t.number for t in interrupted] == running
     for t in interrupted:  # each killed trial was redone exactly once, at the same point
         redos = [r for r in trials if r.user_attrs.get("redo_of") == t.number]
         assert len(redos) == 1 and redos[0].state.is_finished()

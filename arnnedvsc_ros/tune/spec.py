@@ -48,12 +48,16 @@ class TuneSpec:
     prune: dict[str, float] | None
     seed: int
     base_values: dict[str, Any]  # base preset + set, validated
+    base_preset: dict[str, Any]  # the base preset as read
     preset_names: list[str]      # what best.yaml holds: the base's, set's and tuned names
 
     def groups(self, overrides: Mapping[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
         """A trial's runs as (scenario, tasks) in the spec's order. Raises ParameterError
         (naming the rule) when the sampled set breaks ``params.validate`` in any run."""
-        doc = dict(self.sweep, sets={"trial": dict(overrides)})
+        # the base preset, read once, goes in as the lowest-precedence `set` (as in expand)
+        doc = {k: v for k, v in self.sweep.items() if k != "base"}
+        doc["set"] = {**self.base_preset, **(self.sweep.get("set") or {})}
+        doc["sets"] = {"trial": dict(overrides)}
         out: dict[str, list[dict[str, Any]]] = {}
         for run in expand(doc):
             out.setdefault(run.scenario, []).append(run.task())
@@ -109,17 +113,18 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
     common = sweep.get("set") or {}
     if not isinstance(common, Mapping):
         raise ParameterError("set", common, "must be a mapping of parameter: value")
-    base_values = params.validate({**params.read_preset(sweep["base"]), **common})
+    base_preset = params.read_preset(sweep["base"])
+    base_values = params.validate({**base_preset, **common})
     sweep["controllers"] = {base_values["controller.type"]: {}}
     space = parse_space(doc.get("space"))
     _refuse_clashes(space, sweep)
     seed = doc.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ParameterError("seed", seed, "the sampler's seed: an integer >= 0")
-    names = set(params.read_preset(sweep["base"])) | set(common) | {d.name for d in space}
+    names = set(base_preset) | set(common) | {d.name for d in space}
     spec = TuneSpec(path, hashlib.sha256(path.read_bytes()).hexdigest(), sweep, space,
                     parse_objective(doc.get("objective")), _prune(doc.get("prune")), seed,
-                    base_values, sorted(names))
+                    base_values, base_preset, sorted(names))
     spec.groups({})  # every run of the base set must be valid: scenarios, draws, seeds
     return spec
 

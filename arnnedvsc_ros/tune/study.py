@@ -60,10 +60,24 @@ def storage_url(out: Path) -> str:
 
 
 def _storage(out: Path) -> Any:
+    import sqlite3
+
     optuna = import_optuna()
-    # several processes write one SQLite file: wait for the lock instead of failing at once
-    return optuna.storages.RDBStorage(storage_url(out),
-                                      engine_kwargs={"connect_args": {"timeout": 120}})
+    # WAL (kept in the file): readers do not block the writing workers, and with
+    # synchronous=NORMAL a commit survives a killed process (only an OS crash could lose the
+    # last commits) at a fraction of the cost of a full sync per commit
+    with contextlib.closing(sqlite3.connect(Path(out) / DB, timeout=120)) as db:
+        db.execute("PRAGMA journal_mode=WAL")
+    storage = optuna.storages.RDBStorage(storage_url(out),
+                                         engine_kwargs={"connect_args": {"timeout": 120}})
+    from sqlalchemy import event
+
+    @event.listens_for(storage.engine, "connect")
+    def _pragmas(conn: Any, _record: Any) -> None:
+        conn.execute("PRAGMA synchronous=NORMAL")
+
+    storage.engine.dispose()  # the connection made while creating the tables: without it
+    return storage
 
 
 def make_sampler(kind: str, seed: int) -> Any:
@@ -208,20 +222,25 @@ def run_trial(study: Any, trial: Any, spec: TuneSpec, evaluate: Evaluate) -> Non
             part = _score_group(spec, evaluate, tasks, failures)
             trial.set_user_attr(f"score:{scenario}", mean_score(part))
             scores += part
-            value = mean_score(scores)
-            trial.set_user_attr("runs", len(scores))
-            trial.set_user_attr("failed_runs", len(failures))
-            trial.set_user_attr("failures", failures[:5])
-            trial.report(value, step)
+            trial.report(mean_score(scores), step)
             if step < len(groups) - 1 and trial.should_prune():
+                _summary(trial, scores, failures)
                 trial.set_user_attr("pruned_after", scenario)
                 study.tell(trial, state=TrialState.PRUNED)
                 return
+        _summary(trial, scores, failures)
         study.tell(trial, mean_score(scores))
     except Exception as exc:  # a bug must not stop the study, nor loop: recorded as an error
         trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
         trial.set_user_attr("traceback", traceback.format_exc()[-2000:])
         study.tell(trial, state=TrialState.FAIL)
+
+
+def _summary(trial: Any, scores: list[float], failures: list[str]) -> None:
+    # once per trial, not per scenario: every attribute is a database commit
+    trial.set_user_attr("runs", len(scores))
+    trial.set_user_attr("failed_runs", len(failures))
+    trial.set_user_attr("failures", failures[:5])
 
 
 def _score_group(spec: TuneSpec, evaluate: Evaluate, tasks: list[dict[str, Any]],
