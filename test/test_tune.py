@@ -91,15 +91,29 @@ def test_a_bad_spec_exits_without_a_traceback(tmp_path):
     assert "space.dvsc.mu" in r.stderr
 
 
-def test_without_optuna_the_error_names_the_pip_install(tmp_path):
-    code = ("import sys; sys.modules['optuna'] = None; from arnnedvsc_ros.cli import main; "
-            f"sys.exit(main(['tune', {str(TINY)!r}, '--trials', '1', '--out', "
-            f"{str(tmp_path / 'out')!r}, '--workers', '1']))")
+@pytest.mark.parametrize(("blocked", "extra", "message"), [
+    ("optuna", [], "needs Optuna: pip install 'optuna==5.0.0' (or the package's [tune] extra)"),
+    ("cmaes", ["--sampler", "cmaes"],
+     "--sampler cmaes needs the cmaes package: pip install 'cmaes==0.13.1'"),
+])
+def test_a_missing_package_is_one_line_naming_the_pip_install(tmp_path, blocked, extra,
+                                                              message):
+    args = ["tune", str(TINY), "--trials", "1", "--out", str(tmp_path / "out"), "--workers",
+            "1", *extra]
+    code = (f"import sys; sys.modules[{blocked!r}] = None; from arnnedvsc_ros.cli import main; "
+            f"sys.exit(main({args!r}))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=120, cwd=REPO)
     assert r.returncode == 1
-    assert r.stderr.strip() == ("arnnedvsc tune: needs Optuna: pip install 'optuna==5.0.0' "
-                                "(or the package's [tune] extra)")
+    assert r.stderr.strip() == f"arnnedvsc tune: {message}"
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_cmaes_sampler_runs_a_study(tmp_path):
+    _, study, c = run_tune(TINY, tmp_path, 5, workers=1, sampler="cmaes", progress=False)
+    assert c["finished"] == 5
+    points = [tuple(t.params.values()) for t in study.trials]
+    assert len(set(points)) == len(points)  # it moves: no point twice
 
 
 def test_a_study_of_another_spec_is_refused(tmp_path):

@@ -19,6 +19,7 @@ from arnnedvsc_ros.tune.study import (
     TuneError,
     counts,
     file_lock,
+    make_sampler,
     open_study,
     requeue_interrupted,
     worker_loop,
@@ -40,6 +41,7 @@ def run_tune(spec_path: str | Path, out: str | Path, trials: int, workers: int |
     the study and the final counts."""
     _check_counts(trials, workers)
     spec = load_tune_spec(spec_path)
+    make_sampler(sampler, spec.seed)  # a missing optuna or cmaes is refused before DIR is made
     out = Path(out)
     if resume and not (out / "study.db").exists():
         raise TuneError(f"--resume: no study in {out} to resume")
