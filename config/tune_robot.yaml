@@ -1,16 +1,13 @@
-# A first tune of the DMR controller's gains for a robot: 15 searched dimensions of the
-# surface, DVSC and network, scored over 11 scenarios x 2 seeds of 15 s circles (22 runs a
-# trial), the scenarios of the robustness page plus the model errors of issue 8.
+# The first tune of the robot preset (config/dmr_robot.yaml): 16 of its gains, scored over
+# the 12 scenarios of issue 8 x 2 seeds of 15 s circles (24 runs a trial).
 #   arnnedvsc tune config/tune_robot.yaml --trials 300 --out out/tune_robot
-# The base becomes dmr_robot.yaml (and the space that preset's new gains, the objective its
-# pos_rms_after_ramp / du_max) once it exists; today it is the paper's preset.
-base: dmr_circle.yaml
+# Trial 0 is the preset itself, so best.yaml never scores worse than it (docs/tuning.md).
+base: dmr_robot.yaml
 set:
   sim.duration: 15.0
-  reference.ramp_time: 3.0
 scenarios:
   nominal: {}
-  noise: {}                         # encoder-level noise on [v, w]
+  noise: {}                          # 4096-count encoders (the preset) plus noise on [v, w]
   mass_light:
     plant.scenario: mismatch
     scenario.mass_scale: 0.7
@@ -44,45 +41,49 @@ scenarios:
   floor_change:
     scenario.floor_time: {uniform: [5.0, 10.0]}
     scenario.floor_friction_scale: 1.5
+  payload:
+    scenario.payload_time: {uniform: [5.0, 10.0]}
   disturbance:
     scenario.disturbance_start: {uniform: [5.0, 9.0]}
   slip: {}
-  delay:                            # the command acts one sample late, as in real time
-    plant.scenario: nominal
-    timing.compute_delay: 1
+  timing: {}                         # one extra sample of delay, 5 % of commands lost
 seeds: 2
 random:
   reference.radius: {uniform: [2.5, 3.25]}
   reference.omega: {uniform: [0.42, 0.50]}
 space:
-  surface.h1[*]: {low: 0.0, high: 0.9}
-  surface.h2[*]: {low: -0.2, high: 0.0}
-  surface.t2[*]: {low: -0.99, high: -0.3}
-  dvsc.mu: {low: 0.0001, high: 0.2, log: true}
-  dvsc.c1: {low: 0.1, high: 1.9}
-  dvsc.c2: {low: 0.5, high: 0.999}
-  dvsc.c3: {low: 1.0, high: 2000.0, log: true}
-  arnn.beta_tilde: {low: 0.0001, high: 0.05, log: true}
-  arnn.gamma[0]: {low: 0.00001, high: 0.05, log: true}
-  arnn.gamma[1]: {low: 0.00001, high: 0.05, log: true}
-  arnn.gamma[2]: {low: 0.00001, high: 0.05, log: true}
-  arnn.gamma[3]: {low: 0.00001, high: 0.05, log: true}
-  arnn.eta[*]: {low: 0.001, high: 0.5, log: true}
-  arnn.ns1: {low: 0.1, high: 10.0, log: true}
-  arnn.ns2: {low: 0.02, high: 5.0, log: true}    # >= ns1 breaks a rule: pruned at once
+  robot.filter_time_constant: {low: 0.01, high: 0.5, log: true}
+  robot.input_hold: {low: 0.0, high: 1.0}
+  robot.surface_decay: {low: 0.0, high: 1.0}
+  robot.friction_band[*]: {low: 0.02, high: 1.0, log: true}
+  robot.estimator_time_constant: {low: 0.001, high: 0.1, log: true}
+  robot.learning_filter_time_constant: {low: 0.03, high: 3.0, log: true}
+  robot.input_scale[0]: {low: 0.3, high: 10.0, log: true}
+  robot.input_scale[1]: {low: 0.1, high: 5.0, log: true}
+  arnn.gamma[0]: {low: 0.001, high: 0.3, log: true}
+  arnn.gamma[1]: {low: 0.0001, high: 0.1, log: true}
+  arnn.gamma[2]: {low: 0.0001, high: 0.1, log: true}
+  arnn.eta[0]: {low: 0.00001, high: 0.01, log: true}
+  arnn.neurons: {low: 2, high: 12}
+  pose_loop.k_x: {low: 0.1, high: 10.0, log: true}
+  pose_loop.k_y: {low: 0.1, high: 50.0, log: true}
+  pose_loop.k_theta: {low: 0.1, high: 10.0, log: true}
 objective:
-  # wheel ground-speed tracking on the true motion (omega x L/2 = 0.125 m), the path, then
-  # smoothness and saturation. The constraint is a wall, not a target: a broken one is a
-  # failure, and failures all score the same, so a tight wall gives the sampler nothing to
-  # learn from (the paper gains saturate 60-97 % of the time in some of these scenarios).
+  # the true [v, w] tracking as wheel ground speeds (w x L/2 = 0.125 m), the path after the
+  # ramp (m), smoothness (V/step) and saturation. The constraints are walls well outside
+  # issue 8's targets (du_max <= 2 V, <= 1 % saturated), not the targets: a broken one is a
+  # failure, all failures score the same, and a landscape of walls teaches the sampler
+  # nothing. The preset itself: v 0.003 m/s, w 0.046 rad/s, path 0.001-0.005 m, chattering
+  # 0.02-0.05 V/step, du_max 0.2-1.8 V (nominal, noise, timing, friction x 1.5).
   weights:
     rms_v_true: 1.0
     rms_omega_true: 0.125
-    rms_pos: 0.1
+    pos_rms_after_ramp: 1.0
     chattering: 0.1
     saturation_fraction: 1.0
   constraints:
-    saturation_fraction: {max: 0.5}
+    du_max: {max: 5.0}
+    saturation_fraction: {max: 0.2}
   failure_score: 10.0
 prune: {keep_percentile: 75, startup_trials: 20, warmup_scenarios: 2}
 seed: 0
