@@ -15,6 +15,7 @@ from typing import Any
 from arnnedvsc_ros import params
 from arnnedvsc_ros.tune.space import overrides_of
 from arnnedvsc_ros.tune.spec import TuneSpec
+from arnnedvsc_ros.tune.study import counts
 
 BEST, TRIALS = "best.yaml", "trials.csv"
 
@@ -38,7 +39,7 @@ def write_best(spec: TuneSpec, study: Any, out: Path) -> Path | None:
     trial = best_trial(study)
     if trial is None:
         return None
-    n_done = sum(t.state.is_finished() for t in study.get_trials(deepcopy=False))
+    n_done = counts(study)["finished"]
     tuned = ", ".join(f"{k} = {_fmt(v)}" for k, v in trial.params.items())
     fails = trial.user_attrs.get("failed_runs", 0)
     header = [

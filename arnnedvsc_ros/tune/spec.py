@@ -27,7 +27,7 @@ from typing import Any
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
-from arnnedvsc_ros.sweep.spec import RunSpec, expand, seeds_of
+from arnnedvsc_ros.sweep.spec import expand, seeds_of
 from arnnedvsc_ros.tune.objective import Objective, parse_objective
 from arnnedvsc_ros.tune.space import Dim, parse_space
 
@@ -146,4 +146,4 @@ def _refuse_clashes(space: list[Dim], sweep: Mapping[str, Any]) -> None:
                                  "a searched parameter must not be")
 
 
-__all__ = ["KEYS", "RunSpec", "TuneSpec", "load_tune_spec"]
+__all__ = ["KEYS", "TuneSpec", "load_tune_spec"]

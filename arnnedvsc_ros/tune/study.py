@@ -113,14 +113,11 @@ def sampler_seed(spec_seed: int, n_existing: int, worker: int) -> int:
     return int(np.random.SeedSequence([spec_seed, n_existing, worker]).generate_state(1)[0])
 
 
-def open_study(spec: TuneSpec, out: Path, sampler: str = "tpe", worker: int = 0,
-               create: bool = True) -> Any:
-    """The study in ``out`` (created if ``create`` and absent), with this process's sampler."""
+def open_study(spec: TuneSpec, out: Path, sampler: str = "tpe", worker: int = 0) -> Any:
+    """The study in ``out`` (created if absent), with this process's sampler."""
     optuna = import_optuna()
     storage = _storage(out)
     names = [s.study_name for s in optuna.get_all_study_summaries(storage)]
-    if STUDY_NAME not in names and not create:
-        raise TuneError(f"--resume: no study in {out} to resume")
     n = 0
     if STUDY_NAME in names:
         n = len(optuna.load_study(study_name=STUDY_NAME, storage=storage).trials)

@@ -72,7 +72,7 @@ class DaskEvaluate:
         self.client = Client(scheduler)
 
     def __call__(self, tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
-        n = max(1, min(len(tasks), len(self.client.scheduler_info()["workers"]) or 1))
+        n = max(1, min(len(tasks), sum(self.client.nthreads().values())))
         chunks = [tasks[i::n] for i in range(n)]
         futures = self.client.map(evaluate_runs, chunks, pure=False)
         parts = self.client.gather(futures)
