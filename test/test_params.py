@@ -51,7 +51,7 @@ def test_defaults_and_every_preset_are_valid():
     presets = sorted(CONFIG.glob("*.yaml"))
     assert len(presets) >= 6
     for preset in presets:
-        if preset.name.startswith("sweep"):
+        if preset.name.startswith(("sweep", "tune")):  # specs, not presets
             continue
         params.load(preset)
 
