@@ -1,5 +1,6 @@
 # The first tune of the robot preset (config/dmr_robot.yaml): 16 of its gains, scored over
-# the 12 scenarios of issue 8 x 2 seeds of 15 s circles (24 runs a trial).
+# the robustness page's twelve scenarios of issue 8 (config/sweep_full.yaml, same names and
+# sizes) x 2 seeds of 15 s circles: 24 runs a trial.
 #   arnnedvsc tune config/tune_robot.yaml --trials 300 --out out/tune_robot
 # Trial 0 is the preset itself, so best.yaml never scores worse than it (docs/tuning.md).
 base: dmr_robot.yaml
@@ -7,46 +8,27 @@ set:
   sim.duration: 15.0
 scenarios:
   nominal: {}
-  noise: {}                          # 4096-count encoders (the preset) plus noise on [v, w]
-  mass_light:
-    plant.scenario: mismatch
-    scenario.mass_scale: 0.7
-    scenario.inertia_scale: 0.7
-    scenario.friction_scale: 1.0
-    scenario.resistance_scale: 1.0
-  mass_heavy:
-    plant.scenario: mismatch
-    scenario.mass_scale: 1.5
-    scenario.inertia_scale: 1.5
-    scenario.friction_scale: 1.0
-    scenario.resistance_scale: 1.0
-  friction_low:
-    plant.scenario: mismatch
-    scenario.mass_scale: 1.0
-    scenario.inertia_scale: 1.0
-    scenario.friction_scale: 0.5
-    scenario.resistance_scale: 1.0
-  friction_high:
-    plant.scenario: mismatch
-    scenario.mass_scale: 1.0
-    scenario.inertia_scale: 1.0
-    scenario.friction_scale: 1.5
-    scenario.resistance_scale: 1.0
-  resistance:
-    plant.scenario: mismatch
-    scenario.mass_scale: 1.0
-    scenario.inertia_scale: 1.0
-    scenario.friction_scale: 1.0
-    scenario.resistance_scale: 1.2
+  encoders_noise: {plant.scenario: noise, plant.encoder_counts: 4096}
+  mass_0.7: &mass {plant.scenario: mismatch, scenario.mass_scale: 0.7,
+                   scenario.inertia_scale: 0.7, scenario.friction_scale: 1.0,
+                   scenario.resistance_scale: 1.0}
+  mass_1.5: {<<: *mass, scenario.mass_scale: 1.5, scenario.inertia_scale: 1.5}
+  friction_0.5: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                 scenario.friction_scale: 0.5}
+  friction_1.5: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                 scenario.friction_scale: 1.5}
+  resistance_1.2: {<<: *mass, scenario.mass_scale: 1.0, scenario.inertia_scale: 1.0,
+                   scenario.resistance_scale: 1.2}
   floor_change:
-    scenario.floor_time: {uniform: [5.0, 10.0]}
     scenario.floor_friction_scale: 1.5
+    scenario.floor_time: {uniform: [5.0, 10.0]}
   payload:
-    scenario.payload_time: {uniform: [5.0, 10.0]}
+    scenario.payload_mass: 10.0
+    scenario.payload_time: {uniform: [0.5, 12.0]}
   disturbance:
     scenario.disturbance_start: {uniform: [5.0, 9.0]}
   slip: {}
-  timing: {}                         # one extra sample of delay, 5 % of commands lost
+  timing: {scenario.extra_delay: 1, scenario.command_loss: 0.05}
 seeds: 2
 random:
   reference.radius: {uniform: [2.5, 3.25]}
