@@ -139,7 +139,7 @@ def plot_study(study: Any, out: Path, dpi: int = 100) -> list[Path]:
     trials = study.get_trials(deepcopy=False)
     fig, ax = plt.subplots(figsize=(7, 4))
     done = [t for t in trials if t.state == TrialState.COMPLETE and t.value is not None]
-    pruned = [t for t in trials if t.state == TrialState.PRUNED and t.value is not None]
+    pruned = [t for t in trials if t.state == TrialState.PRUNED]
     if done:
         ax.plot([t.number for t in done], [t.value for t in done], "o", ms=3, label="complete")
         best, xs, ys = math.inf, [], []
@@ -148,10 +148,11 @@ def plot_study(study: Any, out: Path, dpi: int = 100) -> list[Path]:
             xs.append(t.number)
             ys.append(best)
         ax.step(xs, ys, where="post", color="k", lw=1.2, label="best so far")
-    if pruned:
-        ax.plot([t.number for t in pruned], [t.value for t in pruned], "x", ms=3, color="gray",
-                label="pruned (last partial score)")
-    if done and min(t.value for t in done) > 0:
+    if pruned:  # a partial score is over the first scenarios only: not on the score axis
+        ax.plot([t.number for t in pruned], [0.03] * len(pruned), "|", ms=8, color="gray",
+                transform=ax.get_xaxis_transform(), label="pruned or invalid")
+    vals = [t.value for t in done]
+    if vals and min(vals) > 0 and max(vals) > 10 * min(vals):
         ax.set_yscale("log")
     ax.set_xlabel("trial")
     ax.set_ylabel("score (lower is better)")
