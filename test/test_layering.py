@@ -51,7 +51,7 @@ LAYERS = [
     ["factory"],
     ["bag", "plots"],
     ["analysis", "sweep", "nodes"],
-    ["runner"],
+    ["runner", "tune"],
     ["commands"],
     ["cli"],
 ]
