@@ -646,11 +646,14 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 class StrictLoader(yaml.SafeLoader):
     """SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last one
-    silently) and reads ``1e-3`` as the number rcl's parser makes of it, not a string."""
+    silently) and reads ``1e-3`` as the number rcl's parser makes of it, not a string.
+    Merge keys (``<<: *anchor``) work as in YAML 1.1: a key given beside one overrides it."""
 
     def construct_mapping(self, node, deep=False):
         seen: dict[Any, Any] = {}
         for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # resolved by SafeConstructor.flatten_mapping below
             key = self.construct_object(key_node, deep=deep)
             if key in seen:
                 raise yaml.constructor.ConstructorError(

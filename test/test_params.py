@@ -246,3 +246,10 @@ def test_sim_refuses_a_preset_with_a_duplicate_key_in_one_line(tmp_path):
     assert r.returncode == 2, r.stderr
     assert "duplicate key 'seed' (first at line 3) at line 4" in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_yaml_merge_keys_work_and_duplicates_stay_errors():
+    doc = params.load_yaml("a: &x {p: 1, q: 2}\nb: {<<: *x, q: 3}\n")
+    assert doc["b"] == {"p": 1, "q": 3}
+    with pytest.raises(Exception, match="duplicate key"):
+        params.load_yaml("b: {q: 1, q: 3}\n")
