@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from arnnedvsc_ros import params
 from arnnedvsc_ros.core.arnnedvsc import ARNNEDVSC
 from arnnedvsc_ros.core.baseline import PIController, PIGains
 from arnnedvsc_ros.core.dvsc import DVSC, Gains
@@ -118,7 +119,7 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
                      ) -> DVSC | PIController:
     """DVSC, ARNNEDVSC or the PI baseline as ``controller.type`` (or ``controller``) says."""
     kind = controller or values["controller.type"]
-    delay = values["timing.compute_delay"]
+    delay = params.compute_delay_of(values)  # a node passes its resolved value
     if kind == "pi":
         pi = PIController(pi_gains(values), None if is_narma(values) else dmr_params(values),
                           h=values["sample_time"])
@@ -183,4 +184,8 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
 
 
 def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:
+    """Samples of a run; ``sim.duration`` 0 (run until stopped) is for the ROS nodes only."""
+    if not (duration or values["sim.duration"]):
+        raise params.ParameterError("sim.duration", 0.0, "0 (run until stopped) is for the "
+                                    "ROS nodes; a run with an end needs a duration > 0")
     return math.floor((duration or values["sim.duration"]) / values["sample_time"] + 1e-9)

@@ -164,15 +164,17 @@ SCHEMA: tuple[Param, ...] = (
     _p("timing.mode", STR, "realtime", "", "realtime: the plant steps on a wall timer; lockstep: "
        "it publishes /clock and steps when the voltage for the step has arrived.",
        ALL_NODES, choices=("realtime", "lockstep"), read_only=True),
-    _p("timing.compute_delay", INT, 0, "samples", "Samples between the measurement Y(k) and "
+    _p("timing.compute_delay", INT, -1, "samples", "Samples between the measurement Y(k) and "
        "the sample from which the command computed from it acts: 0 as in the paper (the "
        "command acts at once), 1 for a real-time loop whose answer arrives within the period "
-       "and is applied at the next tick. The controller predicts that much further ahead; "
+       "and is applied at the next tick; -1 (auto): 1 in a real-time ROS run, else 0 "
+       "(params.compute_delay_of). The controller predicts that much further ahead; "
        "the plant (offline and lock-step) applies commands that much later.",
-       (PLANT, CTRL), lo=0, hi=1, read_only=True),
-    _p("timing.realtime_priority", INT, 0, "", "ROS nodes: 0 ordinary scheduling; 1-99 run "
-       "the node's process SCHED_FIFO at this priority (needs CAP_SYS_NICE or an rtprio "
-       "limit; without it a warning, ordinary scheduling).", (PLANT, TRAJ, CTRL), lo=0, hi=99,
+       (PLANT, CTRL), lo=-1, hi=1, read_only=True),
+    _p("timing.realtime_priority", INT, 20, "", "ROS nodes in real time: 0 ordinary "
+       "scheduling; 1-99 run the node's process SCHED_FIFO at this priority (needs "
+       "CAP_SYS_NICE or an rtprio limit; without it a warning with the fix, ordinary "
+       "scheduling). Lock-step runs are never FIFO.", (PLANT, TRAJ, CTRL), lo=0, hi=99,
        read_only=True),
     # --- the DMR's physical constants (Table I; 'chosen' where the print is illegible) --------
     _p("dmr.mass", DOUBLE, 20.0, "kg", "Robot mass M (chosen).", _PC, hi=1e4, **_POS),
@@ -434,7 +436,8 @@ SCHEMA: tuple[Param, ...] = (
        "paper's.", (PLANT,), read_only=True, lo=0.0, hi=100.0),
     # --- the offline run ----------------------------------------------------------------------
     _p("sim.duration", DOUBLE, 15.0, "s", "Length of an offline or launched run "
-       "(NARMA examples: steps x sample_time).", (PLANT,), hi=86400.0, **_POS),
+       "(NARMA examples: steps x sample_time); 0: the ROS nodes run until stopped.",
+       (PLANT,), lo=0.0, hi=86400.0),
     # --- the recorder (nodes/recorder.py; docs/bags.md) ---------------------------------------
     _p("recorder.output", STR, "", "", "Bag directory to create (must not exist); empty: "
        "arnnedvsc_<date>-<time> in the working directory.", (REC,), read_only=True),
@@ -467,6 +470,18 @@ BY_NAME: dict[str, Param] = {p.name: p for p in SCHEMA}
 def defaults() -> dict[str, Any]:
     """Every parameter at its default."""
     return {p.name: (list(p.default) if isinstance(p.default, list) else p.default) for p in SCHEMA}
+
+
+def compute_delay_of(values: Mapping[str, Any], ros: bool = False) -> int:
+    """The effective ``timing.compute_delay``, decided here only: an explicit 0 or 1 as given;
+    -1 (auto) is 1 for the ROS nodes in real time (a motor driver applies the answer to Y(k)
+    at the next tick; the law predicts one step more, which keeps that loop stable), else 0
+    (offline, lock-step, paper mode: the paper's timing)."""
+    delay = int(values["timing.compute_delay"])
+    if delay >= 0:
+        return delay
+    realtime = ros and values["timing.mode"] == "realtime"
+    return 1 if realtime and values["controller.mode"] != "paper" else 0
 
 
 def for_node(node: str) -> tuple[Param, ...]:
@@ -607,7 +622,7 @@ def _check_rules(v: Mapping[str, Any]) -> None:
     if not narma and v["plant.scenario"] == "uncertainty":
         raise ParameterError("plant.scenario", "uncertainty", "is for the NARMA examples; the "
                              "DMR's model uncertainty is 'mismatch'", {"plant.model": "dmr"})
-    if v["controller.mode"] == "paper" and v["timing.compute_delay"] != 0:
+    if v["controller.mode"] == "paper" and v["timing.compute_delay"] == 1:
         raise ParameterError("timing.compute_delay", v["timing.compute_delay"],
                              "paper mode computes U(k+1-d) for an immediate plant step: needs 0",
                              {"controller.mode": "paper"})

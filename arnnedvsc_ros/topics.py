@@ -21,6 +21,11 @@ REFERENCE_PATH = "reference_path"
 ODOM = "odom"
 CONTROLLER_STATE = "controller/state"
 EPOCH = "plant/epoch"
+# latched, once: the plant's run is over (stamp = its epoch); every node then ends
+PLANT_FINISHED = "plant/finished"
+# real time: the stamp of the plant's newest sample, every REFERENCE_BURST samples; the
+# trajectory keeps ahead of this, not of wall time (a plant that lags cannot be starved)
+SAMPLE_CLOCK = "plant/sample_clock"
 DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
 

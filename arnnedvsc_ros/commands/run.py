@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.commands.sim import format_metrics
-    from arnnedvsc_ros.runner.system import TIMING_KEYS, RunError, auto_settings, run_system
+    from arnnedvsc_ros.runner.system import TIMING_KEYS, RunError, run_system
 
     extra = []
     if args.bag:
@@ -53,10 +53,6 @@ def run(args: argparse.Namespace) -> int:
                               node_args(None, args.namespace, {"recorder.output": str(bag)})))
     overrides = params.parse_set(args.overrides)
     try:
-        for name, value in auto_settings(args.config, overrides, args.mode).items():
-            print(f"arnnedvsc run: {name}: {value} (real time: the command computed from Y(k) "
-                  "acts from the next tick, as a motor driver applies it; "
-                  f"--set {name}=0 for the paper's idealised timing)", file=sys.stderr)
         result = run_system(args.config, overrides, mode=args.mode, duration=args.duration,
                             namespace=args.namespace, out=args.out, progress=not args.quiet,
                             extra_nodes=extra, one_process=args.one_process)

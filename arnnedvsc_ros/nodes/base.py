@@ -14,7 +14,10 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Header
 
+from arnnedvsc_ros import params
+from arnnedvsc_ros.nodes import lifecycle, rtsched, wire
 from arnnedvsc_ros.params import ParameterError
 
 # Commands and states: reliable (a lost sample is a lost control period), shallow (only the
@@ -174,21 +177,23 @@ class LeanExecutor(SingleThreadedExecutor):
                 raise handler.exception()
 
 
-def realtime_priority(node: Node, priority: int) -> None:
-    """``timing.realtime_priority`` > 0: SCHED_FIFO at that priority for every thread of the
-    process (the executor's and the DDS threads), so the 2.5 ms loop is not queued behind
-    ordinary work. Without the permission (CAP_SYS_NICE / rtprio limit) it says so once and
-    runs on."""
-    if priority <= 0:
+def realtime_priority(node: Node, priority: int, mode: str = "realtime") -> None:
+    """SCHED_FIFO at ``priority`` for every thread of the process (the executor's and the DDS
+    threads), so the 2.5 ms loop is not queued behind ordinary work. Real time only: a
+    lock-step run is not timed, and a FIFO process running flat out would starve the machine.
+    Without the permission it says once how to get it (the plant warns; the others, which
+    share the same cause, note it) and runs on with ordinary scheduling."""
+    if priority <= 0 or mode != "realtime":
         return
     try:
-        tids = [int(t) for t in os.listdir("/proc/self/task")]
-        for tid in tids:
-            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-        node.get_logger().info(f"SCHED_FIFO priority {priority} on {len(tids)} threads")
-    except (OSError, AttributeError) as exc:
-        node.get_logger().warning(f"timing.realtime_priority {priority} not applied ({exc}); "
-                                  "ordinary scheduling")
+        n = rtsched.apply_fifo(priority)
+        node.get_logger().info(f"SCHED_FIFO priority {priority} on {n} threads")
+    except OSError as exc:
+        text = rtsched.not_permitted_message(priority, exc)
+        if node.get_name() == "plant_simulator":
+            node.get_logger().warning(text)
+        else:
+            node.get_logger().info(text)
 
 
 def hot(entity):
@@ -214,13 +219,20 @@ def make_executor():
 
 def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
              args: Sequence[str] | None = None) -> int:
-    """Init rclpy, build the node(s), spin until SIGINT/SIGTERM; exit 2 on a bad parameter.
+    """Init rclpy, build the node(s), spin until the run ends or SIGINT/SIGTERM; exit 2 on a
+    bad parameter, 0 otherwise.
 
-    Each node constructor declares and validates its parameters before it creates any
-    publisher, and raises ParameterError if they are invalid: then nothing was advertised.
-    Several nodes (plant and controller in one process) share one executor.
+    Each node constructor validates the run's whole parameter set (:func:`validate_run_set`)
+    and then declares its own before it creates any publisher, and raises ParameterError if
+    they are invalid: then nothing was advertised. Several nodes (plant and controller in one
+    process) share one executor. Signals: the first SIGINT/SIGTERM ends the spin (rclpy's
+    handler shuts the context down); every later one is ignored, so closing (the recorder's
+    bag, destroy_node) is never interrupted by a KeyboardInterrupt.
     """
     makers = [make] if callable(make) else list(make)
+    lifecycle.quiet_signals()
+    if lifecycle.die_with_parent():
+        return 0  # the runner that started this process is gone already
     rclpy.init(args=args)
     nodes: list[Node] = []
     try:
@@ -231,6 +243,10 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
             rclpy.logging.get_logger("arnnedvsc").fatal(f"invalid parameters: {exc}")
             print(f"invalid parameters: {exc}", file=sys.stderr, flush=True)
             return 2
+        except Exception:
+            if rclpy.ok():
+                raise
+            return 0  # a signal during start-up: the context is gone, nothing to run
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
@@ -246,9 +262,47 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
                     close()
                 except Exception as exc:
                     print(f"error while closing: {exc}", file=sys.stderr)
-            node.destroy_node()
+            try:
+                node.destroy_node()
+            except Exception:  # a handle the shut-down context already took
+                pass
         rclpy.try_shutdown()
     return 0
+
+
+def validate_run_set(node: Node) -> None:
+    """Validate the run's whole parameter set, as given to this node (the ``/**`` preset, the
+    command line), not only what it declares: every node of a run then refuses a bad set at
+    the same moment with the same message (a launch ends at once, not with half the nodes
+    running). Call it first in the constructor; raises ParameterError."""
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    given = {n: _plain(p.value) for n, p in overrides.items() if n in params.BY_NAME}
+    params.validate(given)
+
+
+def _plain(value):
+    # rclpy hands arrays back as array.array; the schema wants lists
+    if hasattr(value, "tolist") and not isinstance(value, str | bytes):
+        return value.tolist()
+    return value
+
+
+def end_with_plant(node: Node, linger_s: float = 0.3) -> None:
+    """End this process ``linger_s`` after the plant announces that its run is over
+    (``plant/finished``, latched), so messages still in flight are handled first."""
+    state = {"timer": None}
+    node.run_over = False
+
+    def stop() -> None:
+        node.get_logger().info("the plant finished its run: ending")
+        rclpy.try_shutdown(context=node.context)
+
+    def on_finished(_msg: Header) -> None:
+        node.run_over = True
+        if state["timer"] is None:
+            state["timer"] = node.create_timer(linger_s, stop, clock=steady_clock())
+
+    subscription(node, Header, wire.PLANT_FINISHED, on_finished, LATCHED_QOS)
 
 
 def main_of(make: Callable[[], Node]) -> Callable[[], None]:

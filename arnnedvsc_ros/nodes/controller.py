@@ -46,11 +46,11 @@ from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
-    COMMAND_QOS,
     LATCHED_QOS,
     RECORD_QOS,
     STATE_QOS,
     drain,
+    end_with_plant,
     hot,
     main_of,
     publisher,
@@ -59,6 +59,7 @@ from arnnedvsc_ros.nodes.base import (
     status,
     steady_clock,
     subscription,
+    validate_run_set,
 )
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
@@ -81,8 +82,10 @@ INPUT_DEPTH = 1000
 class Controller(Node):
     def __init__(self) -> None:
         super().__init__("controller")
+        validate_run_set(self)
         values = declare(self, params.CTRL)
         require_dmr(values, "controller")
+        values["timing.compute_delay"] = params.compute_delay_of(values, ros=True)
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"
         self.kind = values["controller.type"]
@@ -123,7 +126,8 @@ class Controller(Node):
         self._st = JointState()
         self._st.name = list(wire.STATE_LABELS)
 
-        self.cmd_pub = publisher(self, Float64MultiArray, wire.MOTOR_VOLTAGES, COMMAND_QOS)
+        # a deep writer (the plant reads shallow): a recorder that lags loses nothing
+        self.cmd_pub = publisher(self, Float64MultiArray, wire.MOTOR_VOLTAGES, RECORD_QOS)
         self.state_pub = publisher(self, JointState, wire.CONTROLLER_STATE, RECORD_QOS)
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
@@ -141,7 +145,8 @@ class Controller(Node):
             self.create_timer(min(0.01, values["controller.input_timeout"] / 2.0),
                               self._watchdog, clock=steady)
         self.create_timer(1.0, self._diagnostics, clock=steady)
-        realtime_priority(self, values["timing.realtime_priority"])
+        end_with_plant(self)
+        realtime_priority(self, values["timing.realtime_priority"], values["timing.mode"])
         self.get_logger().info(f"{self.kind} ({values['controller.mode']}), "
                                f"{values['timing.mode']}, h = {self.h * 1e3:g} ms")
 
@@ -431,6 +436,8 @@ class Controller(Node):
         now = time.monotonic_ns()
         if self._last_state_rx is None or now - self._last_state_rx <= self._timeout_ns:
             return
+        if self.run_over:
+            return  # the plant has finished: no states are due
         if not np.any(self.u):
             return  # already at 0 V: the plant's own timeout keeps it there
         self.zeroed += 1

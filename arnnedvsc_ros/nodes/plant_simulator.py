@@ -51,7 +51,6 @@ from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
     LATCHED_QOS,
     RECORD_QOS,
-    STATE_QOS,
     drain,
     hot,
     main_of,
@@ -60,8 +59,10 @@ from arnnedvsc_ros.nodes.base import (
     status,
     steady_clock,
     subscription,
+    validate_run_set,
 )
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
+from arnnedvsc_ros.nodes.stats import Samples
 from arnnedvsc_ros.params import ParameterError
 
 RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long (lost sample)
@@ -69,6 +70,11 @@ START_DELAY_S = 0.25  # real time: the epoch lies this far ahead, so the traject
 # received it and the references for the first samples are there
 CLOCK_EVERY = wire.REFERENCE_BURST  # lock-step: /clock every this many samples
 STATS_WINDOW = 4000  # periodic diagnostics: percentiles over the newest samples only
+FINISH_LINGER_S = 1.0  # after the last sample: time for the last messages, then exit 0
+# /diagnostics warns "falling behind" when, over the last second, more than this fraction
+# of the ticks were late or the sample clock lost more than this on wall time
+BEHIND_LATE_FRACTION = 0.05
+BEHIND_LAG_S = 0.02
 
 
 def _time(ns: int) -> Time:
@@ -79,12 +85,15 @@ def _time(ns: int) -> Time:
 class PlantSimulator(Node):
     def __init__(self) -> None:
         super().__init__("plant_simulator")
+        validate_run_set(self)
         values = declare(self, params.PLANT)
         require_dmr(values, "plant simulator")
+        values["timing.compute_delay"] = params.compute_delay_of(values, ros=True)
         self.live = LiveParameters(self, values, self._apply_params)
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"
-        self.steps = factory.steps_of(values)
+        # sim.duration 0: run until stopped
+        self.steps = factory.steps_of(values) if values["sim.duration"] > 0 else None
         self.plant = factory.build_plant(values)
         self.y = self.plant.reset()
         self.k = 0
@@ -108,8 +117,12 @@ class PlantSimulator(Node):
         self.dropped = self.clipped = self.timeouts = self.resends = 0
         self.lost_commands = 0  # what the middleware reports lost (a flood, a slow tick)
         self.late = self.missed = self.late_replies = self.commands = 0
-        self.periods: list[float] = []
-        self.latencies: list[float] = []
+        # bounded: a list of every sample grew the RSS by ~16 kB per simulated second
+        self.periods = Samples(STATS_WINDOW)
+        self.latencies = Samples(STATS_WINDOW)
+        self.lag_s = self.lag_max_s = 0.0  # real time: wall time - the sample's stamp
+        self._prev_diag = (0, 0, 0.0)  # ticks, late periods, lag at the last diagnostics
+        self.falling_behind = False
         self._last_tick_ns: int | None = None
         self._pub_ns = 0  # steady time the newest state was published
         self._pub_stamp = -1  # its stamp
@@ -118,12 +131,16 @@ class PlantSimulator(Node):
         self._wall_end = 0.0
 
         # publishers only after the parameters are known to be valid
-        self.state_pub = publisher(self, JointState, wire.WHEEL_STATES, STATE_QOS)
+        # deep writers (readers stay shallow): a recorder that lags for a moment loses nothing
+        self.state_pub = publisher(self, JointState, wire.WHEEL_STATES, RECORD_QOS)
         self.odom_pub = publisher(self, Odometry, wire.ODOM, RECORD_QOS)
         self.epoch_pub = publisher(self, Header, wire.EPOCH, LATCHED_QOS)
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
-        self.clock_pub = (publisher(self, Clock, wire.CLOCK, 10)
+        self.clock_pub = (publisher(self, Clock, wire.CLOCK, RECORD_QOS)
                           if self.lockstep else None)
+        self.sample_clock_pub = (None if self.lockstep else
+                                 publisher(self, Clock, wire.SAMPLE_CLOCK, RECORD_QOS))
+        self.finished_pub = publisher(self, Header, wire.PLANT_FINISHED, LATCHED_QOS)
         self.cmd_sub = hot(subscription(self, Float64MultiArray, wire.MOTOR_VOLTAGES,
                                         self._on_command, COMMAND_QOS,
                                         message_lost=self._lost_commands))
@@ -133,14 +150,15 @@ class PlantSimulator(Node):
         self._odom_subs = values["plant.wait_for_odom_subscribers"]
         self._ready_at: float | None = None
         self._gate = self.create_timer(0.02, self._try_start, clock=self._steady)
-        realtime_priority(self, values["timing.realtime_priority"])
+        realtime_priority(self, values["timing.realtime_priority"], values["timing.mode"])
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self._loop = None
         self._state_msg = JointState()
         self._state_msg.name = list(wire.JOINTS)
         self.get_logger().info(
-            f"DMR plant, {values['timing.mode']}, h = {self.h * 1e3:g} ms, {self.steps} steps, "
-            f"compute delay {self.compute_delay}"
+            f"DMR plant, {values['timing.mode']}, h = {self.h * 1e3:g} ms, "
+            + (f"{self.steps} steps, " if self.steps else "until stopped, ")
+            + f"compute delay {self.compute_delay}"
             + (", waiting for a controller and a trajectory" if self._wait_for_peers else ""))
 
     # --- parameters -----------------------------------------------------------------------------
@@ -199,9 +217,14 @@ class PlantSimulator(Node):
         now = time.monotonic_ns()
         if self._last_tick_ns is not None:
             period = (now - self._last_tick_ns) * 1e-9
-            self.periods.append(period)
+            self.periods.add(period)
             if period > 1.5 * self.h:
                 self.late += 1
+            if not self.finished:
+                lag = (time.time_ns() - wire.sample_stamp_ns(self.epoch_ns, self.k, self.h)) \
+                    * 1e-9
+                self.lag_s = lag
+                self.lag_max_s = max(self.lag_max_s, lag)
         self._last_tick_ns = now
         if self.finished:
             return
@@ -213,7 +236,7 @@ class PlantSimulator(Node):
             if self._pub_stamp >= 0:
                 if not self._answered:
                     self.missed += 1
-                if self.k >= self.steps:
+                if self._done():
                     self._finish()
                     return
             self._publish_sample()
@@ -223,10 +246,13 @@ class PlantSimulator(Node):
             if not self._answered:
                 self.missed += 1
             self._step(self._command_now(now))
-            if self.k >= self.steps:
+            if self._done():
                 self._finish()
                 return
         self._publish_sample()
+
+    def _done(self) -> bool:
+        return self.steps is not None and self.k >= self.steps
 
     def _command_now(self, now_ns: int) -> np.ndarray:
         """The voltage the driver applies now: the held command, or 0 V after the timeout."""
@@ -261,10 +287,14 @@ class PlantSimulator(Node):
         self._pub_stamp, self._answered = stamp_ns, False
         self._pub_ns = time.monotonic_ns()
         self.state_pub.publish(msg)
-        if self.k % self._odom_every == 0 or self.k >= self.steps - 1:
+        last = self.steps is not None and self.k >= self.steps - 1
+        if self.k % self._odom_every == 0 or last:
             self.odom_pub.publish(self._odom(_time(stamp_ns)))
-        if self.clock_pub is not None and self.k % CLOCK_EVERY == 0:
-            self.clock_pub.publish(Clock(clock=_time(stamp_ns)))
+        if self.k % CLOCK_EVERY == 0:
+            if self.clock_pub is not None:
+                self.clock_pub.publish(Clock(clock=_time(stamp_ns)))
+            else:
+                self.sample_clock_pub.publish(Clock(clock=_time(stamp_ns)))
 
     def _odom(self, stamp: Time) -> Odometry:
         p = self.plant
@@ -313,7 +343,7 @@ class PlantSimulator(Node):
         if answers is None or answers == self._pub_stamp:
             if not self._answered:
                 self._answered = answers_newest = True
-                self.latencies.append((now - self._pub_ns) * 1e-9)
+                self.latencies.add((now - self._pub_ns) * 1e-9)
         else:
             self.late_replies += 1
         if self.lockstep and self.started and not self.finished and answers_newest:
@@ -323,7 +353,7 @@ class PlantSimulator(Node):
                 self._step(fifo.popleft())
             else:
                 self._step(self.u)
-            if self.k >= self.steps:
+            if self._done():
                 self._finish()
             else:
                 self._publish_sample()
@@ -339,28 +369,40 @@ class PlantSimulator(Node):
                 wire.sample_stamp_ns(self.epoch_ns, self.k, self.h))))
         self.get_logger().info(f"finished {self.steps} steps ({self.steps * self.h:g} s)")
         self._publish_diagnostics()
+        # tell every node that the run is over, then end (after a moment, so the last
+        # answers, diagnostics and the announcement itself reach their readers)
+        self.finished_pub.publish(Header(stamp=_time(self.epoch_ns), frame_id="finished"))
+        self.create_timer(FINISH_LINGER_S, self._end, clock=self._steady)
 
-    def timing(self, window: int | None = None) -> dict:
-        """Timing and counters; percentiles over the newest ``window`` samples (None: all)."""
+    def _end(self) -> None:
+        from rclpy import try_shutdown
+
+        try_shutdown(context=self.context)
+
+    def timing(self, window: bool = True) -> dict:
+        """Timing and counters; percentiles over the newest samples (``window``) or the whole
+        run."""
         n_ticks = max(len(self.periods), 1)
-        per = np.asarray(self.periods[-window:] if window else self.periods)
-        lat = self.latencies[-window:] if window else self.latencies
+        per, lat, whole = self.periods, self.latencies, not window
         wall = (self._wall_end if self.finished else time.perf_counter()) - self._wall_start
         return {
             "steps": self.k,
             "sim_time": self.k * self.h,
             "finished": int(self.finished),
             "late_periods": self.late,
-            "late_fraction": self.late / n_ticks if self.periods else 0.0,
+            "late_fraction": self.late / n_ticks if len(self.periods) else 0.0,
             "missed_deadlines": self.missed,
-            "period_p50_ms": wire.percentile_ms(per, 50),
-            "period_p99_ms": wire.percentile_ms(per, 99),
-            "period_max_ms": float(per.max() * 1e3) if per.size else math.nan,
-            "latency_p50_ms": wire.percentile_ms(lat, 50),
-            "latency_p99_ms": wire.percentile_ms(lat, 99),
-            "latency_max_ms": float(max(lat) * 1e3) if lat else math.nan,
+            "period_p50_ms": per.percentile_ms(50, whole),
+            "period_p99_ms": per.percentile_ms(99, whole),
+            "period_max_ms": per.max_ms(),
+            "latency_p50_ms": lat.percentile_ms(50, whole),
+            "latency_p99_ms": lat.percentile_ms(99, whole),
+            "latency_max_ms": lat.max_ms(),
             "realtime_factor": (self.k * self.h / wall) if self.started and wall > 0
             else math.nan,
+            "clock_lag_s": self.lag_s if not self.lockstep else math.nan,
+            "clock_lag_max_s": self.lag_max_s if not self.lockstep else math.nan,
+            "falling_behind": int(self.falling_behind),
             "commands": self.commands,
             "dropped_commands": self.dropped,
             "lost_commands": self.lost_commands,
@@ -376,13 +418,32 @@ class PlantSimulator(Node):
             "accepted_parameter_changes": self.live.accepted,
         }
 
+    def _check_behind(self) -> str:
+        """Real time, once a second: is the loop falling behind (many late ticks in the last
+        second, or the sample clock losing ground on wall time)? Returns the reason or ''."""
+        ticks, late, lag = len(self.periods), self.late, self.lag_s
+        t0, l0, g0 = self._prev_diag
+        self._prev_diag = (ticks, late, lag)
+        if self.lockstep or not self.started or self.finished or ticks <= t0:
+            self.falling_behind = False
+            return ""
+        frac = (late - l0) / (ticks - t0)
+        lost = lag - g0
+        self.falling_behind = frac > BEHIND_LATE_FRACTION or lost > BEHIND_LAG_S
+        return (f"falling behind: {100 * frac:.1f} % late periods, sample clock "
+                f"{lag:.2f} s behind wall time" if self.falling_behind else "")
+
     def _publish_diagnostics(self) -> None:
         # while running: over the newest samples (cheap; one callback, not a stall);
         # at the end: over the whole run
-        t = self.timing(None if self.finished else STATS_WINDOW)
-        level = DiagnosticStatus.WARN if (t["timed_out"] or t["dropped_commands"]) \
+        behind = self._check_behind()
+        t = self.timing(window=not self.finished)
+        level = DiagnosticStatus.WARN if (t["timed_out"] or t["dropped_commands"] or behind) \
             else DiagnosticStatus.OK
         msg = "finished" if self.finished else ("running" if self.started else "waiting")
+        if behind:
+            msg = f"running, {behind}"
+            self.get_logger().warning(behind, throttle_duration_sec=10.0)
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status(self, msg, t, level)]

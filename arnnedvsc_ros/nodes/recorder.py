@@ -46,7 +46,7 @@ from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.simbag import provenance, store_provenance
 from arnnedvsc_ros.bag.writer import BagWriter
 from arnnedvsc_ros.nodes import wire
-from arnnedvsc_ros.nodes.base import run_node, steady_clock
+from arnnedvsc_ros.nodes.base import end_with_plant, run_node, steady_clock, validate_run_set
 from arnnedvsc_ros.nodes.ros_params import declare
 from arnnedvsc_ros.params import ParameterError
 
@@ -99,6 +99,7 @@ def _offered(qos) -> dict[str, Any]:
 class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
+        validate_run_set(self)
         values = declare(self, params.REC)
         split = values["recorder.split_size"]
         if 0 < split < 1024:
@@ -158,6 +159,7 @@ class Recorder(Node):
         self.create_timer(values["recorder.discovery_period"], self._discover, clock=steady)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
+        end_with_plant(self, linger_s=1.0)  # the last messages are still on their way
         self.get_logger().info(f"recording to {self.bag.path} "
                                f"({'all topics' if values['recorder.all_topics'] else ''}"
                                f"{', '.join(self._pending)})")

@@ -6,7 +6,10 @@ float64 (the same expression ``core/simulate.py`` evaluates). Samples go out
 ``wire.REFERENCE_LEAD`` samples ahead of the plant; the topic is transient-local, so a
 controller that joins late still gets the window ahead.
 
-* realtime: a steady timer of period h; the time base is the plant's epoch (``plant/epoch``).
+* realtime: the time base is the plant's epoch (``plant/epoch``) and its sample clock
+  (``plant/sample_clock``, the stamp of its newest sample every ``wire.REFERENCE_BURST``
+  samples): samples go out up to lead + burst ahead of that, not of wall time, so a plant
+  whose ticks lag wall time (a loaded machine) never finds the reference run away from it.
 * lockstep: driven by /clock (every ``wire.REFERENCE_BURST`` samples); at clock k h the
   samples up to k + lead are published.
 """
@@ -26,6 +29,7 @@ from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     LATCHED_QOS,
+    end_with_plant,
     hot,
     main_of,
     publisher,
@@ -34,6 +38,7 @@ from arnnedvsc_ros.nodes.base import (
     status,
     steady_clock,
     subscription,
+    validate_run_set,
 )
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
 
@@ -50,6 +55,7 @@ def _stamp(ns: int):
 class Trajectory(Node):
     def __init__(self) -> None:
         super().__init__("trajectory")
+        validate_run_set(self)
         values = declare(self, params.TRAJ)
         # shape and time base are read-only; the rates/radius change the path only for new
         # samples, so a live change is applied by rebuilding the reference
@@ -71,11 +77,12 @@ class Trajectory(Node):
             self._publish_up_to(wire.REFERENCE_LEAD)
         else:
             subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
-            # bursts of BURST samples: one wake-up per burst, not per sample
-            hot(self.create_timer(wire.REFERENCE_BURST * self.h, self._tick, clock=steady))
+            # one message per BURST samples: one wake-up per burst, not per sample
+            hot(subscription(self, Clock, wire.SAMPLE_CLOCK, self._on_sample_clock, 10))
         self.create_timer(1.0, self._diagnostics, clock=steady)
+        end_with_plant(self)
         self._publish_path(values)
-        realtime_priority(self, values["timing.realtime_priority"])
+        realtime_priority(self, values["timing.realtime_priority"], values["timing.mode"])
         self.get_logger().info(f"{self.shape} reference, {values['timing.mode']}, "
                                f"{wire.REFERENCE_LEAD} samples ahead")
 
@@ -104,18 +111,21 @@ class Trajectory(Node):
     def _on_epoch(self, msg: Header) -> None:
         epoch = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
         if epoch != self.epoch_ns:
-            # a new run of the plant: restart the time base, from the sample due now
+            # a new run of the plant: restart the time base from sample 0 (a plant that is
+            # further on says so with its sample clock; the samples before are skipped then)
             self.epoch_ns = epoch
-            now = self.get_clock().now().nanoseconds
-            self.next_k = max(0, (now - epoch) // round(self.h * 1e9))
-            self._tick()
+            self.next_k = 0
+            self._publish_up_to(wire.REFERENCE_LEAD + wire.REFERENCE_BURST)
 
-    def _tick(self) -> None:
+    def _on_sample_clock(self, msg: Clock) -> None:
         if self.epoch_ns is None:
             return
-        now = self.get_clock().now().nanoseconds
-        due = math.floor((now - self.epoch_ns) / (self.h * 1e9))
-        self._publish_up_to(max(due, 0) + wire.REFERENCE_LEAD + wire.REFERENCE_BURST)
+        t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        k = round((t_ns - self.epoch_ns) / (self.h * 1e9))
+        if k < 0:
+            return  # a sample of another run (the epoch comes first)
+        self.next_k = max(self.next_k, k)  # never publish into the past
+        self._publish_up_to(k + wire.REFERENCE_LEAD + wire.REFERENCE_BURST)
 
     def _on_clock(self, msg: Clock) -> None:
         # the plant publishes /clock every REFERENCE_BURST samples: top up to LEAD ahead, so

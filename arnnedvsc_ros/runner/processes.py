@@ -1,6 +1,8 @@
 """Start the nodes as child processes and make sure none outlives the runner.
 
 No rclpy here: the launcher is plain subprocess handling (so the tests can use it too).
+Every child gets ``ARNNEDVSC_PARENT_PID``: it asks the kernel for SIGTERM when this process
+dies (PR_SET_PDEATHSIG), so a SIGKILLed runner leaves no node behind.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from arnnedvsc_ros.nodes.lifecycle import parent_env
 
 
 @dataclass
@@ -52,6 +56,8 @@ class Process:
         env = dict(os.environ)
         env.update(spec.env)
         env.setdefault("PYTHONUNBUFFERED", "1")
+        # the node dies with this process, even if it is SIGKILLed (nodes/lifecycle.py)
+        env.update(parent_env())
         self._log = open(self.log_path, "wb")
         # own session: a Ctrl-C at the terminal reaches the runner only, which then stops the
         # nodes in order (SIGINT, then SIGTERM/SIGKILL) instead of all at once

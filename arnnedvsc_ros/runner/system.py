@@ -23,13 +23,15 @@ import numpy as np
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.metrics import tracking_metrics
-from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.runner.processes import NodeSpec, Process, node_args, stop_all
+from arnnedvsc_ros.runner.procstat import ProcSampler
 
 NODES = ("plant_simulator", "trajectory", "controller")
 TIMING_KEYS = ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_ms",
-               "realtime_factor")
+               "realtime_factor", "clock_lag_s", "clock_lag_max_s")
+END_WAIT_S = 5.0  # after the run: how long the nodes have to end by themselves
 
 
 class RunError(RuntimeError):
@@ -51,33 +53,16 @@ class RunResult:
     logs: dict[str, str] = field(default_factory=dict)
 
 
-def auto_settings(config: str | Path, overrides: dict[str, Any], mode: str | None
-                  ) -> dict[str, Any]:
-    """What the runner sets unless the user did: in real time ``timing.compute_delay: 1``
-    (the command computed from Y(k) acts from the tick after it, as a motor driver applies
-    it; 0 is the idealised paper timing) when neither the preset nor ``--set`` gives it."""
-    preset = params.read_preset(config)
-    eff_mode = mode or overrides.get("timing.mode") or preset.get("timing.mode", "realtime")
-    if eff_mode != "realtime" or "timing.compute_delay" in overrides \
-            or "timing.compute_delay" in preset:
-        return {}
-    if overrides.get("controller.mode", preset.get("controller.mode")) == "paper":
-        return {}  # paper mode needs 0 (the nodes say so if it is used on the DMR)
-    return {"timing.compute_delay": 1}
-
-
 def resolve_preset(config: str | Path, overrides: dict[str, Any], mode: str | None,
-                   duration: float | None, out_path: Path, auto: bool = True
-                   ) -> dict[str, Any]:
+                   duration: float | None, out_path: Path) -> dict[str, Any]:
     """Merge preset + overrides (+ mode, duration) into one ``/**`` YAML file the nodes load.
 
-    With ``auto``, :func:`auto_settings` apply first (the user's values win). Values are not
-    validated here (each node validates what it declares and refuses to start with the
-    reason); only names no node knows are refused, since a node would silently ignore them.
+    Values are not validated here (every node validates the whole set and refuses to start
+    with the reason); only names no node knows are refused, since a node would silently
+    ignore them. ``timing.compute_delay`` auto (-1) is resolved by each node
+    (``params.compute_delay_of``), as it is under ros2 launch and ros2 run.
     """
     merged = params.read_preset(config)
-    if auto:
-        merged.update(auto_settings(config, overrides, mode))
     merged.update(overrides)
     if mode:
         merged["timing.mode"] = mode
@@ -122,6 +107,7 @@ class _Recorder:
         self.ctrl_diag: dict[str, str] = {}
         self.count = 0
         self.last_k = -1
+        self.finished = False  # plant/finished was received
 
     def index(self, ns: int) -> int | None:
         if self.epoch_ns is None:
@@ -209,6 +195,9 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     def on_epoch(msg: Header) -> None:
         rec.set_epoch(msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
 
+    def on_finished(_msg: Header) -> None:
+        rec.finished = True
+
     def on_diag(msg: DiagnosticArray) -> None:
         for st in msg.status:
             if st.name == plant_name:
@@ -229,6 +218,7 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
     node.state_sub = subs["state"]
     subscription(node, Header, wire.EPOCH, on_epoch, LATCHED_QOS)
+    subscription(node, Header, wire.PLANT_FINISHED, on_finished, LATCHED_QOS)
     subscription(node, DiagnosticArray, wire.DIAGNOSTICS, on_diag, 50)
     return node
 
@@ -245,15 +235,21 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
                namespace: str | None = None, out: str | Path | None = None,
                extra_nodes: list[NodeSpec] | None = None, progress: bool = True,
                env: dict[str, str] | None = None, start_timeout: float = 30.0,
-               one_process: bool = False, auto: bool = True) -> RunResult:
-    """Run the system once; raise RunError if a node fails. Never leaves a process behind.
-
-    ``auto``: apply :func:`auto_settings` (real time: compute delay 1) unless given."""
+               one_process: bool = False) -> RunResult:
+    """Run the system once; raise RunError if a node fails. Never leaves a process behind:
+    the nodes end by themselves with the run (``plant/finished``), are stopped if they do
+    not, and die with this process if it is killed (``nodes/lifecycle.py``)."""
     tmp = Path(tempfile.mkdtemp(prefix="arnnedvsc_run_"))
     preset = tmp / "parameters.yaml"
-    merged = resolve_preset(config, overrides or {}, mode, duration, preset, auto)
+    merged = resolve_preset(config, overrides or {}, mode, duration, preset)
     values = _values_for_runner(merged)
+    if not values["sim.duration"]:
+        raise RunError("parameter 'sim.duration' = 0: 'run until stopped' is for ros2 launch "
+                       "and ros2 run; arnnedvsc run needs a duration > 0", 2)
     lockstep = values["timing.mode"] == "lockstep"
+    prio = values["timing.realtime_priority"]
+    if not lockstep and not rtsched.permitted(prio):
+        print(f"arnnedvsc run: warning: {rtsched.not_permitted_message(prio)}", file=sys.stderr)
     h = values["sample_time"]
     steps = factory.steps_of(values)
     rec = _Recorder(steps, h)
@@ -277,7 +273,11 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             ros_args += ["--params-file", str(extra)]
         specs.append(NodeSpec(name, f"arnnedvsc_ros.nodes.{module}", ros_args,
                               dict(env or {})))
-    specs += list(extra_nodes or [])
+    for spec in extra_nodes or []:
+        # the run's parameters first (a recorder stores them, and takes its recorder.*
+        # settings from them); the spec's own -p values win over the file
+        specs.append(NodeSpec(spec.name, spec.module,
+                              ["--params-file", str(preset), *spec.ros_args], dict(spec.env)))
 
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -294,6 +294,7 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
     codes: dict[str, int | None] = {}
     error: RunError | None = None
     wall0 = time.monotonic()
+    sampler = ProcSampler()
     try:
         rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
         node = _monitor(rec, namespace, ctx)
@@ -322,7 +323,11 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             if stop["signal"] is not None:
                 error = RunError(f"interrupted by signal {stop['signal']}", 130)
                 break
-            dead = [p for p in procs if p.poll() is not None]
+            sampler.sample(procs)
+            # exit 0 is a node ending with the run (after plant/finished); anything else,
+            # or an end before the run is over, is a failure
+            dead = [p for p in procs if p.poll() is not None
+                    and (p.poll() != 0 or not rec.finished)]
             if dead:
                 p = dead[0]
                 time.sleep(0.3)  # let the others that fail the same way say so too
@@ -332,7 +337,7 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
                 error = RunError(f"node {p.spec.name} exited with code {code}:\n{msgs}",
                                  2 if code == 2 else 1)
                 break
-            if rec.plant_diag.get("finished") == "1":
+            if rec.finished or rec.plant_diag.get("finished") == "1":
                 # the last controller/state samples may still be on their way
                 t_fin = t_fin or time.monotonic()
                 if rec.last_k >= steps - 1 or time.monotonic() - t_fin > 1.0:
@@ -355,16 +360,21 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             if progress and now - last_print > 0.25:
                 last_print = now
                 _progress_line(rec, steps, h)
-        # final diagnostics of the plant arrive after 'finished'; one more short spin
-        end = time.monotonic() + 0.3
+        # final diagnostics of the plant arrive after 'finished'; then the nodes end by
+        # themselves (the plant a second after its last sample, the others after it)
+        end = time.monotonic() + END_WAIT_S
         while error is None and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
+            sampler.sample(procs)
+            if time.monotonic() > end - END_WAIT_S + 0.3 \
+                    and all(p.poll() is not None for p in procs):
+                break
         if progress:
             print("\r" + " " * 100 + "\r", end="", file=sys.stderr, flush=True)
         executor.shutdown()
         node.destroy_node()
     finally:
-        cpu = {p.spec.name: _cpu_pct(p.pid, time.monotonic() - wall0) for p in procs}
+        ended_alone = {p.spec.name: p.poll() for p in procs}
         codes = stop_all(procs)
         logs = {p.spec.name: p.output() for p in procs}
         rclpy.try_shutdown(context=ctx)
@@ -372,11 +382,21 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             signal.signal(s, h_old)
     if error is not None:
         raise error
+    late = [n for n, c in ended_alone.items() if c is None]
+    if late:
+        # every node must end with the run; one that had to be stopped is a defect
+        raise RunError("the run finished, but these nodes did not end by themselves within "
+                       f"{END_WAIT_S:g} s (stopped): {', '.join(late)}")
+    bad = {n: c for n, c in codes.items() if c != 0}
+    if bad:
+        raise RunError("nodes ended with an error after the run: "
+                       + ", ".join(f"{n} (exit {c})" for n, c in bad.items())
+                       + "\n" + "\n".join(f"--- {p.spec.name} ---\n" + _tail(p.output())
+                                           for p in procs if p.spec.name in bad))
     reference = factory.build_reference(values)
     trace = rec.trace(reference)
     metrics = metrics_of(trace, values, rec.plant_diag)
-    for name, pct in cpu.items():
-        metrics[f"cpu_{name}_pct"] = pct
+    metrics.update(sampler.metrics())
     result = RunResult(values, trace, metrics, rec.plant_diag, rec.ctrl_diag, codes, logs)
     if out is not None:
         write_outputs(result, Path(out), preset)
@@ -400,16 +420,6 @@ def _stall_message(rec: _Recorder, h: float, waited: float) -> str:
             f"s: {what}" + (f" (controller: {seen})" if seen else ""))
 
 
-def _cpu_pct(pid: int, wall_s: float) -> float:
-    """CPU time of a process (user + system, from /proc) over ``wall_s``, in % of one core."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        ticks = int(fields[11]) + int(fields[12])
-        return 100.0 * ticks / os.sysconf("SC_CLK_TCK") / max(wall_s, 1e-9)
-    except (OSError, IndexError, ValueError):
-        return math.nan
-
-
 def _tail(text: str, lines: int = 15) -> str:
     return "\n".join(text.strip().splitlines()[-lines:])
 
@@ -424,8 +434,12 @@ def _progress_line(rec: _Recorder, steps: int, h: float) -> None:
     ev = row[ix["yd_v"]] - row[ix["y_v"]]
     ew = row[ix["yd_omega"]] - row[ix["y_omega"]]
     late = rec.plant_diag.get("late_periods", "0")
+    behind = ""
+    if rec.plant_diag.get("falling_behind") == "1":
+        behind = f"  FALLING BEHIND (sim clock {_f(rec.plant_diag, 'clock_lag_s'):.2f} s late)"
     print(f"\r  t = {k * h:6.2f} / {steps * h:.2f} s   e_v = {ev:+.4f} m/s   "
-          f"e_w = {ew:+.4f} rad/s   late periods {late}   ", end="", file=sys.stderr, flush=True)
+          f"e_w = {ew:+.4f} rad/s   late periods {late}{behind}   ", end="", file=sys.stderr,
+          flush=True)
 
 
 def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
@@ -466,7 +480,7 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     m["samples_held"] = int((ok & trace["held"]).sum())
     m["samples_expected"] = len(ok)
     m["mode"] = values["timing.mode"]
-    m["compute_delay"] = values["timing.compute_delay"]
+    m["compute_delay"] = params.compute_delay_of(values, ros=True)
     m["controller"] = values["controller.type"]
     cu = trace["compute_us"][ok]
     cu = cu[np.isfinite(cu)]

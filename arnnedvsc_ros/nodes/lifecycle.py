@@ -1,0 +1,50 @@
+"""Process lifecycle of a node, without rclpy: quiet signals and dying with the runner.
+
+* :func:`quiet_signals`: Python-level SIGINT/SIGTERM handlers that do nothing. rclpy's own
+  handler (installed by ``rclpy.init`` on top of these) shuts the context down and then
+  calls the handler it replaced, i.e. this one: so no signal ever raises KeyboardInterrupt
+  or kills the process half-way through closing (a second Ctrl-C inside ``destroy_node`` or
+  the recorder's metadata), and after rclpy's handlers are gone a signal is still harmless.
+* :func:`die_with_parent`: the runner (``arnnedvsc run``, the launch file) names itself in
+  ``ARNNEDVSC_PARENT_PID``; the node asks the kernel for SIGTERM when that parent dies
+  (``PR_SET_PDEATHSIG``), so a SIGKILLed runner leaves no node behind and the recorder
+  still finishes its bag.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+
+PARENT_ENV = "ARNNEDVSC_PARENT_PID"
+_PR_SET_PDEATHSIG = 1
+
+
+def _ignore(_signum, _frame) -> None:
+    """The end is handled by rclpy's handler (context shutdown); nothing to do here."""
+
+
+def quiet_signals() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _ignore)
+
+
+def parent_env() -> dict[str, str]:
+    """What a runner puts into its children's environment (see :func:`die_with_parent`)."""
+    return {PARENT_ENV: str(os.getpid())}
+
+
+def die_with_parent() -> bool:
+    """With ``ARNNEDVSC_PARENT_PID`` set: SIGTERM this process when its parent dies. Returns
+    True if the parent is gone already (then the caller should just end)."""
+    want = os.environ.get(PARENT_ENV)
+    if not want:
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        return False  # not Linux: the runner's own clean-up is all there is
+    # the parent may have died before the prctl: then we were re-parented already
+    return str(os.getppid()) != want
