@@ -267,6 +267,7 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
             except Exception:  # a handle the shut-down context already took
                 pass
         rclpy.try_shutdown()
+        lifecycle.ignore_signals()
     return 0
 
 

@@ -30,6 +30,13 @@ def quiet_signals() -> None:
         signal.signal(sig, _ignore)
 
 
+def ignore_signals() -> None:
+    """At the end: SIG_IGN, which the interpreter's finalisation leaves in place (it resets
+    Python handlers to SIG_DFL, which would let a late Ctrl-C kill the process with -2)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
 def parent_env() -> dict[str, str]:
     """What a runner puts into its children's environment (see :func:`die_with_parent`)."""
     return {PARENT_ENV: str(os.getpid())}

@@ -1,0 +1,230 @@
+"""Lifecycle as a ROS user meets it, on real node processes over DDS and real bags: the nodes
+end with the run, refuse a bad set together, survive any number of signals, die with their
+runner, and a lock-step bag is complete from sample 0 (issue 12 items 1-4, 7, 11)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+from ros_helpers import CONFIG, REPO, Nodes, needs_ros, process_env, ros_domain
+
+from arnnedvsc_ros.bag.reader import bag_info, open_bag
+from arnnedvsc_ros.nodes import wire
+
+pytestmark = needs_ros
+
+H_NS = 2_500_000
+FOUR = ("plant_simulator", "trajectory", "controller", "recorder")
+
+
+def _stamp(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def _cli(args: list[str], env: dict[str, str], **kw) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", *args], env=env,
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True, **kw)
+
+
+def _children(pid: int) -> list[int]:
+    """Every descendant of ``pid`` (from /proc)."""
+    parent: dict[int, int] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                parent[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                pass
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parent.items() if pp == p]
+        out += kids
+        todo += kids
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"  # a zombie has ended; only its exit status is left
+
+
+def test_lockstep_run_ends_by_itself_and_its_bag_is_complete_from_sample_0(tmp_path, procs):
+    """Item 1: every node ends (exit 0) once sim.duration is over, without being stopped
+    (run_system refuses a run whose nodes had to be stopped). Item 7: every recorded topic
+    starts at sample 0 and has no hole. Item 11: the recorder takes the run's --set values."""
+    bag = tmp_path / "bag"
+    duration = 2.0
+    run = _cli(["run", "--config", str(CONFIG), "--mode", "lockstep", "--duration",
+                str(duration), "--bag", str(bag), "--quiet", "--out", str(tmp_path / "out"),
+                "--set", "recorder.compression=zstd", "--set", "recorder.split_duration=0.5"],
+               process_env(tmp_path))
+    procs.append(run)
+    _out, err = run.communicate(timeout=240)
+    assert run.returncode == 0, err
+    for name in ("plant_simulator", "trajectory", "controller", "recorder"):
+        log = (tmp_path / "out" / f"{name}.log").read_text()
+        assert "Traceback" not in log, log
+        if name != "plant_simulator":
+            assert "the plant finished its run: ending" in log, log
+    info = bag_info(bag)
+    assert "zstd" in info.compression, info.compression  # item 11
+    assert len(info.files) >= 3, info.files  # 2 s of message time in 0.5 s pieces
+    steps = round(duration / 0.0025)
+    got: dict[str, list] = {}
+    with open_bag(bag) as b:
+        for topic, _type, _t, msg in b.messages():
+            got.setdefault(topic.lstrip("/"), []).append(msg)
+    grid = np.arange(steps) * H_NS
+
+    def exact(topic: str, stamps, n: int | None = None) -> None:
+        s = np.sort(np.array(stamps, dtype=np.int64))
+        want = grid if n is None else np.arange(n) * H_NS
+        assert s.size == want.size and np.array_equal(s, want), (
+            f"{topic}: {s.size} stamps, first {s[:3]}, holes at "
+            f"{np.setdiff1d(want, s)[:10]}")
+
+    exact("wheel_states", [_stamp(m) for m in got["wheel_states"]])
+    exact("controller/state", [_stamp(m) for m in got["controller/state"]])
+    # the answers' labels name the state they answer: one per state, none missing
+    exact("motor_voltages", [wire.parse_answer(m.layout.dim[0].label)
+                             for m in got["motor_voltages"]])
+    # the reference: from sample 0, consecutive, at least up to the last state
+    ref = np.unique([_stamp(m) for m in got["reference"]])
+    assert ref[0] == 0 and np.all(np.diff(ref) == H_NS) and ref[-1] >= grid[-1], ref[:5]
+    # /clock every 10th sample from 0, and the end
+    clock = [m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in got["clock"]]
+    assert clock[0] == 0 and set(range(0, steps * H_NS, 10 * H_NS)) <= set(clock)
+    assert clock[-1] == steps * H_NS
+    odom = np.array([_stamp(m) for m in got["odom"]])
+    assert odom[0] == 0 and set(grid[::8]) <= set(odom)
+    assert got["plant/epoch"], "no epoch recorded"
+
+
+def test_a_bad_preset_ends_every_node_at_once_with_the_same_reason(tmp_path):
+    """Item 2: every node validates the run's whole set, so each one refuses it (exit 2) at
+    start-up with the same one-line reason, whatever it declares itself."""
+    preset = yaml.safe_load(CONFIG.read_text())
+    preset["/**"]["ros__parameters"]["arnn"]["ns2"] = 0.001
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(preset))
+    with ros_domain(tmp_path) as env:
+        nodes = Nodes(tmp_path, env)
+        try:
+            started = [nodes.start(n, params_file=bad) for n in FOUR]
+            codes = [p.popen.wait(timeout=60) for p in started]
+        finally:
+            nodes.stop()
+    assert codes == [2, 2, 2, 2], codes
+    reasons = set()
+    for p in started:
+        lines = [x for x in p.output().splitlines() if x.startswith("invalid parameters:")]
+        assert len(lines) == 1, p.output()
+        assert "Traceback" not in p.output()
+        reasons.add(lines[0])
+    assert len(reasons) == 1, reasons
+    assert "arnn.ns2" in reasons.pop()
+
+
+def test_any_number_of_signals_ends_every_node_cleanly_and_the_bag_is_complete(tmp_path):
+    """Items 1 and 3: sim.duration 0 runs until stopped; then SIGINT, SIGINT again while
+    closing, then SIGTERM: every node exits 0 within 2 s with no traceback, and the bag has
+    its metadata and reads back."""
+    bag = tmp_path / "bag"
+    rt = {"timing.mode": "realtime", "sim.duration": "0.0"}
+    with ros_domain(tmp_path) as env:
+        nodes = Nodes(tmp_path, env)
+        try:
+            for n in FOUR:
+                sets = dict(rt)
+                if n == "recorder":
+                    sets = {"recorder.output": str(bag)}
+                if n == "plant_simulator":
+                    sets["plant.wait_for_odom_subscribers"] = "1"
+                nodes.start(n, sets=sets)
+            plant = nodes.procs["plant_simulator"]
+            end = time.monotonic() + 60
+            while "motor commands received" not in plant.output():
+                assert time.monotonic() < end, plant.output()
+                assert all(p.poll() is None for p in nodes.procs.values()), \
+                    {k: p.output() for k, p in nodes.procs.items()}
+                time.sleep(0.1)
+            time.sleep(3.0)  # > sim.duration's default: 0 must mean "until stopped"
+            assert all(p.poll() is None for p in nodes.procs.values())
+            t0 = time.monotonic()
+            for sig, pause in ((signal.SIGINT, 0.0), (signal.SIGINT, 0.002),
+                               (signal.SIGINT, 0.05), (signal.SIGTERM, 0.1),
+                               (signal.SIGINT, 0.2), (signal.SIGTERM, 0.3)):
+                time.sleep(pause)
+                for p in nodes.procs.values():
+                    if p.poll() is None:
+                        os.kill(p.pid, sig)
+            codes = {}
+            for key, p in nodes.procs.items():
+                codes[key] = p.popen.wait(timeout=max(0.1, t0 + 2.0 - time.monotonic()))
+            took = time.monotonic() - t0
+            outputs = {k: p.output() for k, p in nodes.procs.items()}
+        finally:
+            nodes.stop()
+    assert codes == dict.fromkeys(FOUR, 0), (codes, outputs)
+    assert took <= 2.0, took
+    for key, text in outputs.items():
+        assert "Traceback" not in text and "KeyboardInterrupt" not in text, (key, text)
+    info = bag_info(bag)
+    counts = {t.name.lstrip("/"): t.count for t in info.topics}
+    assert counts.get("wheel_states", 0) > 400, counts  # > 1 s at 400 Hz
+    assert (bag / "metadata.yaml").exists()
+
+
+def test_nodes_end_when_their_runner_is_killed_and_the_bag_is_finished(tmp_path, procs):
+    """Item 4: SIGKILL of `arnnedvsc run` itself: its 4 node processes end within 2 s
+    (PR_SET_PDEATHSIG), and the recorder still finishes its bag."""
+    bag = tmp_path / "bag"
+    run = _cli(["run", "--config", str(CONFIG), "--mode", "realtime", "--duration", "120",
+                "--bag", str(bag), "--quiet"], process_env(tmp_path))
+    procs.append(run)
+    end = time.monotonic() + 90
+    kids: list[int] = []
+    while time.monotonic() < end:
+        kids = [k for k in _children(run.pid) if _alive(k)]
+        if len(kids) >= 4 and any(bag.glob("*.mcap")) and run.poll() is None:
+            break
+        assert run.poll() is None, run.communicate()
+        time.sleep(0.2)
+    assert len(kids) >= 4, kids
+    time.sleep(3.0)  # the plant is stepping, the recorder writing
+    os.kill(run.pid, signal.SIGKILL)
+    run.wait(timeout=5)
+    t0 = time.monotonic()
+    while any(_alive(k) for k in kids) and time.monotonic() - t0 < 5.0:
+        time.sleep(0.02)
+    took = time.monotonic() - t0
+    left = [k for k in kids if _alive(k)]
+    for k in left:  # do not leave them behind, whatever the outcome
+        os.kill(k, signal.SIGKILL)
+    assert not left and took <= 2.0, (left, took)
+    info = bag_info(bag)  # metadata.yaml written: the bag was finished, not just flushed
+    assert (bag / "metadata.yaml").exists()
+    counts = {t.name.lstrip("/"): t.count for t in info.topics}
+    assert counts.get("wheel_states", 0) > 400, counts
+
+
+def test_sim_duration_0_is_refused_by_arnnedvsc_run_in_one_line(tmp_path, procs):
+    """0 (run until stopped) is for ros2 launch / ros2 run; the runner's run has an end."""
+    run = _cli(["run", "--config", str(CONFIG), "--duration", "0", "--quiet"],
+               process_env(tmp_path))
+    procs.append(run)
+    _out, err = run.communicate(timeout=60)
+    assert run.returncode == 2, err
+    assert "sim.duration" in err and "Traceback" not in err and len(err.splitlines()) == 1, err
