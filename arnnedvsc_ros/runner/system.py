@@ -27,8 +27,8 @@ from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.runner.processes import NodeSpec, Process, node_args, stop_all
 from arnnedvsc_ros.runner.procstat import ProcSampler
+from arnnedvsc_ros.runner.roles import NODES, as_ros_args, node_overrides
 
-NODES = ("plant_simulator", "trajectory", "controller")
 TIMING_KEYS = ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_ms",
                "realtime_factor", "clock_lag_s", "clock_lag_max_s")
 END_WAIT_S = 5.0  # after the run: how long the nodes have to end by themselves
@@ -257,11 +257,9 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
     for name in NODES:
         if one_process and name == "controller":
             continue  # runs inside the plant's process (plant_and_controller)
-        sets = {"use_sim_time": "true"} if lockstep and name != "plant_simulator" else {}
-        if name == "plant_simulator":
-            # the monitor (and a recorder) must get everything from sample 0
-            sets["plant.wait_for_odom_subscribers"] = str(
-                1 + sum(s.name == "recorder" for s in extra_nodes or []))
+        # the monitor (and a recorder) must get everything from sample 0
+        readers = 1 + sum(s.name == "recorder" for s in extra_nodes or [])
+        sets = as_ros_args(node_overrides(name, values["timing.mode"], readers))
         module = "plant_and_controller" if one_process and name == "plant_simulator" else name
         ros_args = node_args(preset, namespace, sets)
         if one_process and name == "plant_simulator" and lockstep:
