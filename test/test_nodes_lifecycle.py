@@ -4,6 +4,7 @@ runner, and a lock-step bag is complete from sample 0 (issue 12 items 1-4, 7, 11
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from ros_helpers import CONFIG, REPO, Nodes, needs_ros, process_env, ros_domain
+from ros_helpers import CONFIG, REPO, Nodes, Probe, needs_ros, process_env, ros_domain
 
 from arnnedvsc_ros.bag.reader import bag_info, open_bag
 from arnnedvsc_ros.nodes import wire
@@ -228,3 +229,50 @@ def test_sim_duration_0_is_refused_by_arnnedvsc_run_in_one_line(tmp_path, procs)
     _out, err = run.communicate(timeout=60)
     assert run.returncode == 2, err
     assert "sim.duration" in err and "Traceback" not in err and len(err.splitlines()) == 1, err
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+def test_the_reference_follows_the_plant_clock_through_a_long_stall(tmp_path, procs):
+    """Item 5: the plant is stopped (SIGSTOP) for 11 s, longer than the controller's
+    reference buffer (4096 samples, 10.2 s), so its sample clock lags wall time by that much
+    for the rest of the run. The reference follows the plant's clock, so the controller
+    tracks to the end; the metrics and /diagnostics report the lag."""
+    from sensor_msgs.msg import JointState
+
+    stall = 11.0
+    with ros_domain(tmp_path) as env:
+        env = {**env, "PYTHONPATH": f"{REPO}{os.pathsep}{env.get('PYTHONPATH', '')}"}
+        run = _cli(["run", "--config", str(CONFIG), "--mode", "realtime", "--duration", "12",
+                    "--out", str(tmp_path / "out"), "--quiet"], env)
+        procs.append(run)
+        probe = Probe()
+        try:
+            probe.collect(JointState, "wheel_states", qos=10)
+            # 2 s of the plant's samples, then stop it
+            probe.spin_until(lambda: probe.got["wheel_states"] and
+                             _stamp(probe.got["wheel_states"][-1])
+                             - _stamp(probe.got["wheel_states"][0]) > 2e9, 90, "2 s of states")
+        finally:
+            probe.close()
+        plant = next(k for k in _children(run.pid) if "nodes.plant_simulator" in _cmdline(k))
+        os.kill(plant, signal.SIGSTOP)
+        time.sleep(stall)
+        os.kill(plant, signal.SIGCONT)
+        _out, err = run.communicate(timeout=120)
+    assert run.returncode == 0, err
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert m["clock_lag_max_s"] > 10.0 and m["clock_lag_s"] > 10.0, m  # reported
+    tr = np.load(tmp_path / "out" / "trace.npz")
+    last = slice(-800, None)  # the last 2 s of the run, 12 s after the stall began
+    got = tr["received"][last]
+    assert got.mean() > 0.9, got.mean()
+    assert not tr["held"][last][got].any(), "held samples: no reference for the state's time"
+    ev = tr["yd"][last][got, 0] - tr["y"][last][got, 0]
+    assert np.sqrt(np.mean(ev ** 2)) < 0.1, np.sqrt(np.mean(ev ** 2))
+    assert "falling behind" in (tmp_path / "out" / "plant_simulator.log").read_text()
