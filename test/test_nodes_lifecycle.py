@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from ros_helpers import CONFIG, REPO, Nodes, Probe, needs_ros, process_env, ros_domain
 
@@ -276,3 +277,29 @@ def test_the_reference_follows_the_plant_clock_through_a_long_stall(tmp_path, pr
     ev = tr["yd"][last][got, 0] - tr["y"][last][got, 0]
     assert np.sqrt(np.mean(ev ** 2)) < 0.1, np.sqrt(np.mean(ev ** 2))
     assert "falling behind" in (tmp_path / "out" / "plant_simulator.log").read_text()
+
+
+def test_without_the_permission_the_plant_warns_once_with_the_fix_and_still_ends(tmp_path):
+    """Item 6: SCHED_FIFO is the default in real time; a process that may not use it says
+    once how to get it and runs on. Item 1: a plant alone ends by itself after its run."""
+    import shutil
+
+    from arnnedvsc_ros.nodes import rtsched
+
+    if os.geteuid() == 0:
+        if shutil.which("setpriv") is None:
+            pytest.skip("root without setpriv: cannot drop CAP_SYS_NICE")
+        prefix = ["setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"]
+    elif rtsched.permitted(20):
+        pytest.skip("this user may use SCHED_FIFO: nothing to warn about")
+    else:
+        prefix = []
+    r = subprocess.run([*prefix, sys.executable, "-m", "arnnedvsc_ros.nodes.plant_simulator",
+                        "--ros-args", "-p", "plant.wait_for_peers:=false", "-p",
+                        "sim.duration:=0.5"], env=process_env(tmp_path), capture_output=True,
+                       text=True, timeout=60)
+    text = r.stdout + r.stderr
+    assert r.returncode == 0, text
+    warnings = [x for x in text.splitlines() if "SCHED_FIFO not permitted" in x]
+    assert len(warnings) == 1 and "Fix:" in warnings[0], text
+    assert "finished 200 steps" in text, text

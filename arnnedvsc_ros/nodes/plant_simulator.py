@@ -424,7 +424,8 @@ class PlantSimulator(Node):
         ticks, late, lag = len(self.periods), self.late, self.lag_s
         t0, l0, g0 = self._prev_diag
         self._prev_diag = (ticks, late, lag)
-        if self.lockstep or not self.started or self.finished or ticks <= t0:
+        # (not before a second of ticks to compare with: start-up is not "behind")
+        if self.lockstep or not self.started or self.finished or ticks <= t0 or t0 == 0:
             self.falling_behind = False
             return ""
         frac = (late - l0) / (ticks - t0)
