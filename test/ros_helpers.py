@@ -168,5 +168,21 @@ class Probe:
         rclpy.try_shutdown(context=self.ctx)
 
 
+@contextlib.contextmanager
+def nodes_and_probe(tmp_path: Path, namespace: str = "/") -> Iterator[tuple[Nodes, Probe]]:
+    """A fresh domain, node processes to start in it and a probe node in this process; on
+    leaving, the probe is closed and every process stopped, whatever happened."""
+    with ros_domain(tmp_path) as env:
+        nodes = Nodes(tmp_path, env)
+        probe = None
+        try:
+            probe = Probe(namespace)
+            yield nodes, probe
+        finally:
+            if probe is not None:
+                probe.close()
+            nodes.stop()
+
+
 def python() -> str:
     return sys.executable

@@ -6,7 +6,11 @@ Three measurements over the same transport (Fast DDS, localhost, SingleThreadedE
   message counted end to end: the floor any executor/transport gives here;
 * ``rt_*``: a real-time run of the DMR circle (2.5 ms steady timer): period jitter, late
   periods (> 1.5 h), state->voltage latency, CPU per node (from /proc);
-* ``lockstep_realtime_factor``: sim seconds per wall second of a lock-step run.
+* ``rt_fifo_*``: the same with SCHED_FIFO (``timing.realtime_priority`` 20), and
+  ``rt_overload_*`` / ``rt_fifo_overload_*`` both beside another ROS system running flat out
+  (a lock-step run in another domain): the overload of issue 12;
+* ``lockstep_realtime_factor``: sim seconds per wall second of a lock-step run, and the RSS
+  growth of each node over it (``lockstep_rss_growth_*_pct``); ``rss_*_mb`` per node.
 """
 
 from __future__ import annotations
@@ -93,48 +97,100 @@ def echo_benchmark(duration_s: float = 10.0, rate_hz: float = 400.0,
     }
 
 
+RT_KEYS = ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_ms",
+           "latency_max_ms", "missed_deadlines", "realtime_factor", "clock_lag_max_s",
+           "compute_p50_us", "compute_p99_us")
+
+
+def _rt_figures(prefix: str, m: dict) -> dict[str, float]:
+    out = {f"{prefix}_{k}": m.get(k, math.nan) for k in RT_KEYS}
+    out[f"{prefix}_rms_pos"] = m.get("rms_pos", math.nan)
+    out[f"{prefix}_max_pos_err"] = m.get("max_pos_err", math.nan)
+    return out
+
+
+class _Competitor:
+    """The overload of issue 12 item 6: another ROS system (a lock-step run, flat out) in
+    another domain, beside the measured real-time run."""
+
+    def __init__(self, config: Path) -> None:
+        import signal
+        import subprocess
+        import sys
+
+        self._signal = signal
+        env = dict(os.environ)
+        env["ROS_DOMAIN_ID"] = str((int(env.get("ROS_DOMAIN_ID", "0")) + 50) % 100 + 1)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config", str(config),
+             "--mode", "lockstep", "--duration", "100000", "--quiet"], env=env,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        time.sleep(8.0)  # its nodes up and stepping
+
+    def stop(self) -> None:
+        self.proc.send_signal(self._signal.SIGINT)  # the runner stops its own nodes
+        try:
+            self.proc.wait(timeout=20)
+        except Exception:
+            self.proc.kill()
+            self.proc.wait()
+
+
 def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
-                  one_process: bool = False, lockstep_s: float = 5.0,
-                  priority: int = 0) -> dict[str, float]:
-    """The numbers of issue 3's speed section, flat (``rt_*``, ``lockstep_*``, ``echo_*``,
-    ``cpu_*_pct``). Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes.
-    ``priority`` > 0 runs the nodes SCHED_FIFO (``timing.realtime_priority``)."""
+                  one_process: bool = False, lockstep_s: float = 30.0,
+                  priority: int | None = None, overload: bool = True) -> dict[str, float]:
+    """The ROS figures, flat: ``echo_*``; ``rt_*`` (ordinary scheduling) and ``rt_fifo_*``
+    (``timing.realtime_priority`` 20, if this process may use SCHED_FIFO); with ``overload``
+    the same two beside a competing lock-step system (``rt_overload_*``,
+    ``rt_fifo_overload_*``); ``lockstep_*``; per node ``cpu_*_pct``, ``rss_*_mb`` (real time)
+    and ``lockstep_rss_growth_*_pct`` (RSS growth over the lock-step run after its first
+    tenth: a leak shows here). ``priority`` given: only that one real-time run, no overload.
+    Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes."""
+    from arnnedvsc_ros.nodes import rtsched
     from arnnedvsc_ros.runner.system import run_system
 
-    config = config or REPO_CONFIG
+    config = Path(config or REPO_CONFIG)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     out: dict[str, float] = {}
     out.update(echo_benchmark(min(10.0, duration_s)))
     lean = echo_benchmark(min(10.0, duration_s), executor="lean")
     out.update({k.replace("echo_", "echo_lean_"): v for k, v in lean.items()})
-    sets = {"timing.realtime_priority": priority} if priority else {}
-    rt = run_system(config, sets, mode="realtime", duration=duration_s, progress=False,
-                    one_process=one_process).metrics
-    out.update({
-        "rt_duration_s": duration_s,
-        "rt_late_fraction": rt["late_fraction"],
-        "rt_period_p99_ms": rt["period_p99_ms"],
-        "rt_latency_p50_ms": rt["latency_p50_ms"],
-        "rt_latency_p99_ms": rt["latency_p99_ms"],
-        "rt_latency_max_ms": rt["latency_max_ms"],
-        "rt_missed_deadlines": rt["missed_deadlines"],
-        "rt_realtime_factor": rt["realtime_factor"],
-        "rt_compute_p50_us": rt["compute_p50_us"],
-        "rt_compute_p99_us": rt["compute_p99_us"],
-        "rt_rms_pos": rt.get("rms_pos", math.nan),
-        "rt_rms_omega": rt.get("rms_omega", math.nan),
-        "rt_compute_delay": rt.get("compute_delay", math.nan),
-        "rt_load_avg_1min": os.getloadavg()[0],
-    })
-    for key, value in rt.items():
-        if key.startswith("cpu_"):
-            out[key.replace("cpu_plant_simulator", "cpu_plant")] = value
-    ls = run_system(config, dict(sets), mode="lockstep", duration=lockstep_s, progress=False,
+    if priority is not None:
+        variants = [("rt", priority, False)]
+    else:
+        prios = [("rt", 0)] + ([("rt_fifo", 20)] if rtsched.permitted(20) else [])
+        variants = [(p, q, False) for p, q in prios]
+        if overload:
+            variants += [(f"{p}_overload", q, True) for p, q in prios]
+
+    def realtime(prio: int) -> dict:
+        return run_system(config, {"timing.realtime_priority": prio}, mode="realtime",
+                          duration=duration_s, progress=False, one_process=one_process).metrics
+
+    for prefix, prio, loaded in variants:
+        competitor = _Competitor(config) if loaded else None
+        try:
+            rt = realtime(prio)
+        finally:
+            if competitor is not None:
+                competitor.stop()
+        out.update(_rt_figures(prefix, rt))
+        if prefix == "rt":
+            out["rt_duration_s"] = duration_s
+            out["rt_compute_delay"] = rt.get("compute_delay", math.nan)
+            out["rt_load_avg_1min"] = os.getloadavg()[0]
+            for key, value in rt.items():
+                if key.startswith(("cpu_", "rss_")) and "growth" not in key:
+                    out[key.replace("_plant_simulator", "_plant")] = value
+    ls = run_system(config, {}, mode="lockstep", duration=lockstep_s, progress=False,
                     one_process=one_process).metrics
     out["lockstep_realtime_factor"] = ls["realtime_factor"]
     out["lockstep_latency_p50_ms"] = ls["latency_p50_ms"]
+    out["lockstep_s"] = lockstep_s
+    for key, value in ls.items():
+        if key.startswith("rss_growth_"):
+            out["lockstep_" + key.replace("_plant_simulator", "_plant")] = value
     out["one_process"] = float(one_process)
-    out["realtime_priority"] = float(priority)
     return out
 
 
@@ -144,7 +200,7 @@ if __name__ == "__main__":
 
     # python -m arnnedvsc_ros.runner.bench [SECONDS] [--one-process] [--priority N]
     argv = sys.argv[1:]
-    prio = int(argv[argv.index("--priority") + 1]) if "--priority" in argv else 0
+    prio = int(argv[argv.index("--priority") + 1]) if "--priority" in argv else None
     d = float(argv[0]) if argv and not argv[0].startswith("--") else 60.0
-    print(json.dumps(ros_benchmark(d, one_process="--one-process" in argv, priority=prio),
-                     indent=2))
+    print(json.dumps(ros_benchmark(d, one_process="--one-process" in argv, priority=prio,
+                                   overload="--no-overload" not in argv), indent=2))
