@@ -114,6 +114,10 @@ def test_launch_file_structure():
                 if isinstance(n, ast.Call) and getattr(n.func, "id", "") ==
                 "DeclareLaunchArgument"}
     assert declared == {"mode", "config", "namespace", "bag"}
-    for needle in ("get_package_share_directory", "use_sim_time", "timing.mode",
-                   '"plant_simulator", "trajectory", "controller"', "mcap"):
+    # the per-node settings are runner/roles.py's (as for `arnnedvsc run`: the plant waits
+    # for the recorder, use_sim_time in lock-step); a node's exit is handled (a failure ends
+    # the launch non-zero, the plant's end ends it); the nodes die with ros2 launch
+    for needle in ("get_package_share_directory", "use_sim_time", "node_overrides(",
+                   "odom_readers=1 if bag else 0", "OnProcessExit(", "exit_problem(",
+                   "Shutdown(", "additional_env=env", "parent_env()", '"recorder"', "mcap"):
         assert needle in src, needle
