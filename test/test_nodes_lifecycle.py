@@ -303,3 +303,23 @@ def test_without_the_permission_the_plant_warns_once_with_the_fix_and_still_ends
     warnings = [x for x in text.splitlines() if "SCHED_FIFO not permitted" in x]
     assert len(warnings) == 1 and "Fix:" in warnings[0], text
     assert "finished 200 steps" in text, text
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.8, 1.5])
+def test_a_signal_during_start_up_ends_a_node_cleanly(tmp_path, delay):
+    """Item 3 from the very start: a Ctrl-C while the node still imports rclpy (or is
+    declaring its parameters) ends it with exit 0 within 2 s and no traceback."""
+    with ros_domain(tmp_path) as env:
+        nodes = Nodes(tmp_path, env)
+        try:
+            p = nodes.start("controller")
+            time.sleep(delay)
+            t0 = time.monotonic()
+            p.signal(signal.SIGINT)
+            code = p.popen.wait(timeout=10)
+            took = time.monotonic() - t0
+            text = p.output()
+        finally:
+            nodes.stop()
+    assert code == 0 and took <= 2.0, (code, took, text)
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text

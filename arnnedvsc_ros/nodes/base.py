@@ -234,6 +234,10 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
     if lifecycle.die_with_parent():
         return 0  # the runner that started this process is gone already
     rclpy.init(args=args)
+    if lifecycle.signalled():  # between the imports and rclpy's own handler
+        rclpy.try_shutdown()
+        lifecycle.ignore_signals()
+        return 0
     nodes: list[Node] = []
     try:
         try:

@@ -1,5 +1,7 @@
 """Process lifecycle of a node, without rclpy: quiet signals and dying with the runner.
 
+* :func:`exit_on_signals` (set when a node process starts, ``nodes/__init__.py``): until rclpy
+  is up, a signal ends the process at once, exit 0, no traceback.
 * :func:`quiet_signals`: Python-level SIGINT/SIGTERM handlers that do nothing. rclpy's own
   handler (installed by ``rclpy.init`` on top of these) shuts the context down and then
   calls the handler it replaced, i.e. this one: so no signal ever raises KeyboardInterrupt
@@ -21,13 +23,34 @@ PARENT_ENV = "ARNNEDVSC_PARENT_PID"
 _PR_SET_PDEATHSIG = 1
 
 
-def _ignore(_signum, _frame) -> None:
-    """The end is handled by rclpy's handler (context shutdown); nothing to do here."""
+_seen: dict[str, int | None] = {"signal": None}
+
+
+def _exit_now(_signum, _frame) -> None:
+    raise SystemExit(0)  # silent: no traceback, exit 0
+
+
+def exit_on_signals() -> None:
+    """While a node process imports its modules (~1 s, before rclpy is up): a signal ends it
+    at once, with exit 0 and no KeyboardInterrupt traceback."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _exit_now)
+
+
+def _note(signum, _frame) -> None:
+    """The end is handled by rclpy's handler (context shutdown); only remember it, for a
+    signal that came before rclpy's handler was installed (:func:`signalled`)."""
+    _seen["signal"] = signum
 
 
 def quiet_signals() -> None:
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _ignore)
+        signal.signal(sig, _note)
+
+
+def signalled() -> bool:
+    """Did a signal arrive since :func:`quiet_signals`?"""
+    return _seen["signal"] is not None
 
 
 def ignore_signals() -> None:

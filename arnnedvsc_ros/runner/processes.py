@@ -56,7 +56,8 @@ class Process:
         env = dict(os.environ)
         env.update(spec.env)
         env.setdefault("PYTHONUNBUFFERED", "1")
-        # the node dies with this process, even if it is SIGKILLed (nodes/lifecycle.py)
+        # the node dies with this process, even if it is SIGKILLed (nodes/lifecycle.py); the
+        # kernel ties it to the thread that starts it: start nodes from a long-lived thread
         env.update(parent_env())
         self._log = open(self.log_path, "wb")
         # own session: a Ctrl-C at the terminal reaches the runner only, which then stops the
