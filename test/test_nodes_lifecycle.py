@@ -192,20 +192,25 @@ def test_any_number_of_signals_ends_every_node_cleanly_and_the_bag_is_complete(t
 def test_nodes_end_when_their_runner_is_killed_and_the_bag_is_finished(tmp_path, procs):
     """Item 4: SIGKILL of `arnnedvsc run` itself: its 4 node processes end within 2 s
     (PR_SET_PDEATHSIG), and the recorder still finishes its bag."""
+    from sensor_msgs.msg import JointState
+
     bag = tmp_path / "bag"
-    run = _cli(["run", "--config", str(CONFIG), "--mode", "realtime", "--duration", "120",
-                "--bag", str(bag), "--quiet"], process_env(tmp_path))
-    procs.append(run)
-    end = time.monotonic() + 90
-    kids: list[int] = []
-    while time.monotonic() < end:
-        kids = [k for k in _children(run.pid) if _alive(k)]
-        if len(kids) >= 4 and any(bag.glob("*.mcap")) and run.poll() is None:
-            break
-        assert run.poll() is None, run.communicate()
-        time.sleep(0.2)
+    with ros_domain(tmp_path) as env:
+        env = {**env, "PYTHONPATH": f"{REPO}{os.pathsep}{env.get('PYTHONPATH', '')}"}
+        run = _cli(["run", "--config", str(CONFIG), "--mode", "realtime", "--duration", "120",
+                    "--bag", str(bag), "--quiet"], env)
+        procs.append(run)
+        probe = Probe()
+        try:
+            probe.collect(JointState, "wheel_states", qos=10)
+            # the plant stepping for 1 s (the recorder records it from sample 0)
+            probe.spin_until(lambda: len(probe.got["wheel_states"]) > 400 or run.poll()
+                             is not None, 90, "1 s of states")
+        finally:
+            probe.close()
+    assert run.poll() is None, run.communicate()
+    kids = [k for k in _children(run.pid) if _alive(k)]
     assert len(kids) >= 4, kids
-    time.sleep(3.0)  # the plant is stepping, the recorder writing
     os.kill(run.pid, signal.SIGKILL)
     run.wait(timeout=5)
     t0 = time.monotonic()
