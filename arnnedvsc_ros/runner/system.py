@@ -309,7 +309,8 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             executor.spin_once(timeout_sec=0.05)
         procs.append(Process(next(s for s in specs if s.name == "plant_simulator"), tmp))
         # generous wall limits: start-up (discovery, imports), then the run itself
-        rt_budget = steps * h * (1.5 if not lockstep else 20.0) + start_timeout + 10.0
+        # (real time: a loaded machine runs the plant slow, 0.7x was seen; it still tracks)
+        rt_budget = steps * h * (3.0 if not lockstep else 20.0) + start_timeout + 10.0
         last_print = 0.0
         t_fin = 0.0
         seen_k, seen_at = -2, time.monotonic()  # stall watch: the newest sample, and when
