@@ -6,11 +6,14 @@ localhost-only discovery; every process a test starts is stopped in its teardown
 
 from __future__ import annotations
 
+import collections
 import contextlib
+import fcntl
 import itertools
 import math
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -30,9 +33,32 @@ except ImportError:  # pragma: no cover - the ROS wheels are missing
 needs_ros = pytest.mark.skipif(not HAVE_RCLPY, reason="rclpy is not installed")
 
 
+_LOCK_DIR = Path(tempfile.gettempdir()) / "arnnedvsc-ros-domains"
+_held: collections.deque = collections.deque()  # the newest domains this process holds
+_HOLD = 8  # a test uses one or two; older ones are surely done with
+
+
 def fresh_domain() -> int:
-    """A domain id no other test of this session (or a parallel session) uses."""
-    return 1 + (os.getpid() * 7 + next(_counter) * 13) % 100
+    """A domain id no other test of this session, nor of a parallel session on this machine,
+    uses: each is taken with an exclusive lock file in the temp directory (held until this
+    process has taken ``_HOLD`` newer ones, or ends). Without it two sessions' lock-step runs
+    met in one domain and answered each other's states (a foreign /clock, reference or
+    plant/finished breaks a run)."""
+    _LOCK_DIR.mkdir(exist_ok=True)
+    start = (os.getpid() * 7 + next(_counter) * 13) % 200
+    for i in range(200):
+        domain = 1 + (start + i) % 200  # 1..200: Fast DDS takes ids up to 232
+        fd = os.open(_LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        _held.append(fd)
+        while len(_held) > _HOLD:
+            os.close(_held.popleft())  # closing releases the lock
+        return domain
+    raise RuntimeError("no free ROS domain id (200 in use on this machine)")
 
 
 def ros_env(domain: int, log_dir: Path) -> dict[str, str]:

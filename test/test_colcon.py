@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_helpers import REPO, needs_ros, ros_env
+from ros_helpers import REPO, fresh_domain, needs_ros, ros_env
 
 COLCON = Path(sys.executable).with_name("colcon")
 PKG = "arnnedvsc_ros"
@@ -69,7 +69,7 @@ def test_install_layout(install):
 @needs_ros
 def test_installed_executables_start(install, tmp_path):
     config = install / PKG / "share" / PKG / "config" / "dmr_circle.yaml"
-    env = _env(install, tmp_path, 60)
+    env = _env(install, tmp_path, fresh_domain())
     lib = install / PKG / "lib" / PKG
     # a bad parameter: each refuses to start, names it, exits 2
     bad = {"plant_simulator": "plant.command_timeout:=0.0", "trajectory": "reference.radius:=-1.0",
@@ -88,15 +88,22 @@ def test_installed_executables_start(install, tmp_path):
             if p.poll() is None:
                 p.kill()
     # a good one runs until SIGINT and exits cleanly
-    p = subprocess.Popen([str(lib / "trajectory"), "--ros-args", "--params-file", str(config)],
-                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log = tmp_path / "trajectory.log"
+    with open(log, "wb") as f:
+        p = subprocess.Popen([str(lib / "trajectory"), "--ros-args", "--params-file",
+                              str(config)], env=env, stdout=f, stderr=subprocess.STDOUT)
     try:
-        time.sleep(3.0)
-        assert p.poll() is None, p.communicate()[0]
+        end = time.monotonic() + 60  # up and running (start-up is slow on a loaded machine)
+        while "circle reference" not in log.read_text() and time.monotonic() < end:
+            assert p.poll() is None, log.read_text()
+            time.sleep(0.1)
+        time.sleep(1.0)
+        assert p.poll() is None, log.read_text()
         p.send_signal(signal.SIGINT)
-        out, _ = p.communicate(timeout=15)
+        p.wait(timeout=15)
+        out = log.read_text()
         assert p.returncode == 0, out
-        assert "circle reference" in out
+        assert "circle reference" in out and "Traceback" not in out, out
     finally:
         if p.poll() is None:
             p.kill()
