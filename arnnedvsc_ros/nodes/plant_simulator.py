@@ -271,6 +271,11 @@ class PlantSimulator(Node):
         self.u_applied = u
         self.y = self.plant.step(u)
         self.k += 1
+        # core's scenario plants keep every true output for offline metrics (``true_y``,
+        # ~110 B per step: +45 kB/s at 400 Hz); a node may run without end: the newest only
+        history = getattr(self.plant, "true_y", None)
+        if history is not None and len(history) > 1:
+            del history[:-1]
 
     def _publish_sample(self) -> None:
         """Sample k: the state first (the controller waits for it), then odom and /clock."""
