@@ -218,7 +218,7 @@ def test_preset_sections_that_agree_or_use_the_wildcard_are_fine(tmp_path):
 
 
 @pytest.mark.parametrize(("args", "said"), [
-    (["--set", "sim.duration=1e9"], "'sim.duration' = 1000000000.0: must lie in (0, 86400]"),
+    (["--set", "sim.duration=1e9"], "'sim.duration' = 1000000000.0: must lie in [0, 86400]"),
     (["--set", "sample_time=1e-9"], "'sample_time' = 1e-09: must lie in [0.0001, 1]"),
     (["--set", "sim.duration=86400"], "at most 4e+06 per run"),
     (["--set", "controller.input_timeout=1e300"], "'controller.input_timeout' = 1e+300"),

@@ -85,11 +85,13 @@ class Controller(Node):
         validate_run_set(self)
         values = declare(self, params.CTRL)
         require_dmr(values, "controller")
-        values["timing.compute_delay"] = params.compute_delay_of(values, ros=True)
+        # auto (-1) resolved for the law; the parameter itself keeps its declared value (a
+        # `ros2 param load` of a dump must find it unchanged)
+        delay = params.compute_delay_of(values, ros=True)
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"
         self.kind = values["controller.type"]
-        self.law = factory.build_controller(values)
+        self.law = factory.build_controller({**values, "timing.compute_delay": delay})
         self.offs = self.law.sample_offsets()
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])

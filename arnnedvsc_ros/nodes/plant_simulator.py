@@ -88,7 +88,6 @@ class PlantSimulator(Node):
         validate_run_set(self)
         values = declare(self, params.PLANT)
         require_dmr(values, "plant simulator")
-        values["timing.compute_delay"] = params.compute_delay_of(values, ros=True)
         self.live = LiveParameters(self, values, self._apply_params)
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"
@@ -99,7 +98,8 @@ class PlantSimulator(Node):
         self.k = 0
         self.u = np.zeros(2)
         self.u_applied = np.zeros(2)  # what the driver applied over the last period
-        self.compute_delay = values["timing.compute_delay"]
+        # auto (-1) resolved here; the parameter keeps its declared value
+        self.compute_delay = params.compute_delay_of(values, ros=True)
         # lock-step: commands not yet applied (the answer to state k acts from k + delay)
         self._fifo: deque = deque(np.zeros(2) for _ in range(self.compute_delay))
         # real time, delay 1: the command latched at the last tick, held over this period

@@ -338,6 +338,8 @@ class Recorder(Node):
         merged.update(self.run_values)
         try:
             values = params.validate(merged)
+            # the delay the nodes ran with, not "auto": a re-simulation must not re-decide it
+            values["timing.compute_delay"] = params.compute_delay_of(values, ros=True)
             note = ""
         except ParameterError as exc:
             values, note = merged, f"not valid: {exc}"
