@@ -47,7 +47,7 @@ def test_offline_commands_run_with_rclpy_unimportable(tmp_path):
 # ones inside functions: a lazy import still couples the layers.
 LAYERS = [
     ["__init__", "core"],
-    ["params", "topics"],
+    ["params", "topics", "progress"],
     ["factory"],
     ["bag", "plots"],
     ["analysis", "sweep", "nodes"],

@@ -11,8 +11,10 @@ from pathlib import Path
 from arnnedvsc_ros.analysis.load import load_run
 from arnnedvsc_ros.analysis.report import (
     comparison_table,
+    events_lines,
     plot,
     run_metrics,
+    story,
     unique_names,
     write_csv,
     write_json,
@@ -22,17 +24,19 @@ from arnnedvsc_ros.bag.errors import BagError
 
 def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = None,
             plots: bool = True, progress: bool = False, plot_points: int = 20_000,
-            echo=print) -> tuple[dict, list[str]]:
+            echo=print, labels: list[str] | None = None) -> tuple[dict, list[str]]:
     """Analyse ``bags`` into ``out``; returns (metrics by bag name, errors).
 
     A bag that cannot be analysed at all is reported in ``errors`` and left out; the others
-    are still analysed and written.
+    are still analysed and written. ``labels``: the runs' names (in bag order; default: each
+    bag's folder, or its parent's for a folder called ``bag``).
     """
     paths = [Path(b) for b in bags]
-    names = unique_names(paths)
+    names = unique_names(paths, labels)
     runs, metrics, errors = {}, {}, []
     for path, name in zip(paths, names, strict=True):
         try:
+            check_bag_dir(path)
             run = load_run(path, name=name, namespace=namespace, progress=progress)
         except BagError as exc:
             errors.append(str(exc))
@@ -52,8 +56,43 @@ def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = 
         table = comparison_table(metrics)
         (out / "comparison.txt").write_text(table + "\n")
         echo(table)
+        for name, m in metrics.items():
+            for line in events_lines(name, m):
+                echo(line)
+        if len(metrics) == 1 and not next(iter(runs.values())).missing:
+            for line in story(next(iter(metrics.values()))):
+                echo(line)
         if plots:
             plot(runs, out, plot_points)
         echo(f"wrote {out / 'metrics.json'}, {out / 'metrics.csv'}"
              + (" and plots" if plots else ""))
     return metrics, errors
+
+
+def check_bag_dir(path: str | Path) -> None:
+    """``path`` looks like a bag directory; else a BagError saying what it is missing, before
+    any reading (the reader's own errors are about damaged bags, and suggest reindex)."""
+    p = Path(path)
+    if not p.exists():
+        raise BagError(f"{path}: no such bag directory")
+    if p.is_file():
+        if p.suffix == ".mcap":
+            return  # the reader says whether a lone file will do
+        raise BagError(f"{path}: is a file; give a bag directory (metadata.yaml and .mcap "
+                       "files)")
+
+    def bagged(q: Path) -> bool:
+        return (q / "metadata.yaml").exists() or any(q.glob("*.mcap")) \
+            or any(q.glob("*.mcap.reindex.tmp"))
+
+    if bagged(p):
+        return
+    hint = ""
+    if (p / "metrics.json").exists():
+        hint = ("; it holds metrics.json (the output folder of sim/run/analyze): record a bag "
+                "with `sim --bag DIR` or `run --bag DIR`")
+    else:
+        inner = sorted(q.name for q in p.iterdir() if q.is_dir() and bagged(q))
+        if inner:
+            hint = f"; bag directories inside it: {', '.join(inner)}"
+    raise BagError(f"{path}: not a bag: it has no metadata.yaml and no .mcap file" + hint)

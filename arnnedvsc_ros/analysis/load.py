@@ -101,6 +101,8 @@ class Run:
     learning: np.ndarray | None = None
     w_norms: np.ndarray | None = None
     saturated: np.ndarray | None = None
+    answered: np.ndarray | None = None  # the controller's answer to the sample is in the bag
+    held: np.ndarray | None = None  # that answer was held or zeroed (no usable input)
     values: dict[str, Any] | None = None
     record: dict[str, str] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
@@ -467,6 +469,9 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         run.learning = None if lrn is None else lrn > 0.5
         sat = pick("saturated", 0.0)
         run.saturated = None if sat is None else sat > 0.5
+        run.answered = ok
+        held = pick("held", 0.0)
+        run.held = None if held is None else held > 0.5
         ws_ = [pick(f"w{i}") for i in range(1, 5)]
         if all(w is not None for w in ws_):
             run.w_norms = np.column_stack(ws_)

@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.metrics import tracking_metrics
+from arnnedvsc_ros.analysis.diagnostics import plant_status
+from arnnedvsc_ros.core.events import SafetyEvent, safety_events
+from arnnedvsc_ros.core.metrics import plant_counts, tracking_metrics
 
 # the rows of the comparison table, in this order (then any other numeric key)
 TABLE_KEYS = (
@@ -36,7 +38,19 @@ def run_metrics(run) -> dict[str, Any]:
         steady_from=values["reference.ramp_time"])
     m["wall_s"] = run.wall_s
     m["controller"] = run.controller
-    m.update(run.timing)
+    timing = dict(run.timing)
+    if run.source == "ros":
+        # what the recorder saw (its receive times) is not the plant's timing: own names
+        for key in [k for k in timing if k.startswith(("late_", "period_", "latency_"))]:
+            timing["receive_" + key] = timing.pop(key)
+    m.update(timing)
+    if run.source == "ros":
+        # the run's counts are the plant's own, recorded on /diagnostics (what `run` prints)
+        counts = plant_counts(plant_status(run.path, run.record.get("namespace", "/")))
+        m.update({k: v for k, v in counts.items() if k != "steps"})
+        m["plant_steps"] = counts["steps"]
+    events = events_of(run, values)
+    m["safety_events"] = [e.as_dict() for e in events]
     m["source"] = run.source
     m["package_version"] = run.record.get("package_version", "")
     m["inputs"] = dict(run.sources)
@@ -45,9 +59,30 @@ def run_metrics(run) -> dict[str, Any]:
     return m
 
 
-def unique_names(paths: Sequence[Path]) -> list[str]:
-    """Each bag's directory name; parent/name where two bags share a name."""
-    names = [p.resolve().name for p in paths]
+GENERIC = {"bag", "bags", "rosbag", "rosbag2"}  # names that say nothing about the run
+
+
+def bag_label(path: Path) -> str:
+    """A bag's name for its curves: its folder's, or its parent's when the folder is just
+    called 'bag' (``out/demo/bag`` is the run "demo")."""
+    p = path.resolve()
+    return p.parent.name if p.name.lower() in GENERIC and p.parent.name else p.name
+
+
+def events_of(run, values: Mapping[str, Any]) -> list[SafetyEvent]:
+    """The run's safety events (core/events.py), from what its bag says about each sample."""
+    if run.answered is None or not len(run.t):
+        return []
+    held = run.held if run.held is not None else np.zeros(len(run.t), bool)
+    timeout = values["plant.command_timeout"] if run.source == "ros" else None
+    return safety_events(run.t, values["sample_time"], run.answered, held, run.u, timeout)
+
+
+def unique_names(paths: Sequence[Path], labels: Sequence[str] | None = None) -> list[str]:
+    """Each bag's label (``labels`` first, in order, then :func:`bag_label`); parent/name
+    where two bags share a name."""
+    labels = list(labels or [])
+    names = [labels[i] if i < len(labels) else bag_label(p) for i, p in enumerate(paths)]
     out = []
     for p, n in zip(paths, names, strict=True):
         out.append(f"{p.resolve().parent.name}/{n}" if names.count(n) > 1 else n)
@@ -66,20 +101,24 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def comparison_table(metrics: Mapping[str, Mapping[str, Any]]) -> str:
-    """Rows = metrics, columns = runs; with two runs a last column B/A (ratio)."""
+def comparison_table(metrics: Mapping[str, Mapping[str, Any]],
+                     ratio: tuple[str, str] | None = None) -> str:
+    """Rows = metrics, columns = runs; a last column B/A (the ratio of run ``ratio[1]`` to run
+    ``ratio[0]``; by default the second to the first when there are two runs)."""
     names = list(metrics)
+    if ratio is None and len(names) == 2:
+        ratio = (names[0], names[1])
     keys = [k for k in TABLE_KEYS if any(k in m for m in metrics.values())]
     keys += sorted({k for m in metrics.values() for k, v in m.items()
                     if k not in keys and isinstance(v, int | float)})
     cols = [names[0]] if len(names) == 1 else names
-    header = ["metric", *cols] + (["B/A"] if len(names) == 2 else [])
+    header = ["metric", *cols] + (["B/A"] if ratio else [])
     rows = [header]
     for k in keys:
         vals = [metrics[n].get(k, "") for n in names]
         row = [k, *(_fmt(v) for v in vals)]
-        if len(names) == 2:
-            a, b = vals
+        if ratio:
+            a, b = (metrics[n].get(k, "") for n in ratio)
             ok = all(isinstance(x, int | float) and not isinstance(x, bool) for x in (a, b))
             row.append(f"{b / a:.4g}" if ok and a not in (0, 0.0) and not math.isnan(a)
                        and not math.isnan(b) else "")
@@ -142,9 +181,10 @@ class _Decimated:
     w_norms: np.ndarray | None
     pose: np.ndarray | None
     pose_d: np.ndarray | None
+    events: list | None = None
 
 
-def decimate(run, points: int = 20_000) -> _Decimated:
+def decimate(run, points: int = 20_000, events: list | None = None) -> _Decimated:
     step = max(1, len(run.t) // points)
 
     def d(a):
@@ -152,7 +192,7 @@ def decimate(run, points: int = 20_000) -> _Decimated:
 
     return _Decimated(t=d(run.t), y=d(run.y), yd=d(run.yd), u=d(run.u), s_norm=d(run.s_norm),
                       sigma=d(run.sigma), w_norms=d(run.w_norms), pose=d(run.pose),
-                      pose_d=d(run.pose_d))
+                      pose_d=d(run.pose_d), events=events)
 
 
 def surface_lines_of(run) -> dict[str, float]:
@@ -171,5 +211,47 @@ def plot(runs: Mapping[str, Any], out: Path, points: int = 20_000) -> list[Path]
     first = next(iter(runs.values()))
     narma = first.values is not None and factory.is_narma(first.values)
     channels = ("y1", "y2") if narma else ("v [m/s]", "omega [rad/s]")
-    thin = {k: decimate(r, points) for k, r in runs.items()}
-    return plot_runs(thin, out, s_lines=surface_lines_of(first), channel_names=channels)
+    thin = {k: decimate(r, points, events_of(r, r.values or params.defaults()))
+            for k, r in runs.items()}
+    supply = (first.values or params.defaults())["plant.supply_voltage"]
+    return plot_runs(thin, out, s_lines=surface_lines_of(first), channel_names=channels,
+                     supply=supply)
+
+
+def _g(v: Any) -> str:
+    return f"{v:.2g}" if isinstance(v, float) and math.isfinite(v) else str(v)
+
+
+def story(m: Mapping[str, Any]) -> list[str]:
+    """Two lines: what a DMR run shows (from its metrics) and where the reasons are."""
+    ctrl = m.get("controller", "?")
+    pos = m.get("rms_pos")
+    events = m.get("safety_events") or []
+    lines = [f"what it shows: {ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
+             f"{_g(m.get('rms_omega'))} rad/s RMS"
+             + (f"; the path stays {_g(pos)} m RMS off the circle because the law tracks "
+                "[v, w], not the pose (the start-up lag is never corrected)"
+                if isinstance(pos, float) and math.isfinite(pos) else "")
+             + (f"; {len(events)} safety events (listed above)" if events else
+                "; no safety event")
+             + ("; the weight norms ||W1..3|| decay: W4 does the learning"
+                if ctrl == "arnnedvsc" else "") + ".",
+             "read more: docs/reproduction.md (why the offset, the overshoot and the flat "
+             "weights), docs/ros.md (timing and the counts), docs/bags.md (analysis)."]
+    return lines
+
+
+def events_lines(name: str, m: Mapping[str, Any], limit: int = 10) -> list[str]:
+    """The safety events of a run (its metrics' ``safety_events``), one line each."""
+    from arnnedvsc_ros.core.events import SafetyEvent, summary_lines
+
+    events = [SafetyEvent(**e) for e in m.get("safety_events") or []]
+    head = f"{name}: safety events: " + (str(len(events)) if events else "none")
+    extra = []
+    for key in ("command_timeouts", "missed_deadlines", "dropped_commands", "late_periods"):
+        v = m.get(key)
+        if isinstance(v, int | float) and math.isfinite(v) and v:
+            extra.append(f"{key} {_fmt(v)}")
+    if extra:
+        head += " (plant counts: " + ", ".join(extra) + ")"
+    return [head] + ["  " + line for line in summary_lines(events, limit)]

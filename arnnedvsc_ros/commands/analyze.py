@@ -18,14 +18,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot-points", type=int, default=20_000,
                    help="samples per curve in the plots (long runs are thinned)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--label", action="append", default=[], metavar="NAME",
+                   help="the name of a bag's curves and column (repeatable, in bag order; "
+                   "default: the bag's folder, or its parent's for a folder named 'bag')")
 
 
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.analysis.batch import analyze
+    from arnnedvsc_ros.commands.guards import check_out_dir
 
+    check_out_dir(args.out)  # before any bag is read
     _, errors = analyze(args.bags, args.out, namespace=args.namespace,
                         plots=not args.no_plots, progress=not args.quiet,
-                        plot_points=args.plot_points)
+                        plot_points=args.plot_points, labels=args.label)
     for err in errors:
         print(f"arnnedvsc analyze: {err}", file=sys.stderr)
     return 1 if errors else 0

@@ -88,6 +88,9 @@ def figure(trace, values: dict, caption: str, path: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.commands.guards import check_out_dir
+
+    check_out_dir(args.out)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, dict[str, dict]] = {}

@@ -1,9 +1,12 @@
 """``arnnedvsc resim BAG [--set NAME=VALUE ...] --out DIR``: what-if from a recorded run.
 
 The bag's recorded parameter set (``arnnedvsc.parameters``), with the changes given, is run
-offline (``arnnedvsc sim``'s loop) for as long as the recorded run lasted, and the new run is
-compared with the recorded one: metrics.json (``recorded`` and ``resim`` entries, the keys of
-``arnnedvsc sim``), comparison.txt (side by side, with the ratio) and overlaid plots.
+offline (``arnnedvsc sim``'s loop) for as long as the recorded run lasted. An offline run
+is not timed like the recorded one (no late periods, no compute delay jitter), so with
+changes a *baseline* resim of the same bag without them runs too, and B/A is the what-if
+against that baseline: the change alone. metrics.json (``recorded``, ``baseline`` and
+``resim`` entries, the keys of ``arnnedvsc sim``), comparison.txt (side by side, with the
+ratio) and overlaid plots.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | No
         write_json,
     )
     from arnnedvsc_ros.bag.errors import BagError
+    from arnnedvsc_ros.commands.guards import check_steps
     from arnnedvsc_ros.commands.sim import metrics_of, run_values
 
     recorded = load_run(bag, namespace=namespace, progress=progress)
@@ -62,29 +66,43 @@ def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | No
     if duration is None:
         duration = len(recorded.t) * h if len(recorded.t) else values["sim.duration"]
     values["sim.duration"] = float(duration)
+    check_steps(values)
     trace = run_values(values, duration)
     m_new = metrics_of(trace, values)
     m_new["controller"] = values["controller.type"]
     m_rec = run_metrics(recorded)
-    metrics = {"recorded": m_rec, "resim": m_new}
+    metrics = {"recorded": m_rec}
+    baseline = None
+    if changed:
+        # the same offline loop without the changes: what the timing alone does to the run
+        base_values = params.validate({**base, "sim.duration": float(duration)})
+        baseline = run_values(base_values, duration)
+        metrics["baseline"] = metrics_of(baseline, base_values)
+        metrics["baseline"]["controller"] = base_values["controller.type"]
+    metrics["resim"] = m_new
     outp = Path(out)
     outp.mkdir(parents=True, exist_ok=True)
     write_json(metrics, outp / "metrics.json")
     write_csv(metrics, outp / "metrics.csv")
     (outp / "parameters.yaml").write_text(params.to_preset(values))
-    table = comparison_table(metrics)
+    ratio = ("baseline", "resim") if changed else ("recorded", "resim")
+    table = comparison_table(metrics, ratio)
     (outp / "comparison.txt").write_text(table + "\n")
     what = ", ".join(f"{k}={v!r}" for k, v in changed.items()) or "no changes"
     echo(f"resim of {recorded.name} with {what}:")
     echo(table)
+    echo(ratio_note(changed, m_rec))
     if plots:
         from arnnedvsc_ros import factory
         from arnnedvsc_ros.plots import plot_runs
 
         channels = ("y1", "y2") if factory.is_narma(values) else ("v [m/s]", "omega [rad/s]")
-        plot_runs({f"recorded ({recorded.name})": decimate(recorded),
-                   f"resim ({what})": decimate(trace)}, outp,
-                  s_lines=surface_lines_of(recorded), channel_names=channels)
+        curves = {f"recorded ({recorded.name})": decimate(recorded)}
+        if baseline is not None:
+            curves["baseline resim (no changes)"] = decimate(baseline)
+        curves[f"resim ({what})"] = decimate(trace)
+        plot_runs(curves, outp, s_lines=surface_lines_of(recorded), channel_names=channels,
+                  supply=values["plant.supply_voltage"])
     if bag_out:
         from arnnedvsc_ros.bag.simbag import write_trace
 
@@ -94,12 +112,28 @@ def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | No
     return metrics
 
 
-def run(args: argparse.Namespace) -> int:
-    from arnnedvsc_ros import params
-    from arnnedvsc_ros.bag.errors import BagError
+def ratio_note(changed: dict, recorded: dict) -> str:
+    """What B/A measures, in one line (a real-time recording is timed unlike an offline run)."""
+    if changed:
+        return ("B/A = resim / baseline: both offline, the baseline without the changes, so "
+                "B/A is the effect of the changes alone (recorded vs baseline: the timing)")
+    mode = recorded.get("mode", "unknown")
+    return (f"note: B/A = resim / recorded; the recording ran in {mode} mode and the resim "
+            "offline, so B/A shows the timing difference, not the effect of any change")
 
+
+def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.analysis.batch import check_bag_dir
+    from arnnedvsc_ros.bag.errors import BagError
+    from arnnedvsc_ros.commands import guards
+
+    overrides = guards.parse_overrides(args.overrides)
+    guards.check_out_dir(args.out)
+    guards.check_new_bag(args.bag_out, "--bag-out")
+    guards.with_duration({}, args.duration)  # its range, before the bag is read
     try:
-        resim(args.bag, params.parse_set(args.overrides), args.out, config=args.config,
+        check_bag_dir(args.bag)
+        resim(args.bag, overrides, args.out, config=args.config,
               duration=args.duration, namespace=args.namespace, plots=not args.no_plots,
               progress=not args.quiet, bag_out=args.bag_out)
     except BagError as exc:

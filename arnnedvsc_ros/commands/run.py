@@ -31,12 +31,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bag", metavar="DIR",
                    help="record every topic to this new rosbag2 MCAP bag directory")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--label", help="the run's name in metrics.json (default: the --out folder)")
+    p.add_argument("--keep-temp", action="store_true",
+                   help="keep the temporary folder of the run (node logs, merged preset)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.commands import guards
     from arnnedvsc_ros.commands.sim import format_metrics
     from arnnedvsc_ros.runner.system import TIMING_KEYS, RunError, auto_settings, run_system
 
+    # everything the nodes would refuse, and every output path, before a node starts: the
+    # same validator as the nodes' (params), so a refusal comes at once and once
+    overrides = guards.parse_overrides(args.overrides)
+    checked = guards.with_duration(overrides, args.duration)
+    if args.mode:
+        checked["timing.mode"] = args.mode
+    guards.check_steps(params.load(args.config, checked))
+    guards.check_out_dir(args.out)
+    guards.check_new_bag(args.bag)
     extra = []
     if args.bag:
         # the recorder as a 4th process (docs/bags.md); it asks the nodes for their parameters
@@ -45,13 +58,8 @@ def run(args: argparse.Namespace) -> int:
         from arnnedvsc_ros.runner.processes import NodeSpec, node_args
 
         bag = Path(args.bag).resolve()
-        if bag.exists():
-            print(f"arnnedvsc run: {bag} exists already; choose a new bag directory",
-                  file=sys.stderr)
-            return 2
         extra.append(NodeSpec("recorder", "arnnedvsc_ros.nodes.recorder",
                               node_args(None, args.namespace, {"recorder.output": str(bag)})))
-    overrides = params.parse_set(args.overrides)
     try:
         for name, value in auto_settings(args.config, overrides, args.mode).items():
             print(f"arnnedvsc run: {name}: {value} (real time: the command computed from Y(k) "
@@ -59,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
                   f"--set {name}=0 for the paper's idealised timing)", file=sys.stderr)
         result = run_system(args.config, overrides, mode=args.mode, duration=args.duration,
                             namespace=args.namespace, out=args.out, progress=not args.quiet,
-                            extra_nodes=extra, one_process=args.one_process)
+                            extra_nodes=extra, one_process=args.one_process,
+                            keep_temp=args.keep_temp, label=args.label)
     except RunError as exc:
         print(f"arnnedvsc run: {exc}", file=sys.stderr)
         return exc.code

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.metrics import tracking_metrics
 from arnnedvsc_ros.core.simulate import Trace, simulate
 from arnnedvsc_ros.params import surface_lines
+from arnnedvsc_ros.progress import ProgressLine
 
 NAME = "sim"
 HELP = "Run one closed loop offline (no ROS): metrics.json and PNG plots."
@@ -44,39 +44,59 @@ def metrics_of(trace: Trace, values: dict) -> dict:
     return m
 
 
-def _progress(k: int, steps: int) -> None:
-    print(f"\r  step {k}/{steps} ({100 * k // max(steps, 1)} %)", end="", file=sys.stderr,
-          flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
-    overrides = params.parse_set(args.overrides)
+    from arnnedvsc_ros.commands import guards
+    from arnnedvsc_ros.plots import remove_plots
+
+    # every check before the loop runs: a bad value or path never costs a simulation
+    overrides = guards.with_duration(guards.parse_overrides(args.overrides), args.duration)
     if args.controller:
         overrides["controller.type"] = args.controller
     values = params.load(args.config, overrides)
-    trace = run_values(values, args.duration, None if args.quiet else _progress)
-    if not args.quiet:
-        print("\r", end="", file=sys.stderr)
+    guards.check_steps(values)
+    guards.check_out_dir(args.out)
+    guards.check_new_bag(args.bag)
+    line = None if args.quiet else ProgressLine()
+
+    def progress(k: int, steps: int) -> None:
+        line.show(f"  step {k}/{steps} ({100 * k // max(steps, 1)} %)")
+
+    trace = run_values(values, None, None if line is None else progress)
+    if line is not None:
+        line.end()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     m = metrics_of(trace, values)
     m["controller"] = values["controller.type"]
-    (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True) + "\n")
-    (out / "parameters.yaml").write_text(params.to_preset(values))
-    if not args.no_plots:
+    written = [out / "metrics.json", out / "parameters.yaml"]
+    written[0].write_text(json.dumps(m, indent=2, sort_keys=True) + "\n")
+    written[1].write_text(params.to_preset(values))
+    if args.no_plots:
+        removed = remove_plots(out)  # a rerun into the same folder: no stale figures
+        if removed:
+            print(f"removed {len(removed)} PNGs of an earlier run from {out}")
+    else:
         from arnnedvsc_ros.plots import plot_runs
 
         channels = ("v [m/s]", "omega [rad/s]") if not factory.is_narma(values) else ("y1", "y2")
-        plot_runs({values["controller.type"]: trace}, out, s_lines=surface_lines(values),
-                  channel_names=channels)
+        written += plot_runs({run_label(out): trace}, out, s_lines=surface_lines(values),
+                             channel_names=channels,
+                             supply=values.get("plant.supply_voltage"))
     if args.bag:
         from arnnedvsc_ros.bag.simbag import sim_bag
 
-        if sim_bag(args.bag, trace, values, args.duration):
+        if sim_bag(args.bag, trace, values):
             return 1
     print(format_metrics(m))
-    print(f"wrote {out / 'metrics.json'}")
+    print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+
+def run_label(out: str | Path) -> str:
+    """The name a run's curves carry: its output folder's name (what the user chose)."""
+    return Path(out).resolve().name or "run"
 
 
 def format_metrics(m: dict) -> str:

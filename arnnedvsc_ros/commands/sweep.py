@@ -22,8 +22,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.commands.guards import check_out_dir
     from arnnedvsc_ros.sweep import run_sweep
 
+    check_out_dir(args.out)
     try:
         summary = run_sweep(args.spec, args.out, args.workers, args.scheduler,
                             progress=not args.quiet)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -13,6 +14,43 @@ def _rms(x: np.ndarray) -> float:
 
 def wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+# The plant's counters (its /diagnostics), the one source of these counts for the run summary,
+# metrics.json and the bag analysis (a bag records /diagnostics): the plant is where a period
+# is late (> 1.5 h between ticks) or an answer misses its tick; a recorder only sees its own
+# receive times, which are a different quantity (``receive_*`` in the analysis).
+PLANT_COUNTS = ("steps", "late_periods", "late_fraction", "missed_deadlines",
+                "command_timeouts", "dropped_commands", "clipped_commands", "late_replies")
+# the plant's timing of the same run: tick periods and state -> command latency
+PLANT_TIMING = ("period_p50_ms", "period_p99_ms", "period_max_ms", "latency_p50_ms",
+                "latency_p99_ms", "latency_max_ms", "realtime_factor")
+
+
+def plant_counts(diag: Mapping[str, str]) -> dict[str, float | int]:
+    """:data:`PLANT_COUNTS` and :data:`PLANT_TIMING` of a plant's diagnostics (key -> text);
+    NaN where absent."""
+    out: dict[str, float | int] = {}
+    for key in PLANT_COUNTS + PLANT_TIMING:
+        try:
+            x = float(diag[key])
+        except (KeyError, ValueError):
+            out[key] = math.nan
+            continue
+        out[key] = int(x) if x.is_integer() and key in PLANT_COUNTS \
+            and key != "late_fraction" else x
+    return out
+
+
+def learning_fraction(sigma: np.ndarray | None) -> float:
+    """Share of the samples the law computed (finite sigma) on which it learned (sigma > 0).
+
+    A held or unanswered sample has no sigma (NaN) and counts in neither part."""
+    if sigma is None:
+        return 0.0
+    s = np.asarray(sigma, float)
+    s = s[np.isfinite(s)]
+    return float(np.mean(s > 0.0)) if s.size else 0.0
 
 
 def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray,
@@ -70,8 +108,7 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
         saturated = np.any(np.abs(u) >= voltage_limit * (1.0 - 1e-12), axis=1)
     out["saturation_fraction"] = float(np.mean(saturated)) if saturated is not None \
         and len(saturated) else 0.0
-    out["learning_fraction"] = float(np.mean(sigma > 0.0)) if sigma is not None \
-        and len(sigma) else 0.0
+    out["learning_fraction"] = learning_fraction(sigma)
     if steady_from is not None:
         late = t >= steady_from - 1e-12
         ul = u[late]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -22,9 +23,11 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.metrics import tracking_metrics
+from arnnedvsc_ros.core.events import safety_events
+from arnnedvsc_ros.core.metrics import plant_counts, tracking_metrics
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.params import ParameterError
+from arnnedvsc_ros.progress import ProgressLine
 from arnnedvsc_ros.runner.processes import NodeSpec, Process, node_args, stop_all
 
 NODES = ("plant_simulator", "trajectory", "controller")
@@ -245,11 +248,27 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
                namespace: str | None = None, out: str | Path | None = None,
                extra_nodes: list[NodeSpec] | None = None, progress: bool = True,
                env: dict[str, str] | None = None, start_timeout: float = 30.0,
-               one_process: bool = False, auto: bool = True) -> RunResult:
-    """Run the system once; raise RunError if a node fails. Never leaves a process behind.
+               one_process: bool = False, auto: bool = True, keep_temp: bool = False,
+               label: str | None = None) -> RunResult:
+    """Run the system once; raise RunError if a node fails. Never leaves a process behind,
+    nor (unless ``keep_temp``) its temporary folder.
 
-    ``auto``: apply :func:`auto_settings` (real time: compute delay 1) unless given."""
+    ``auto``: apply :func:`auto_settings` (real time: compute delay 1) unless given.
+    ``label``: the run's name in its metrics (default: the ``out`` folder's name)."""
     tmp = Path(tempfile.mkdtemp(prefix="arnnedvsc_run_"))
+    try:
+        return _run_in(tmp, config, overrides, mode, duration, namespace, out, extra_nodes,
+                       progress, env, start_timeout, one_process, auto, label)
+    finally:
+        if keep_temp:
+            print(f"arnnedvsc run: kept the temporary folder {tmp}", file=sys.stderr)
+        else:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_nodes,
+            progress, env, start_timeout, one_process, auto, label) -> RunResult:
+    """:func:`run_system` with its temporary folder ``tmp`` (logs, the merged preset)."""
     preset = tmp / "parameters.yaml"
     merged = resolve_preset(config, overrides or {}, mode, duration, preset, auto)
     values = _values_for_runner(merged)
@@ -311,7 +330,7 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
         procs.append(Process(next(s for s in specs if s.name == "plant_simulator"), tmp))
         # generous wall limits: start-up (discovery, imports), then the run itself
         rt_budget = steps * h * (1.5 if not lockstep else 20.0) + start_timeout + 10.0
-        last_print = 0.0
+        line = ProgressLine() if progress else None
         t_fin = 0.0
         seen_k, seen_at = -2, time.monotonic()  # stall watch: the newest sample, and when
         while True:
@@ -352,15 +371,14 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             elif lockstep and now - seen_at > STALL_S and rec.plant_diag.get("finished") != "1":
                 error = RunError(_stall_message(rec, h, now - seen_at))
                 break
-            if progress and now - last_print > 0.25:
-                last_print = now
-                _progress_line(rec, steps, h)
+            if line is not None:
+                line.show(_progress_text(rec, steps, h))
         # final diagnostics of the plant arrive after 'finished'; one more short spin
         end = time.monotonic() + 0.3
         while error is None and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
-        if progress:
-            print("\r" + " " * 100 + "\r", end="", file=sys.stderr, flush=True)
+        if line is not None:
+            line.end()
         executor.shutdown()
         node.destroy_node()
     finally:
@@ -377,6 +395,7 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
     metrics = metrics_of(trace, values, rec.plant_diag)
     for name, pct in cpu.items():
         metrics[f"cpu_{name}_pct"] = pct
+    metrics["label"] = label or (Path(out).resolve().name if out is not None else "run")
     result = RunResult(values, trace, metrics, rec.plant_diag, rec.ctrl_diag, codes, logs)
     if out is not None:
         write_outputs(result, Path(out), preset)
@@ -414,18 +433,17 @@ def _tail(text: str, lines: int = 15) -> str:
     return "\n".join(text.strip().splitlines()[-lines:])
 
 
-def _progress_line(rec: _Recorder, steps: int, h: float) -> None:
+def _progress_text(rec: _Recorder, steps: int, h: float) -> str:
     k = rec.last_k
     if k < 0:
-        print("\r  waiting for the plant to start ...", end="", file=sys.stderr, flush=True)
-        return
+        return "  waiting for the plant to start ..."
     row = rec.state[k]
     ix = wire.STATE_INDEX
     ev = row[ix["yd_v"]] - row[ix["y_v"]]
     ew = row[ix["yd_omega"]] - row[ix["y_omega"]]
     late = rec.plant_diag.get("late_periods", "0")
-    print(f"\r  t = {k * h:6.2f} / {steps * h:.2f} s   e_v = {ev:+.4f} m/s   "
-          f"e_w = {ew:+.4f} rad/s   late periods {late}   ", end="", file=sys.stderr, flush=True)
+    return (f"  t = {k * h:6.2f} / {steps * h:.2f} s   e_v = {ev:+.4f} m/s   "
+            f"e_w = {ew:+.4f} rad/s   late periods {late}")
 
 
 def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
@@ -459,9 +477,17 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     for key in TIMING_KEYS:
         m[key] = _f(plant_diag, key)
     m["latency_max_ms"] = _f(plant_diag, "latency_max_ms")
-    m["missed_deadlines"] = _f(plant_diag, "missed_deadlines")
     m["plant_commands"] = _f(plant_diag, "commands")
-    m["dropped_commands"] = _f(plant_diag, "dropped_commands")
+    # the counts of the run: the plant's (core/metrics.PLANT_COUNTS), as the analysis of its
+    # bag reports them; "steps" is the run's samples, not only those with a reference
+    m.update(plant_counts(plant_diag))
+    if not isinstance(m["steps"], int):
+        m["steps"] = len(ok)
+    m["samples_used"] = int(sel.sum())
+    events = safety_events(trace["t"], values["sample_time"], ok, trace["held"], trace["u"],
+                           values["plant.command_timeout"])
+    m["safety_events"] = [e.as_dict() for e in events]
+    m["unanswered_states"] = int((~ok).sum())
     m["samples_received"] = int(ok.sum())
     m["samples_held"] = int((ok & trace["held"]).sum())
     m["samples_expected"] = len(ok)

@@ -1,0 +1,79 @@
+"""Safety events of a run, from its per-sample flags: when the robot was not under control.
+
+One definition for ``arnnedvsc run``'s summary and ``arnnedvsc analyze``'s report (both
+have the same per-sample flags: which samples the controller answered, which answers were
+held or zeroed). An event is a run of consecutive flagged samples:
+
+* ``unanswered``: states with no answer from the controller (lost or dropped messages);
+* ``held``: the controller had no usable input and repeated its last voltage;
+* ``zeroed``: the same past ``controller.input_timeout``: it sent 0 V;
+* ``command_timeout``: the motor driver applied 0 V because no command came for
+  ``plant.command_timeout`` (derived: an unanswered stretch longer than the timeout; the
+  plant's own count is its ``command_timeouts`` diagnostic).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+KINDS = ("unanswered", "held", "zeroed", "command_timeout")
+
+
+@dataclass(frozen=True)
+class SafetyEvent:
+    kind: str
+    t: float  # start [s]
+    duration_s: float
+    samples: int
+
+    def text(self) -> str:
+        return f"{self.kind} at t = {self.t:.3f} s for {self.duration_s * 1e3:.1f} ms " \
+               f"({self.samples} samples)"
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "t": self.t, "duration_s": self.duration_s,
+                "samples": self.samples}
+
+
+def stretches(flags: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last + 1) index of each run of True in ``flags``."""
+    f = np.concatenate([[False], np.asarray(flags, bool), [False]])
+    edges = np.flatnonzero(f[1:] != f[:-1])
+    return list(zip(edges[0::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def _of(kind: str, t: np.ndarray, flags: np.ndarray, h: float) -> list[SafetyEvent]:
+    return [SafetyEvent(kind, float(t[a]), (b - a) * h, b - a) for a, b in stretches(flags)]
+
+
+def safety_events(t: np.ndarray, h: float, answered: np.ndarray, held: np.ndarray,
+                  u: np.ndarray, command_timeout: float | None = None) -> list[SafetyEvent]:
+    """Every safety event of a run on the sample grid ``t`` (period ``h``), in time order.
+
+    ``answered``: the controller's answer to sample k exists; ``held``: that answer was a
+    held or zeroed one; ``u``: the answers (N x 2, a zeroed answer is 0 V)."""
+    answered = np.asarray(answered, bool)
+    held = np.asarray(held, bool) & answered
+    zero = held & np.all(np.asarray(u) == 0.0, axis=1)
+    events = (_of("unanswered", t, ~answered, h) + _of("held", t, held & ~zero, h)
+              + _of("zeroed", t, zero, h))
+    if command_timeout is not None:
+        n = int(np.floor(command_timeout / h + 1e-9))
+        for a, b in stretches(~answered):
+            if b - a > n:
+                events.append(SafetyEvent("command_timeout", float(t[a + n]), (b - a - n) * h,
+                                          b - a - n))
+    return sorted(events, key=lambda e: (e.t, KINDS.index(e.kind)))
+
+
+def summary_lines(events: list[SafetyEvent], limit: int = 10) -> list[str]:
+    """One line per event (the first ``limit``), then how many more of each kind."""
+    lines = [e.text() for e in events[:limit]]
+    if len(events) > limit:
+        rest: dict[str, int] = {}
+        for e in events[limit:]:
+            rest[e.kind] = rest.get(e.kind, 0) + 1
+        lines.append("... and " + ", ".join(f"{n} more {k}" for k, n in rest.items()))
+    return lines
