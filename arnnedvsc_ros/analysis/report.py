@@ -223,22 +223,23 @@ def _g(v: Any) -> str:
 
 
 def story(m: Mapping[str, Any]) -> list[str]:
-    """Two lines: what a DMR run shows (from its metrics) and where the reasons are."""
+    """Two lines: what a run shows (from its metrics) and where the reasons are."""
     ctrl = m.get("controller", "?")
     pos = m.get("rms_pos")
-    events = m.get("safety_events") or []
-    lines = [f"what it shows: {ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
-             f"{_g(m.get('rms_omega'))} rad/s RMS"
-             + (f"; the path stays {_g(pos)} m RMS off the circle because the law tracks "
-                "[v, w], not the pose (the start-up lag is never corrected)"
-                if isinstance(pos, float) and math.isfinite(pos) else "")
-             + (f"; {len(events)} safety events (listed above)" if events else
-                "; no safety event")
-             + ("; the weight norms ||W1..3|| decay: W4 does the learning"
-                if ctrl == "arnnedvsc" else "") + ".",
-             "read more: docs/reproduction.md (why the offset, the overshoot and the flat "
-             "weights), docs/ros.md (timing and the counts), docs/bags.md (analysis)."]
-    return lines
+    n_events = len(m.get("safety_events") or [])
+    events = f"{n_events} safety events (listed above)" if n_events else "no safety event"
+    if isinstance(pos, float) and math.isfinite(pos):  # the DMR
+        first = (f"what it shows: {ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
+                 f"{_g(m.get('rms_omega'))} rad/s RMS; the path stays {_g(pos)} m RMS off "
+                 "the desired path since the law tracks [v, w], not the pose (the start-up lag is "
+                 f"never corrected)"
+                 + ("; ||W1..3|| decay and W4 does the learning" if ctrl == "arnnedvsc"
+                    else "") + f"; {events}.")
+    else:
+        first = (f"what it shows: {ctrl} tracks y1 to {_g(m.get('rms_v'))} and y2 to "
+                 f"{_g(m.get('rms_omega'))} RMS; {events}.")
+    return [first, "read more: docs/reproduction.md (why the offset, the overshoot and the "
+            "flat weights), docs/ros.md (timing and counts), docs/bags.md (analysis)."]
 
 
 def events_lines(name: str, m: Mapping[str, Any], limit: int = 10) -> list[str]:

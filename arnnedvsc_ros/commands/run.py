@@ -72,13 +72,18 @@ def run(args: argparse.Namespace) -> int:
     except RunError as exc:
         print(f"arnnedvsc run: {exc}", file=sys.stderr)
         return exc.code
+    from arnnedvsc_ros.analysis.report import events_lines, story
+
     m = result.metrics
     print(format_metrics(m))
-    for key in (*TIMING_KEYS, "latency_max_ms", "missed_deadlines", "compute_p50_us",
+    for key in ("late_periods", *TIMING_KEYS, "latency_max_ms", "missed_deadlines",
+                "unanswered_states", "command_timeouts", "dropped_commands", "compute_p50_us",
                 "compute_delay"):
         v = m.get(key)
         print(f"{key:<19}  {v:.6g}" if isinstance(v, float) and math.isfinite(v)
               else f"{key:<19}  {v}")
+    for line in events_lines(m["label"], m) + story(m):
+        print(line)
     if args.out:
         print(f"wrote {args.out}/metrics.json and trace.npz")
     if args.bag:

@@ -89,7 +89,10 @@ def run(args: argparse.Namespace) -> int:
 
         if sim_bag(args.bag, trace, values):
             return 1
+    from arnnedvsc_ros.analysis.report import story
+
     print(format_metrics(m))
+    print("\n".join(story(m)))
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
 

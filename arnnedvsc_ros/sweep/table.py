@@ -70,9 +70,10 @@ def _cell(v: Any) -> Any:
 
 
 def box_plots(rows: Sequence[Mapping[str, Any]], out: str | Path,
-              metrics: Sequence[tuple[str, str]] = BOX_METRICS, dpi: int = 72,
-              prefix: str = "box_") -> list[Path]:
-    """One PNG per metric: a panel per scenario, a box per controller (log scale)."""
+              metrics: Sequence[tuple[str, str]] = BOX_METRICS, dpi: int = 110,
+              prefix: str = "box_", per_row: int = 4) -> list[Path]:
+    """One PNG per metric: a panel per scenario (``per_row`` to a row), a box per controller
+    (log scale). Sized to be read at 100 %: about 3.2 x 3 inches per panel at 110 dpi."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -85,9 +86,14 @@ def box_plots(rows: Sequence[Mapping[str, Any]], out: str | Path,
     for metric, label in metrics:
         if not any(isinstance(r.get(metric), float) for r in rows):
             continue
-        fig, axes = plt.subplots(1, len(scenarios), figsize=(1.9 * len(scenarios) + 0.6, 2.6),
+        cols = min(per_row, len(scenarios))
+        nrows = -(-len(scenarios) // cols)
+        fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols + 0.8, 3.0 * nrows + 0.4),
                                  squeeze=False, sharey=True)
-        for ax, sc in zip(axes[0], scenarios, strict=True):
+        flat = axes.ravel()
+        for ax in flat[len(scenarios):]:
+            ax.set_visible(False)
+        for ax, sc in zip(flat, scenarios, strict=False):
             data = []
             for ct in controllers:
                 vals = [r.get(metric) for r in rows if r["scenario"] == sc
@@ -95,13 +101,14 @@ def box_plots(rows: Sequence[Mapping[str, Any]], out: str | Path,
                 data.append([v for v in vals if isinstance(v, float) and math.isfinite(v)
                              and v > 0] or [math.nan])
             ax.boxplot(data, widths=0.6, showfliers=True, flierprops={"markersize": 2})
-            ax.set_xticks(range(1, len(controllers) + 1), controllers, rotation=45,
-                          fontsize=7)
+            ax.set_xticks(range(1, len(controllers) + 1), controllers, rotation=30,
+                          fontsize=9)
             ax.set_yscale("log")
-            ax.set_title(sc, fontsize=8)
-            ax.tick_params(axis="y", labelsize=7)
+            ax.set_title(sc, fontsize=10)
+            ax.tick_params(axis="y", labelsize=9)
             ax.grid(True, axis="y", alpha=0.3)
-        axes[0][0].set_ylabel(label, fontsize=7)
+        for row in axes:
+            row[0].set_ylabel(label, fontsize=9)
         fig.tight_layout()
         path = out / f"{prefix}{metric}.png"
         fig.savefig(path, dpi=dpi)
