@@ -41,7 +41,9 @@ setup(
     maintainer_email="maintainers@arnnedvsc.invalid",
     description="ARNNEDVSC (Hwang & Hung 2019) on a differential mobile robot, for ROS 2 Jazzy",
     license="Apache-2.0",
-    tests_require=["pytest"],
+    # setuptools no longer knows tests_require (it warned on every install): pytest is the
+    # "test" extra here, pinned in requirements/dev.txt, and a test_depend in package.xml
+    extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
             "arnnedvsc = arnnedvsc_ros.cli:main",
