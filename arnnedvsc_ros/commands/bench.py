@@ -101,6 +101,9 @@ def table(fig: dict[str, float]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.commands.guards import check_out_file
+
+    check_out_file(args.json, "--json")  # before minutes of measuring
     sections = args.only or list(SECTIONS)
     fig: dict[str, float] = {}
     if "core" in sections:
@@ -115,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         except ImportError as exc:
             print(f"  {section} section skipped: {exc}", file=sys.stderr)
             continue
-        fig.update(bench(args.ros_duration) if section == "ros" else bench())
+        fig.update(bench(args.ros_duration, progress=True) if section == "ros" else bench())
     print(table(fig))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

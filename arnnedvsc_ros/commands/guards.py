@@ -101,6 +101,16 @@ def check_out_dir(path: str | Path | None, option: str = "--out") -> None:
         raise ParameterError(option, str(path), f"cannot write in {base}: {why}")
 
 
+def check_out_file(path: str | Path | None, option: str) -> None:
+    """``path`` is, or can be created as, a file (its folder is created if need be)."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise ParameterError(option, str(path), "is a directory; give a file name")
+    check_out_dir(p.parent, option)
+
+
 def check_new_bag(path: str | Path | None, option: str = "--bag") -> None:
     """``path`` does not exist yet and its parent (or the nearest existing one) is writable."""
     if path is None:

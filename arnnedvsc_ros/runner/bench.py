@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -95,7 +96,7 @@ def echo_benchmark(duration_s: float = 10.0, rate_hz: float = 400.0,
 
 def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
                   one_process: bool = False, lockstep_s: float = 5.0,
-                  priority: int = 0) -> dict[str, float]:
+                  priority: int = 0, progress: bool = False) -> dict[str, float]:
     """The numbers of issue 3's speed section, flat (``rt_*``, ``lockstep_*``, ``echo_*``,
     ``cpu_*_pct``). Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes.
     ``priority`` > 0 runs the nodes SCHED_FIFO (``timing.realtime_priority``)."""
@@ -108,7 +109,10 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
     lean = echo_benchmark(min(10.0, duration_s), executor="lean")
     out.update({k.replace("echo_", "echo_lean_"): v for k, v in lean.items()})
     sets = {"timing.realtime_priority": priority} if priority else {}
-    rt = run_system(config, sets, mode="realtime", duration=duration_s, progress=False,
+    if progress:
+        print(f"  ROS: a {duration_s:g} s real-time run of the three nodes ...",
+              file=sys.stderr, flush=True)
+    rt = run_system(config, sets, mode="realtime", duration=duration_s, progress=progress,
                     one_process=one_process).metrics
     out.update({
         "rt_duration_s": duration_s,
@@ -129,7 +133,9 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
     for key, value in rt.items():
         if key.startswith("cpu_"):
             out[key.replace("cpu_plant_simulator", "cpu_plant")] = value
-    ls = run_system(config, dict(sets), mode="lockstep", duration=lockstep_s, progress=False,
+    if progress:
+        print(f"  ROS: a {lockstep_s:g} s lock-step run ...", file=sys.stderr, flush=True)
+    ls = run_system(config, dict(sets), mode="lockstep", duration=lockstep_s, progress=progress,
                     one_process=one_process).metrics
     out["lockstep_realtime_factor"] = ls["realtime_factor"]
     out["lockstep_latency_p50_ms"] = ls["latency_p50_ms"]
@@ -140,7 +146,6 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
 
 if __name__ == "__main__":
     import json
-    import sys
 
     # python -m arnnedvsc_ros.runner.bench [SECONDS] [--one-process] [--priority N]
     argv = sys.argv[1:]
