@@ -242,7 +242,7 @@ def story(m: Mapping[str, Any]) -> list[str]:
             "flat weights), docs/ros.md (timing and counts), docs/bags.md (analysis)."]
 
 
-def events_lines(name: str, m: Mapping[str, Any], limit: int = 10) -> list[str]:
+def events_lines(name: str, m: Mapping[str, Any], limit: int = 5) -> list[str]:
     """The safety events of a run (its metrics' ``safety_events``), one line each."""
     from arnnedvsc_ros.core.events import SafetyEvent, summary_lines
 

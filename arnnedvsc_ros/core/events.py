@@ -33,8 +33,9 @@ class SafetyEvent:
                f"({self.samples} samples)"
 
     def as_dict(self) -> dict:
-        return {"kind": self.kind, "t": self.t, "duration_s": self.duration_s,
-                "samples": self.samples}
+        # to the nanosecond (the stamps' resolution): k h and (stamp - epoch) / 1e9 agree
+        return {"kind": self.kind, "t": round(self.t, 9),
+                "duration_s": round(self.duration_s, 9), "samples": self.samples}
 
 
 def stretches(flags: np.ndarray) -> list[tuple[int, int]]:
@@ -68,12 +69,16 @@ def safety_events(t: np.ndarray, h: float, answered: np.ndarray, held: np.ndarra
     return sorted(events, key=lambda e: (e.t, KINDS.index(e.kind)))
 
 
-def summary_lines(events: list[SafetyEvent], limit: int = 10) -> list[str]:
-    """One line per event (the first ``limit``), then how many more of each kind."""
-    lines = [e.text() for e in events[:limit]]
-    if len(events) > limit:
-        rest: dict[str, int] = {}
-        for e in events[limit:]:
-            rest[e.kind] = rest.get(e.kind, 0) + 1
-        lines.append("... and " + ", ".join(f"{n} more {k}" for k, n in rest.items()))
+SEVERITY = ("command_timeout", "zeroed", "held", "unanswered")  # the order they are listed in
+
+
+def summary_lines(events: list[SafetyEvent], limit: int = 5) -> list[str]:
+    """One line per event, the worst kinds first (0 V before a lost sample), at most ``limit``
+    of each kind, then how many more of that kind."""
+    lines = []
+    for kind in SEVERITY:
+        of_kind = [e for e in events if e.kind == kind]
+        lines += [e.text() for e in of_kind[:limit]]
+        if len(of_kind) > limit:
+            lines.append(f"... and {len(of_kind) - limit} more {kind}")
     return lines

@@ -1,0 +1,220 @@
+"""What a run reports offline: safety events, the counts' definitions, the progress line, the
+plots (what each panel shows), labels, and resim against a baseline."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from pathlib import Path
+
+import matplotlib.figure
+import numpy as np
+import pytest
+
+from arnnedvsc_ros.analysis.report import bag_label, comparison_table, unique_names
+from arnnedvsc_ros.cli import main
+from arnnedvsc_ros.core.events import safety_events
+from arnnedvsc_ros.core.metrics import learning_fraction, plant_counts
+from arnnedvsc_ros.plots import COLOURS, PLOT_NAMES, plot_runs
+from arnnedvsc_ros.progress import ProgressLine
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "config" / "dmr_circle.yaml"
+H = 0.0025
+
+
+# --- safety events and counts -------------------------------------------------------------------
+
+def test_safety_events_from_sample_flags():
+    n = 100
+    t = np.arange(n) * H
+    answered = np.ones(n, bool)
+    answered[10] = False  # one lost sample
+    answered[40:70] = False  # 30 samples = 75 ms without an answer
+    held = np.zeros(n, bool)
+    held[80:83] = True  # held ...
+    held[83:85] = True  # ... then zeroed (0 V)
+    u = np.full((n, 2), 5.0)
+    u[83:85] = 0.0
+    ev = [e.as_dict() for e in safety_events(t, H, answered, held, u, command_timeout=0.05)]
+    assert ev == [
+        {"kind": "unanswered", "t": 0.025, "duration_s": 0.0025, "samples": 1},
+        {"kind": "unanswered", "t": 0.1, "duration_s": 0.075, "samples": 30},
+        # 0 V from 50 ms (20 samples) into the 75 ms stretch: for the last 10 samples
+        {"kind": "command_timeout", "t": 0.15, "duration_s": 0.025, "samples": 10},
+        {"kind": "held", "t": 0.2, "duration_s": 0.0075, "samples": 3},
+        {"kind": "zeroed", "t": 0.2075, "duration_s": 0.005, "samples": 2},
+    ]
+
+
+def test_no_event_in_a_clean_run():
+    n = 50
+    assert safety_events(np.arange(n) * H, H, np.ones(n, bool), np.zeros(n, bool),
+                         np.ones((n, 2)), 0.05) == []
+
+
+def test_learning_fraction_counts_only_computed_samples():
+    # a held or unanswered sample has no sigma: it is neither learning nor not learning
+    assert learning_fraction(np.array([1.0, 0.5, math.nan, 0.0, math.nan])) == pytest.approx(
+        2 / 3)
+    assert learning_fraction(np.array([math.nan])) == 0.0
+
+
+def test_plant_counts_are_typed_and_nan_when_absent():
+    c = plant_counts({"late_periods": "27", "late_fraction": "0.0045", "steps": "6000",
+                      "period_p99_ms": "3.4"})
+    assert c["late_periods"] == 27 and isinstance(c["late_periods"], int)
+    assert c["steps"] == 6000 and c["late_fraction"] == 0.0045 and c["period_p99_ms"] == 3.4
+    assert math.isnan(c["missed_deadlines"])
+
+
+# --- the progress line --------------------------------------------------------------------------
+
+def test_progress_uses_carriage_returns_only_on_a_terminal():
+    log = io.StringIO()
+    line = ProgressLine(log, every_s=3600.0, tty=False)
+    for k in range(100):
+        line.show(f"  step {k}")
+    line.end("  done")
+    assert "\r" not in log.getvalue()
+    assert log.getvalue().splitlines() == ["step 0", "done"]  # one line per interval
+
+    term = io.StringIO()
+    line = ProgressLine(term, every_s=0.0, tty=True)
+    line.show("step 1")
+    line.show("step 2")
+    line.end()
+    assert term.getvalue().count("\r") == 3 and "\n" not in term.getvalue()
+
+
+# --- plots --------------------------------------------------------------------------------------
+
+class _Run:
+    def __init__(self, n: int, offset: float, events=None) -> None:
+        self.t = np.arange(n) * H
+        self.yd = np.column_stack([np.full(n, 0.5), np.full(n, 0.1)])
+        self.y = self.yd - offset
+        self.u = np.column_stack([np.linspace(-30, 30, n), np.zeros(n)])
+        self.s_norm = np.full(n, 0.1)
+        self.sigma = np.ones(n)
+        self.w_norms = np.column_stack([np.exp(-self.t * 300), np.full(n, 0.3),
+                                        np.full(n, 1e-3), np.full(n, 2e-5)])
+        ang = self.t * 0.1
+        self.pose_d = np.column_stack([3 * np.cos(ang), 3 * np.sin(ang), ang])
+        self.pose = self.pose_d + np.array([offset, 0.0, 0.0])
+        self.events = events or []
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """What each figure shows: per saved file, per axes: scale, limits, labels, colours."""
+    seen: dict[str, list[dict]] = {}
+    original = matplotlib.figure.Figure.savefig
+
+    def spy(fig, path, *a, **kw):
+        axes = []
+        for ax in fig.axes:
+            _, labels = ax.get_legend_handles_labels()
+            axes.append({"yscale": ax.get_yscale(), "ylim": ax.get_ylim(),
+                         "ylabel": ax.get_ylabel(), "labels": labels,
+                         "colours": [ln.get_color() for ln in ax.get_lines()],
+                         "spans": len(ax.patches)})
+        seen[Path(path).name] = axes
+        return original(fig, path, *a, **kw)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", spy)
+    return seen
+
+
+def test_plots_show_errors_supply_events_and_log_weights(tmp_path, figures):
+    from arnnedvsc_ros.core.events import SafetyEvent
+
+    ev = [SafetyEvent("command_timeout", 0.1, 0.05, 20)]
+    runs = {f"run{i}": _Run(200, 0.006 * (i + 1), ev if i == 0 else None) for i in range(8)}
+    written = plot_runs(runs, tmp_path, supply=24.0)
+    assert [p.name for p in written] == list(PLOT_NAMES)
+
+    err = figures["errors.png"]
+    assert [a["ylabel"] for a in err] == ["e v [m/s]", "e omega [rad/s]", "path error [m]"]
+    # e_v on its own scale: a 0.006 m/s error is not squeezed against a 0.5 m/s signal
+    lo, hi = err[0]["ylim"]
+    assert hi - lo < 0.1
+    assert err[0]["labels"][:8] == list(runs)  # curves carry the runs' labels
+    assert "command timeout" in err[0]["labels"] and err[0]["spans"] >= 1
+
+    volts = figures["voltages.png"][0]
+    assert any("supply" in lab for lab in volts["labels"])
+    assert volts["ylim"][1] >= 24.0 and volts["ylim"][0] <= -24.0
+    assert volts["spans"] >= 1  # the event is marked on the voltages too
+
+    # 8 runs, 8 colours a reader can tell apart
+    assert len(set(figures["outputs.png"][0]["colours"][1:9])) == 8
+    assert len(set(COLOURS)) == 8
+
+    sig, w = figures["learning.png"]
+    assert sig["ylim"][0] <= 0.0 and 1.0 <= sig["ylim"][1] <= 1.1  # sigma's [0, 1], fixed
+    assert w["yscale"] == "log"
+
+
+def test_sim_lists_what_it_wrote_and_removes_stale_plots(tmp_path, capsys):
+    out = tmp_path / "my_run"
+    args = ["sim", "--config", str(CONFIG), "--duration", "0.2", "--quiet", "--out", str(out)]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    wrote = [ln for ln in printed.splitlines() if ln.startswith("wrote ")]
+    assert len(wrote) == 1
+    for name in ("metrics.json", "parameters.yaml", *PLOT_NAMES):
+        assert str(out / name) in wrote[0]
+        assert (out / name).exists()
+    assert main([*args, "--no-plots"]) == 0
+    assert f"removed {len(PLOT_NAMES)} PNGs" in capsys.readouterr().out
+    assert not list(out.glob("*.png"))
+
+
+# --- labels -------------------------------------------------------------------------------------
+
+def test_a_bag_called_bag_is_labelled_by_its_run_folder(tmp_path):
+    assert bag_label(tmp_path / "demo" / "bag") == "demo"
+    assert bag_label(tmp_path / "arnn_circle") == "arnn_circle"
+    assert unique_names([tmp_path / "a" / "bag", tmp_path / "b" / "bag"]) == ["a", "b"]
+    assert unique_names([tmp_path / "a" / "bag", tmp_path / "b"], ["mine"]) == ["mine", "b"]
+
+
+def test_analyze_label_names_the_column_and_curves(tmp_path, capsys):
+    bag = tmp_path / "r" / "bag"
+    assert main(["sim", "--config", str(CONFIG), "--duration", "0.2", "--quiet", "--no-plots",
+                 "--out", str(tmp_path / "r"), "--bag", str(bag)]) == 0
+    assert main(["analyze", str(bag), "--out", str(tmp_path / "a"), "--quiet", "--no-plots",
+                 "--label", "eta 0.15"]) == 0
+    assert list(json.loads((tmp_path / "a" / "metrics.json").read_text())) == ["eta 0.15"]
+    text = capsys.readouterr().out
+    assert "what it shows:" in text and "read more: docs/reproduction.md" in text
+
+
+# --- resim against a baseline -------------------------------------------------------------------
+
+def test_resim_ratio_is_against_a_baseline_resim(tmp_path, capsys):
+    bag = tmp_path / "r" / "bag"
+    assert main(["sim", "--config", str(CONFIG), "--duration", "1", "--quiet", "--no-plots",
+                 "--out", str(tmp_path / "r"), "--bag", str(bag)]) == 0
+    out = tmp_path / "w"
+    assert main(["resim", str(bag), "--set", "arnn.eta=[0.1,0.1,0.1,0.1]", "--out", str(out),
+                 "--quiet", "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    m = json.loads((out / "metrics.json").read_text())
+    assert set(m) == {"recorded", "baseline", "resim"}
+    # an offline bag's baseline is the recorded run again (same loop, same parameters)
+    assert m["baseline"]["rms_v"] == pytest.approx(m["recorded"]["rms_v"], rel=1e-9)
+    assert m["resim"]["rms_v"] != pytest.approx(m["baseline"]["rms_v"], rel=1e-9)
+    row = next(ln for ln in (out / "comparison.txt").read_text().splitlines()
+               if ln.startswith("rms_v "))
+    assert float(row.split()[-1]) == pytest.approx(m["resim"]["rms_v"] / m["baseline"]["rms_v"],
+                                                   rel=1e-3)
+    assert "B/A = resim / baseline" in printed
+
+
+def test_comparison_ratio_of_a_chosen_pair():
+    table = comparison_table({"a": {"x": 2.0}, "b": {"x": 3.0}, "c": {"x": 6.0}}, ("b", "c"))
+    assert table.splitlines()[0].split() == ["metric", "a", "b", "c", "B/A"]
+    assert table.splitlines()[2].split() == ["x", "2", "3", "6", "2"]

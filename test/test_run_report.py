@@ -1,0 +1,139 @@
+"""One run, one set of numbers: a real-time run's summary and metrics.json against the
+analysis of its own bag, and a dropout that both report as a safety event with its time.
+
+The nodes run as real processes over DDS (``arnnedvsc run --bag``), the recorder writes a
+real bag, ``arnnedvsc analyze`` reads it back.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from ros_helpers import CONFIG, needs_ros, process_env
+
+pytestmark = needs_ros
+
+# the counts the plant keeps (core/metrics.PLANT_COUNTS): the same number everywhere
+COUNTS = ("late_periods", "late_fraction", "missed_deadlines", "command_timeouts",
+          "dropped_commands", "clipped_commands", "late_replies")
+
+
+def _cli(tmp_path: Path, *args: str, **kw) -> subprocess.Popen:
+    env = process_env(tmp_path)
+    env["TMPDIR"] = str(tmp_path)
+    return subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", *args], cwd=tmp_path,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, **kw)
+
+
+def _run_and_analyze(tmp_path: Path, procs, duration: str, during=None) -> tuple[dict, dict,
+                                                                                    str, str]:
+    run = _cli(tmp_path, "run", "--config", str(CONFIG), "--mode", "realtime", "--duration",
+               duration, "--out", "out", "--bag", "out/bag", "--quiet", "--keep-temp")
+    procs.append(run)
+    if during is not None:
+        during(run)
+    out, err = run.communicate(timeout=240)
+    assert run.returncode == 0, err
+    an = _cli(tmp_path, "analyze", "out/bag", "--out", "an", "--quiet", "--no-plots")
+    procs.append(an)
+    an_out, an_err = an.communicate(timeout=240)
+    assert an.returncode == 0, an_err
+    summary = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    analysis = json.loads((tmp_path / "an" / "metrics.json").read_text())
+    assert list(analysis) == ["out"]  # the bag out/bag is labelled by its run's folder
+    return summary, analysis["out"], out, an_out
+
+
+def test_realtime_summary_equals_its_bag_analysis(tmp_path, procs):
+    summary, analysis, printed, _ = _run_and_analyze(tmp_path, procs, "4")
+    # the run's samples: 4 s at 2.5 ms, in both (not "those with a reference" in one)
+    assert summary["steps"] == analysis["steps"] == analysis["plant_steps"] == 1600
+    for key in COUNTS:
+        assert summary[key] == analysis[key], (key, summary[key], analysis[key])
+    # the printed summary shows the same count as the file
+    assert f"late_periods         {summary['late_periods']}" in printed
+    assert summary["unanswered_states"] == analysis["unanswered_states"]
+    assert summary["learning_fraction"] == pytest.approx(analysis["learning_fraction"],
+                                                         abs=1e-12)
+    assert summary["safety_events"] == analysis["safety_events"]
+    # tracking: the same samples seen by two subscribers (Y from two topics)
+    assert summary["rms_v"] == pytest.approx(analysis["rms_v"], rel=0.05)
+    assert summary["rms_omega"] == pytest.approx(analysis["rms_omega"], rel=0.05)
+
+
+def _children(pid: int) -> dict[int, str]:
+    """pid -> command line of the processes whose parent is ``pid``."""
+    out = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            if ppid == pid:
+                out[int(d.name)] = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except (OSError, IndexError, ValueError):
+            continue
+    return out
+
+
+def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, procs):
+    """The controller is stopped (SIGSTOP) for 0.4 s mid-run: the plant applies 0 V after its
+    50 ms command timeout; the summary and the analysis both list it, at the same time."""
+
+    def freeze_controller(run: subprocess.Popen) -> None:
+        deadline = time.monotonic() + 120
+        plant_log = None
+        while time.monotonic() < deadline and run.poll() is None:
+            logs = list(tmp_path.glob("arnnedvsc_run_*/plant_simulator.log"))
+            if logs and "started" in logs[0].read_text(errors="replace"):
+                plant_log = logs[0]
+                break
+            time.sleep(0.05)
+        assert plant_log is not None, "the plant did not start"
+        time.sleep(2.0)  # well inside the 5 s run, past the start-up ramp
+        ctrl = [p for p, cmd in _children(run.pid).items() if "nodes.controller" in cmd]
+        assert len(ctrl) == 1, _children(run.pid)
+        os.kill(ctrl[0], signal.SIGSTOP)
+        time.sleep(0.4)
+        os.kill(ctrl[0], signal.SIGCONT)
+
+    summary, analysis, printed, an_printed = _run_and_analyze(tmp_path, procs, "5",
+                                                              freeze_controller)
+    assert summary["command_timeouts"] >= 1  # the plant's own count
+    assert summary["command_timeouts"] == analysis["command_timeouts"]
+    for m in (summary, analysis):
+        timeouts = [e for e in m["safety_events"] if e["kind"] == "command_timeout"]
+        gaps = [e for e in m["safety_events"] if e["kind"] == "unanswered"
+                and e["duration_s"] > 0.3]
+        assert timeouts and gaps, m["safety_events"]
+        # 0 V starts one command timeout (50 ms) into the unanswered stretch
+        assert timeouts[0]["t"] == pytest.approx(gaps[0]["t"] + 0.05, abs=0.0026)
+        assert 1.0 < gaps[0]["t"] < 4.5
+    assert summary["safety_events"] == analysis["safety_events"]
+    # both say so on the terminal, with the time
+    t0 = next(e for e in summary["safety_events"] if e["kind"] == "command_timeout")["t"]
+    assert f"command_timeout at t = {t0:.3f} s" in printed
+    assert f"command_timeout at t = {t0:.3f} s" in an_printed
+
+
+@pytest.mark.parametrize("keep", [False, True])
+def test_run_removes_its_temporary_folder_unless_kept(tmp_path, procs, keep):
+    run = _cli(tmp_path, "run", "--config", str(CONFIG), "--mode", "lockstep", "--duration",
+               "0.2", "--quiet", *(["--keep-temp"] if keep else []))
+    procs.append(run)
+    _, err = run.communicate(timeout=240)
+    assert run.returncode == 0, err
+    kept = list(tmp_path.glob("arnnedvsc_run_*"))
+    if keep:
+        assert len(kept) == 1 and (kept[0] / "plant_simulator.log").exists()
+        assert f"kept the temporary folder {kept[0]}" in err
+    else:
+        assert kept == []
