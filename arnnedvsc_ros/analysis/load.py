@@ -21,7 +21,6 @@ else missing is listed in ``Run.missing`` and its metrics are NaN or its plot sk
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +34,7 @@ from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.reader import bag_info, open_bag
 from arnnedvsc_ros.bag.simbag import CUSTOM_PREFIX, RECORD
+from arnnedvsc_ros.progress import ProgressLine
 from arnnedvsc_ros.topics import (
     CONTROLLER_STATE,
     EPOCH,
@@ -62,14 +62,16 @@ class Progress:
     def __init__(self, total: int, label: str, enabled: bool = True, width: int = 30) -> None:
         self.total, self.done, self.label = max(int(total), 1), 0, label
         self.enabled, self.width = enabled, width
+        self._line = ProgressLine()  # \r on a terminal, else a plain line every few seconds
 
-    def show(self, what: str) -> None:
-        if not self.enabled:
-            return
+    def _text(self, what: str) -> str:
         frac = min(self.done / self.total, 1.0)
         bar = "#" * int(frac * self.width)
-        print(f"\r  {self.label} [{bar:<{self.width}}] {100 * frac:5.1f} % {what:<40.40}",
-              end="", file=sys.stderr, flush=True)
+        return f"  {self.label} [{bar:<{self.width}}] {100 * frac:5.1f} % {what:<40.40}"
+
+    def show(self, what: str) -> None:
+        if self.enabled:
+            self._line.show(self._text(what))
 
     def advance(self, n: int, what: str = "") -> None:
         self.done += int(n)
@@ -78,8 +80,7 @@ class Progress:
     def end(self) -> None:
         if self.enabled:
             self.done = self.total
-            self.show("done")
-            print(file=sys.stderr, flush=True)
+            self._line.end(self._text("done"))
 
 
 @dataclass

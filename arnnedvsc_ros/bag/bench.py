@@ -24,6 +24,7 @@ import numpy as np
 from arnnedvsc_ros import params, topics
 from arnnedvsc_ros.bag import simbag
 from arnnedvsc_ros.bag.writer import BagWriter
+from arnnedvsc_ros.progress import ProgressLine
 
 RATE_HZ = 400
 EPOCH_NS = 1_700_000_000_000_000_000
@@ -38,6 +39,7 @@ def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int 
     r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
     radius, omega = values["reference.radius"], values["reference.omega"]
     rng = np.random.default_rng(seed)
+    line = ProgressLine() if progress else None
     enc_ws = simbag.joint_state_encoder(topics.JOINTS, effort=True)
     enc_cs = simbag.joint_state_encoder(topics.STATE_LABELS, velocity=False)
     enc_mv = simbag.float_array_encoder(topics.answer_label(EPOCH_NS))  # constant label length
@@ -120,11 +122,10 @@ def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int 
                 if int(k[i]) % RATE_HZ == 0:
                     write(topics.DIAGNOSTICS, ts, simbag.schema.typestore().serialize_cdr(
                         diag, "diagnostic_msgs/msg/DiagnosticArray"))
-            if progress:
-                print(f"\r  writing the synthetic bag: {100 * (start + m) / n:5.1f} %", end="",
-                      file=sys.stderr, flush=True)
-        if progress:
-            print(file=sys.stderr)
+            if line is not None:
+                line.show(f"  writing the synthetic bag: {100 * (start + m) / n:5.1f} %")
+        if line is not None:
+            line.end("  wrote the synthetic bag")
         return bag.message_count
 
 

@@ -13,6 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+from arnnedvsc_ros.progress import ProgressLine
+
 NAME = "replay"
 HELP = "Republish a bag's messages on their topics with the recorded timing (like ros2 bag play)."
 
@@ -117,11 +119,11 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: list[str] | None = Non
             msg.clock.sec, msg.clock.nanosec = divmod(int(ns), 1_000_000_000)
             clock_pub.publish(msg)
 
+        line = ProgressLine() if progress else None
         while True:
             t_bag0 = None
             wall0 = 0.0
             next_clock = None
-            last_print = 0.0
             for topic, log_ns, data in messages(info.files, set(pubs)):
                 if t_bag0 is None:
                     t_bag0, wall0 = log_ns, time.monotonic()
@@ -143,14 +145,13 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: list[str] | None = Non
                     time.sleep(min(wake - now, 0.05))
                 pubs[topic].publish(data)
                 sent += 1
-                if progress and time.monotonic() - last_print > 0.25:
-                    last_print = time.monotonic()
-                    print(f"\r  replay {sent}/{total}  bag time {(log_ns - t_bag0) / 1e9:8.3f} s",
-                          end="", file=sys.stderr, flush=True)
+                if line is not None:
+                    line.show(f"  replay {sent}/{total}  bag time "
+                              f"{(log_ns - t_bag0) / 1e9:8.3f} s")
             if not loop or t_bag0 is None:
                 break
-        if progress:
-            print(f"\r  replayed {sent} messages" + " " * 30, file=sys.stderr, flush=True)
+        if line is not None:
+            line.end(f"  replayed {sent} messages")
         time.sleep(0.2)  # let the last reliable samples go out before the node is destroyed
         node.destroy_node()
     finally:

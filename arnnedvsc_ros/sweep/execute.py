@@ -27,6 +27,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from arnnedvsc_ros.progress import ProgressLine
+
 RESULTS = "results.jsonl"
 
 
@@ -144,6 +146,7 @@ class Progress:
         self.enabled, self.width = enabled, width
         self.t0 = time.perf_counter()
         self.errors = 0
+        self._line = ProgressLine(self.stream)  # \r on a terminal, else a line every 5 s
         self._draw()
 
     def update(self, rec: dict[str, Any]) -> None:
@@ -164,14 +167,13 @@ class Progress:
         rate = self.rate
         eta = (self.total - self.done) / rate if rate > 0 else math.nan
         eta_s = f"{eta:4.0f}s" if math.isfinite(eta) else "   ?s"
-        self.stream.write(f"\r  [{'#' * fill}{'.' * (self.width - fill)}] {self.done}/"
-                          f"{self.total} runs ({self.skipped} done before), {rate:.2f} runs/s,"
-                          f" ETA {eta_s}, {self.errors} failed ")
-        self.stream.flush()
+        self._line.show(f"  [{'#' * fill}{'.' * (self.width - fill)}] {self.done}/"
+                        f"{self.total} runs ({self.skipped} done before), {rate:.2f} runs/s,"
+                        f" ETA {eta_s}, {self.errors} failed", force=self.done >= self.total)
 
     def close(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
+        if self.enabled and self._line.tty:
+            self.stream.write("\n")  # keep the last bar on screen
             self.stream.flush()
 
 
