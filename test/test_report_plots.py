@@ -218,3 +218,18 @@ def test_comparison_ratio_of_a_chosen_pair():
     table = comparison_table({"a": {"x": 2.0}, "b": {"x": 3.0}, "c": {"x": 6.0}}, ("b", "c"))
     assert table.splitlines()[0].split() == ["metric", "a", "b", "c", "B/A"]
     assert table.splitlines()[2].split() == ["x", "2", "3", "6", "2"]
+
+
+def test_sweep_box_plots_are_readable_at_100_percent(tmp_path):
+    from arnnedvsc_ros.sweep.table import box_plots
+
+    rng = np.random.default_rng(0)
+    rows = [{"scenario": s, "controller": c, "status": "ok", "rms_pos": float(x)}
+            for s in ("nominal", "mismatch", "noise", "slip", "floor")
+            for c in ("arnnedvsc", "dvsc", "pi") for x in rng.lognormal(-1, 0.5, 5)]
+    (png,) = box_plots(rows, tmp_path, metrics=[("rms_pos", "RMS position error [m]")])
+    head = png.read_bytes()[:24]  # PNG signature, then the IHDR chunk: width, height
+    assert head[12:16] == b"IHDR"
+    w, h = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    # was 590 x 187 px for four panels (9 px text); now ~330 x 330 px per panel, 4 a row
+    assert w >= 1200 and h >= 600, (w, h)

@@ -107,8 +107,7 @@ def box_plots(rows: Sequence[Mapping[str, Any]], out: str | Path,
             ax.set_title(sc, fontsize=10)
             ax.tick_params(axis="y", labelsize=9)
             ax.grid(True, axis="y", alpha=0.3)
-        for row in axes:
-            row[0].set_ylabel(label, fontsize=9)
+        fig.suptitle(label, fontsize=11)  # once, above: a long label fits no panel's side
         fig.tight_layout()
         path = out / f"{prefix}{metric}.png"
         fig.savefig(path, dpi=dpi)
