@@ -60,7 +60,8 @@ def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = 
             for line in events_lines(name, m):
                 echo(line)
         if len(metrics) == 1 and not next(iter(runs.values())).missing:
-            for line in story(next(iter(metrics.values()))):
+            only = next(iter(runs))
+            for line in story(metrics[only], runs[only].values):
                 echo(line)
         if plots:
             plot(runs, out, plot_points)

@@ -222,24 +222,33 @@ def _g(v: Any) -> str:
     return f"{v:.2g}" if isinstance(v, float) and math.isfinite(v) else str(v)
 
 
-def story(m: Mapping[str, Any]) -> list[str]:
-    """Two lines: what a run shows (from its metrics) and where the reasons are."""
+def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list[str]:
+    """Two lines: what a run shows (from its metrics and parameters) and where to read why."""
+    v = values or {}
     ctrl = m.get("controller", "?")
     pos = m.get("rms_pos")
+    robot = v.get("pose_loop.enabled", False) or v.get("robot.feedback", "measured") != "measured"
     n_events = len(m.get("safety_events") or [])
-    events = f"{n_events} safety events (listed above)" if n_events else "no safety event"
+    parts = []
     if isinstance(pos, float) and math.isfinite(pos):  # the DMR
-        first = (f"what it shows: {ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
-                 f"{_g(m.get('rms_omega'))} rad/s RMS; the path stays {_g(pos)} m RMS off "
-                 "the desired path since the law tracks [v, w], not the pose (the start-up lag is "
-                 f"never corrected)"
-                 + ("; ||W1..3|| decay and W4 does the learning" if ctrl == "arnnedvsc"
-                    else "") + f"; {events}.")
+        parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
+                     f"{_g(m.get('rms_omega'))} rad/s RMS")
+        if v.get("pose_loop.enabled", False):
+            after = m.get("pos_rms_after_ramp", pos)
+            parts.append(f"the pose loop keeps the path to {_g(after)} m RMS after the ramp")
+        else:
+            parts.append(f"the path stays {_g(pos)} m RMS off the desired one since the law "
+                         "tracks [v, w], not the pose (the start-up lag is never corrected)")
+        if ctrl == "arnnedvsc" and v.get("robot.learning_law", "paper") == "paper":
+            parts.append("||W1..3|| decay and W4 does the learning")
     else:
-        first = (f"what it shows: {ctrl} tracks y1 to {_g(m.get('rms_v'))} and y2 to "
-                 f"{_g(m.get('rms_omega'))} RMS; {events}.")
-    return [first, "read more: docs/reproduction.md (why the offset, the overshoot and the "
-            "flat weights), docs/ros.md (timing and counts), docs/bags.md (analysis)."]
+        parts.append(f"{ctrl} tracks y1 to {_g(m.get('rms_v'))} and y2 to "
+                     f"{_g(m.get('rms_omega'))} RMS")
+    parts.append(f"{n_events} safety events (listed above)" if n_events else "no safety event")
+    why = ("docs/design-notes.md (the robot-ready law, with measurements)" if robot else
+           "docs/reproduction.md (why the offset, the overshoot and the flat weights)")
+    return ["what it shows: " + "; ".join(parts) + ".",
+            f"read more: {why}, docs/ros.md (timing and counts), docs/bags.md (analysis)."]
 
 
 def events_lines(name: str, m: Mapping[str, Any], limit: int = 5) -> list[str]:

@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         v = m.get(key)
         print(f"{key:<19}  {v:.6g}" if isinstance(v, float) and math.isfinite(v)
               else f"{key:<19}  {v}")
-    for line in events_lines(m["label"], m) + story(m):
+    for line in events_lines(m["label"], m) + story(m, result.values):
         print(line)
     if args.out:
         print(f"wrote {args.out}/metrics.json and trace.npz")

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.analysis.report import story
 
     print(format_metrics(m))
-    print("\n".join(story(m)))
+    print("\n".join(story(m, values)))
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
