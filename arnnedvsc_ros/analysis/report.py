@@ -142,8 +142,9 @@ def _json_safe(v: Any) -> Any:
     return v
 
 
-def write_json(metrics: Mapping[str, Mapping[str, Any]], path: Path) -> None:
-    """metrics.json: one entry per bag, keyed by its directory name (NaN becomes null)."""
+def write_json(metrics: Mapping[str, Any], path: Path) -> None:
+    """metrics.json: one entry per bag, keyed by its directory name, or one run's metrics
+    (NaN becomes null, as JSON has no NaN)."""
     path.write_text(json.dumps(_json_safe(dict(metrics)), indent=2, sort_keys=True) + "\n")
 
 

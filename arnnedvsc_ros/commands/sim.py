@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from arnnedvsc_ros import factory, params
@@ -47,6 +46,7 @@ def metrics_of(trace: Trace, values: dict) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.analysis.report import write_json
     from arnnedvsc_ros.commands import guards
     from arnnedvsc_ros.plots import remove_plots
 
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     m = metrics_of(trace, values)
     m["controller"] = values["controller.type"]
     written = [out / "metrics.json", out / "parameters.yaml"]
-    written[0].write_text(json.dumps(m, indent=2, sort_keys=True) + "\n")
+    write_json(m, written[0])  # NaN as null, like run's and analyze's metrics.json
     written[1].write_text(params.to_preset(values))
     if args.no_plots:
         removed = remove_plots(out)  # a rerun into the same folder: no stale figures
