@@ -233,3 +233,18 @@ def test_sweep_box_plots_are_readable_at_100_percent(tmp_path):
     w, h = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
     # was 590 x 187 px for four panels (9 px text); now ~330 x 330 px per panel, 4 a row
     assert w >= 1200 and h >= 600, (w, h)
+
+
+def test_event_lines_show_the_worst_kinds_and_the_longest_first():
+    from arnnedvsc_ros.core.events import SafetyEvent, summary_lines
+
+    events = [SafetyEvent("unanswered", 0.01 * i, 0.0025, 1) for i in range(8)]
+    events += [SafetyEvent("command_timeout", 2.0, 0.01, 4),
+               SafetyEvent("command_timeout", 1.0, 0.3, 120),
+               SafetyEvent("command_timeout", 3.0, 0.02, 8)]
+    lines = summary_lines(sorted(events, key=lambda e: e.t), limit=2)
+    assert lines[0].startswith("command_timeout at t = 1.000 s for 300.0 ms (120 samples)")
+    assert lines[1].startswith("command_timeout at t = 3.000 s")
+    assert lines[2] == "... and 1 more command_timeout"
+    assert lines[3].startswith("unanswered at t = 0.000 s") and lines[-1] == \
+        "... and 6 more unanswered"

@@ -64,9 +64,11 @@ def test_realtime_summary_equals_its_bag_analysis(tmp_path, procs):
     assert summary["learning_fraction"] == pytest.approx(analysis["learning_fraction"],
                                                          abs=1e-12)
     assert summary["safety_events"] == analysis["safety_events"]
-    # tracking: the same samples seen by two subscribers (Y from two topics)
-    assert summary["rms_v"] == pytest.approx(analysis["rms_v"], rel=0.05)
-    assert summary["rms_omega"] == pytest.approx(analysis["rms_omega"], rel=0.05)
+    # tracking: one definition (every sample, Y from wheel_states, U as the driver held it),
+    # computed from what two subscribers received of the same messages
+    for key in ("rms_v", "rms_omega", "iae_v", "chattering", "peak_voltage", "rms_pos",
+                "max_pos_err", "saturation_fraction"):
+        assert summary[key] == pytest.approx(analysis[key], rel=1e-6, abs=1e-12), key
 
 
 def _children(pid: int) -> dict[int, str]:
@@ -110,16 +112,20 @@ def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, pro
     assert summary["command_timeouts"] >= 1  # the plant's own count
     assert summary["command_timeouts"] == analysis["command_timeouts"]
     for m in (summary, analysis):
-        timeouts = [e for e in m["safety_events"] if e["kind"] == "command_timeout"]
-        gaps = [e for e in m["safety_events"] if e["kind"] == "unanswered"
-                and e["duration_s"] > 0.3]
-        assert timeouts and gaps, m["safety_events"]
-        # 0 V starts one command timeout (50 ms) into the unanswered stretch
-        assert timeouts[0]["t"] == pytest.approx(gaps[0]["t"] + 0.05, abs=0.0026)
-        assert 1.0 < gaps[0]["t"] < 4.5
+        # the stop is the longest stretch without answers (a loaded machine adds short ones;
+        # its plant then also runs slow, so 0.4 s of wall time can be fewer samples)
+        gap = max((e for e in m["safety_events"] if e["kind"] == "unanswered"),
+                  key=lambda e: e["duration_s"])
+        assert gap["duration_s"] > 0.15 and 1.0 < gap["t"] < 4.5, gap
+        # 0 V from one command timeout (50 ms) into that stretch to its end
+        zero = [e for e in m["safety_events"] if e["kind"] == "command_timeout"
+                and e["t"] == pytest.approx(gap["t"] + 0.05, abs=0.0026)]
+        assert len(zero) == 1, m["safety_events"]
+        assert zero[0]["t"] + zero[0]["duration_s"] == pytest.approx(
+            gap["t"] + gap["duration_s"], abs=1e-9)
     assert summary["safety_events"] == analysis["safety_events"]
     # both say so on the terminal, with the time
-    t0 = next(e for e in summary["safety_events"] if e["kind"] == "command_timeout")["t"]
+    t0 = zero[0]["t"]
     assert f"command_timeout at t = {t0:.3f} s" in printed
     assert f"command_timeout at t = {t0:.3f} s" in an_printed
 

@@ -74,11 +74,12 @@ SEVERITY = ("command_timeout", "zeroed", "held", "unanswered")  # the order they
 
 def summary_lines(events: list[SafetyEvent], limit: int = 5) -> list[str]:
     """One line per event, the worst kinds first (0 V before a lost sample), at most ``limit``
-    of each kind, then how many more of that kind."""
+    of each kind (the longest, in time order), then how many more of that kind."""
     lines = []
     for kind in SEVERITY:
         of_kind = [e for e in events if e.kind == kind]
-        lines += [e.text() for e in of_kind[:limit]]
+        longest = sorted(of_kind, key=lambda e: -e.duration_s)[:limit]
+        lines += [e.text() for e in sorted(longest, key=lambda e: e.t)]
         if len(of_kind) > limit:
             lines.append(f"... and {len(of_kind) - limit} more {kind}")
     return lines

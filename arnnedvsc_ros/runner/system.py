@@ -117,6 +117,10 @@ class _Recorder:
         n = steps
         self.state = np.full((n, len(wire.STATE_LABELS)), math.nan)
         self.pose = np.full((n, 3), math.nan)
+        # the plant's wheel rates of every sample (wheel_states): Y for the metrics even where
+        # the controller's answer was lost, as the analysis of a bag takes it
+        self.wheels = np.full((n, 2), math.nan)
+        self.pending_wheels: list[tuple[int, tuple[float, float]]] = []
         self.have = np.zeros(n, bool)
         self.epoch_ns: int | None = None
         self.pending_state: list[tuple[int, list[float]]] = []
@@ -138,7 +142,9 @@ class _Recorder:
             self.add_state(ns_, vals)
         for ns_, pose in self.pending_odom:
             self.add_odom(ns_, pose)
-        self.pending_state, self.pending_odom = [], []
+        for ns_, rates in self.pending_wheels:
+            self.add_wheels(ns_, rates)
+        self.pending_state, self.pending_odom, self.pending_wheels = [], [], []
 
     def add_state(self, ns: int, vals: list[float]) -> None:
         if self.epoch_ns is None:
@@ -151,6 +157,14 @@ class _Recorder:
         self.have[k] = True
         self.count += 1
         self.last_k = max(self.last_k, k)
+
+    def add_wheels(self, ns: int, rates: tuple[float, float]) -> None:
+        if self.epoch_ns is None:
+            self.pending_wheels.append((ns, rates))
+            return
+        k = self.index(ns)
+        if k is not None:
+            self.wheels[k] = rates
 
     def add_odom(self, ns: int, pose: tuple[float, float, float]) -> None:
         if self.epoch_ns is None:
@@ -179,7 +193,7 @@ class _Recorder:
             "w_norms": col[:, [ix["w1"], ix["w2"], ix["w3"], ix["w4"]]],
             "saturated": col[:, ix["saturated"]] > 0.5, "pose": self.pose, "pose_d": pose_d,
             "compute_us": col[:, ix["compute_us"]], "held": col[:, ix["held"]] > 0.5,
-            "received": self.have.copy(),
+            "received": self.have.copy(), "wheel_rates": self.wheels,
         }
 
 
@@ -191,7 +205,13 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
 
-    from arnnedvsc_ros.nodes.base import LATCHED_QOS, RECORD_QOS, drain, subscription
+    from arnnedvsc_ros.nodes.base import (
+        LATCHED_QOS,
+        RECORD_QOS,
+        STATE_QOS,
+        drain,
+        subscription,
+    )
 
     ns = "/" + namespace.strip("/") if namespace else "/"
     node = Node("arnnedvsc_run_monitor", namespace=ns, context=context,
@@ -202,6 +222,11 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     def on_state(msg: JointState) -> None:
         rec.add_state(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
                       list(msg.position))
+
+    def on_wheels(msg: JointState) -> None:
+        if len(msg.velocity) >= 2:
+            rec.add_wheels(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                           (msg.velocity[0], msg.velocity[1]))
 
     def on_odom(msg: Odometry) -> None:
         p = msg.pose.pose
@@ -230,6 +255,8 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
                                  draining("state", on_state), RECORD_QOS)
     subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
+    subs["wheels"] = subscription(node, JointState, wire.WHEEL_STATES,
+                                  draining("wheels", on_wheels), STATE_QOS)
     node.state_sub = subs["state"]
     subscription(node, Header, wire.EPOCH, on_epoch, LATCHED_QOS)
     subscription(node, DiagnosticArray, wire.DIAGNOSTICS, on_diag, 50)
@@ -446,27 +473,52 @@ def _progress_text(rec: _Recorder, steps: int, h: float) -> str:
             f"e_w = {ew:+.4f} rad/s   late periods {late}")
 
 
+def _as_analysed(trace: dict[str, np.ndarray], values: dict[str, Any], reference
+                 ) -> tuple[np.ndarray, ...]:
+    """(Y, Y_d, U, pose) per sample as docs/bags.md's analysis takes them from a bag."""
+    r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
+    wl, wr = trace["wheel_rates"][:, 0], trace["wheel_rates"][:, 1]
+    y = np.column_stack([r * (wl + wr) * 0.5, r * (wl - wr) / sep])
+    y = np.where(np.isfinite(y), y, trace["y"])  # no wheel_states heard: the controller's Y
+    yd = trace["yd"].copy()
+    gap = ~np.isfinite(yd).all(axis=1)
+    if gap.any():  # the reference topic carries exactly reference.output(k h)
+        yd[gap] = [reference.output(tk) for tk in trace["t"][gap]]
+    u = trace["u"].copy()
+    bad = ~np.isfinite(u).all(axis=1)
+    if bad.any():  # the driver holds the last command (0 V before the first)
+        last = np.maximum.accumulate(np.where(~bad, np.arange(len(u)), -1))
+        u = np.where(last[:, None] >= 0, u[np.maximum(last, 0)], 0.0)
+    pose = trace["pose"].copy()
+    have = np.isfinite(pose).all(axis=1)
+    if have.sum() > 1:  # linear between odom samples, none outside them
+        t, th = trace["t"], trace["t"][have]
+        inside = (t >= th[0]) & (t <= th[-1])
+        cols = [pose[have, 0], pose[have, 1], np.unwrap(pose[have, 2])]
+        pose[inside] = np.column_stack([np.interp(t[inside], th, c) for c in cols])
+    return y, yd, u, pose
+
+
 def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
                plant_diag: dict[str, str]) -> dict[str, Any]:
     """``arnnedvsc sim``'s metrics on the recorded samples, plus the timing of the run."""
     ok = trace["received"]
     if not ok.any():
         raise RunError("no controller/state sample was received")
-    # every sample the monitor received (all of them in a clean run); the pose metrics on the
-    # samples whose odom also arrived
-    # (a held sample, answered without a reference, has no Y/Y_d: left out, and counted)
-    sel = ok & np.isfinite(trace["y"]).all(axis=1) & np.isfinite(trace["yd"]).all(axis=1)
+    # the samples and sources `arnnedvsc analyze` takes from the run's bag, so both give one
+    # number: every sample the plant ran, Y from wheel_states, Y_d of the reference, U the
+    # answer the driver held (also over a lost or held answer), the pose between odom samples
+    y, yd, u, pose = _as_analysed(trace, values, factory.build_reference(values))
+    sel = np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1)
     if not sel.any():
-        raise RunError("no sample with a reference was computed")
-    m: dict[str, Any] = tracking_metrics(trace["t"][sel], trace["y"][sel], trace["yd"][sel],
-                                         trace["u"][sel], None, None,
+        raise RunError("no sample with a state and a reference was recorded")
+    m: dict[str, Any] = tracking_metrics(trace["t"][sel], y[sel], yd[sel], u[sel], None, None,
                                          trace["saturated"][sel], trace["sigma"][sel],
                                          steady_from=values["reference.ramp_time"])
-    with_pose = sel & np.isfinite(trace["pose"]).all(axis=1)
+    with_pose = sel & np.isfinite(pose).all(axis=1)
     if with_pose.any():
-        mp = tracking_metrics(trace["t"][with_pose], trace["y"][with_pose],
-                              trace["yd"][with_pose], trace["u"][with_pose],
-                              trace["pose"][with_pose], trace["pose_d"][with_pose],
+        mp = tracking_metrics(trace["t"][with_pose], y[with_pose], yd[with_pose],
+                              u[with_pose], pose[with_pose], trace["pose_d"][with_pose],
                               steady_from=values["reference.ramp_time"])
         for key in ("rms_pos", "max_pos_err", "final_pos_err", "rms_heading",
                     "pos_rms_after_ramp", "pos_max_after_ramp"):
