@@ -205,13 +205,7 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
 
-    from arnnedvsc_ros.nodes.base import (
-        LATCHED_QOS,
-        RECORD_QOS,
-        STATE_QOS,
-        drain,
-        subscription,
-    )
+    from arnnedvsc_ros.nodes.base import LATCHED_QOS, RECORD_QOS, drain, subscription
 
     ns = "/" + namespace.strip("/") if namespace else "/"
     node = Node("arnnedvsc_run_monitor", namespace=ns, context=context,
@@ -255,8 +249,9 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
                                  draining("state", on_state), RECORD_QOS)
     subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
+    # deep like a recorder's queue: a monitor that falls behind for a moment loses no sample
     subs["wheels"] = subscription(node, JointState, wire.WHEEL_STATES,
-                                  draining("wheels", on_wheels), STATE_QOS)
+                                  draining("wheels", on_wheels), RECORD_QOS)
     node.state_sub = subs["state"]
     subscription(node, Header, wire.EPOCH, on_epoch, LATCHED_QOS)
     subscription(node, DiagnosticArray, wire.DIAGNOSTICS, on_diag, 50)
@@ -536,6 +531,7 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     if not isinstance(m["steps"], int):
         m["steps"] = len(ok)
     m["samples_used"] = int(sel.sum())
+    m["samples_without_wheel_state"] = int((~np.isfinite(trace["wheel_rates"]).all(axis=1)).sum())
     events = safety_events(trace["t"], values["sample_time"], ok, trace["held"], trace["u"],
                            values["plant.command_timeout"])
     m["safety_events"] = [e.as_dict() for e in events]
