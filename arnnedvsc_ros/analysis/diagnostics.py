@@ -7,8 +7,9 @@ from pathlib import Path
 from arnnedvsc_ros import topics
 
 
-def plant_status(path: str | Path, namespace: str = "") -> dict[str, str]:
-    """Key -> value of the newest plant_simulator status in the bag's /diagnostics ({} if none).
+def plant_status(path: str | Path, namespace: str = "", node: str = "plant_simulator"
+                 ) -> dict[str, str]:
+    """Key -> value of the newest status of ``node`` in the bag's /diagnostics ({} if none).
 
     The plant publishes its totals when it finishes, so in a complete recording this is the
     run's final count (the same one ``arnnedvsc run`` prints)."""
@@ -16,7 +17,7 @@ def plant_status(path: str | Path, namespace: str = "") -> dict[str, str]:
     from arnnedvsc_ros.bag.reader import bag_info, open_bag
 
     topic = "/" + topics.DIAGNOSTICS.strip("/")
-    name = f"{namespace.rstrip('/')}/plant_simulator"
+    name = f"{namespace.rstrip('/')}/{node}"
     try:
         if topic not in {t.name for t in bag_info(path).topics}:
             return {}

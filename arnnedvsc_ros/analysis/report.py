@@ -15,7 +15,7 @@ import numpy as np
 from arnnedvsc_ros import params
 from arnnedvsc_ros.analysis.diagnostics import plant_status
 from arnnedvsc_ros.core.events import SafetyEvent, safety_events
-from arnnedvsc_ros.core.metrics import plant_counts, tracking_metrics
+from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
 
 # the rows of the comparison table, in this order (then any other numeric key)
 TABLE_KEYS = (
@@ -46,9 +46,11 @@ def run_metrics(run) -> dict[str, Any]:
     m.update(timing)
     if run.source == "ros":
         # the run's counts are the plant's own, recorded on /diagnostics (what `run` prints)
-        counts = plant_counts(plant_status(run.path, run.record.get("namespace", "/")))
+        ns = run.record.get("namespace", "/")
+        counts = plant_counts(plant_status(run.path, ns))
         m.update({k: v for k, v in counts.items() if k != "steps"})
         m["plant_steps"] = counts["steps"]
+        m.update(controller_counts(plant_status(run.path, ns, "controller")))
     events = events_of(run, values)
     m["safety_events"] = [e.as_dict() for e in events]
     m["source"] = run.source
@@ -259,10 +261,11 @@ def events_lines(name: str, m: Mapping[str, Any], limit: int = 5) -> list[str]:
     events = [SafetyEvent(**e) for e in m.get("safety_events") or []]
     head = f"{name}: safety events: " + (str(len(events)) if events else "none")
     extra = []
-    for key in ("command_timeouts", "missed_deadlines", "dropped_commands", "late_periods"):
+    for key in ("command_timeouts", "missed_deadlines", "dropped_commands", "late_periods",
+                "controller_dropped_states", "controller_dropped_references"):
         v = m.get(key)
         if isinstance(v, int | float) and math.isfinite(v) and v:
             extra.append(f"{key} {_fmt(v)}")
     if extra:
-        head += " (plant counts: " + ", ".join(extra) + ")"
+        head += " (counts: " + ", ".join(extra) + ")"
     return [head] + ["  " + line for line in summary_lines(events, limit)]

@@ -27,6 +27,24 @@ PLANT_TIMING = ("period_p50_ms", "period_p99_ms", "period_max_ms", "latency_p50_
                 "latency_p99_ms", "latency_max_ms", "realtime_factor")
 
 
+# the controller's counters (its last periodic /diagnostics status: up to a second old at the
+# end of a run), under controller_* names: answers held or zeroed, bad messages dropped
+CONTROLLER_COUNTS = ("held", "zeroed", "errors", "dropped_states", "dropped_references",
+                     "old_states")
+
+
+def controller_counts(diag: Mapping[str, str]) -> dict[str, float | int]:
+    """:data:`CONTROLLER_COUNTS` of a controller's diagnostics as ``controller_<key>``."""
+    out: dict[str, float | int] = {}
+    for key in CONTROLLER_COUNTS:
+        try:
+            x = float(diag[key])
+            out[f"controller_{key}"] = int(x) if x.is_integer() else x
+        except (KeyError, ValueError):
+            out[f"controller_{key}"] = math.nan
+    return out
+
+
 def plant_counts(diag: Mapping[str, str]) -> dict[str, float | int]:
     """:data:`PLANT_COUNTS` and :data:`PLANT_TIMING` of a plant's diagnostics (key -> text);
     NaN where absent."""

@@ -24,7 +24,7 @@ import numpy as np
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.events import safety_events
-from arnnedvsc_ros.core.metrics import plant_counts, tracking_metrics
+from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.progress import ProgressLine
@@ -414,7 +414,7 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
         raise error
     reference = factory.build_reference(values)
     trace = rec.trace(reference)
-    metrics = metrics_of(trace, values, rec.plant_diag)
+    metrics = metrics_of(trace, values, rec.plant_diag, rec.ctrl_diag)
     for name, pct in cpu.items():
         metrics[f"cpu_{name}_pct"] = pct
     metrics["label"] = label or (Path(out).resolve().name if out is not None else "run")
@@ -495,7 +495,8 @@ def _as_analysed(trace: dict[str, np.ndarray], values: dict[str, Any], reference
 
 
 def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
-               plant_diag: dict[str, str]) -> dict[str, Any]:
+               plant_diag: dict[str, str], ctrl_diag: dict[str, str] | None = None
+               ) -> dict[str, Any]:
     """``arnnedvsc sim``'s metrics on the recorded samples, plus the timing of the run."""
     ok = trace["received"]
     if not ok.any():
@@ -528,6 +529,7 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     # the counts of the run: the plant's (core/metrics.PLANT_COUNTS), as the analysis of its
     # bag reports them; "steps" is the run's samples, not only those with a reference
     m.update(plant_counts(plant_diag))
+    m.update(controller_counts(ctrl_diag or {}))
     if not isinstance(m["steps"], int):
         m["steps"] = len(ok)
     m["samples_used"] = int(sel.sum())
