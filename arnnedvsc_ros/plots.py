@@ -61,17 +61,28 @@ def draw_levels(ax, t_end: float, levels: Mapping[str, float]) -> None:
         ax.annotate(name, (t_end * (1.0 - 0.1 * i), value), fontsize=8, ha="right", va="bottom")
 
 
+SHORT_S = 0.01  # a stretch shorter than this (4 samples) is a tick on the time axis, not a span
+
+
 def mark_events(ax, runs: Mapping[str, object]) -> None:
-    """Shade each safety event of each run (one legend entry per kind)."""
+    """Mark each safety event of each run: a shaded span from its start to its end, or for a
+    short one (a lost sample or two) a tick at the bottom of the axes, so hundreds of them on
+    a loaded machine stay a rug instead of hiding the curves. One legend entry per kind."""
     seen: set[str] = set()
+    ticks: dict[str, list[float]] = {}
     for r in runs.values():
         for e in getattr(r, "events", None) or []:
+            if e.duration_s < SHORT_S:
+                ticks.setdefault(e.kind, []).append(e.t)
+                continue
             c = EVENT_COLOURS.get(e.kind, "#999999")
             label = None if e.kind in seen else e.kind.replace("_", " ")
             seen.add(e.kind)
-            if e.duration_s > 0:
-                ax.axvspan(e.t, e.t + e.duration_s, color=c, alpha=0.25, lw=0, label=label)
-            ax.axvline(e.t, color=c, lw=0.8, alpha=0.8)
+            ax.axvspan(e.t, e.t + e.duration_s, color=c, alpha=0.3, lw=0, label=label)
+    for kind, ts in ticks.items():
+        label = None if kind in seen else kind.replace("_", " ")
+        ax.plot(ts, np.zeros(len(ts)), "|", ms=8, mew=1.0, clip_on=False, label=label,
+                color=EVENT_COLOURS.get(kind, "#999999"), transform=ax.get_xaxis_transform())
 
 
 def path_error(r) -> np.ndarray | None:
