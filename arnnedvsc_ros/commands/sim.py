@@ -27,6 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bag", metavar="DIR", help="also write the run as a rosbag2 MCAP bag "
                    "(the topics of a ROS run; see docs/bags.md)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--label", help="the name of the run's curves (default: the --out folder)")
 
 
 def run_values(values: dict, duration: float | None = None, progress=None) -> Trace:
@@ -81,8 +82,8 @@ def run(args: argparse.Namespace) -> int:
         from arnnedvsc_ros.plots import plot_runs
 
         channels = ("v [m/s]", "omega [rad/s]") if not factory.is_narma(values) else ("y1", "y2")
-        written += plot_runs({run_label(out): trace}, out, s_lines=surface_lines(values),
-                             channel_names=channels,
+        written += plot_runs({args.label or run_label(out): trace}, out,
+                             s_lines=surface_lines(values), channel_names=channels,
                              supply=values.get("plant.supply_voltage"))
     if args.bag:
         from arnnedvsc_ros.bag.simbag import sim_bag
