@@ -35,15 +35,15 @@ setup(
         "distributed": ["distributed>=2024.1"],
         # `arnnedvsc tune`: Optuna studies; cmaes for --sampler cmaes.
         "tune": ["optuna==5.0.0", "cmaes==0.13.1"],
+        # setuptools no longer knows tests_require (it warned on every install): pytest is
+        # this extra, pinned in requirements/dev.txt, and a test_depend in package.xml
+        "test": ["pytest"],
     },
     zip_safe=True,
     maintainer="arnnedvsc_ros maintainers",
     maintainer_email="maintainers@arnnedvsc.invalid",
     description="ARNNEDVSC (Hwang & Hung 2019) on a differential mobile robot, for ROS 2 Jazzy",
     license="Apache-2.0",
-    # setuptools no longer knows tests_require (it warned on every install): pytest is the
-    # "test" extra here, pinned in requirements/dev.txt, and a test_depend in package.xml
-    extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
             "arnnedvsc = arnnedvsc_ros.cli:main",

@@ -47,7 +47,16 @@ def run(args: argparse.Namespace) -> int:
     checked = guards.with_duration(overrides, args.duration)
     if args.mode:
         checked["timing.mode"] = args.mode
-    guards.check_steps(params.load(args.config, checked))
+    try:
+        guards.check_steps(params.load(args.config, checked))
+    except params.ParameterError as exc:
+        p = params.BY_NAME.get(exc.name)
+        if p is None:
+            raise
+        nodes = " and ".join(sorted(p.nodes))  # who would refuse it: no node is started
+        raise params.ParameterError(exc.name, exc.value,
+                                    f"{exc.rule} (the {nodes} would refuse it; no node was "
+                                    "started)") from None
     guards.check_out_dir(args.out)
     guards.check_new_bag(args.bag)
     extra = []
