@@ -158,21 +158,20 @@ class _Recorder:
         self.count += 1
         self.last_k = max(self.last_k, k)
 
-    def add_wheels(self, ns: int, rates: tuple[float, float]) -> None:
+    def _put(self, rows: np.ndarray, pending: list, ns: int, value: tuple) -> None:
+        """Row k of ``rows`` (k from the stamp), or wait in ``pending`` for the epoch."""
         if self.epoch_ns is None:
-            self.pending_wheels.append((ns, rates))
+            pending.append((ns, value))
             return
         k = self.index(ns)
         if k is not None:
-            self.wheels[k] = rates
+            rows[k] = value
+
+    def add_wheels(self, ns: int, rates: tuple[float, float]) -> None:
+        self._put(self.wheels, self.pending_wheels, ns, rates)
 
     def add_odom(self, ns: int, pose: tuple[float, float, float]) -> None:
-        if self.epoch_ns is None:
-            self.pending_odom.append((ns, pose))
-            return
-        k = self.index(ns)
-        if k is not None:
-            self.pose[k] = pose
+        self._put(self.pose, self.pending_odom, ns, pose)
 
     def trace(self, reference) -> dict[str, np.ndarray]:
         col = self.state
