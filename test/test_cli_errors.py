@@ -160,6 +160,15 @@ def test_run_bag_onto_an_existing_bag(tmp_path, offline_bag):
     refused(done, "--bag", "exists already")
 
 
+@needs_ros
+@pytest.mark.parametrize("ns", ["robot__1", "1robot", "ro bot", "/"])
+def test_run_bad_namespace_starts_no_node(tmp_path, ns):
+    done = arnnedvsc(tmp_path, "run", "--config", str(CONFIG), "--mode", "lockstep",
+                     "--duration", "0.1", "--namespace", ns)
+    refused(done, "--namespace", "ROS namespace")
+    assert not list(tmp_path.glob("arnnedvsc_run_*"))
+
+
 # --- analyze on folders that are not bags -------------------------------------------------------
 
 def test_analyze_says_what_a_folder_lacks(tmp_path):

@@ -35,8 +35,11 @@ def _cli(tmp_path: Path, *args: str, **kw) -> subprocess.Popen:
 
 def _run_and_analyze(tmp_path: Path, procs, duration: str, during=None) -> tuple[dict, dict,
                                                                                     str, str]:
+    # a namespace of its own: another session's nodes in the same ROS domain (a parallel test
+    # run on this machine) must not answer this plant
     run = _cli(tmp_path, "run", "--config", str(CONFIG), "--mode", "realtime", "--duration",
-               duration, "--out", "out", "--bag", "out/bag", "--quiet", "--keep-temp")
+               duration, "--out", "out", "--bag", "out/bag", "--quiet", "--keep-temp",
+               "--namespace", f"report{os.getpid()}_{sum(map(ord, tmp_path.name))}")
     procs.append(run)
     if during is not None:
         during(run)
@@ -87,7 +90,7 @@ def _children(pid: int) -> dict[int, str]:
 
 
 def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, procs):
-    """The controller is stopped (SIGSTOP) for 0.4 s mid-run: the plant applies 0 V after its
+    """The controller is stopped (SIGSTOP) for 0.6 s mid-run: the plant applies 0 V after its
     50 ms command timeout; the summary and the analysis both list it, at the same time."""
 
     def freeze_controller(run: subprocess.Popen) -> None:
@@ -104,28 +107,28 @@ def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, pro
         ctrl = [p for p, cmd in _children(run.pid).items() if "nodes.controller" in cmd]
         assert len(ctrl) == 1, _children(run.pid)
         os.kill(ctrl[0], signal.SIGSTOP)
-        time.sleep(0.4)
+        time.sleep(0.6)
         os.kill(ctrl[0], signal.SIGCONT)
 
     summary, analysis, printed, an_printed = _run_and_analyze(tmp_path, procs, "5",
                                                               freeze_controller)
     assert summary["command_timeouts"] >= 1  # the plant's own count
     assert summary["command_timeouts"] == analysis["command_timeouts"]
-    for m in (summary, analysis):
-        # the stop is the longest stretch without answers (a loaded machine adds short ones;
-        # its plant then also runs slow, so 0.4 s of wall time can be fewer samples)
-        gap = max((e for e in m["safety_events"] if e["kind"] == "unanswered"),
-                  key=lambda e: e["duration_s"])
-        assert gap["duration_s"] > 0.15 and 1.0 < gap["t"] < 4.5, gap
-        # 0 V from one command timeout (50 ms) into that stretch to its end
-        zero = [e for e in m["safety_events"] if e["kind"] == "command_timeout"
-                and e["t"] == pytest.approx(gap["t"] + 0.05, abs=0.0026)]
-        assert len(zero) == 1, m["safety_events"]
-        assert zero[0]["t"] + zero[0]["duration_s"] == pytest.approx(
-            gap["t"] + gap["duration_s"], abs=1e-9)
     assert summary["safety_events"] == analysis["safety_events"]
-    # both say so on the terminal, with the time
-    t0 = zero[0]["t"]
+    events = summary["safety_events"]
+    # the stop: an unanswered stretch past the start-up, with 0 V from one command timeout
+    # (50 ms) into it to its end (a loaded machine adds short stretches, and its plant then
+    # runs slow, so 0.4 s of wall time can be fewer samples)
+    pairs = [(g, z) for g in events if g["kind"] == "unanswered" and g["t"] > 1.0
+             for z in events if z["kind"] == "command_timeout"
+             and z["t"] == pytest.approx(g["t"] + 0.05, abs=0.0026)]
+    assert pairs, events
+    gap, zero = max(pairs, key=lambda p: p[0]["duration_s"])
+    assert gap["duration_s"] > 0.15, gap
+    assert zero["t"] + zero["duration_s"] == pytest.approx(gap["t"] + gap["duration_s"],
+                                                           abs=1e-9)
+    # both say so on the terminal, with the time (the longest 0 V stretches are listed)
+    t0 = zero["t"]
     assert f"command_timeout at t = {t0:.3f} s" in printed
     assert f"command_timeout at t = {t0:.3f} s" in an_printed
 

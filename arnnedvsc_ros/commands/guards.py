@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -51,6 +52,21 @@ def with_duration(overrides: Mapping[str, Any], duration: float | None) -> dict[
         except ParameterError as exc:
             raise ParameterError("--duration", duration, exc.rule) from None
     return out
+
+
+_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def check_namespace(ns: str | None, option: str = "--namespace") -> None:
+    """A ROS namespace: tokens of letters, digits and '_' (not first a digit), no '__', split
+    by '/' (rcl refuses anything else, and each node would die of it with a traceback)."""
+    if ns is None:
+        return
+    tokens = ns.strip("/").split("/")
+    if not ns.strip("/") or any(not _TOKEN.fullmatch(t) or "__" in t for t in tokens):
+        raise ParameterError(option, ns, "must be a ROS namespace: names of letters, digits "
+                             "and single '_' (not starting with a digit), split by '/', "
+                             "e.g. robot1 or fleet/robot_2")
 
 
 def check_steps(values: Mapping[str, Any]) -> None:

@@ -57,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
         raise params.ParameterError(exc.name, exc.value,
                                     f"{exc.rule} (the {nodes} would refuse it; no node was "
                                     "started)") from None
+    guards.check_namespace(args.namespace)
     guards.check_out_dir(args.out)
     guards.check_new_bag(args.bag)
     extra = []
