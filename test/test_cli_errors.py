@@ -65,22 +65,36 @@ BAD_SET = "arnn.eta=[0.1,0.1,0.1,0.1"
 
 
 def test_bad_set_yaml_in_sim(tmp_path):
-    line = refused(arnnedvsc(tmp_path, *SIM, "--out", "o", "--set", BAD_SET), "--set", BAD_SET)
-    assert "YAML" in line
+    refused(arnnedvsc(tmp_path, *SIM, "--out", "o", "--set", BAD_SET), "arnn.eta", "YAML")
     assert not (tmp_path / "o").exists()
 
 
 @needs_ros
 def test_bad_set_yaml_in_run_starts_no_node(tmp_path):
     done = arnnedvsc(tmp_path, "run", "--config", str(CONFIG), "--out", "o", "--set", BAD_SET)
-    refused(done, "--set", "YAML")
+    refused(done, "arnn.eta", "YAML")
     assert not (tmp_path / "o").exists()
     assert not list(tmp_path.glob("arnnedvsc_run_*"))  # the runner never got that far
 
 
 def test_bad_set_yaml_in_resim(tmp_path, offline_bag):
     refused(arnnedvsc(tmp_path, "resim", str(offline_bag), "--out", "o", "--set", BAD_SET),
-            "--set", "YAML")
+            "arnn.eta", "YAML")
+    assert not (tmp_path / "o").exists()
+
+
+# --- a quoted number: refused offline as the nodes refuse it ---------------------------------
+
+@pytest.mark.parametrize("command", [[*SIM, "--out", "o"], ["params", "--check"]])
+def test_quoted_number_in_a_preset(tmp_path, command):
+    preset = tmp_path / "quoted.yaml"
+    preset.write_text(CONFIG.read_text().replace("c3: 400.0", "c3: '400.0'"))
+    assert "c3: '400.0'" in preset.read_text()
+    if command[0] == "sim":
+        command = [c if c != str(CONFIG) else str(preset) for c in command]
+    else:
+        command = [*command, str(preset)]
+    refused(arnnedvsc(tmp_path, *command), "dvsc.c3", "'400.0'", "double")
     assert not (tmp_path / "o").exists()
 
 
