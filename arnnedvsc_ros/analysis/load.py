@@ -21,7 +21,6 @@ else missing is listed in ``Run.missing`` and its metrics are NaN or its plot sk
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +34,7 @@ from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.reader import bag_info, open_bag
 from arnnedvsc_ros.bag.simbag import CUSTOM_PREFIX, RECORD
+from arnnedvsc_ros.progress import ProgressLine
 from arnnedvsc_ros.topics import (
     CONTROLLER_STATE,
     EPOCH,
@@ -62,14 +62,16 @@ class Progress:
     def __init__(self, total: int, label: str, enabled: bool = True, width: int = 30) -> None:
         self.total, self.done, self.label = max(int(total), 1), 0, label
         self.enabled, self.width = enabled, width
+        self._line = ProgressLine()  # \r on a terminal, else a plain line every few seconds
 
-    def show(self, what: str) -> None:
-        if not self.enabled:
-            return
+    def _text(self, what: str) -> str:
         frac = min(self.done / self.total, 1.0)
         bar = "#" * int(frac * self.width)
-        print(f"\r  {self.label} [{bar:<{self.width}}] {100 * frac:5.1f} % {what:<40.40}",
-              end="", file=sys.stderr, flush=True)
+        return f"  {self.label} [{bar:<{self.width}}] {100 * frac:5.1f} % {what:<40.40}"
+
+    def show(self, what: str) -> None:
+        if self.enabled:
+            self._line.show(self._text(what))
 
     def advance(self, n: int, what: str = "") -> None:
         self.done += int(n)
@@ -78,8 +80,7 @@ class Progress:
     def end(self) -> None:
         if self.enabled:
             self.done = self.total
-            self.show("done")
-            print(file=sys.stderr, flush=True)
+            self._line.end(self._text("done"))
 
 
 @dataclass
@@ -101,6 +102,8 @@ class Run:
     learning: np.ndarray | None = None
     w_norms: np.ndarray | None = None
     saturated: np.ndarray | None = None
+    answered: np.ndarray | None = None  # the controller's answer to the sample is in the bag
+    held: np.ndarray | None = None  # that answer was held or zeroed (no usable input)
     values: dict[str, Any] | None = None
     record: dict[str, str] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
@@ -467,6 +470,9 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         run.learning = None if lrn is None else lrn > 0.5
         sat = pick("saturated", 0.0)
         run.saturated = None if sat is None else sat > 0.5
+        run.answered = ok
+        held = pick("held", 0.0)
+        run.held = None if held is None else held > 0.5
         ws_ = [pick(f"w{i}") for i in range(1, 5)]
         if all(w is not None for w in ws_):
             run.w_norms = np.column_stack(ws_)

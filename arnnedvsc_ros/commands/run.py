@@ -31,12 +31,35 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bag", metavar="DIR",
                    help="record every topic to this new rosbag2 MCAP bag directory")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--label", help="the run's name in metrics.json (default: the --out folder)")
+    p.add_argument("--keep-temp", action="store_true",
+                   help="keep the temporary folder of the run (node logs, merged preset)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.commands import guards
     from arnnedvsc_ros.commands.sim import format_metrics
     from arnnedvsc_ros.runner.system import TIMING_KEYS, RunError, run_system
 
+    # everything the nodes would refuse, and every output path, before a node starts: the
+    # same validator as the nodes' (params), so a refusal comes at once and once
+    overrides = guards.parse_overrides(args.overrides)
+    checked = guards.with_duration(overrides, args.duration)
+    if args.mode:
+        checked["timing.mode"] = args.mode
+    try:
+        guards.check_steps(params.load(args.config, checked))
+    except params.ParameterError as exc:
+        p = params.BY_NAME.get(exc.name)
+        if p is None:
+            raise
+        nodes = " and ".join(sorted(p.nodes))  # who would refuse it: no node is started
+        raise params.ParameterError(exc.name, exc.value,
+                                    f"{exc.rule} (the {nodes} would refuse it; no node was "
+                                    "started)") from None
+    guards.check_namespace(args.namespace)
+    guards.check_out_dir(args.out)
+    guards.check_new_bag(args.bag)
     extra = []
     if args.bag:
         # the recorder as a 4th process (docs/bags.md); it asks the nodes for their parameters
@@ -45,27 +68,28 @@ def run(args: argparse.Namespace) -> int:
         from arnnedvsc_ros.runner.processes import NodeSpec, node_args
 
         bag = Path(args.bag).resolve()
-        if bag.exists():
-            print(f"arnnedvsc run: {bag} exists already; choose a new bag directory",
-                  file=sys.stderr)
-            return 2
         extra.append(NodeSpec("recorder", "arnnedvsc_ros.nodes.recorder",
                               node_args(None, args.namespace, {"recorder.output": str(bag)})))
-    overrides = params.parse_set(args.overrides)
     try:
         result = run_system(args.config, overrides, mode=args.mode, duration=args.duration,
                             namespace=args.namespace, out=args.out, progress=not args.quiet,
-                            extra_nodes=extra, one_process=args.one_process)
+                            extra_nodes=extra, one_process=args.one_process,
+                            keep_temp=args.keep_temp, label=args.label)
     except RunError as exc:
         print(f"arnnedvsc run: {exc}", file=sys.stderr)
         return exc.code
+    from arnnedvsc_ros.analysis.report import events_lines, story
+
     m = result.metrics
     print(format_metrics(m))
-    for key in (*TIMING_KEYS, "latency_max_ms", "missed_deadlines", "compute_p50_us",
+    for key in ("late_periods", *TIMING_KEYS, "latency_max_ms", "missed_deadlines",
+                "unanswered_states", "command_timeouts", "dropped_commands", "compute_p50_us",
                 "compute_delay"):
         v = m.get(key)
         print(f"{key:<19}  {v:.6g}" if isinstance(v, float) and math.isfinite(v)
               else f"{key:<19}  {v}")
+    for line in events_lines(m["label"], m) + story(m, result.values):
+        print(line)
     if args.out:
         print(f"wrote {args.out}/metrics.json and trace.npz")
     if args.bag:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -22,9 +23,11 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.metrics import tracking_metrics
+from arnnedvsc_ros.core.events import safety_events
+from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
 from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
+from arnnedvsc_ros.progress import ProgressLine
 from arnnedvsc_ros.runner.processes import NodeSpec, Process, node_args, stop_all
 from arnnedvsc_ros.runner.procstat import ProcSampler
 from arnnedvsc_ros.runner.roles import NODES, as_ros_args, node_overrides
@@ -99,6 +102,10 @@ class _Recorder:
         n = steps
         self.state = np.full((n, len(wire.STATE_LABELS)), math.nan)
         self.pose = np.full((n, 3), math.nan)
+        # the plant's wheel rates of every sample (wheel_states): Y for the metrics even where
+        # the controller's answer was lost, as the analysis of a bag takes it
+        self.wheels = np.full((n, 2), math.nan)
+        self.pending_wheels: list[tuple[int, tuple[float, float]]] = []
         self.have = np.zeros(n, bool)
         self.epoch_ns: int | None = None
         self.pending_state: list[tuple[int, list[float]]] = []
@@ -121,7 +128,9 @@ class _Recorder:
             self.add_state(ns_, vals)
         for ns_, pose in self.pending_odom:
             self.add_odom(ns_, pose)
-        self.pending_state, self.pending_odom = [], []
+        for ns_, rates in self.pending_wheels:
+            self.add_wheels(ns_, rates)
+        self.pending_state, self.pending_odom, self.pending_wheels = [], [], []
 
     def add_state(self, ns: int, vals: list[float]) -> None:
         if self.epoch_ns is None:
@@ -135,13 +144,20 @@ class _Recorder:
         self.count += 1
         self.last_k = max(self.last_k, k)
 
-    def add_odom(self, ns: int, pose: tuple[float, float, float]) -> None:
+    def _put(self, rows: np.ndarray, pending: list, ns: int, value: tuple) -> None:
+        """Row k of ``rows`` (k from the stamp), or wait in ``pending`` for the epoch."""
         if self.epoch_ns is None:
-            self.pending_odom.append((ns, pose))
+            pending.append((ns, value))
             return
         k = self.index(ns)
         if k is not None:
-            self.pose[k] = pose
+            rows[k] = value
+
+    def add_wheels(self, ns: int, rates: tuple[float, float]) -> None:
+        self._put(self.wheels, self.pending_wheels, ns, rates)
+
+    def add_odom(self, ns: int, pose: tuple[float, float, float]) -> None:
+        self._put(self.pose, self.pending_odom, ns, pose)
 
     def trace(self, reference) -> dict[str, np.ndarray]:
         col = self.state
@@ -162,7 +178,7 @@ class _Recorder:
             "w_norms": col[:, [ix["w1"], ix["w2"], ix["w3"], ix["w4"]]],
             "saturated": col[:, ix["saturated"]] > 0.5, "pose": self.pose, "pose_d": pose_d,
             "compute_us": col[:, ix["compute_us"]], "held": col[:, ix["held"]] > 0.5,
-            "received": self.have.copy(),
+            "received": self.have.copy(), "wheel_rates": self.wheels,
         }
 
 
@@ -185,6 +201,11 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     def on_state(msg: JointState) -> None:
         rec.add_state(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
                       list(msg.position))
+
+    def on_wheels(msg: JointState) -> None:
+        if len(msg.velocity) >= 2:
+            rec.add_wheels(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                           (msg.velocity[0], msg.velocity[1]))
 
     def on_odom(msg: Odometry) -> None:
         p = msg.pose.pose
@@ -216,6 +237,9 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
                                  draining("state", on_state), RECORD_QOS)
     subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
+    # deep like a recorder's queue: a monitor that falls behind for a moment loses no sample
+    subs["wheels"] = subscription(node, JointState, wire.WHEEL_STATES,
+                                  draining("wheels", on_wheels), RECORD_QOS)
     node.state_sub = subs["state"]
     subscription(node, Header, wire.EPOCH, on_epoch, LATCHED_QOS)
     subscription(node, Header, wire.PLANT_FINISHED, on_finished, LATCHED_QOS)
@@ -235,11 +259,27 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
                namespace: str | None = None, out: str | Path | None = None,
                extra_nodes: list[NodeSpec] | None = None, progress: bool = True,
                env: dict[str, str] | None = None, start_timeout: float = 30.0,
-               one_process: bool = False) -> RunResult:
+               one_process: bool = False, keep_temp: bool = False,
+               label: str | None = None) -> RunResult:
     """Run the system once; raise RunError if a node fails. Never leaves a process behind:
     the nodes end by themselves with the run (``plant/finished``), are stopped if they do
-    not, and die with this process if it is killed (``nodes/lifecycle.py``)."""
+    not, and die with this process if it is killed (``nodes/lifecycle.py``); nor (unless
+    ``keep_temp``) its temporary folder. ``label``: the run's name in its metrics (default:
+    the ``out`` folder's name)."""
     tmp = Path(tempfile.mkdtemp(prefix="arnnedvsc_run_"))
+    try:
+        return _run_in(tmp, config, overrides, mode, duration, namespace, out, extra_nodes,
+                       progress, env, start_timeout, one_process, label)
+    finally:
+        if keep_temp:
+            print(f"arnnedvsc run: kept the temporary folder {tmp}", file=sys.stderr)
+        else:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_nodes,
+            progress, env, start_timeout, one_process, label) -> RunResult:
+    """:func:`run_system` with its temporary folder ``tmp`` (logs, the merged preset)."""
     preset = tmp / "parameters.yaml"
     merged = resolve_preset(config, overrides or {}, mode, duration, preset)
     values = _values_for_runner(merged)
@@ -311,7 +351,7 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
         # generous wall limits: start-up (discovery, imports), then the run itself
         # (real time: a loaded machine runs the plant slow, 0.7x was seen; it still tracks)
         rt_budget = steps * h * (3.0 if not lockstep else 20.0) + start_timeout + 10.0
-        last_print = 0.0
+        line = ProgressLine() if progress else None
         t_fin = 0.0
         seen_k, seen_at = -2, time.monotonic()  # stall watch: the newest sample, and when
         while True:
@@ -356,9 +396,8 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             elif lockstep and now - seen_at > STALL_S and rec.plant_diag.get("finished") != "1":
                 error = RunError(_stall_message(rec, h, now - seen_at))
                 break
-            if progress and now - last_print > 0.25:
-                last_print = now
-                _progress_line(rec, steps, h)
+            if line is not None:
+                line.show(_progress_text(rec, steps, h))
         # final diagnostics of the plant arrive after 'finished'; then the nodes end by
         # themselves (the plant a second after its last sample, the others after it)
         end = time.monotonic() + END_WAIT_S
@@ -368,8 +407,8 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
             if time.monotonic() > end - END_WAIT_S + 0.3 \
                     and all(p.poll() is not None for p in procs):
                 break
-        if progress:
-            print("\r" + " " * 100 + "\r", end="", file=sys.stderr, flush=True)
+        if line is not None:
+            line.end()
         executor.shutdown()
         node.destroy_node()
     finally:
@@ -394,8 +433,9 @@ def run_system(config: str | Path, overrides: dict[str, Any] | None = None,
                                            for p in procs if p.spec.name in bad))
     reference = factory.build_reference(values)
     trace = rec.trace(reference)
-    metrics = metrics_of(trace, values, rec.plant_diag)
+    metrics = metrics_of(trace, values, rec.plant_diag, rec.ctrl_diag)
     metrics.update(sampler.metrics())
+    metrics["label"] = label or (Path(out).resolve().name if out is not None else "run")
     result = RunResult(values, trace, metrics, rec.plant_diag, rec.ctrl_diag, codes, logs)
     if out is not None:
         write_outputs(result, Path(out), preset)
@@ -423,11 +463,10 @@ def _tail(text: str, lines: int = 15) -> str:
     return "\n".join(text.strip().splitlines()[-lines:])
 
 
-def _progress_line(rec: _Recorder, steps: int, h: float) -> None:
+def _progress_text(rec: _Recorder, steps: int, h: float) -> str:
     k = rec.last_k
     if k < 0:
-        print("\r  waiting for the plant to start ...", end="", file=sys.stderr, flush=True)
-        return
+        return "  waiting for the plant to start ..."
     row = rec.state[k]
     ix = wire.STATE_INDEX
     ev = row[ix["yd_v"]] - row[ix["y_v"]]
@@ -436,32 +475,57 @@ def _progress_line(rec: _Recorder, steps: int, h: float) -> None:
     behind = ""
     if rec.plant_diag.get("falling_behind") == "1":
         behind = f"  FALLING BEHIND (sim clock {_f(rec.plant_diag, 'clock_lag_s'):.2f} s late)"
-    print(f"\r  t = {k * h:6.2f} / {steps * h:.2f} s   e_v = {ev:+.4f} m/s   "
-          f"e_w = {ew:+.4f} rad/s   late periods {late}{behind}   ", end="", file=sys.stderr,
-          flush=True)
+    return (f"  t = {k * h:6.2f} / {steps * h:.2f} s   e_v = {ev:+.4f} m/s   "
+            f"e_w = {ew:+.4f} rad/s   late periods {late}{behind}")
+
+
+def _as_analysed(trace: dict[str, np.ndarray], values: dict[str, Any], reference
+                 ) -> tuple[np.ndarray, ...]:
+    """(Y, Y_d, U, pose) per sample as docs/bags.md's analysis takes them from a bag."""
+    r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
+    wl, wr = trace["wheel_rates"][:, 0], trace["wheel_rates"][:, 1]
+    y = np.column_stack([r * (wl + wr) * 0.5, r * (wl - wr) / sep])
+    y = np.where(np.isfinite(y), y, trace["y"])  # no wheel_states heard: the controller's Y
+    yd = trace["yd"].copy()
+    gap = ~np.isfinite(yd).all(axis=1)
+    if gap.any():  # the reference topic carries exactly reference.output(k h)
+        yd[gap] = [reference.output(tk) for tk in trace["t"][gap]]
+    u = trace["u"].copy()
+    bad = ~np.isfinite(u).all(axis=1)
+    if bad.any():  # the driver holds the last command (0 V before the first)
+        last = np.maximum.accumulate(np.where(~bad, np.arange(len(u)), -1))
+        u = np.where(last[:, None] >= 0, u[np.maximum(last, 0)], 0.0)
+    pose = trace["pose"].copy()
+    have = np.isfinite(pose).all(axis=1)
+    if have.sum() > 1:  # linear between odom samples, none outside them
+        t, th = trace["t"], trace["t"][have]
+        inside = (t >= th[0]) & (t <= th[-1])
+        cols = [pose[have, 0], pose[have, 1], np.unwrap(pose[have, 2])]
+        pose[inside] = np.column_stack([np.interp(t[inside], th, c) for c in cols])
+    return y, yd, u, pose
 
 
 def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
-               plant_diag: dict[str, str]) -> dict[str, Any]:
+               plant_diag: dict[str, str], ctrl_diag: dict[str, str] | None = None
+               ) -> dict[str, Any]:
     """``arnnedvsc sim``'s metrics on the recorded samples, plus the timing of the run."""
     ok = trace["received"]
     if not ok.any():
         raise RunError("no controller/state sample was received")
-    # every sample the monitor received (all of them in a clean run); the pose metrics on the
-    # samples whose odom also arrived
-    # (a held sample, answered without a reference, has no Y/Y_d: left out, and counted)
-    sel = ok & np.isfinite(trace["y"]).all(axis=1) & np.isfinite(trace["yd"]).all(axis=1)
+    # the samples and sources `arnnedvsc analyze` takes from the run's bag, so both give one
+    # number: every sample the plant ran, Y from wheel_states, Y_d of the reference, U the
+    # answer the driver held (also over a lost or held answer), the pose between odom samples
+    y, yd, u, pose = _as_analysed(trace, values, factory.build_reference(values))
+    sel = np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1)
     if not sel.any():
-        raise RunError("no sample with a reference was computed")
-    m: dict[str, Any] = tracking_metrics(trace["t"][sel], trace["y"][sel], trace["yd"][sel],
-                                         trace["u"][sel], None, None,
+        raise RunError("no sample with a state and a reference was recorded")
+    m: dict[str, Any] = tracking_metrics(trace["t"][sel], y[sel], yd[sel], u[sel], None, None,
                                          trace["saturated"][sel], trace["sigma"][sel],
                                          steady_from=values["reference.ramp_time"])
-    with_pose = sel & np.isfinite(trace["pose"]).all(axis=1)
+    with_pose = sel & np.isfinite(pose).all(axis=1)
     if with_pose.any():
-        mp = tracking_metrics(trace["t"][with_pose], trace["y"][with_pose],
-                              trace["yd"][with_pose], trace["u"][with_pose],
-                              trace["pose"][with_pose], trace["pose_d"][with_pose],
+        mp = tracking_metrics(trace["t"][with_pose], y[with_pose], yd[with_pose],
+                              u[with_pose], pose[with_pose], trace["pose_d"][with_pose],
                               steady_from=values["reference.ramp_time"])
         for key in ("rms_pos", "max_pos_err", "final_pos_err", "rms_heading",
                     "pos_rms_after_ramp", "pos_max_after_ramp"):
@@ -472,9 +536,19 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     for key in TIMING_KEYS:
         m[key] = _f(plant_diag, key)
     m["latency_max_ms"] = _f(plant_diag, "latency_max_ms")
-    m["missed_deadlines"] = _f(plant_diag, "missed_deadlines")
     m["plant_commands"] = _f(plant_diag, "commands")
-    m["dropped_commands"] = _f(plant_diag, "dropped_commands")
+    # the counts of the run: the plant's (core/metrics.PLANT_COUNTS), as the analysis of its
+    # bag reports them; "steps" is the run's samples, not only those with a reference
+    m.update(plant_counts(plant_diag))
+    m.update(controller_counts(ctrl_diag or {}))
+    if not isinstance(m["steps"], int):
+        m["steps"] = len(ok)
+    m["samples_used"] = int(sel.sum())
+    m["samples_without_wheel_state"] = int((~np.isfinite(trace["wheel_rates"]).all(axis=1)).sum())
+    events = safety_events(trace["t"], values["sample_time"], ok, trace["held"], trace["u"],
+                           values["plant.command_timeout"])
+    m["safety_events"] = [e.as_dict() for e in events]
+    m["unanswered_states"] = int((~ok).sum())
     m["samples_received"] = int(ok.sum())
     m["samples_held"] = int((ok & trace["held"]).sum())
     m["samples_expected"] = len(ok)
