@@ -138,24 +138,18 @@ class _Competitor:
 
 
 def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
-<<<<<<< HEAD
                   one_process: bool = False, lockstep_s: float = 30.0,
-                  priority: int | None = None, overload: bool = True) -> dict[str, float]:
+                  priority: int | None = None, overload: bool = True,
+                  progress: bool = False) -> dict[str, float]:
     """The ROS figures, flat: ``echo_*``; ``rt_*`` (ordinary scheduling) and ``rt_fifo_*``
     (``timing.realtime_priority`` 20, if this process may use SCHED_FIFO); with ``overload``
     the same two beside a competing lock-step system (``rt_overload_*``,
     ``rt_fifo_overload_*``); ``lockstep_*``; per node ``cpu_*_pct``, ``rss_*_mb`` (real time)
     and ``lockstep_rss_growth_*_pct`` (RSS growth over the lock-step run after its first
     tenth: a leak shows here). ``priority`` given: only that one real-time run, no overload.
-    Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes."""
+    Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes. ``progress``: a
+    line per run on stderr and the runs' own progress lines."""
     from arnnedvsc_ros.nodes import rtsched
-=======
-                  one_process: bool = False, lockstep_s: float = 5.0,
-                  priority: int = 0, progress: bool = False) -> dict[str, float]:
-    """The numbers of issue 3's speed section, flat (``rt_*``, ``lockstep_*``, ``echo_*``,
-    ``cpu_*_pct``). Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes.
-    ``priority`` > 0 runs the nodes SCHED_FIFO (``timing.realtime_priority``)."""
->>>>>>> h-newcomer
     from arnnedvsc_ros.runner.system import run_system
 
     config = Path(config or REPO_CONFIG)
@@ -164,7 +158,6 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
     out.update(echo_benchmark(min(10.0, duration_s)))
     lean = echo_benchmark(min(10.0, duration_s), executor="lean")
     out.update({k.replace("echo_", "echo_lean_"): v for k, v in lean.items()})
-<<<<<<< HEAD
     if priority is not None:
         variants = [("rt", priority, False)]
     else:
@@ -175,9 +168,13 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
 
     def realtime(prio: int) -> dict:
         return run_system(config, {"timing.realtime_priority": prio}, mode="realtime",
-                          duration=duration_s, progress=False, one_process=one_process).metrics
+                          duration=duration_s, progress=progress,
+                          one_process=one_process).metrics
 
     for prefix, prio, loaded in variants:
+        if progress:
+            print(f"  ROS: a {duration_s:g} s real-time run ({prefix}) ...", file=sys.stderr,
+                  flush=True)
         competitor = _Competitor(config) if loaded else None
         try:
             rt = realtime(prio)
@@ -192,37 +189,9 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
             for key, value in rt.items():
                 if key.startswith(("cpu_", "rss_")) and "growth" not in key:
                     out[key.replace("_plant_simulator", "_plant")] = value
-    ls = run_system(config, {}, mode="lockstep", duration=lockstep_s, progress=False,
-=======
-    sets = {"timing.realtime_priority": priority} if priority else {}
-    if progress:
-        print(f"  ROS: a {duration_s:g} s real-time run of the three nodes ...",
-              file=sys.stderr, flush=True)
-    rt = run_system(config, sets, mode="realtime", duration=duration_s, progress=progress,
-                    one_process=one_process).metrics
-    out.update({
-        "rt_duration_s": duration_s,
-        "rt_late_fraction": rt["late_fraction"],
-        "rt_period_p99_ms": rt["period_p99_ms"],
-        "rt_latency_p50_ms": rt["latency_p50_ms"],
-        "rt_latency_p99_ms": rt["latency_p99_ms"],
-        "rt_latency_max_ms": rt["latency_max_ms"],
-        "rt_missed_deadlines": rt["missed_deadlines"],
-        "rt_realtime_factor": rt["realtime_factor"],
-        "rt_compute_p50_us": rt["compute_p50_us"],
-        "rt_compute_p99_us": rt["compute_p99_us"],
-        "rt_rms_pos": rt.get("rms_pos", math.nan),
-        "rt_rms_omega": rt.get("rms_omega", math.nan),
-        "rt_compute_delay": rt.get("compute_delay", math.nan),
-        "rt_load_avg_1min": os.getloadavg()[0],
-    })
-    for key, value in rt.items():
-        if key.startswith("cpu_"):
-            out[key.replace("cpu_plant_simulator", "cpu_plant")] = value
     if progress:
         print(f"  ROS: a {lockstep_s:g} s lock-step run ...", file=sys.stderr, flush=True)
-    ls = run_system(config, dict(sets), mode="lockstep", duration=lockstep_s, progress=progress,
->>>>>>> h-newcomer
+    ls = run_system(config, {}, mode="lockstep", duration=lockstep_s, progress=progress,
                     one_process=one_process).metrics
     out["lockstep_realtime_factor"] = ls["realtime_factor"]
     out["lockstep_latency_p50_ms"] = ls["latency_p50_ms"]
