@@ -229,7 +229,7 @@ def test_nodes_end_when_their_runner_is_killed_and_the_bag_is_finished(tmp_path,
 
 def test_sim_duration_0_is_refused_by_arnnedvsc_run_in_one_line(tmp_path, procs):
     """0 (run until stopped) is for ros2 launch / ros2 run; the runner's run has an end."""
-    run = _cli(["run", "--config", str(CONFIG), "--duration", "0", "--quiet"],
+    run = _cli(["run", "--config", str(CONFIG), "--set", "sim.duration=0", "--quiet"],
                process_env(tmp_path))
     procs.append(run)
     _out, err = run.communicate(timeout=60)

@@ -69,11 +69,12 @@ def check_namespace(ns: str | None, option: str = "--namespace") -> None:
                              "e.g. robot1 or fleet/robot_2")
 
 
-def check_steps(values: Mapping[str, Any]) -> None:
-    """A run needs at least two samples (one period) for its metrics to mean anything."""
+def check_steps(values: Mapping[str, Any], name: str = "sim.duration") -> None:
+    """A run needs at least two samples (one period) for its metrics to mean anything;
+    ``name``: where the duration came from (``--duration`` or the parameter)."""
     h, d = values["sample_time"], values["sim.duration"]
     if d < 2 * h - 1e-12:
-        raise ParameterError("--duration", d, f"must be at least two samples: >= {2 * h:g} s "
+        raise ParameterError(name, d, f"must be at least two samples: >= {2 * h:g} s "
                              f"(sample_time = {h:g} s)")
 
 

@@ -48,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
     if args.mode:
         checked["timing.mode"] = args.mode
     try:
-        guards.check_steps(params.load(args.config, checked))
+        guards.check_steps(params.load(args.config, checked),
+                           "--duration" if args.duration is not None else "sim.duration")
     except params.ParameterError as exc:
         p = params.BY_NAME.get(exc.name)
         if p is None:

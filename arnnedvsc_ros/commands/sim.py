@@ -44,8 +44,6 @@ def metrics_of(trace: Trace, values: dict) -> dict:
     return m
 
 
-
-
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.analysis.report import write_json
     from arnnedvsc_ros.commands import guards
@@ -56,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     if args.controller:
         overrides["controller.type"] = args.controller
     values = params.load(args.config, overrides)
-    guards.check_steps(values)
+    guards.check_steps(values, "--duration" if args.duration is not None else "sim.duration")
     guards.check_out_dir(args.out)
     guards.check_new_bag(args.bag)
     line = None if args.quiet else ProgressLine()
