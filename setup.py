@@ -29,6 +29,9 @@ setup(
         "matplotlib>=3.8",
         "rosbags>=0.10,<0.12",
         "mcap>=1.2",
+        # the compiled step kernels (core/jit.py); llvmlite is numba's compiler backend
+        "numba==0.68.1",
+        "llvmlite==0.50.0",
     ],
     extras_require={
         # `arnnedvsc sweep --scheduler ADDRESS` runs on a Dask cluster.

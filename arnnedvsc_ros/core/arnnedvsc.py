@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.dvsc import DVSC, Gains
 from arnnedvsc_ros.core.plants.base import NominalModel
 from arnnedvsc_ros.core.rnn import RNN, LearningStep
+from arnnedvsc_ros.core.rnn_kernel import step_size
 
 
 def sigma_blend(s_norm: float, ns1: float, ns2: float) -> float:
@@ -14,18 +16,15 @@ def sigma_blend(s_norm: float, ns1: float, ns2: float) -> float:
 
     (fix) The print's (||S|| - n_s2)/(n_s1 - n_s2) jumps at both ends; this one is continuous.
     """
-    if s_norm < ns2:
-        return 1.0
-    if s_norm > ns1:
-        return 0.0
-    return (ns1 - s_norm) / (ns1 - ns2)
+    return float(lk.sigma_of(float(s_norm), float(ns1), float(ns2)))
 
 
 class ARNNEDVSC(DVSC):
     """U_eq = (T1 F2bar)^-1 [Q + sigma (Delta2_hat + Psi)], U_sw with beta_tilde   (22)-(26).
 
     Learning runs while sigma > 0 (the switching mechanism decides "whether learning is
-    executed"); frozen while sigma = 0.
+    executed"); frozen while sigma = 0. ``beta_tilde``, ``ns1``, ``ns2``, ``bias`` and
+    ``rnn`` may be replaced live.
     """
 
     def __init__(self, model: NominalModel, gains: Gains, rnn: RNN, beta_tilde: float,
@@ -38,16 +37,48 @@ class ARNNEDVSC(DVSC):
             raise ValueError(f"robot.learning_law must be paper|innovation, not {learning_law!r}")
         self.learning_law = learning_law
         # x / input_scale (None: the paper's raw x); the bias b is never scaled
-        self._x_scale = None if input_scale is None else \
+        self._xs = None if input_scale is None else \
             np.append(1.0 / np.asarray(input_scale, float), 1.0)
-        self.last_learning_step: LearningStep | None = None
+        self._scalars = {"beta_tilde": float(beta_tilde), "ns1": float(ns1), "ns2": float(ns2),
+                         "bias": float(bias)}
         self.rnn = rnn
-        self.beta_tilde = beta_tilde
-        self.ns1, self.ns2 = ns1, ns2
-        self.bias = bias
         super().__init__(model, gains, mode=mode, initial_output=initial_output,
                          compute_delay=compute_delay, input_hold=input_hold,
                          surface_decay=surface_decay, switching_scale=switching_scale)
+
+    def _get(name: str):  # noqa: N805 - a property factory for the live-settable scalars
+        def fget(self) -> float:
+            return self._scalars[name]
+
+        def fset(self, value: float) -> None:
+            self._scalars[name] = float(value)
+            if hasattr(self, "_gains"):
+                self._pack()
+        return property(fget, fset)
+
+    beta_tilde = _get("beta_tilde")
+    ns1 = _get("ns1")
+    ns2 = _get("ns2")
+    bias = _get("bias")
+    del _get
+
+    @property
+    def rnn(self) -> RNN:
+        return self._rnn
+
+    @rnn.setter
+    def rnn(self, rnn: RNN) -> None:
+        self._rnn = rnn
+        self._lst = np.zeros(step_size(rnn.m, rnn.n))
+
+    def _pack(self) -> None:
+        super()._pack()
+        lp, sc = self._lp, self._scalars
+        lp[lk.IS_ARNN] = 1.0
+        lp[[lk.BETA_TILDE, lk.NS1, lk.NS2, lk.BIAS]] = (sc["beta_tilde"], sc["ns1"], sc["ns2"],
+                                                       sc["bias"])
+        lp[lk.HAS_X_SCALE] = self._xs is not None
+        lp[lk.INNOVATION] = self.learning_law == "innovation"
 
     def reset(self) -> None:
         super().reset()
@@ -56,28 +87,15 @@ class ARNNEDVSC(DVSC):
     def _beta(self) -> float:
         return self.beta_tilde
 
-    def _compensation(self, X_y: list[list[float]], X_u: list[list[float]],
-                      s_ref: list[float], s_norm: float
-                      ) -> tuple[list[float] | None, tuple]:
-        """sigma (Delta2_hat + Psi) of (22), learning while sigma > 0; the RNN always advances."""
-        # x(k') = [Y(k'-1); U(k'-d-1); b]: the newest rows of the regressor X(k').
-        x = np.array([*X_y[0], *X_u[0], self.bias])
-        if self._x_scale is not None:
-            x = x * self._x_scale
-        st = self.rnn.forward(x, np.array(s_ref), s_norm)
-        sigma = sigma_blend(s_norm, self.ns1, self.ns2)
-        comp = None
-        learning = sigma > 0.0
-        if self.learning_law == "innovation":
-            # the estimate compensates (Psi belongs to the paper's laws); the update comes
-            # later, from the model error this estimate is judged by (RobotLoop)
-            self.last_learning_step = st
-            if learning:
-                comp = (sigma * st.delta_hat).tolist()
-            self.rnn.advance(st)
-            return comp, (sigma, learning, self.rnn.norms())
-        if learning:
-            comp = (sigma * (st.delta_hat + self.rnn.psi(st))).tolist()
-            self.rnn.update(st)
-        self.rnn.advance(st)
-        return comp, (sigma, learning, self.rnn.norms())
+    def _x_scale(self) -> np.ndarray:
+        return self._xs if self._xs is not None else np.ones(2 * self.n + 1)
+
+    def _rnn_args(self) -> tuple:
+        r = self.rnn
+        return (r.W1, r.W2, r.W3, r.W4, r.phi_prev, r.kernel_rates(), self._lst)
+
+    @property
+    def last_learning_step(self) -> LearningStep:
+        """The network's terms of the last step (the innovation law learns from them later)."""
+        # S(k'-d) is not kept in the buffer (the innovation law does not read it)
+        return self.rnn.step_of(self._lst.copy(), np.zeros(self.n), float("nan"))

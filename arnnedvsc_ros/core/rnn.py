@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from arnnedvsc_ros.core import rnn_kernel as rk
+
 
 @dataclass
 class LearningRates:
@@ -23,7 +25,8 @@ class LearningRates:
 
 @dataclass
 class LearningStep:
-    """The terms of one step, kept so that (27) Psi and the update use the same values."""
+    """The terms of one step, kept so that (27) Psi and the update use the same values
+    (views into ``buf``, the kernel's step buffer, core/rnn_kernel.py)."""
 
     phi: np.ndarray       # Phi_hat(k)
     phi_prev: np.ndarray  # Phi_hat(k-1)
@@ -38,33 +41,23 @@ class LearningStep:
     w2x: np.ndarray        # W2^T x(k)
     w3p: np.ndarray        # W3^T Phi_hat(k-1)
     pp2: float             # ||Phi_hat(k-1)||^2
-
-
-def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a b^T (as a (k,1) x (1,l) product: the cheapest numpy outer product for tiny vectors).
-
-    Here and below ``x.dot(y)`` rather than ``x @ y``: on tiny arrays the method costs about
-    half of the matmul operator."""
-    return a[:, None].dot(b[None, :])
-
-
-def _sq(w: np.ndarray) -> float:
-    """||w||_F^2."""
-    r = w.ravel()
-    return float(r.dot(r))
+    buf: np.ndarray | None = None
 
 
 class RNN:
     """Delta2 ~ W1^T Phi(W2^T x(k) + W3^T Phi(k-1))   (16), phi_i(s) = tanh(rho s)   (18).
 
-    ``rates`` is read through a float copy made when it is assigned: replace it
+    The equations run in the compiled kernels of core/rnn_kernel.py, which update the weight
+    arrays in place. ``rates`` is read through a copy made when it is assigned: replace it
     (``rnn.rates = new_rates``) rather than editing its arrays in place.
     """
 
     def __init__(self, n: int, m: int, rates: LearningRates, rho: float = 1.0,
                  w2_init_scale: float = 0.1, seed: int = 0,
                  w3_bound_fraction: float = 0.95) -> None:
-        self.n, self.m, self.rho = n, m, rho
+        self.n, self.m = n, m
+        self._rp = np.zeros(rk.RATES_SIZE)
+        self.rho = rho
         self.rates = rates
         self.w3_bound = w3_bound_fraction * math.sqrt(m)
         rng = np.random.default_rng(seed)
@@ -79,9 +72,29 @@ class RNN:
     @rates.setter
     def rates(self, rates: LearningRates) -> None:
         self._rates = rates
-        # (gamma1..4, eta1..4, kappa) as Python floats
-        self._r = (*np.asarray(rates.gamma, float).tolist(), *np.asarray(rates.eta, float).tolist(),
-                   float(rates.kappa))
+        self._rp[:4] = np.asarray(rates.gamma, float)
+        self._rp[4:8] = np.asarray(rates.eta, float)
+        self._rp[8] = float(rates.kappa)
+
+    @property
+    def rho(self) -> float:
+        return float(self._rp[9])
+
+    @rho.setter
+    def rho(self, rho: float) -> None:
+        self._rp[9] = float(rho)
+
+    @property
+    def w3_bound(self) -> float:
+        return float(self._rp[10])
+
+    @w3_bound.setter
+    def w3_bound(self, bound: float) -> None:
+        self._rp[10] = float(bound)
+
+    def kernel_rates(self) -> np.ndarray:
+        """(gamma1..4, eta1..4, kappa, rho, w3_bound): what the kernels read."""
+        return self._rp
 
     def reset(self) -> None:
         n, m = self.n, self.m
@@ -93,7 +106,21 @@ class RNN:
 
     def norms(self) -> np.ndarray:
         """Frobenius norms ||W1||, ||W2||, ||W3||, ||W4||."""
-        return np.sqrt((_sq(self.W1), _sq(self.W2), _sq(self.W3), _sq(self.W4)))
+        out = np.zeros(4)
+        rk.rnn_norms(self.W1, self.W2, self.W3, self.W4, out, 0)
+        return out
+
+    def step_of(self, buf: np.ndarray, s: np.ndarray, s_norm: float) -> LearningStep:
+        """A :class:`LearningStep` over a kernel step buffer."""
+        m, n = self.m, self.n
+        ox, od, op = rk.offsets(m, n)
+        blk = [buf[i * m:(i + 1) * m] for i in range(7)]
+        pp2 = float(buf[op])
+        return LearningStep(phi=blk[rk.PHI], phi_prev=blk[rk.PHI_PREV], dphi=blk[rk.DPHI],
+                            zeta=blk[rk.ZETA], v=blk[rk.VV], x=buf[ox:od], s=s,
+                            s_norm=s_norm, Gamma=np.array((1.0, math.sqrt(pp2))),
+                            delta_hat=buf[od:od + n], w2x=blk[rk.W2X], w3p=blk[rk.W3P],
+                            pp2=pp2, buf=buf)
 
     def forward(self, x: np.ndarray, s: np.ndarray, s_norm: float) -> LearningStep:
         """Phi_hat(k), Phi_hat', Delta2_hat and zeta (17) for input x(k) and S(k-d):
@@ -101,23 +128,11 @@ class RNN:
         Phi_hat = Phi(W2^T x + W3^T Phi_hat(k-1)), Phi_hat' = diag(rho (1 - phi_i^2)),
         zeta = Phi_hat - Phi_hat' W2^T x - 2 Phi_hat' W3^T Phi_hat(k-1), Gamma = [1, ||Phi(k-1)||].
         """
-        r, W1 = self.rho, self.W1
-        phi_prev = self.phi_prev
-        w2x = x.dot(self.W2)
-        w3p = phi_prev.dot(self.W3)
-        a = w2x + w3p
-        if r == 1.0:  # the default rho: skip two multiplications by 1 (exact)
-            phi = np.tanh(a)
-            dphi = 1.0 - phi * phi
-        else:
-            phi = np.tanh(r * a)
-            dphi = r * (1.0 - phi * phi)
-        zeta = phi - dphi * (a + w3p)  # a + W3^T Phi(k-1) = W2^T x + 2 W3^T Phi(k-1)
-        v = dphi * W1.dot(s)
-        pp2 = float(phi_prev.dot(phi_prev))
-        return LearningStep(phi=phi, phi_prev=phi_prev, dphi=dphi, zeta=zeta, v=v, x=x, s=s,
-                            s_norm=s_norm, Gamma=np.array((1.0, math.sqrt(pp2))),
-                            delta_hat=phi.dot(W1), w2x=w2x, w3p=w3p, pp2=pp2)
+        s = np.asarray(s, float)
+        buf = np.zeros(rk.step_size(self.m, self.n))
+        rk.rnn_forward(self.W1, self.W2, self.W3, self.phi_prev, self.rho,
+                       np.asarray(x, float), s, buf)
+        return self.step_of(buf, s, float(s_norm))
 
     def psi(self, st: LearningStep) -> np.ndarray:
         """Psi(k) of (27):
@@ -133,16 +148,9 @@ class RNN:
         gamma3 ||Phi(k-1)||^2 v, so
         Psi = W1^T [Phi' (c_v v - eta2 W2^T x - 2 eta3 W3^T Phi(k-1)) - eta1 zeta] + c_s S.
         """
-        g1, g2, g3, g4, e1, e2, e3, e4, _ = self._r
-        zeta, x = st.zeta, st.x
-        c_v = (g2 / 4.0) * float(x.dot(x)) + g3 * st.pp2
-        inner = c_v * st.v - (e2 * st.w2x + (2.0 * e3) * st.w3p)
-        gamma1, gamma2 = st.Gamma.tolist()
-        c_s = (g1 / 4.0) * float(zeta.dot(zeta)) + (g4 / 4.0) * (gamma1 * gamma1 + gamma2 * gamma2)
-        if st.s_norm > 1e-12:
-            w41, w42 = self.W4.tolist()
-            c_s += (1.0 - e4) * (w41 * gamma1 + w42 * gamma2) / st.s_norm
-        return (st.dphi * inner - e1 * zeta).dot(self.W1) + c_s * st.s
+        out = np.zeros(self.n)
+        rk.rnn_psi(self.W1, self.W4, self._rp, st.buf, st.s, st.s_norm, out)
+        return out
 
     def update(self, st: LearningStep) -> None:
         """W_i(k+1) = W_i + Lambda_i - eta_i W_i (i = 1, 2, 4) and the projected W3 law (19)-(21):
@@ -157,26 +165,7 @@ class RNN:
         what the proof needs. The print's bound sqrt(m) is lowered to ``w3_bound`` so the clamp
         is rarely active.
         """
-        g1, g2, g3, g4, e1, e2, e3, e4, kappa = self._r
-        v_row, W3 = st.v[None, :], self.W3
-        self.W1 = self.W1 * (1.0 - e1) + _outer((g1 / 2.0) * st.zeta, st.s)
-        self.W2 = self.W2 * (1.0 - e2) + ((g2 / 2.0) * st.x)[:, None].dot(v_row)
-        L3 = (g3 * st.phi_prev)[:, None].dot(v_row)
-        n3sq = _sq(W3)
-        pr = 0.0
-        if n3sq >= self.w3_bound * self.w3_bound:
-            t = float(np.vdot(L3, W3)) - e3 * n3sq  # tr{(L3 - eta3 W3)^T W3}
-            if t > 0.0:
-                pr = t / (kappa + n3sq)
-        W3 = W3 * (1.0 - e3 - pr) + L3
-        limit = 0.99 * math.sqrt(self.m)
-        n3new = math.sqrt(_sq(W3))
-        if n3new > limit:
-            W3 = W3 * (limit / n3new)
-        self.W3 = W3
-        c4 = (g4 / 2.0) * st.s_norm  # Lambda4 = c4 Gamma (a 2-vector: plain floats)
-        (w41, w42), (gamma1, gamma2) = self.W4.tolist(), st.Gamma.tolist()
-        self.W4 = np.array(((1.0 - e4) * w41 + c4 * gamma1, (1.0 - e4) * w42 + c4 * gamma2))
+        rk.rnn_update(self.W1, self.W2, self.W3, self.W4, self._rp, st.buf, st.s, st.s_norm)
 
     def update_innovation(self, st: LearningStep, err: np.ndarray) -> None:
         """Robot preset (``robot.learning_law: innovation``): one normalised gradient step that
@@ -191,17 +180,9 @@ class RNN:
         i.e. the gradient of -err^T Delta2_hat through the output layer and, truncated at one
         step, the hidden layer (b is the error back-propagated to the pre-activations).
         """
-        g1, g2, g3, _, e1, e2, e3, _, _ = self._r
-        phi, x = st.phi, st.x
-        g = 1.0 / (1.0 + float(phi.dot(phi)) + float(x.dot(x)))
-        b = st.dphi * self.W1.dot(err)
-        self.W1 = self.W1 * (1.0 - e1) + _outer((g1 * g) * phi, err)
-        self.W2 = self.W2 * (1.0 - e2) + _outer((g2 * g) * x, b)
-        W3 = self.W3 * (1.0 - e3) + _outer((g3 * g) * st.phi_prev, b)
-        limit = 0.99 * math.sqrt(self.m)
-        n3 = math.sqrt(_sq(W3))
-        self.W3 = W3 * (limit / n3) if n3 > limit else W3
+        rk.rnn_update_innovation(self.W1, self.W2, self.W3, self._rp, st.buf,
+                                 np.asarray(err, float))
 
     def advance(self, st: LearningStep) -> None:
         """Keep Phi_hat(k) as the next step's Phi_hat(k-1) (the recurrence, learning or not)."""
-        self.phi_prev = st.phi
+        self.phi_prev = st.phi.copy()
