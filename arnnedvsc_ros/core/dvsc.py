@@ -265,7 +265,15 @@ class DVSC:
         yd = np.asarray(yd, dtype=float)
         self._raw_step(y, yd)
         self.k += 1
+        return self.last_output()
+
+    def last_output(self) -> ControlOutput:
+        """The published values of the last step (from the kernel's ``out`` buffer)."""
         return output_of(self._out, self.n, self.preview, self._lp[lk.IS_ARNN] != 0.0)
+
+    def out_buffer(self) -> np.ndarray:
+        """The buffer the law kernel writes a step's published values into."""
+        return self._out
 
     def _raw_step(self, y: np.ndarray, yd: np.ndarray) -> None:
         """The kernel call(s) of one step, results in ``self._out``."""

@@ -20,6 +20,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from arnnedvsc_ros.core.jit import njit
+
 
 @dataclass(frozen=True)
 class KanayamaGains:
@@ -28,27 +32,66 @@ class KanayamaGains:
     k_theta: float
 
 
+@njit
+def odometry_of(x: float, y: float, th: float, v: float, w: float, h: float
+                ) -> tuple[float, float, float]:
+    """Advance (x, y, th) by rates (v, w) held over h (midpoint heading: exact to O(h^3))."""
+    mid = th + 0.5 * w * h
+    return (x + v * h * math.cos(mid), y + v * h * math.sin(mid), th + w * h)
+
+
+@njit
+def remainder_2pi(a: float) -> float:
+    """``math.remainder(a, 2 pi)``: a wrapped to [-pi, pi], ties to the even multiple
+    (CPython's algorithm, which numba does not provide)."""
+    y = 2.0 * math.pi
+    ax = abs(a)
+    m = np.fmod(ax, y)
+    c = y - m
+    if m < c:
+        r = m
+    elif m > c:
+        r = -c
+    else:
+        r = m - 2.0 * np.fmod(0.5 * (ax - m), y)
+    return math.copysign(1.0, a) * r
+
+
+@njit
+def pose_error_of(x: float, y: float, th: float, xd: float, yd: float, thd: float
+                  ) -> tuple[float, float, float]:
+    """(e_x, e_y, e_th) of the desired pose in the robot frame, e_th wrapped to [-pi, pi]."""
+    dx, dy = xd - x, yd - y
+    c, s = math.cos(th), math.sin(th)
+    return (c * dx + s * dy, -s * dx + c * dy, remainder_2pi(thd - th))
+
+
+@njit
+def kanayama_of(v_r: float, w_r: float, e_x: float, e_y: float, e_th: float, k_x: float,
+                k_y: float, k_theta: float) -> tuple[float, float]:
+    """Kanayama's commanded (v, w) (the module docstring)."""
+    return (v_r * math.cos(e_th) + k_x * e_x,
+            w_r + v_r * (k_y * e_y + k_theta * math.sin(e_th)))
+
+
 def odometry_step(pose: tuple[float, float, float], v: float, w: float, h: float
                   ) -> tuple[float, float, float]:
     """Advance (x, y, th) by rates (v, w) held over h (midpoint heading: exact to O(h^3))."""
-    x, y, th = pose
-    mid = th + 0.5 * w * h
-    return (x + v * h * math.cos(mid), y + v * h * math.sin(mid), th + w * h)
+    x, y, th = odometry_of(float(pose[0]), float(pose[1]), float(pose[2]), float(v),
+                           float(w), float(h))
+    return (float(x), float(y), float(th))
 
 
 def pose_error(pose: tuple[float, float, float], pose_d: tuple[float, float, float]
                ) -> tuple[float, float, float]:
     """(e_x, e_y, e_th) of the desired pose in the robot frame, e_th wrapped to (-pi, pi]."""
-    x, y, th = pose
-    dx, dy = pose_d[0] - x, pose_d[1] - y
-    c, s = math.cos(th), math.sin(th)
-    e_th = math.remainder(pose_d[2] - th, 2.0 * math.pi)
-    return (c * dx + s * dy, -s * dx + c * dy, e_th)
+    ex, ey, eth = pose_error_of(*(float(p) for p in pose), *(float(p) for p in pose_d))
+    return (float(ex), float(ey), float(eth))
 
 
 def kanayama(v_r: float, w_r: float, err: tuple[float, float, float], g: KanayamaGains
              ) -> tuple[float, float]:
     """The commanded (v, w) for reference rates (v_r, w_r) and pose error ``err``."""
-    e_x, e_y, e_th = err
-    return (v_r * math.cos(e_th) + g.k_x * e_x,
-            w_r + v_r * (g.k_y * e_y + g.k_theta * math.sin(e_th)))
+    v, w = kanayama_of(float(v_r), float(w_r), *(float(e) for e in err), float(g.k_x),
+                       float(g.k_y), float(g.k_theta))
+    return (float(v), float(w))

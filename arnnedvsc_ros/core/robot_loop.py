@@ -29,13 +29,14 @@ passes through F with the model error (without the model, c is added unfiltered)
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from arnnedvsc_ros.core.dvsc import DVSC, ControlOutput
-from arnnedvsc_ros.core.pose_loop import KanayamaGains, kanayama, odometry_step, pose_error
+from arnnedvsc_ros.core import robot_loop_kernel as rk
+from arnnedvsc_ros.core.dvsc import DVSC, ControlOutput, SingularInputGainError
+from arnnedvsc_ros.core.law_kernel import SINGULAR
+from arnnedvsc_ros.core.pose_loop import KanayamaGains
 
 
 @dataclass(frozen=True)
@@ -60,20 +61,32 @@ class RobotLoopConfig:
 
 
 class RobotLoop:
-    """A controller (``step(y, yd)``) wrapping a DVSC/ARNNEDVSC ``law``."""
+    """A controller (``step(y, yd)``) wrapping a DVSC/ARNNEDVSC ``law``; the step is the
+    compiled ``robot_loop_kernel.robot_step`` over this object's arrays."""
 
     def __init__(self, law: DVSC, cfg: RobotLoopConfig) -> None:
         if cfg.feedback not in ("measured", "model"):
             raise ValueError(f"robot.feedback must be measured|model, not {cfg.feedback!r}")
         if cfg.feedback == "model" and law.preview < 1:
             raise ValueError("robot.feedback model needs the causal mode (a one-step prediction)")
+        if law.n != 2 or law.kernel_args()[6] < 0:
+            raise ValueError("the robot loop needs a compiled nominal model with n = 2")
         self.law, self.cfg = law, cfg
         self.compute_delay = law.compute_delay
-        self._a_f = 1.0 - math.exp(-cfg.h / cfg.filter_time_constant)
-        self._a_e = 1.0 - math.exp(-cfg.h / cfg.estimator_time_constant) \
+        cp = np.zeros(rk.CONFIG_SIZE)
+        cp[rk.C_H] = cfg.h
+        cp[rk.C_MODEL_FEEDBACK] = cfg.feedback == "model"
+        cp[rk.C_A_F] = 1.0 - math.exp(-cfg.h / cfg.filter_time_constant)
+        cp[rk.C_A_E] = 1.0 - math.exp(-cfg.h / cfg.estimator_time_constant) \
             if cfg.estimator_time_constant > 0.0 else 1.0
-        self._t1 = np.asarray(law.gains.t1, float)
-        self._a_l = 1.0 - math.exp(-cfg.h / cfg.learning_filter_time_constant)
+        cp[rk.C_A_L] = 1.0 - math.exp(-cfg.h / cfg.learning_filter_time_constant)
+        cp[rk.C_LEARN], cp[rk.C_LEARN_SAT] = cfg.learn, cfg.learn_when_saturated
+        cp[rk.C_BAND:rk.C_BAND + 2] = cfg.learning_dead_band
+        if cfg.pose is not None:
+            cp[rk.C_POSE] = 1.0
+            cp[rk.C_K:rk.C_K + 3] = (cfg.pose.k_x, cfg.pose.k_y, cfg.pose.k_theta)
+        cp[rk.C_T1:rk.C_T1 + 2] = np.asarray(law.gains.t1, float)
+        self._cp = cp
         self.reset()
 
     # The law's tunables (gains, beta_tilde, ns1, ns2, bias, rnn, model) are the wrapped law's:
@@ -96,93 +109,48 @@ class RobotLoop:
 
     def reset(self) -> None:
         self.law.reset()
-        p = self.law.preview
-        self._yf: np.ndarray | None = None
-        self._yhat: np.ndarray | None = None
-        self._z1 = np.zeros(2)
-        self._z2 = np.zeros(2)
-        # compensations sigma Delta2_hat (S units) by the step that made them: the one made
-        # at step j is for the output at j + p + 1
-        self._comps: deque[np.ndarray] = deque([np.zeros(2)] * (p + 1), maxlen=p + 1)
-        self._steps: deque = deque([None] * (p + 1), maxlen=p + 1)
-        self._sat: deque[bool] = deque([False] * (p + 1), maxlen=p + 1)
-        self.pose = (0.0, 0.0, 0.0)
-        self.pose_d = (0.0, 0.0, 0.0)
-        self._yd_prev: np.ndarray | None = None
-        m = self.law.model
-        # L Y(k), ..., L Y(k-ny) and L U(k-d), ..., L U(k-d-nu), L the learning's low-pass:
-        # the measured history the one-step error needs
-        self._hist: deque[np.ndarray] = deque(maxlen=m.ny + 1)
-        self._uhist: deque[np.ndarray] = deque(maxlen=m.nu + 1)
-        self._yl: np.ndarray | None = None
-        self._ul: np.ndarray | None = None
-        self.model_error = np.zeros(2)     # eps(k), for the trace
-        self.delta_hat = np.zeros(2)       # the learned correction in Y units, for Yhat(k+1)
+        p, m = self.law.preview, self.law.model
+        lst = self.law.kernel_args()[18]
+        self._rs = np.zeros(rk.STATE_SIZE)
+        self._comps = np.zeros((p + 1, 2))
+        self._steps = np.zeros((p + 1, lst.shape[0]))
+        self._valid = np.zeros(p + 1)
+        self._sat = np.zeros(p + 1)
+        self._hist = np.zeros((m.ny + 1, 2))
+        self._uhist = np.zeros((m.nu + 1, 2))
 
-    def _one_step_error(self) -> np.ndarray:
-        """e(k) = Y(k) - [F1bar(X(k)) + F2bar U(k-d) + delta_hat(k)]: the nominal model's
-        one-step error on the measured history, less the part already learned (series-parallel
-        identification: the target the network learns)."""
-        m = self.law.model
-        if len(self._hist) <= m.ny or len(self._uhist) <= m.nu:
-            return np.zeros(2)
-        hist, uh = list(self._hist), list(self._uhist)
-        f1, f2 = m.evaluate(np.array(hist[1:m.ny + 1]), np.array(uh[1:m.nu + 1]))
-        # self.delta_hat is still the correction for output k (set at step k - 1)
-        return hist[0] - (f1 + f2 @ uh[0]) - self.delta_hat
+    def kernel_args(self) -> tuple:
+        """The arguments of ``robot_step`` before (y, yd, out), in its order."""
+        return (self._cp, self._rs, self._comps, self._steps, self._valid, self._sat,
+                self._hist, self._uhist)
+
+    # -- the trace values (odometry poses, model error, learned correction) -------------------
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return tuple(self._rs[rk.POSE:rk.POSE + 3].tolist())
+
+    @property
+    def pose_d(self) -> tuple[float, float, float]:
+        return tuple(self._rs[rk.POSE_D:rk.POSE_D + 3].tolist())
+
+    @property
+    def model_error(self) -> np.ndarray:
+        """eps(k) = Yf(k) - Yhat(k)."""
+        return self._rs[rk.MODEL_ERROR:rk.MODEL_ERROR + 2].copy()
+
+    @property
+    def delta_hat(self) -> np.ndarray:
+        """The learned correction in Y units, for Yhat(k+1)."""
+        return self._rs[rk.DELTA_HAT:rk.DELTA_HAT + 2].copy()
 
     # -- the loop --------------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
         """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1."""
-        cfg, h = self.cfg, self.cfg.h
-        y = np.asarray(y, dtype=float)
-        yd = np.array(yd, dtype=float)
-        if self._yd_prev is not None:  # the period [k-1, k] just ended
-            self.pose = odometry_step(self.pose, float(y[0]), float(y[1]), h)
-            self.pose_d = odometry_step(self.pose_d, 0.5 * float(self._yd_prev[0] + yd[0, 0]),
-                                        0.5 * float(self._yd_prev[1] + yd[0, 1]), h)
-        self._yd_prev = yd[0].copy()
-        # the outer loop's correction of the reference rates (Kanayama at the current sample)
-        shift = np.zeros(2)
-        if cfg.pose is not None:
-            err = pose_error(self.pose, self.pose_d)
-            v, w = kanayama(float(yd[0, 0]), float(yd[0, 1]), err, cfg.pose)
-            shift = np.array((v - yd[0, 0], w - yd[0, 1]))
-        self._yf = y.copy() if self._yf is None else self._yf + self._a_e * (y - self._yf)
-        if cfg.feedback == "measured":
-            return self.law.step(self._yf, yd + shift)
-        yhat = self._yf.copy() if self._yhat is None else self._yhat
-        eps = self._yf - yhat
-        self.model_error = eps
-        # F on the pose correction and the model error alike: the law tracks what it is
-        # given within d samples, so neither may jump (the encoder-quantised heading would)
-        a, x = self._a_f, shift - eps
-        self._z1 += a * (x - self._z1)
-        self._z2 += a * (self._z1 - self._z2)
-        if cfg.learn:
-            u_act = np.asarray(self.law.inputs()[self.law.preview])  # U(k-d)
-            a_l = self._a_l
-            self._yl = y.copy() if self._yl is None else self._yl + a_l * (y - self._yl)
-            self._ul = u_act.copy() if self._ul is None else self._ul + a_l * (u_act - self._ul)
-            self._hist.appendleft(self._yl.copy())
-            self._uhist.appendleft(self._ul.copy())
-        if cfg.learn:
-            st = self._steps[0]  # the estimate of the output k: made at step k - p - 1
-            if st is not None and (cfg.learn_when_saturated or not self._sat[0]):
-                err = -self._t1 * self._one_step_error()
-                band = cfg.learning_dead_band
-                err[0] *= abs(y[0]) > band[0]
-                err[1] *= abs(y[1]) > band[1]
-                self.law.rnn.update_innovation(st, err)
-        out = self.law.step(yhat, yd + self._z2)
-        if cfg.learn:
-            self._steps.append(self.law.last_learning_step)
-            comp = np.zeros(2)
-            if out.learning:
-                comp = out.sigma * self.law.last_learning_step.delta_hat
-            self._comps.append(comp)
-            self._sat.append(bool(out.saturated))
-        # Yhat(k+1): the law's prediction plus the learned part for k+1 (made at step k - p)
-        self.delta_hat = -self._comps[0] / self._t1
-        self._yhat = out.y_pred + self.delta_hat
-        return out
+        law = self.law
+        status = rk.robot_step(*self.kernel_args(), np.asarray(y, dtype=float),
+                               np.asarray(yd, dtype=float), law.out_buffer(), *law.kernel_args())
+        if status == SINGULAR:
+            raise SingularInputGainError("T1 F2bar(X) is singular; F2bar must be nonsingular "
+                                         "for every X")
+        law.k += 1
+        return law.last_output()

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm
 
+from . import dmr_kernel as dk
 from .friction import FrictionLaw, karnopp_friction
 
 Pair = tuple[float, float]
@@ -144,6 +145,18 @@ def dmr_derivative(p: DMRParams, state: Sequence[float], u: Sequence[float],
     ])
 
 
+def period_constants(params: DMRParams, h: float, substeps: int) -> np.ndarray:
+    """The constants of ``dmr_kernel.dmr_period`` for a period h of ``substeps`` sub-steps:
+    the zero-order-hold matrices expm of the augmented linear system over one sub-step."""
+    hs = h / substeps
+    A, B, G = linear_matrices(params)
+    aug = np.zeros((8, 8))
+    aug[:4, :4], aug[:4, 4:6], aug[:4, 6:8] = A, B, G
+    return dk.period_constants(expm(aug * hs), params.force_law(), params.torque_law(),
+                               params.force_gains(), 0.5 * params.wheel_separation,
+                               params.mass, params.inertia, hs, params.wheel_radius)
+
+
 class DMRPlant:
     """The physical DMR simulator: holds u over each period h and integrates (33)-(41).
 
@@ -201,6 +214,7 @@ class DMRPlant:
         if len(self.initial_pose) != 3:
             raise ValueError("plant.initial_pose needs [x, y, theta]")
         self.disturbance: Pair = (0.0, 0.0)
+        self._st = np.zeros(dk.STATE_SIZE)  # the state the kernel steps (dmr_kernel.py)
         self.set_params(params)
         self.reset()
 
@@ -208,28 +222,11 @@ class DMRPlant:
     def set_params(self, params: DMRParams) -> None:
         """Change the physical constants (e.g. a different floor); the state is kept."""
         self.params = params
-        hs = self.h / self.substeps
-        A, B, G = linear_matrices(params)
-        aug = np.zeros((8, 8))
-        aug[:4, :4], aug[:4, 4:6], aug[:4, 6:8] = A, B, G
-        E = expm(aug * hs)
-        # Everything the sub-step loop reads, as one tuple of plain floats: numpy scalars would
-        # turn the loop into slow numpy-scalar arithmetic, attribute lookups cost too.
-        fl, tl = params.force_law(), params.torque_law()
-        kl, kr = params.force_gains()
+        self._c = period_constants(params, self.h, self.substeps)
         self._half = 0.5 * params.wheel_separation
-        self._gam_u = tuple(E[:4, 4:6].ravel().tolist())
-        self._const = (
-            tuple(E[:4, :4].ravel().tolist()) + tuple(E[:4, 6:8].ravel().tolist())
-            + (fl.coulomb_pos, fl.coulomb_neg, fl.coulomb_pos - fl.stribeck_pos,
-               fl.coulomb_neg - fl.stribeck_neg, fl.stribeck_pos, fl.stribeck_neg, fl.viscous,
-               1.0 / fl.stribeck_velocity, fl.stick_band,
-               tl.coulomb_pos, tl.coulomb_neg, tl.coulomb_pos - tl.stribeck_pos,
-               tl.coulomb_neg - tl.stribeck_neg, tl.stribeck_pos, tl.stribeck_neg, tl.viscous,
-               1.0 / tl.stribeck_velocity, tl.stick_band,
-               kl, kr, self._half, params.mass / hs, params.inertia / hs, 0.5 * hs))
-        self._mode_v = self._mode_w = 2  # no valid friction history: no extrapolation
-        self._fprev = self._tprev = 0.0
+        st = self._st
+        st[dk.MODE_V] = st[dk.MODE_W] = 2.0  # no valid friction history: no extrapolation
+        st[dk.F_PREV] = st[dk.T_PREV] = 0.0
 
     def set_disturbance(self, force: float = 0.0, torque: float = 0.0) -> None:
         """External force [N] and torque [N m] added to (33)-(34) from now on."""
@@ -240,105 +237,46 @@ class DMRPlant:
         self.v, self.w, self.i_l, self.i_r = (float(s) for s in state)
         if pose is not None:
             self.x, self.y, self.theta = (float(s) for s in pose)
-        self._mode_v = self._mode_w = 2
+        self._st[dk.MODE_V] = self._st[dk.MODE_W] = 2.0
 
     # --- Plant protocol -----------------------------------------------------------------------
     def reset(self) -> np.ndarray:
         """Rest, zero currents, the initial pose, wheel angles 0, no disturbance; returns the
         measured Y(0). The parameters stay as last set; the noise stream is not rewound."""
-        self.v = self.w = self.i_l = self.i_r = 0.0
-        self.x, self.y, self.theta = self.initial_pose
-        self.wheel_angle_l = self.wheel_angle_r = 0.0
-        self.friction_force = self.friction_torque = 0.0
+        st = self._st
+        st[:] = 0.0
+        st[dk.X:dk.TH + 1] = self.initial_pose
+        st[dk.MODE_V] = st[dk.MODE_W] = 2.0
         self.disturbance = (0.0, 0.0)
-        self._mode_v = self._mode_w = 2
         return self._measure()
 
     def step(self, u: Sequence[float]) -> np.ndarray:
         """Hold the voltages ``u = [u_l, u_r]`` over one period h; return the measured Y."""
-        ul, ur = float(u[0]), float(u[1])
-        u00, u01, u10, u11, u20, u21, u30, u31 = self._gam_u
-        (p00, p01, p02, p03, p10, p11, p12, p13, p20, p21, p22, p23, p30, p31, p32, p33,
-         g00, g01, g10, g11, g20, g21, g30, g31,
-         fsp, fsn, fap, fan, fdp, fdn, fc, fix, fb,
-         tsp, tsn, tap, tan, tdp, tdn, tc, tix, tb,
-         kl, kr, half, stop_v, stop_w, hs2) = self._const
-        dforce, dtorque = self.disturbance
-        # constant over the period: the held voltages and the disturbance
-        c0 = u00 * ul + u01 * ur + g00 * dforce + g01 * dtorque
-        c1 = u10 * ul + u11 * ur + g10 * dforce + g11 * dtorque
-        c2 = u20 * ul + u21 * ur + g20 * dforce + g21 * dtorque
-        c3 = u30 * ul + u31 * ur + g30 * dforce + g31 * dtorque
-        exp = math.exp
-        v, w, il, ir = self.v, self.w, self.i_l, self.i_r
-        mode_v, mode_w, fprev, tprev = self._mode_v, self._mode_w, self._fprev, self._tprev
-        dist = turn = mom = mom2 = 0.0
-        fe = te = 0.0
-        for _ in range(self.substeps):
-            # friction force, mode decided at the sub-step start
-            if v > fb:  # slip +: fa = f_s+ - delta+
-                f = fap + fdp * exp(-v * fix) + fc * v
-                fe = 1.5 * f - 0.5 * fprev if mode_v == 1 else f
-                fprev, mode_v = f, 1
-            elif v < -fb:
-                f = fan + fdn * exp(v * fix) + fc * v
-                fe = 1.5 * f - 0.5 * fprev if mode_v == -1 else f
-                fprev, mode_v = f, -1
-            else:  # stick: stop within the sub-step, up to breakaway
-                fe = kl * il + kr * ir + dforce + stop_v * v
-                fe = fsp if fe > fsp else (fsn if fe < fsn else fe)
-                mode_v = 0
-            # friction torque, likewise
-            if w > tb:
-                t = tap + tdp * exp(-w * tix) + tc * w
-                te = 1.5 * t - 0.5 * tprev if mode_w == 1 else t
-                tprev, mode_w = t, 1
-            elif w < -tb:
-                t = tan + tdn * exp(w * tix) + tc * w
-                te = 1.5 * t - 0.5 * tprev if mode_w == -1 else t
-                tprev, mode_w = t, -1
-            else:
-                te = half * (kl * il - kr * ir) + dtorque + stop_w * w
-                te = tsp if te > tsp else (tsn if te < tsn else te)
-                mode_w = 0
-            # exact zero-order-hold propagation of the linear part
-            v1 = p00 * v + p01 * w + p02 * il + p03 * ir + c0 - g00 * fe - g01 * te
-            w1 = p10 * v + p11 * w + p12 * il + p13 * ir + c1 - g10 * fe - g11 * te
-            il1 = p20 * v + p21 * w + p22 * il + p23 * ir + c2 - g20 * fe - g21 * te
-            ir = p30 * v + p31 * w + p32 * il + p33 * ir + c3 - g30 * fe - g31 * te
-            il = il1
-            # kinematics (41): sub-step distance ds (trapezoid), heading turned so far, and
-            # the first and second moments of ds over the heading offset, for the closure below
-            ds = (v + v1) * hs2
-            dth = (w + w1) * hs2
-            q = turn + 0.5 * dth
-            mom += ds * q
-            mom2 += ds * q * q
-            turn += dth
-            dist += ds
-            v, w = v1, w1
-        self.v, self.w, self.i_l, self.i_r = v, w, il, ir
-        # sum of ds_j [cos, sin](theta_c + phi_j), expanded to second order in phi_j around
-        # the period's mid-heading theta_c (|phi_j| <= |w| h / 2): the error is
-        # sum ds |phi|^3 / 6, ~1e-13 m per period on the circle, and it stays finite when v
-        # changes sign (no division by the distance).
-        c = 0.5 * turn
-        thc = self.theta + c
-        m1 = mom - c * dist
-        m2 = mom2 - 2.0 * c * mom + c * c * dist
-        cth, sth = math.cos(thc), math.sin(thc)
-        along = dist - 0.5 * m2
-        self.x += along * cth - m1 * sth
-        self.y += along * sth + m1 * cth
-        self.theta += turn
-        r = self.params.wheel_radius
-        self.wheel_angle_l += (dist + half * turn) / r
-        self.wheel_angle_r += (dist - half * turn) / r
-        self.friction_force, self.friction_torque = fe, te
-        self._mode_v, self._mode_w, self._fprev, self._tprev = mode_v, mode_w, fprev, tprev
-        if self.noise_std == (0.0, 0.0):
-            return np.array([v, w])
+        dk.dmr_period(self._st, self._c, float(u[0]), float(u[1]), self.disturbance[0],
+                      self.disturbance[1], self.substeps)
         return self._measure()
+
+    # --- the state, in the kernel's vector -----------------------------------------------------
+    def _slot(index: int, doc: str):  # noqa: N805 - a property over one state-vector slot
+        def fget(self) -> float:
+            return float(self._st[index])
+
+        def fset(self, value: float) -> None:
+            self._st[index] = value
+        return property(fget, fset, doc=doc)
+
+    v = _slot(dk.V, "forward velocity [m/s]")
+    w = _slot(dk.W, "yaw rate [rad/s]")
+    i_l = _slot(dk.IL, "left armature current [A]")
+    i_r = _slot(dk.IR, "right armature current [A]")
+    x = _slot(dk.X, "x [m]")
+    y = _slot(dk.Y, "y [m]")
+    theta = _slot(dk.TH, "heading [rad]")
+    wheel_angle_l = _slot(dk.ANG_L, "left wheel angle [rad]")
+    wheel_angle_r = _slot(dk.ANG_R, "right wheel angle [rad]")
+    friction_force = _slot(dk.F_FORCE, "friction force of the last sub-step [N]")
+    friction_torque = _slot(dk.F_TORQUE, "friction torque of the last sub-step [N m]")
+    del _slot
 
     # --- outputs ------------------------------------------------------------------------------
     # computed on demand: the sub-step loop should not pay for outputs nobody reads
@@ -365,21 +303,41 @@ class DMRPlant:
     @property
     def state(self) -> np.ndarray:
         """The true [v, w, i_l, i_r]."""
-        return np.array([self.v, self.w, self.i_l, self.i_r])
+        return self._st[dk.V:dk.IR + 1].copy()
 
     @property
     def pose(self) -> np.ndarray:
         """The true [x, y, theta]."""
-        return np.array([self.x, self.y, self.theta])
+        return self._st[dk.X:dk.TH + 1].copy()
 
     def _measure(self) -> np.ndarray:
         sv, sw = self.noise_std
         if sv == 0.0 and sw == 0.0:
             return np.array([self.v, self.w])
+        z = self.next_noise()
+        return np.array([self.v + z[0] * sv, self.w + z[1] * sw])
+
+    def next_noise(self) -> np.ndarray:
+        """The next standard-normal pair of the noise stream (drawn in blocks: one rng call
+        per 1024 steps, the same stream for a given seed)."""
         if self._noise_i >= len(self._noise):
-            # draw in blocks: one rng call per 1024 steps, same stream for a given seed
-            self._noise = self._rng.standard_normal((1024, 2)) * np.array([sv, sw])
+            self._noise = self._rng.standard_normal((1024, 2))
             self._noise_i = 0
-        n = self._noise[self._noise_i]
+        z = self._noise[self._noise_i]
         self._noise_i += 1
-        return np.array([self.v + n[0], self.w + n[1]])
+        return z
+
+    def noise_ahead(self, count: int) -> np.ndarray:
+        """The next ``count`` pairs of the noise stream as one array, consumed (the stream and
+        its blocks are what ``count`` measurements would have drawn)."""
+        out = np.empty((count, 2))
+        got = 0
+        while got < count:
+            if self._noise_i >= len(self._noise):
+                self._noise = self._rng.standard_normal((1024, 2))
+                self._noise_i = 0
+            take = min(count - got, len(self._noise) - self._noise_i)
+            out[got:got + take] = self._noise[self._noise_i:self._noise_i + take]
+            self._noise_i += take
+            got += take
+        return out

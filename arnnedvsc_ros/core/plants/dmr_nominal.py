@@ -29,6 +29,7 @@ import numpy as np
 
 from .dmr import DMRParams
 from .friction import FrictionLaw, nominal_friction
+from .nominal_kernel import MODEL_DMR, dmr_constants, dmr_model, slip_law
 
 
 class DMRNominal:
@@ -84,6 +85,11 @@ class DMRNominal:
         # h/M and h/I folded into the slip-law constants: evaluate runs twice per control step
         self._fk = _scaled_slip(self._flaw, self._hm, friction_band[0])
         self._tk = _scaled_slip(self._tlaw, self._hi, friction_band[1])
+        self._mc = dmr_constants(self._c, self._K, self._fk, self._tk, F2)
+
+    def kernel_model(self) -> tuple[int, np.ndarray]:
+        """(kind, constants) of the compiled model (core/plants/nominal_kernel.py)."""
+        return MODEL_DMR, self._mc
 
     def input_jacobian(self) -> np.ndarray:
         """D3 = dF1bar/dU(k-3) (constant: F1bar is affine in U(k-3)), the input's second tap.
@@ -101,22 +107,9 @@ class DMRNominal:
 
     def evaluate(self, y_past: np.ndarray, u_past: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(F1bar(X), F2bar) of (42); F2bar is constant and returned read-only (shared)."""
-        (v1, w1), (v2, w2), (v3, w3) = y_past.tolist()
-        ((ul, ur),) = u_past.tolist()
-        c112, c122, c113, c123, d113, d123, c212, c222, c213, c223, d213, d223 = self._c
-        fk, tk = self._fk, self._tk
-        f1 = _slip(v1, fk)
-        t1 = _slip(w1, tk)
-        F1v = (v1 - f1 + c112 * v2 + c122 * w2 + c113 * v3 + c123 * w3 + d113 * ul + d123 * ur)
-        F1w = (w1 - t1 + c212 * v2 + c222 * w2 + c213 * v3 + c223 * w3 + d213 * ul + d223 * ur)
-        if self.form == "exact":
-            # R = K p(k-3), p(k-3) = Y(k-2) - Y(k-3) + h fr(Y(k-3))
-            k00, k01, k10, k11 = self._K
-            pv = v2 - v3 + _slip(v3, fk)
-            pw = w2 - w3 + _slip(w3, tk)
-            F1v += k00 * pv + k01 * pw
-            F1w += k10 * pv + k11 * pw
-        return np.array([F1v, F1w]), self._F2
+        f1, f2 = np.empty(2), np.empty((2, 2))
+        dmr_model(self._mc, np.asarray(y_past, float), np.asarray(u_past, float), f1, f2)
+        return f1, self._F2
 
 
 def _scaled_slip(law: FrictionLaw, scale: float, band: float = 0.0) -> tuple[float, ...]:
@@ -127,21 +120,9 @@ def _scaled_slip(law: FrictionLaw, scale: float, band: float = 0.0) -> tuple[flo
          scale * (law.coulomb_neg - law.stribeck_neg), scale * law.stribeck_neg,
          scale * law.viscous, 1.0 / law.stribeck_velocity, band, 0.0, 0.0)
     if band > 0.0:
-        k = (*k[:7], _slip(band, k) / band, -_slip(-band, k) / band)
+        ka = np.array(k)
+        k = (*k[:7], slip_law(band, ka, 0) / band, -slip_law(-band, ka, 0) / band)
     return k
-
-
-def _slip(x: float, k: tuple[float, ...]) -> float:
-    """``scale * nominal_friction(x, law)`` (40) inlined, with ``k = _scaled_slip(...)``."""
-    if x >= k[6]:
-        if x > 0.0:
-            return k[0] + k[1] * math.exp(-x * k[5]) + k[4] * x
-    elif x <= -k[6]:
-        if x < 0.0:
-            return k[2] + k[3] * math.exp(x * k[5]) + k[4] * x
-    else:  # inside the band (only when band > 0)
-        return (k[7] if x > 0.0 else k[8]) * x
-    return 0.0
 
 
 def euler_step(params: DMRParams, state: Sequence[float], u: Sequence[float],

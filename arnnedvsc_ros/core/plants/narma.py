@@ -19,24 +19,21 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .nominal_kernel import MODEL_EXAMPLE1, example1_model
+
 
 def _nominal(y: Sequence[float], u: Sequence[float]) -> tuple[float, float, float, float,
                                                              float, float]:
-    """f11, f12, f211, f212, f221, f222 of (28)-(29).
+    """f11, f12, f211, f212, f221, f222 of (28)-(29) (the compiled ``example1_model``).
 
     ``y`` = (y1(k-1), y2(k-1), y1(k-2), y2(k-2), y1(k-3), y2(k-3)),
     ``u`` = (u1(k-3), u2(k-3), u1(k-4), u2(k-4)).
     """
-    y11, y21, y12, y22, y13, y23 = y
-    u13, u23, u14, u24 = u
-    f11 = (0.75 * y11 * y12 / (1.0 + y11 * y11 + y22 * y22 + y13 * y13)
-           + 0.35 * math.sin(y11 + y12))
-    f12 = 1.5 * y21 * y22 / (1.0 + y21 * y21 + y12 * y12 + y23 * y23)
-    f211 = 1.4 + 0.3 * math.cos(0.5 * u13 * u23 - y11 * y22) - 0.3 * y11
-    f212 = 0.45 - 0.3 * math.sin(0.25 * u14 * u23 - 0.27 * y12 * y21) - 0.3 * y11
-    f221 = 0.56 + 0.45 * math.sin(0.33 * u13 * u24 - 0.22 * y11 * y22) + 0.35 * y21
-    f222 = 1.6 - 0.3 * math.cos(0.25 * u14 * u23 + y12 * y21) - 0.32 * y12
-    return f11, f12, f211, f212, f221, f222
+    f1, f2 = np.empty(2), np.empty((2, 2))
+    example1_model(np.reshape(np.asarray(y, float), (3, 2)),
+                   np.reshape(np.asarray(u, float), (2, 2)), f1, f2)
+    return (float(f1[0]), float(f1[1]), float(f2[0, 0]), float(f2[0, 1]), float(f2[1, 0]),
+            float(f2[1, 1]))
 
 
 def _deltas(y: Sequence[float], u: Sequence[float]) -> tuple[float, float, float, float,
@@ -101,9 +98,14 @@ class Example1Nominal:
     d = 2
 
     def evaluate(self, y_past: np.ndarray, u_past: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(F1bar(X), F2bar(X)) of (28)-(29)."""
-        f11, f12, f211, f212, f221, f222 = _nominal(*_flat(y_past, u_past))
-        return np.array([f11, f12]), np.array([[f211, f212], [f221, f222]])
+        """(F1bar(X), F2bar(X)) of (28)-(29) (the compiled ``example1_model``)."""
+        f1, f2 = np.empty(2), np.empty((2, 2))
+        example1_model(np.asarray(y_past, float), np.asarray(u_past, float), f1, f2)
+        return f1, f2
+
+    def kernel_model(self) -> tuple[int, np.ndarray]:
+        """(kind, constants) of the compiled model (core/plants/nominal_kernel.py)."""
+        return MODEL_EXAMPLE1, np.zeros(1)
 
 
 class NarmaPlant:

@@ -1,0 +1,152 @@
+"""One step of the robot loop around the law, compiled: the one source of
+:meth:`RobotLoop.step` and of the fast driver. The loop (velocity estimator, internal-model
+feedback through F, innovation learning, Kanayama's pose loop) is documented in
+core/robot_loop.py.
+
+``cp`` holds the configuration (indices below), ``rs`` the scalar state (indices below); the
+ring buffers are ``comps`` (p+1, 2), the compensations sigma Delta2_hat by the step that made
+them, oldest first; ``steps`` (p+1, L) their network step buffers with ``valid`` (p+1,) and
+``sat`` (p+1,) whether that step saturated; ``hist`` (ny+1, 2) and ``uhist`` (nu+1, 2) the
+learning-filtered Y and U, newest first. ``law`` is the law kernel's argument tuple
+(``DVSC.kernel_args()``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arnnedvsc_ros.core import law_kernel as lk
+from arnnedvsc_ros.core.jit import njit
+from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
+from arnnedvsc_ros.core.pose_loop import kanayama_of, odometry_of, pose_error_of
+from arnnedvsc_ros.core.rnn_kernel import rnn_update_innovation
+
+# cp indices
+(C_H, C_MODEL_FEEDBACK, C_A_F, C_A_E, C_A_L, C_LEARN, C_LEARN_SAT, C_BAND, C_POSE, C_K,
+ C_T1) = 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 13
+CONFIG_SIZE = 15
+# rs indices
+(YF, HAS_YF, YHAT, HAS_YHAT, Z1, Z2, POSE, POSE_D, YD_PREV, HAS_YD_PREV, YL, HAS_YL, UL,
+ HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST) = (0, 2, 3, 5, 6, 8, 10, 13, 16, 18, 19, 21, 22, 24,
+                                            25, 27, 29)
+STATE_SIZE = 30
+
+
+@njit
+def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndarray,
+               valid: np.ndarray, sat: np.ndarray, hist: np.ndarray, uhist: np.ndarray,
+               y: np.ndarray, yd: np.ndarray, out: np.ndarray, lp: np.ndarray, hm: np.ndarray,
+               t1: np.ndarray, t2: np.ndarray, d3: np.ndarray, xs: np.ndarray, kind: int,
+               mc: np.ndarray, yh: np.ndarray, uh: np.ndarray, sh: np.ndarray, ep: np.ndarray,
+               W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
+               phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, ny: int, nu: int) -> int:
+    """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status."""
+    h = cp[C_H]
+    if rs[HAS_YD_PREV] != 0.0:  # the period [k-1, k] just ended
+        rs[POSE], rs[POSE + 1], rs[POSE + 2] = odometry_of(rs[POSE], rs[POSE + 1], rs[POSE + 2],
+                                                           y[0], y[1], h)
+        rs[POSE_D], rs[POSE_D + 1], rs[POSE_D + 2] = odometry_of(
+            rs[POSE_D], rs[POSE_D + 1], rs[POSE_D + 2], 0.5 * (rs[YD_PREV] + yd[0, 0]),
+            0.5 * (rs[YD_PREV + 1] + yd[0, 1]), h)
+    rs[YD_PREV], rs[YD_PREV + 1], rs[HAS_YD_PREV] = yd[0, 0], yd[0, 1], 1.0
+    # the outer loop's correction of the reference rates (Kanayama at the current sample)
+    sh0 = 0.0
+    sh1 = 0.0
+    if cp[C_POSE] != 0.0:
+        ex, ey, eth = pose_error_of(rs[POSE], rs[POSE + 1], rs[POSE + 2], rs[POSE_D],
+                                    rs[POSE_D + 1], rs[POSE_D + 2])
+        v, w = kanayama_of(yd[0, 0], yd[0, 1], ex, ey, eth, cp[C_K], cp[C_K + 1], cp[C_K + 2])
+        sh0, sh1 = v - yd[0, 0], w - yd[0, 1]
+    if rs[HAS_YF] == 0.0:
+        rs[YF], rs[YF + 1], rs[HAS_YF] = y[0], y[1], 1.0
+    else:
+        a_e = cp[C_A_E]
+        rs[YF] = rs[YF] + a_e * (y[0] - rs[YF])
+        rs[YF + 1] = rs[YF + 1] + a_e * (y[1] - rs[YF + 1])
+    yf = rs[YF:YF + 2].copy()
+    ydm = yd.copy()
+    if cp[C_MODEL_FEEDBACK] == 0.0:  # measured feedback: the law on the estimate
+        ydm[:, 0] += sh0
+        ydm[:, 1] += sh1
+        return lk.law_step(lp, hm, t1, t2, d3, xs, kind, mc, yh, uh, sh, ep, yf, ydm, out,
+                           W1, W2, W3, W4, phi_prev, rp, lst, ny, nu)
+    if rs[HAS_YHAT] == 0.0:
+        rs[YHAT], rs[YHAT + 1], rs[HAS_YHAT] = yf[0], yf[1], 1.0
+    yhat = rs[YHAT:YHAT + 2].copy()
+    eps0, eps1 = yf[0] - yhat[0], yf[1] - yhat[1]
+    rs[MODEL_ERROR], rs[MODEL_ERROR + 1] = eps0, eps1
+    # F on the pose correction and the model error alike
+    a = cp[C_A_F]
+    x0, x1 = sh0 - eps0, sh1 - eps1
+    rs[Z1] += a * (x0 - rs[Z1])
+    rs[Z1 + 1] += a * (x1 - rs[Z1 + 1])
+    rs[Z2] += a * (rs[Z1] - rs[Z2])
+    rs[Z2 + 1] += a * (rs[Z1 + 1] - rs[Z2 + 1])
+    learn = cp[C_LEARN] != 0.0
+    p = int(lp[lk.PREVIEW])
+    if learn:
+        a_l = cp[C_A_L]
+        if rs[HAS_YL] == 0.0:
+            rs[YL], rs[YL + 1], rs[HAS_YL] = y[0], y[1], 1.0
+        else:
+            rs[YL] = rs[YL] + a_l * (y[0] - rs[YL])
+            rs[YL + 1] = rs[YL + 1] + a_l * (y[1] - rs[YL + 1])
+        ua0, ua1 = uh[p, 0], uh[p, 1]  # U(k-d)
+        if rs[HAS_UL] == 0.0:
+            rs[UL], rs[UL + 1], rs[HAS_UL] = ua0, ua1, 1.0
+        else:
+            rs[UL] = rs[UL] + a_l * (ua0 - rs[UL])
+            rs[UL + 1] = rs[UL + 1] + a_l * (ua1 - rs[UL + 1])
+        for j in range(hist.shape[0] - 1, 0, -1):
+            hist[j] = hist[j - 1]
+        hist[0, 0], hist[0, 1] = rs[YL], rs[YL + 1]
+        for j in range(uhist.shape[0] - 1, 0, -1):
+            uhist[j] = uhist[j - 1]
+        uhist[0, 0], uhist[0, 1] = rs[UL], rs[UL + 1]
+        rs[NHIST] = min(rs[NHIST] + 1.0, float(hist.shape[0]))
+        # the estimate of the output k was made at step k - p - 1: learn its one-step error
+        if valid[0] != 0.0 and (cp[C_LEARN_SAT] != 0.0 or sat[0] == 0.0):
+            e0 = 0.0
+            e1 = 0.0
+            if rs[NHIST] > ny and rs[NHIST] > nu:
+                f1 = np.empty(2)
+                f2 = np.empty((2, 2))
+                model_eval(kind, mc, hist[1:ny + 1], uhist[1:nu + 1], f1, f2)
+                e0 = hist[0, 0] - (f1[0] + (f2[0, 0] * uhist[0, 0] + f2[0, 1] * uhist[0, 1])) \
+                    - rs[DELTA_HAT]
+                e1 = hist[0, 1] - (f1[1] + (f2[1, 0] * uhist[0, 0] + f2[1, 1] * uhist[0, 1])) \
+                    - rs[DELTA_HAT + 1]
+            err = np.array((-cp[C_T1] * e0, -cp[C_T1 + 1] * e1))
+            if not abs(y[0]) > cp[C_BAND]:
+                err[0] *= 0.0
+            if not abs(y[1]) > cp[C_BAND + 1]:
+                err[1] *= 0.0
+            rnn_update_innovation(W1, W2, W3, rp, steps[0], err)
+    ydm[:, 0] += rs[Z2]
+    ydm[:, 1] += rs[Z2 + 1]
+    status = lk.law_step(lp, hm, t1, t2, d3, xs, kind, mc, yh, uh, sh, ep, yhat, ydm, out,
+                         W1, W2, W3, W4, phi_prev, rp, lst, ny, nu)
+    if status != 0:
+        return status
+    o = 10  # 5 n: the scalars of ``out``
+    if learn:
+        for j in range(p):
+            steps[j] = steps[j + 1]
+            valid[j] = valid[j + 1]
+            sat[j] = sat[j + 1]
+            comps[j] = comps[j + 1]
+        steps[p] = lst
+        valid[p] = 1.0
+        sat[p] = out[o + lk.SATURATED]
+        c0 = 0.0
+        c1 = 0.0
+        if out[o + lk.LEARNING] != 0.0:
+            od = 7 * W1.shape[0] + 5
+            c0, c1 = out[o + lk.SIGMA] * lst[od], out[o + lk.SIGMA] * lst[od + 1]
+        comps[p, 0], comps[p, 1] = c0, c1
+    # Yhat(k+1): the law's prediction plus the learned part for k+1 (made at step k - p)
+    rs[DELTA_HAT] = -comps[0, 0] / cp[C_T1]
+    rs[DELTA_HAT + 1] = -comps[0, 1] / cp[C_T1 + 1]
+    rs[YHAT] = out[2 * lk.Y_PRED] + rs[DELTA_HAT]
+    rs[YHAT + 1] = out[2 * lk.Y_PRED + 1] + rs[DELTA_HAT + 1]
+    return 0
