@@ -184,3 +184,23 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
 
 def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:
     return math.floor((duration or values["sim.duration"]) / values["sample_time"] + 1e-9)
+
+
+def warm_kernels() -> float:
+    """Compile, or load from numba's cache, every kernel a node and the fast driver call: a
+    few steps of each controller on the default DMR, stepped and as one driver run. Returns
+    the seconds it took (a cold cache compiles: tens of seconds; warm: well under one)."""
+    import time
+
+    from arnnedvsc_ros import params
+    from arnnedvsc_ros.core.fast import simulate_fast
+
+    t0 = time.perf_counter()
+    for kind in ("arnnedvsc", "dvsc", "pi"):
+        values = params.defaults()
+        values["controller.type"] = kind
+        ctrl, plant = build_controller(values), build_plant(values)
+        ctrl.step(plant.reset(), np.zeros((ctrl.sample_offsets() + 1, 2)))
+        plant.step(np.zeros(2))
+        simulate_fast(ctrl, plant, build_reference(values), 4, values["sample_time"])
+    return time.perf_counter() - t0

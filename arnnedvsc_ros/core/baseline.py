@@ -44,7 +44,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from arnnedvsc_ros.core.dvsc import ControlOutput
+from arnnedvsc_ros.core import pi_kernel as pk
+from arnnedvsc_ros.core.dvsc import ControlOutput, output_of
+from arnnedvsc_ros.core.law_kernel import out_size
 
 ANTI_WINDUP = ("back_calculation", "conditional", "none")
 FEEDFORWARD = ("back_emf", "none")
@@ -94,11 +96,27 @@ class PIController:
     def __init__(self, gains: PIGains, params=None, h: float = 0.0025) -> None:
         if not h > 0.0:
             raise ValueError(f"PIController: h must be > 0, got {h}")
+        self.h = float(h)
+        self._pp = np.zeros(pk.PI_SIZE)
+        self._pp[pk.H] = self.h
+        self._out = np.zeros(out_size(2))
         self.gains = gains
         self.params = params
-        self.h = float(h)
         self._model = None
         self.reset()
+
+    @property
+    def gains(self) -> PIGains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, g: PIGains) -> None:
+        """Replace the gains (the next step uses them)."""
+        self._gains = g
+        pp = self._pp
+        pp[[pk.KP, pk.KI, pk.KAW, pk.U_MAX]] = (g.kp, g.ki, g.kaw, g.u_max)
+        pp[pk.ANTI_WINDUP] = ANTI_WINDUP.index(g.anti_windup)
+        pp[pk.FEEDFORWARD] = FEEDFORWARD.index(g.feedforward)
 
     # the controller node assigns ``law.model = factory.build_nominal(values)`` when dmr.*
     # parameters change: take the new physical constants from it.
@@ -126,6 +144,8 @@ class PIController:
         else:
             self.mapping = wheel_mapping(params.wheel_radius, params.wheel_separation)
             self.emf = back_emf_gains(params)
+        self._pp[pk.W:pk.W + 4] = self.mapping.ravel()
+        self._pp[pk.EMF:pk.EMF + 2] = self.emf
 
     def reset(self) -> None:
         """Integrators to zero."""
@@ -140,30 +160,19 @@ class PIController:
         """[phi_l, phi_r] of a body velocity [v, w] (the identity for NARMA)."""
         return self.mapping @ np.asarray(y, dtype=float)
 
+    def kernel_args(self) -> tuple:
+        """The arguments of ``pi_kernel.pi_step`` before (y, yd, out)."""
+        return (self._pp, self.z)
+
+    def out_buffer(self) -> np.ndarray:
+        return self._out
+
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
         """One sample: ``y`` = Y(k) measured, ``yd[i]`` = Y_d(k+i)."""
-        g, W = self.gains, self.mapping
-        y = np.asarray(y, dtype=float)
-        yd = np.asarray(yd, dtype=float)
-        err = yd[0] - y
-        e = W @ err
-        ahead = yd[1] if len(yd) > 1 else yd[0]
-        ff = self.emf * (W @ ahead) if g.feedforward == "back_emf" else np.zeros(2)
-        u_raw = ff + g.kp * e + self.z
-        u = np.clip(u_raw, -g.u_max, g.u_max)
-        saturated = bool(np.any(u != u_raw))
-        h = self.h
-        if g.anti_windup == "back_calculation":
-            self.z = self.z + h * (g.ki * e + g.kaw * (u - u_raw))
-        elif g.anti_windup == "conditional":
-            # integrate a channel unless it is saturated and the error pushes further in
-            push = (u != u_raw) & (np.sign(e) == np.sign(u_raw))
-            self.z = self.z + np.where(push, 0.0, h * g.ki * e)
-        else:
-            self.z = self.z + h * g.ki * e
+        pk.pi_step(self._pp, self.z, np.asarray(y, dtype=float), np.asarray(yd, dtype=float),
+                   self._out)
         self.k += 1
-        return ControlOutput(u=u, u_eq=u_raw, u_sw=np.zeros(2), s=err,
-                             s_norm=float(math.sqrt(err @ err)), xi=0.0, saturated=saturated)
+        return output_of(self._out, 2, 0, False)
 
 
 def closed_loop_poles(params, h: float, kp: float, ki: float) -> np.ndarray:

@@ -163,6 +163,7 @@ class DVSC:
         self._out = np.zeros(lk.out_size(self.n))
         self.model = model
         self.gains = gains
+        self._scr = lk.scratch(self.n, self.preview, model.ny, self.d)
         self.reset()
 
     @property
@@ -246,7 +247,15 @@ class DVSC:
         the fast driver (core/fast.py) steps in place."""
         m = self.model
         return (self._lp, self._hm, self._t1, self._t2, self._d3, self._x_scale(), self._kind,
-                self._mc, self._yh, self._uh, self._sh, self._ep, *self._rnn_args(), m.ny, m.nu)
+                self._mc, self._yh, self._uh, self._sh, self._ep, *self._rnn_args(), self._scr,
+                m.ny, m.nu)
+
+    @staticmethod
+    def dummy_kernel_args() -> tuple:
+        """Placeholders of :meth:`kernel_args`' types (for a driver running no law)."""
+        z1, z2 = np.zeros(1), np.zeros((1, 1))
+        return (z1, z2, z1, z1, z2, z1, 0, z1, z2, z2, z2, z1, z2, z2, z2, z1, z1, z1, z1,
+                (z2,) * 6, 0, 0)
 
     # -- the law -----------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
@@ -289,19 +298,20 @@ class DVSC:
 
     def _python_model_step(self, y: np.ndarray, yd: np.ndarray, args: tuple) -> int:
         """The kernel's three parts around a Python model's ``evaluate``."""
-        m, n, p, d = self.model, self.n, self.preview, self.d
+        m, n, p = self.model, self.n, self.preview
         ny, nu = m.ny, m.nu
         hm, t1, t2 = self._hm, self._t1, self._t2
-        ys, ss, es = np.empty((p + ny, n)), np.empty((p + d, n)), np.empty((p + 1, n))
-        s_meas = np.empty(n)
-        lk.law_begin(hm, t1, t2, p, self._yh, self._sh, self._ep, y, yd, ys, ss, es, s_meas)
+        ys, ss, es, _, a, v = self._scr
+        s_meas, res = v[4, :n], v[6, :n]
+        lk.law_begin(hm, t1, t2, p, self._yh, self._sh, self._ep, y, yd, ys, ss, es, s_meas,
+                     res)
         uh = self._uh
         for j in range(1, p + 1):
             top = p - j + 1
             f1, f2 = m.evaluate(ys[top:top + ny], uh[top:top + nu])
             lk.law_predict(hm, t1, t2, p, j, np.asarray(f1, float), np.asarray(f2, float), uh,
-                           yd, ys, ss, es)
+                           yd, ys, ss, es, res)
         f1, f2 = m.evaluate(ys[:ny], uh[:nu])
         return lk.law_finish(self._lp, hm, t1, t2, self._d3, args[5], np.asarray(f1, float),
                              np.array(f2, float), uh, yd, ys, ss, es, s_meas, self._out,
-                             *args[12:19])
+                             *args[12:19], a, v)

@@ -25,15 +25,3 @@ def njit(fn: F) -> F:
     if numba is None:
         return fn
     return numba.njit(cache=True)(fn)
-
-
-def warm() -> float:
-    """Compile (or load from the cache) every kernel a node and the fast simulator call, by
-    running one short DMR closed loop; returns the seconds it took."""
-    import time
-
-    t0 = time.perf_counter()
-    from arnnedvsc_ros.core.fast import warm_up
-
-    warm_up()
-    return time.perf_counter() - t0

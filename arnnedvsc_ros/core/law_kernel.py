@@ -133,29 +133,38 @@ def _invert(a: np.ndarray) -> bool:
 @njit
 def law_begin(hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, p: int, yh: np.ndarray,
               sh: np.ndarray, ep: np.ndarray, y: np.ndarray, yd: np.ndarray, ys: np.ndarray,
-              ss: np.ndarray, es: np.ndarray, s_meas: np.ndarray) -> None:
+              ss: np.ndarray, es: np.ndarray, s_meas: np.ndarray, e: np.ndarray) -> None:
     """S(k) from the measurement (4) into ``s_meas``; Y(k), S(k), E(k) into the histories and
-    the timelines."""
+    the timelines (``e`` is scratch)."""
     n = y.shape[0]
-    e = yd[0] - y
-    surface_into(hm, t1, t2, sh, 0, e, ep, s_meas)
-    for j in range(yh.shape[0] - 1, 0, -1):
-        yh[j] = yh[j - 1]
-    yh[0] = y
-    for j in range(sh.shape[0] - 1, 0, -1):
-        sh[j] = sh[j - 1]
-    sh[0] = s_meas
-    ep[:] = e
-    ys[p:] = yh
-    ss[p:] = sh
     for i in range(n):
+        e[i] = yd[0, i] - y[i]
+    surface_into(hm, t1, t2, sh, 0, e, ep, s_meas)
+    shift_in(yh, y)
+    shift_in(sh, s_meas)
+    for i in range(n):
+        ep[i] = e[i]
         es[p, i] = e[i]
+        for j in range(yh.shape[0]):
+            ys[p + j, i] = yh[j, i]
+        for j in range(sh.shape[0]):
+            ss[p + j, i] = sh[j, i]
+
+
+@njit
+def shift_in(hist: np.ndarray, row: np.ndarray) -> None:
+    """A newest-first history: every row one older, ``row`` the newest."""
+    for j in range(hist.shape[0] - 1, 0, -1):
+        for i in range(hist.shape[1]):
+            hist[j, i] = hist[j - 1, i]
+    for i in range(hist.shape[1]):
+        hist[0, i] = row[i]
 
 
 @njit
 def law_predict(hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, p: int, j: int,
                 f1: np.ndarray, f2: np.ndarray, uh: np.ndarray, yd: np.ndarray,
-                ys: np.ndarray, ss: np.ndarray, es: np.ndarray) -> None:
+                ys: np.ndarray, ss: np.ndarray, es: np.ndarray, res: np.ndarray) -> None:
     """Yhat(k+j) = F1bar(X(k+j)) + F2bar U(k+j-d), then E(k+j), S(k+j) (causal mode); the
     caller evaluated the model at X(k+j) = (ys[top:top+ny], uh[top:top+nu]), top = p-j+1."""
     n = f1.shape[0]
@@ -167,9 +176,9 @@ def law_predict(hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, p: int, j: int,
             acc += f2[i, c] * ua[c]
         ys[top - 1, i] = f1[i] + acc
         es[top - 1, i] = yd[j, i] - ys[top - 1, i]
-    res = np.empty(n)
     surface_into(hm, t1, t2, ss, top, es[top - 1], es[top], res)
-    ss[top - 1] = res
+    for i in range(n):
+        ss[top - 1, i] = res[i]
 
 
 @njit
@@ -178,20 +187,26 @@ def law_finish(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d
                yd: np.ndarray, ys: np.ndarray, ss: np.ndarray, es: np.ndarray,
                s_meas: np.ndarray, out: np.ndarray, W1: np.ndarray, W2: np.ndarray,
                W3: np.ndarray, W4: np.ndarray, phi_prev: np.ndarray, rp: np.ndarray,
-               lst: np.ndarray) -> int:
+               lst: np.ndarray, a: np.ndarray, v: np.ndarray) -> int:
     """Q (6), U_eq (7)/(22) with the network's sigma (Delta2_hat + Psi), U_sw (9)/(23) and the
-    clip, from F1bar, F2bar at X(k') = (ys[:ny], uh[:nu]); U(k+p+1-d) enters ``uh``."""
+    clip, from F1bar, F2bar at X(k') = (ys[:ny], uh[:nu]); U(k+p+1-d) enters ``uh``. ``a``
+    (n, n) and the rows of ``v`` (>= 4, >= 2n+1) are scratch."""
     n = f1.shape[0]
     d = hm.shape[0]
     p = int(lp[PREVIEW])
     out[:] = 0.0
-    s_ref = ss[d - 1].copy()  # S(k'-d)
-    q = np.empty(n)
-    surface_into(hm, t1, t2, ss, 0, yd[p + 1] - f1, es[0], q)
-    q -= s_ref
-    if lp[SURFACE_DECAY] != 1.0:
-        q += (1.0 - lp[SURFACE_DECAY]) * s_ref
-    a = f2.copy()
+    s_ref, q, e, x = v[0, :n], v[1, :n], v[2, :n], v[3, :2 * n + 1]
+    for i in range(n):
+        s_ref[i] = ss[d - 1, i]  # S(k'-d)
+        e[i] = yd[p + 1, i] - f1[i]
+    surface_into(hm, t1, t2, ss, 0, e, es[0], q)
+    c = 1.0 - lp[SURFACE_DECAY]
+    for i in range(n):
+        q[i] -= s_ref[i]
+        if c != 0.0:
+            q[i] += c * s_ref[i]
+        for j in range(n):
+            a[i, j] = f2[i, j]
     lam = lp[INPUT_HOLD]
     if lam != 0.0:
         for i in range(n):
@@ -215,12 +230,12 @@ def law_finish(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d
     learning = False
     if is_arnn:
         # sigma (Delta2_hat + Psi) of (22); x(k') = [Y(k'-1); U(k'-d-1); b]
-        x = np.empty(2 * n + 1)
-        x[:n] = ys[0]
-        x[n:2 * n] = uh[0]
+        for i in range(n):
+            x[i], x[n + i] = ys[0, i], uh[0, i]
         x[2 * n] = lp[BIAS]
         if lp[HAS_X_SCALE] != 0.0:
-            x *= xs
+            for i in range(2 * n + 1):
+                x[i] = x[i] * xs[i]
         rnn_forward(W1, W2, W3, phi_prev, rp[9], x, s_ref, lst)
         sigma = sigma_of(s_norm, lp[NS1], lp[NS2])
         learning = sigma > 0.0
@@ -231,7 +246,7 @@ def law_finish(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d
                 for i in range(n):
                     q[i] += sigma * lst[od + i]
             else:
-                psi = np.empty(n)
+                psi = e  # (free again)
                 rnn_psi(W1, W4, rp, lst, s_ref, s_norm, psi)
                 for i in range(n):
                     q[i] += sigma * (lst[od + i] + psi[i])
@@ -249,7 +264,8 @@ def law_finish(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d
     umax = lp[U_MAX]
     saturated = False
     for j in range(uh.shape[0] - 1, 0, -1):
-        uh[j] = uh[j - 1]
+        for i in range(n):
+            uh[j, i] = uh[j - 1, i]
     for i in range(n):
         ueq = 0.0
         usw = 0.0
@@ -280,22 +296,26 @@ def law_step(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d3:
              xs: np.ndarray, kind: int, mc: np.ndarray, yh: np.ndarray, uh: np.ndarray,
              sh: np.ndarray, ep: np.ndarray, y: np.ndarray, yd: np.ndarray, out: np.ndarray,
              W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
-             phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, ny: int, nu: int) -> int:
-    """The whole step with the compiled model ``kind``: ``y`` = Y(k), ``yd[i]`` = Y_d(k+i)."""
-    n = y.shape[0]
+             phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, scr: tuple, ny: int,
+             nu: int) -> int:
+    """The whole step with the compiled model ``kind``: ``y`` = Y(k), ``yd[i]`` = Y_d(k+i);
+    ``scr`` is :func:`scratch`."""
     p = int(lp[PREVIEW])
-    d = hm.shape[0]
-    ys = np.empty((p + ny, n))
-    ss = np.empty((p + d, n))
-    es = np.empty((p + 1, n))
-    s_meas = np.empty(n)
-    f1 = np.empty(n)
-    f2 = np.empty((n, n))
-    law_begin(hm, t1, t2, p, yh, sh, ep, y, yd, ys, ss, es, s_meas)
+    ys, ss, es, f2, a, v = scr
+    n = y.shape[0]
+    s_meas, f1, res = v[4, :n], v[5, :n], v[6, :n]
+    law_begin(hm, t1, t2, p, yh, sh, ep, y, yd, ys, ss, es, s_meas, res)
     for j in range(1, p + 1):
         top = p - j + 1
         model_eval(kind, mc, ys[top:top + ny], uh[top:top + nu], f1, f2)
-        law_predict(hm, t1, t2, p, j, f1, f2, uh, yd, ys, ss, es)
+        law_predict(hm, t1, t2, p, j, f1, f2, uh, yd, ys, ss, es, res)
     model_eval(kind, mc, ys[0:ny], uh[0:nu], f1, f2)
     return law_finish(lp, hm, t1, t2, d3, xs, f1, f2, uh, yd, ys, ss, es, s_meas, out, W1, W2,
-                      W3, W4, phi_prev, rp, lst)
+                      W3, W4, phi_prev, rp, lst, a, v)
+
+
+def scratch(n: int, p: int, ny: int, d: int) -> tuple:
+    """The work arrays of :func:`law_step`: the timelines ys, ss, es, F2bar, (T1 F2bar)^-1 and
+    seven vectors (rows of length 2n+1), so that a step allocates nothing."""
+    return (np.zeros((p + ny, n)), np.zeros((p + d, n)), np.zeros((p + 1, n)),
+            np.zeros((n, n)), np.zeros((n, n)), np.zeros((7, 2 * n + 1)))

@@ -105,11 +105,20 @@ def rnn_psi(W1: np.ndarray, W4: np.ndarray, rp: np.ndarray, lst: np.ndarray, s: 
 
 
 @njit
+def sq_norm(w: np.ndarray) -> float:
+    """||w||_F^2 (no temporaries)."""
+    acc = 0.0
+    for x in w.flat:
+        acc += x * x
+    return acc
+
+
+@njit
 def _clamp_w3(W3: np.ndarray) -> None:
     """||W3||_F <= 0.99 sqrt(m) (the radial clamp after the projected law)."""
     m = W3.shape[0]
     limit = 0.99 * math.sqrt(m)
-    n3 = math.sqrt(np.sum(W3 * W3))
+    n3 = math.sqrt(sq_norm(W3))
     if n3 > limit:
         W3 *= limit / n3
 
@@ -130,7 +139,7 @@ def rnn_update(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray, r
         c = (g2 / 2.0) * lst[ox + j]
         for i in range(m):
             W2[j, i] = W2[j, i] * (1.0 - e2) + c * lst[VV * m + i]
-    n3sq = np.sum(W3 * W3)
+    n3sq = sq_norm(W3)
     pr = 0.0
     if n3sq >= bound * bound:
         t = 0.0  # tr{(L3 - eta3 W3)^T W3}, L3 = gamma3 Phi(k-1) v^T
@@ -191,7 +200,7 @@ def rnn_update_innovation(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, rp: np
 def rnn_norms(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
               out: np.ndarray, o: int) -> None:
     """Frobenius norms ||W1||..||W4|| into out[o:o+4]."""
-    out[o] = math.sqrt(np.sum(W1 * W1))
-    out[o + 1] = math.sqrt(np.sum(W2 * W2))
-    out[o + 2] = math.sqrt(np.sum(W3 * W3))
-    out[o + 3] = math.sqrt(np.sum(W4 * W4))
+    out[o] = math.sqrt(sq_norm(W1))
+    out[o + 1] = math.sqrt(sq_norm(W2))
+    out[o + 2] = math.sqrt(sq_norm(W3))
+    out[o + 3] = math.sqrt(sq_norm(W4))

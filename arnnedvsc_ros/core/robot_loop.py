@@ -118,11 +118,18 @@ class RobotLoop:
         self._sat = np.zeros(p + 1)
         self._hist = np.zeros((m.ny + 1, 2))
         self._uhist = np.zeros((m.nu + 1, 2))
+        self._scr = (np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)))
 
     def kernel_args(self) -> tuple:
         """The arguments of ``robot_step`` before (y, yd, out), in its order."""
         return (self._cp, self._rs, self._comps, self._steps, self._valid, self._sat,
-                self._hist, self._uhist)
+                self._hist, self._uhist, self._scr)
+
+    @staticmethod
+    def dummy_kernel_args() -> tuple:
+        """Placeholders of :meth:`kernel_args`' types (for a driver running no robot loop)."""
+        z1, z2 = np.zeros(1), np.zeros((1, 1))
+        return (z1, z1, z2, z2, z1, z1, z2, z2, (z2, z2, z2))
 
     # -- the trace values (odometry poses, model error, learned correction) -------------------
     @property

@@ -7,7 +7,8 @@ core/robot_loop.py.
 ring buffers are ``comps`` (p+1, 2), the compensations sigma Delta2_hat by the step that made
 them, oldest first; ``steps`` (p+1, L) their network step buffers with ``valid`` (p+1,) and
 ``sat`` (p+1,) whether that step saturated; ``hist`` (ny+1, 2) and ``uhist`` (nu+1, 2) the
-learning-filtered Y and U, newest first. ``law`` is the law kernel's argument tuple
+learning-filtered Y and U, newest first; ``scr`` = (a (p+2, 2), vectors (4, 2), (2, 2))
+scratch. ``law`` is the law kernel's argument tuple
 (``DVSC.kernel_args()``).
 """
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from arnnedvsc_ros.core import law_kernel as lk
+from arnnedvsc_ros.core.law_kernel import shift_in
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
 from arnnedvsc_ros.core.pose_loop import kanayama_of, odometry_of, pose_error_of
@@ -35,13 +37,16 @@ STATE_SIZE = 30
 @njit
 def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndarray,
                valid: np.ndarray, sat: np.ndarray, hist: np.ndarray, uhist: np.ndarray,
-               y: np.ndarray, yd: np.ndarray, out: np.ndarray, lp: np.ndarray, hm: np.ndarray,
+               scr: tuple, y: np.ndarray, yd: np.ndarray, out: np.ndarray, lp: np.ndarray, hm: np.ndarray,
                t1: np.ndarray, t2: np.ndarray, d3: np.ndarray, xs: np.ndarray, kind: int,
                mc: np.ndarray, yh: np.ndarray, uh: np.ndarray, sh: np.ndarray, ep: np.ndarray,
                W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
-               phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, ny: int, nu: int) -> int:
+               phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, lscr: tuple, ny: int,
+               nu: int) -> int:
     """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status."""
     h = cp[C_H]
+    ydm, vec, f2 = scr
+    yf, yhat, f1, err = vec[0], vec[1], vec[2], vec[3]
     if rs[HAS_YD_PREV] != 0.0:  # the period [k-1, k] just ended
         rs[POSE], rs[POSE + 1], rs[POSE + 2] = odometry_of(rs[POSE], rs[POSE + 1], rs[POSE + 2],
                                                            y[0], y[1], h)
@@ -63,16 +68,17 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
         a_e = cp[C_A_E]
         rs[YF] = rs[YF] + a_e * (y[0] - rs[YF])
         rs[YF + 1] = rs[YF + 1] + a_e * (y[1] - rs[YF + 1])
-    yf = rs[YF:YF + 2].copy()
-    ydm = yd.copy()
+    yf[0], yf[1] = rs[YF], rs[YF + 1]
+    for j in range(yd.shape[0]):
+        ydm[j, 0], ydm[j, 1] = yd[j, 0], yd[j, 1]
     if cp[C_MODEL_FEEDBACK] == 0.0:  # measured feedback: the law on the estimate
         ydm[:, 0] += sh0
         ydm[:, 1] += sh1
         return lk.law_step(lp, hm, t1, t2, d3, xs, kind, mc, yh, uh, sh, ep, yf, ydm, out,
-                           W1, W2, W3, W4, phi_prev, rp, lst, ny, nu)
+                           W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
     if rs[HAS_YHAT] == 0.0:
         rs[YHAT], rs[YHAT + 1], rs[HAS_YHAT] = yf[0], yf[1], 1.0
-    yhat = rs[YHAT:YHAT + 2].copy()
+    yhat[0], yhat[1] = rs[YHAT], rs[YHAT + 1]
     eps0, eps1 = yf[0] - yhat[0], yf[1] - yhat[1]
     rs[MODEL_ERROR], rs[MODEL_ERROR + 1] = eps0, eps1
     # F on the pose correction and the model error alike
@@ -97,26 +103,20 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
         else:
             rs[UL] = rs[UL] + a_l * (ua0 - rs[UL])
             rs[UL + 1] = rs[UL + 1] + a_l * (ua1 - rs[UL + 1])
-        for j in range(hist.shape[0] - 1, 0, -1):
-            hist[j] = hist[j - 1]
-        hist[0, 0], hist[0, 1] = rs[YL], rs[YL + 1]
-        for j in range(uhist.shape[0] - 1, 0, -1):
-            uhist[j] = uhist[j - 1]
-        uhist[0, 0], uhist[0, 1] = rs[UL], rs[UL + 1]
+        shift_in(hist, rs[YL:YL + 2])
+        shift_in(uhist, rs[UL:UL + 2])
         rs[NHIST] = min(rs[NHIST] + 1.0, float(hist.shape[0]))
         # the estimate of the output k was made at step k - p - 1: learn its one-step error
         if valid[0] != 0.0 and (cp[C_LEARN_SAT] != 0.0 or sat[0] == 0.0):
             e0 = 0.0
             e1 = 0.0
             if rs[NHIST] > ny and rs[NHIST] > nu:
-                f1 = np.empty(2)
-                f2 = np.empty((2, 2))
                 model_eval(kind, mc, hist[1:ny + 1], uhist[1:nu + 1], f1, f2)
                 e0 = hist[0, 0] - (f1[0] + (f2[0, 0] * uhist[0, 0] + f2[0, 1] * uhist[0, 1])) \
                     - rs[DELTA_HAT]
                 e1 = hist[0, 1] - (f1[1] + (f2[1, 0] * uhist[0, 0] + f2[1, 1] * uhist[0, 1])) \
                     - rs[DELTA_HAT + 1]
-            err = np.array((-cp[C_T1] * e0, -cp[C_T1 + 1] * e1))
+            err[0], err[1] = -cp[C_T1] * e0, -cp[C_T1 + 1] * e1
             if not abs(y[0]) > cp[C_BAND]:
                 err[0] *= 0.0
             if not abs(y[1]) > cp[C_BAND + 1]:
@@ -125,17 +125,19 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
     ydm[:, 0] += rs[Z2]
     ydm[:, 1] += rs[Z2 + 1]
     status = lk.law_step(lp, hm, t1, t2, d3, xs, kind, mc, yh, uh, sh, ep, yhat, ydm, out,
-                         W1, W2, W3, W4, phi_prev, rp, lst, ny, nu)
+                         W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
     if status != 0:
         return status
     o = 10  # 5 n: the scalars of ``out``
     if learn:
         for j in range(p):
-            steps[j] = steps[j + 1]
+            for i in range(steps.shape[1]):
+                steps[j, i] = steps[j + 1, i]
             valid[j] = valid[j + 1]
             sat[j] = sat[j + 1]
-            comps[j] = comps[j + 1]
-        steps[p] = lst
+            comps[j, 0], comps[j, 1] = comps[j + 1, 0], comps[j + 1, 1]
+        for i in range(steps.shape[1]):
+            steps[p, i] = lst[i]
         valid[p] = 1.0
         sat[p] = out[o + lk.SATURATED]
         c0 = 0.0

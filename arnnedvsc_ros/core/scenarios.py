@@ -51,14 +51,14 @@ robot did rather than on what was measured.
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant
+from arnnedvsc_ros.core.plants import scenario_kernel as sk
+from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant, NoiseStream, period_constants
 from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant, true_parts
 
 DMR_SCENARIOS = ("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip",
@@ -134,9 +134,10 @@ def true_params(nominal: DMRParams, sc: Scenario) -> DMRParams:
     return scale_friction(p, sc.friction_scale)
 
 
-class ScenarioDMRPlant:
+class ScenarioDMRPlant(NoiseStream):
     """A :class:`DMRPlant` under a scenario: it changes the inner plant's constants,
-    disturbance and state at the right steps and measures with noise/odometry.
+    disturbance and state at the right steps and measures with noise/odometry (the compiled
+    ``scenario_kernel.scenario_step`` over this object's arrays).
 
     Anything not defined here (``pose``, ``state``, ``v``, ``h``, ...) is the inner plant's.
     ``set_params`` takes the *nominal* constants (as the ROS plant node passes them on a live
@@ -161,7 +162,6 @@ class ScenarioDMRPlant:
                               substeps=inner_sub, initial_pose=initial_pose)
         self.nominal = nominal
         self._rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-        self.base_noise_std = (float(noise_std[0]), float(noise_std[1]))
         self._noise = np.zeros((0, 2))
         self._noise_i = 0
         self.k_floor = round(scenario.floor_time / self.h)
@@ -173,7 +173,34 @@ class ScenarioDMRPlant:
                           if scenario.kind == "timing" else None)
         self.k_dist = round(scenario.disturbance_start / self.h)
         self.n_dist = round(scenario.disturbance_length / self.h)
+        self._sp = np.zeros(sk.PARAMS_SIZE)
+        self._ss = np.zeros(sk.STATE_SIZE)
+        self.base_noise_std = (float(noise_std[0]), float(noise_std[1]))
+        self._pack(self.nominal)
         self.reset()
+
+    def _pack(self, nominal: DMRParams) -> None:
+        """The scenario's constants and the inner plant's period constants before and after
+        the floor change / payload step (what the kernel reads)."""
+        sc, sp, inner = self.scenario, self._sp, self.inner
+        sp[sk.KIND] = DMR_SCENARIOS.index(sc.kind)
+        sp[[sk.K_FLOOR, sk.K_PAYLOAD, sk.K_DIST, sk.N_DIST]] = (
+            self.k_floor, self.k_payload, self.k_dist, self.n_dist)
+        sp[[sk.DIST_F, sk.DIST_T, sk.TRACTION, sk.SPLIT, sk.LOSS, sk.H]] = (
+            sc.disturbance_force, sc.disturbance_torque, sc.traction_force, self._split,
+            sc.command_loss, self.h)
+        sp[sk.INNER_SUB], sp[sk.COUNTS_N] = inner.substeps, self.encoder_counts
+        sp[sk.NOISE_STD:sk.NOISE_STD + 2] = self.noise_std
+        p = true_params(nominal, sc)
+        sp[[sk.R, sk.SEP]] = (p.wheel_radius, p.wheel_separation)
+        sp[[sk.KL, sk.KR]] = p.force_gains()
+        sp[sk.RES:sk.RES + 2] = p.resistance
+        sp[sk.EMF:sk.EMF + 2] = (p.back_emf[0] * p.gear_ratio[0],
+                                 p.back_emf[1] * p.gear_ratio[1])
+        after = self.k_floor if sc.kind == "floor_change" else self.k_payload
+        self._c0 = period_constants(p, inner.h, inner.substeps)
+        self._c1 = period_constants(self._params_at_nominal(nominal, after), inner.h,
+                                    inner.substeps)
 
     # --- forwarded state ----------------------------------------------------------------------
     def __getattr__(self, name: str) -> Any:
@@ -182,9 +209,14 @@ class ScenarioDMRPlant:
         return getattr(self.inner, name)
 
     @property
+    def k(self) -> int:
+        """Periods stepped since ``reset``."""
+        return int(self._ss[sk.K])
+
+    @property
     def params(self) -> DMRParams:
         """The true constants in force now."""
-        return self.inner.params
+        return self._params_at(self.k - 1)
 
     @property
     def noise_std(self) -> tuple[float, float]:
@@ -198,44 +230,56 @@ class ScenarioDMRPlant:
     @noise_std.setter
     def noise_std(self, value: Sequence[float]) -> None:
         self.base_noise_std = (float(value[0]), float(value[1]))
-        self._noise_i = len(self._noise)  # redraw with the new std
+        self._sp[sk.NOISE_STD:sk.NOISE_STD + 2] = self.noise_std
+
+    @property
+    def slipping(self) -> tuple[bool, bool]:
+        return (bool(self._ss[sk.SLIPPING]), bool(self._ss[sk.SLIPPING + 1]))
+
+    @property
+    def _phi(self) -> tuple[float, float]:
+        return (float(self._ss[sk.PHI]), float(self._ss[sk.PHI + 1]))
+
+    @property
+    def _held(self) -> tuple[float, float]:
+        """timing: the command the driver holds."""
+        return (float(self._ss[sk.HELD]), float(self._ss[sk.HELD + 1]))
 
     # --- configuration ------------------------------------------------------------------------
     def set_params(self, nominal: DMRParams) -> None:
         """New nominal constants; the scenario (and a floor change already passed) applies."""
         self.nominal = nominal
         self.inner.set_params(self._params_at(self.k))
+        self._pack(nominal)
 
-    def _params_at(self, k: int) -> DMRParams:
-        """The true constants over the period starting at step k."""
+    def _params_at_nominal(self, nominal: DMRParams, k: int) -> DMRParams:
         sc = self.scenario
-        p = true_params(self.nominal, sc)
+        p = true_params(nominal, sc)
         if sc.kind == "floor_change" and k >= self.k_floor:
             p = scale_friction(p, sc.floor_friction_scale)
         if sc.kind == "payload" and k >= self.k_payload:
             p = replace(p, mass=p.mass + sc.payload_mass)
         return p
 
+    def _params_at(self, k: int) -> DMRParams:
+        """The true constants over the period starting at step k."""
+        return self._params_at_nominal(self.nominal, k)
+
     def set_state(self, state: Sequence[float], pose: Sequence[float] | None = None) -> None:
         self.inner.set_state(state, pose)
 
     def set_disturbance(self, force: float = 0.0, torque: float = 0.0) -> None:
         """An extra external disturbance on top of the scenario's (held until changed)."""
-        self._extra = (float(force), float(torque))
+        self._ss[sk.EXTRA:sk.EXTRA + 2] = (float(force), float(torque))
 
     # --- Plant protocol -----------------------------------------------------------------------
     def reset(self) -> np.ndarray:
-        self.k = 0
-        self._extra = (0.0, 0.0)
+        self._ss[:] = 0.0
         self.inner.set_params(true_params(self.nominal, self.scenario))
         self.inner.reset()
-        self.slipping = (False, False)
-        self._phi = (0.0, 0.0)
-        self._counts = (0, 0)
-        self._enc_rate = (0.0, 0.0)
-        # timing: the commands on their way (oldest first) and the one the driver holds
-        self._in_flight = deque([(0.0, 0.0)] * self.scenario.extra_delay)
-        self._held = (0.0, 0.0)
+        # timing: the commands on their way (oldest first), each one arriving
+        self._fifo = np.zeros((self.scenario.extra_delay, 3))
+        self._fifo[:, 2] = 1.0
         self.true_y: list[tuple[float, float]] = [(self.inner.v, self.inner.w)]
         return self._measure()
 
@@ -246,60 +290,34 @@ class ScenarioDMRPlant:
             return (sc.disturbance_force, sc.disturbance_torque)
         return (0.0, 0.0)
 
+    def kernel_args(self) -> tuple:
+        """(sp, ss, st, c0, c1, fifo): what ``scenario_step`` reads and steps in place."""
+        return (self._sp, self._ss, self.inner._st, self._c0, self._c1, self._fifo)
+
+    def loss_ahead(self, count: int) -> np.ndarray:
+        """The timing scenario's next ``count`` loss draws (consumed; zeros otherwise)."""
+        if self._loss_rng is None:
+            return np.zeros(count)
+        return self._loss_rng.random(count)
+
     def step(self, u: Sequence[float]) -> np.ndarray:
         """Hold ``u`` over one period under the scenario; return the measured Y(k+1)."""
-        sc, k, inner = self.scenario, self.k, self.inner
-        if (sc.kind == "floor_change" and k == self.k_floor) or \
-                (sc.kind == "payload" and k == self.k_payload):
-            inner.set_params(self._params_at(k))
-        if sc.kind == "timing":
-            u = self._deliver(u)
-        df, dt = self.disturbance_at(k)
-        inner.set_disturbance(df + self._extra[0], dt + self._extra[1])
-        if sc.kind == "slip":
-            for _ in range(self._split):
-                inner.step(u)
-                self._traction(u)
-        else:
-            inner.step(u)
-        self.k = k + 1
-        self.true_y.append((inner.v, inner.w))
-        return self._measure()
+        draw = float(self._loss_rng.random()) if self._loss_rng is not None else 0.0
+        df, dt = self.disturbance_at(self.k)  # what the inner plant receives (for a reader)
+        self.inner.disturbance = (df + self._ss[sk.EXTRA], dt + self._ss[sk.EXTRA + 1])
+        z = self._draw()
+        y, true_y = np.empty(2), np.empty(2)
+        sk.scenario_step(*self.kernel_args(), float(u[0]), float(u[1]), draw, z[0], z[1], y,
+                         true_y)
+        self.true_y.append((float(true_y[0]), float(true_y[1])))
+        return y
 
-    def _deliver(self, u: Sequence[float]) -> tuple[float, float]:
-        """timing: the command that reaches the motors now (late, or the held one if lost)."""
-        sc = self.scenario
-        if self._loss_rng.random() >= sc.command_loss:
-            self._in_flight.append((float(u[0]), float(u[1])))
-        else:
-            self._in_flight.append(None)
-        arrived = self._in_flight.popleft()
-        if arrived is not None:
-            self._held = arrived
-        return self._held
+    def _draw(self) -> np.ndarray:
+        """The noise pair of the next measurement (none drawn without noise)."""
+        sv, sw = self.noise_std
+        return np.zeros(2) if sv == 0.0 and sw == 0.0 else self.next_noise()
 
-    # --- slip ---------------------------------------------------------------------------------
-    def _traction(self, u: Sequence[float]) -> None:
-        """Clamp each wheel's current to its traction limit; note the wheel rates."""
-        inner, p = self.inner, self.inner.params
-        kl, kr = p.force_gains()
-        fmax = self.scenario.traction_force
-        il, ir = inner.i_l, inner.i_r
-        slip_l, slip_r = abs(kl * il) > fmax, abs(kr * ir) > fmax
-        half, r = 0.5 * p.wheel_separation, p.wheel_radius
-        phi_l = (inner.v + half * inner.w) / r
-        phi_r = (inner.v - half * inner.w) / r
-        if slip_l:
-            il = math.copysign(fmax / kl, il)
-            phi_l = (float(u[0]) - p.resistance[0] * il) / (p.back_emf[0] * p.gear_ratio[0])
-        if slip_r:
-            ir = math.copysign(fmax / kr, ir)
-            phi_r = (float(u[1]) - p.resistance[1] * ir) / (p.back_emf[1] * p.gear_ratio[1])
-        if slip_l or slip_r:
-            inner.set_state((inner.v, inner.w, il, ir))
-        self.slipping = (slip_l, slip_r)
-        self._phi = (phi_l, phi_r)
-
+    # --- measurement --------------------------------------------------------------------------
     @property
     def wheel_rate_l(self) -> float:
         """Left wheel (encoder) rate [rad/s]: the rolling rate, the spin rate in slip, or the
@@ -314,45 +332,19 @@ class ScenarioDMRPlant:
             return self._phi[1]
         return self.inner.wheel_rate_r
 
-    # --- measurement --------------------------------------------------------------------------
     @property
     def wheel_angles(self) -> tuple[float, float]:
         """The measured wheel angles: the encoder's (quantised) or the true rolling ones."""
         if self.encoder_counts:
             q = 2.0 * math.pi / self.encoder_counts
-            return (self._counts[0] * q, self._counts[1] * q)
+            return (self._ss[sk.COUNTS] * q, self._ss[sk.COUNTS + 1] * q)
         return (self.inner.wheel_angle_l, self.inner.wheel_angle_r)
 
     def _measure(self) -> np.ndarray:
-        inner = self.inner
-        if self.encoder_counts:
-            # counts of the rolling angles (floor, like an incremental encoder), rate = the
-            # count difference over one period
-            n = self.encoder_counts / (2.0 * math.pi)
-            cl, cr = math.floor(inner.wheel_angle_l * n), math.floor(inner.wheel_angle_r * n)
-            pl = (cl - self._counts[0]) / (n * self.h) if self.k > 0 else 0.0
-            pr = (cr - self._counts[1]) / (n * self.h) if self.k > 0 else 0.0
-            self._counts = (cl, cr)
-            self._phi = (pl, pr)
-            p = inner.params
-            y = np.array([0.5 * p.wheel_radius * (pl + pr),
-                          p.wheel_radius * (pl - pr) / p.wheel_separation])
-        elif self.scenario.kind == "slip" and self.k > 0:
-            p = inner.params
-            r, sep = p.wheel_radius, p.wheel_separation
-            pl, pr = self._phi
-            y = np.array([0.5 * r * (pl + pr), r * (pl - pr) / sep])
-        else:
-            y = np.array([inner.v, inner.w])
-        sv, sw = self.noise_std
-        if sv == 0.0 and sw == 0.0:
-            return y
-        if self._noise_i >= len(self._noise):
-            self._noise = self._rng.standard_normal((1024, 2))
-            self._noise_i = 0
-        n = self._noise[self._noise_i]
-        self._noise_i += 1
-        return y + n * np.array([sv, sw])
+        z = self._draw()
+        y = np.empty(2)
+        sk.scenario_measure(self._sp, self._ss, self.inner._st, z[0], z[1], y)
+        return y
 
 
 class ScaledNarmaPlant(NarmaPlant):

@@ -145,6 +145,39 @@ def dmr_derivative(p: DMRParams, state: Sequence[float], u: Sequence[float],
     ])
 
 
+class NoiseStream:
+    """A measurement-noise stream drawn from ``self._rng`` in blocks of 1024 pairs (one rng
+    call per 1024 steps, the same stream for a given seed)."""
+
+    _rng: np.random.Generator
+    _noise: np.ndarray
+    _noise_i: int
+
+    def next_noise(self) -> np.ndarray:
+        """The next standard-normal pair of the stream."""
+        if self._noise_i >= len(self._noise):
+            self._noise = self._rng.standard_normal((1024, 2))
+            self._noise_i = 0
+        z = self._noise[self._noise_i]
+        self._noise_i += 1
+        return z
+
+    def noise_ahead(self, count: int) -> np.ndarray:
+        """The next ``count`` pairs of the noise stream as one array, consumed (the stream and
+        its blocks are what ``count`` measurements would have drawn)."""
+        out = np.empty((count, 2))
+        got = 0
+        while got < count:
+            if self._noise_i >= len(self._noise):
+                self._noise = self._rng.standard_normal((1024, 2))
+                self._noise_i = 0
+            take = min(count - got, len(self._noise) - self._noise_i)
+            out[got:got + take] = self._noise[self._noise_i:self._noise_i + take]
+            self._noise_i += take
+            got += take
+        return out
+
+
 def period_constants(params: DMRParams, h: float, substeps: int) -> np.ndarray:
     """The constants of ``dmr_kernel.dmr_period`` for a period h of ``substeps`` sub-steps:
     the zero-order-hold matrices expm of the augmented linear system over one sub-step."""
@@ -157,7 +190,7 @@ def period_constants(params: DMRParams, h: float, substeps: int) -> np.ndarray:
                                params.mass, params.inertia, hs, params.wheel_radius)
 
 
-class DMRPlant:
+class DMRPlant(NoiseStream):
     """The physical DMR simulator: holds u over each period h and integrates (33)-(41).
 
     Integration (choice): the motor/mass part is linear, so each of the ``substeps``
@@ -316,28 +349,3 @@ class DMRPlant:
             return np.array([self.v, self.w])
         z = self.next_noise()
         return np.array([self.v + z[0] * sv, self.w + z[1] * sw])
-
-    def next_noise(self) -> np.ndarray:
-        """The next standard-normal pair of the noise stream (drawn in blocks: one rng call
-        per 1024 steps, the same stream for a given seed)."""
-        if self._noise_i >= len(self._noise):
-            self._noise = self._rng.standard_normal((1024, 2))
-            self._noise_i = 0
-        z = self._noise[self._noise_i]
-        self._noise_i += 1
-        return z
-
-    def noise_ahead(self, count: int) -> np.ndarray:
-        """The next ``count`` pairs of the noise stream as one array, consumed (the stream and
-        its blocks are what ``count`` measurements would have drawn)."""
-        out = np.empty((count, 2))
-        got = 0
-        while got < count:
-            if self._noise_i >= len(self._noise):
-                self._noise = self._rng.standard_normal((1024, 2))
-                self._noise_i = 0
-            take = min(count - got, len(self._noise) - self._noise_i)
-            out[got:got + take] = self._noise[self._noise_i:self._noise_i + take]
-            self._noise_i += take
-            got += take
-        return out

@@ -1,0 +1,162 @@
+"""The closed loop of :func:`~arnnedvsc_ros.core.simulate.simulate`, compiled: a whole run of
+plant + controller in one kernel call, for the sweep and the tuner.
+
+It calls the very step kernels the objects' ``step`` methods call (the law, the robot loop
+or the PI; the DMR under its scenario), on the objects' own arrays, so a run here and a run
+of ``simulate`` step by step are the same computation (test/test_fast.py checks them against
+each other to 1e-12). What stays in Python is what runs once per run: the reference tables
+and the noise and loss streams, drawn ahead from the plants' own generators in the order the
+step-by-step run would draw them.
+
+Supported (:func:`supports`): the DMR plants (plain or under a scenario) with DVSC/ARNNEDVSC
+on a compiled model, the robot loop around one, or the PI.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from arnnedvsc_ros.core import law_kernel as lk
+from arnnedvsc_ros.core.baseline import PIController
+from arnnedvsc_ros.core.dvsc import DVSC, SingularInputGainError
+from arnnedvsc_ros.core.jit import njit
+from arnnedvsc_ros.core.pi_kernel import pi_step
+from arnnedvsc_ros.core.plants import dmr_kernel as dk
+from arnnedvsc_ros.core.plants import scenario_kernel as sk
+from arnnedvsc_ros.core.plants.dmr import DMRPlant
+from arnnedvsc_ros.core.reference import Reference
+from arnnedvsc_ros.core.robot_loop import RobotLoop
+from arnnedvsc_ros.core.robot_loop_kernel import robot_step
+from arnnedvsc_ros.core.scenarios import ScenarioDMRPlant
+from arnnedvsc_ros.core.simulate import Trace
+
+LAW, ROBOT, PI = 0, 1, 2
+
+
+@njit
+def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
+                noise: np.ndarray, loss: np.ndarray, delay: int, yd_table: np.ndarray,
+                offs: int, y0: np.ndarray, ys: np.ndarray, outs: np.ndarray,
+                true_y: np.ndarray, pose: np.ndarray) -> tuple[int, int]:
+    """``simulate``'s loop over ``ys.shape[0]`` steps; returns (status, step): (0, steps), or
+    the law's status and the step it stopped at."""
+    lp, hm, t1, t2, d3, xs, mkind, mc, yh, uh, sh, ep, W1, W2, W3, W4, phi_prev, rp, lst, \
+        lscr, ny, nu = law
+    cp, rs, comps, stps, valid, sat, hist, uhist, rscr = robot
+    pp, z = pi
+    sp, ss, st, c0, c1, fifo = plant
+    steps = ys.shape[0]
+    out = np.zeros(outs.shape[1])
+    pending = np.zeros((delay, 2))  # a command computed at k acts from k + delay
+    y = y0.copy()
+    y_new = np.empty(2)
+    true_y[0, 0], true_y[0, 1] = st[dk.V], st[dk.W]
+    for k in range(steps):
+        pose[k, 0], pose[k, 1], pose[k, 2] = st[dk.X], st[dk.Y], st[dk.TH]
+        yd = yd_table[k:k + offs + 1]
+        status = 0
+        if kind == LAW:
+            status = lk.law_step(lp, hm, t1, t2, d3, xs, mkind, mc, yh, uh, sh, ep, y, yd, out,
+                                 W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
+        elif kind == ROBOT:
+            status = robot_step(cp, rs, comps, stps, valid, sat, hist, uhist, rscr, y, yd, out,
+                                lp, hm, t1, t2, d3, xs, mkind, mc, yh, uh, sh, ep, W1, W2, W3,
+                                W4, phi_prev, rp, lst, lscr, ny, nu)
+        else:
+            pi_step(pp, z, y, yd, out)
+        if status != 0:
+            return status, k
+        ys[k] = y
+        outs[k] = out
+        u0, u1 = out[0], out[1]
+        if delay > 0:
+            a0, a1 = pending[0, 0], pending[0, 1]
+            for j in range(delay - 1):
+                pending[j] = pending[j + 1]
+            pending[delay - 1, 0], pending[delay - 1, 1] = u0, u1
+            u0, u1 = a0, a1
+        sk.scenario_step(sp, ss, st, c0, c1, fifo, u0, u1, loss[k], noise[k, 0], noise[k, 1],
+                         y_new, true_y[k + 1])
+        y[0], y[1] = y_new[0], y_new[1]
+    return 0, steps
+
+
+def _law_of(ctrl) -> DVSC | None:
+    law = ctrl.law if isinstance(ctrl, RobotLoop) else ctrl
+    return law if isinstance(law, DVSC) and law.n == 2 and law.kernel_args()[6] >= 0 else None
+
+
+def supports(controller, plant) -> bool:
+    """Whether :func:`simulate_fast` runs this pair (else use ``simulate``)."""
+    if not isinstance(plant, DMRPlant | ScenarioDMRPlant):
+        return False
+    return isinstance(controller, PIController) or _law_of(controller) is not None
+
+
+def _plain_plant_args(plant: DMRPlant) -> tuple:
+    """A plain DMRPlant as the kernel's ``nominal`` scenario: the same period, no switch."""
+    sp = np.zeros(sk.PARAMS_SIZE)
+    sp[sk.KIND], sp[sk.SPLIT], sp[sk.INNER_SUB], sp[sk.H] = sk.NOMINAL, 1, plant.substeps, plant.h
+    sp[sk.NOISE_STD:sk.NOISE_STD + 2] = plant.noise_std
+    p = plant.params
+    sp[[sk.R, sk.SEP]] = (p.wheel_radius, p.wheel_separation)
+    ss = np.zeros(sk.STATE_SIZE)
+    ss[sk.EXTRA:sk.EXTRA + 2] = plant.disturbance
+    return (sp, ss, plant._st, plant._c, plant._c, np.zeros((0, 3)))
+
+
+def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
+                  progress: Callable | None = None) -> Trace:
+    """:func:`~arnnedvsc_ros.core.simulate.simulate` as one compiled call (same arguments,
+    same Trace, same final object states); raises SingularInputGainError as the step would."""
+    if not supports(controller, plant):
+        raise ValueError("simulate_fast: unsupported controller/plant (use simulate)")
+    offs = controller.sample_offsets()
+    yd_table = np.array([reference.output(k * h) for k in range(steps + offs + 1)], float)
+    pose_d = np.array([reference.pose(k * h) for k in range(steps)], float).reshape(steps, 3)
+    delay = int(getattr(controller, "compute_delay", 0))
+    start = time.perf_counter()
+    y0 = np.asarray(plant.reset(), float)
+    sv, sw = plant.noise_std
+    noise = plant.noise_ahead(steps) if (sv != 0.0 or sw != 0.0) else np.zeros((steps, 2))
+    if isinstance(plant, ScenarioDMRPlant):
+        pargs, loss = plant.kernel_args(), plant.loss_ahead(steps)
+    else:
+        pargs, loss = _plain_plant_args(plant), np.zeros(steps)
+    law = _law_of(controller)
+    dummy_robot = RobotLoop.dummy_kernel_args()
+    if isinstance(controller, PIController):
+        kind, largs, rargs, pargs_pi = PI, DVSC.dummy_kernel_args(), dummy_robot, controller.kernel_args()
+        out_n = controller.out_buffer().shape[0]
+    else:
+        kind = ROBOT if isinstance(controller, RobotLoop) else LAW
+        largs = law.kernel_args()
+        rargs = controller.kernel_args() if kind == ROBOT else dummy_robot
+        pargs_pi = (np.zeros(13), np.zeros(2))
+        out_n = law.out_buffer().shape[0]
+    ys, outs = np.zeros((steps, 2)), np.zeros((steps, out_n))
+    true_y, pose = np.zeros((steps + 1, 2)), np.full((steps, 3), math.nan)
+    status, k_end = closed_loop(kind, largs, rargs, pargs_pi, pargs, noise, loss, delay,
+                                yd_table, offs, y0, ys, outs, true_y, pose)
+    wall = time.perf_counter() - start
+    if isinstance(plant, ScenarioDMRPlant):
+        plant.true_y = [tuple(r) for r in true_y[:k_end + 1].tolist()]
+    counter = law if law is not None else controller
+    counter.k += k_end
+    if status == lk.SINGULAR:
+        raise SingularInputGainError("T1 F2bar(X) is singular; F2bar must be nonsingular "
+                                     "for every X")
+    o = 10
+    arnn = law is not None and law.kernel_args()[0][lk.IS_ARNN] != 0.0
+    return Trace(t=np.arange(steps) * h, y=ys, yd=yd_table[:steps].copy(), u=outs[:, 0:2],
+                 u_eq=outs[:, 2:4], u_sw=outs[:, 4:6], s=outs[:, 6:8],
+                 s_norm=outs[:, o + lk.S_NORM].copy(), xi=outs[:, o + lk.XI].copy(),
+                 sigma=outs[:, o + lk.SIGMA].copy(), learning=outs[:, o + lk.LEARNING] != 0.0,
+                 w_norms=outs[:, o + lk.W_NORMS:o + lk.W_NORMS + 4] if arnn
+                 else np.zeros((steps, 4)),
+                 saturated=outs[:, o + lk.SATURATED] != 0.0, pose=pose, pose_d=pose_d,
+                 wall_s=wall)
