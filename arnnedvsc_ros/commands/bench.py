@@ -20,7 +20,7 @@ NAME = "bench"
 HELP = "Measure controller step time, offline run time and (optionally) ROS timing."
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "dmr_circle.yaml"
-SECTIONS = ("core", "ros", "bag")
+SECTIONS = ("core", "ros", "bag", "sweep")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -84,6 +84,7 @@ TARGETS = {
     "lockstep_realtime_factor": (">=", 10.0),
     "analyze_1h_wall_s": ("<=", 60.0),
     "analyze_1h_peak_rss_mb": ("<=", 2048.0),
+    "sweep_speedup": (">=", 10.0),
 }
 
 
@@ -107,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
         fig.update(core_figures(args.steps))
     # The ROS and bag sections live with their code; each is optional.
     for section, module, func in (("ros", "arnnedvsc_ros.runner.bench", "ros_benchmark"),
-                                  ("bag", "arnnedvsc_ros.bag.bench", "bag_benchmark")):
+                                  ("bag", "arnnedvsc_ros.bag.bench", "bag_benchmark"),
+                                  ("sweep", "arnnedvsc_ros.sweep.bench", "sweep_benchmark")):
         if section not in sections:
             continue
         try:

@@ -34,13 +34,19 @@ RESULTS = "results.jsonl"
 
 def run_one(task: dict[str, Any]) -> dict[str, Any]:
     """Simulate one run and return its record (labels, status, metrics). Never raises for a
-    failing run: a controller or plant error is recorded as ``status: error``."""
+    failing run: a controller or plant error is recorded as ``status: error``.
+
+    The run is one compiled call (core/fast.py) where the plant and controller allow it, the
+    step-by-step ``simulate`` otherwise or when the task says ``"fast": False`` (the same
+    numbers either way; the benchmark times both)."""
     from arnnedvsc_ros import factory
+    from arnnedvsc_ros.core.fast import simulate_fast, supports
     from arnnedvsc_ros.core.metrics import tracking_metrics
     from arnnedvsc_ros.core.simulate import simulate
 
     values = task["values"]
-    rec: dict[str, Any] = {k: task[k] for k in ("key", "scenario", "controller", "set", "seed")}
+    rec: dict[str, Any] = {k: task.get(k) for k in ("key", "scenario", "controller", "set",
+                                                    "seed")}
     rec["drawn"] = task.get("drawn", {})
     t0 = time.perf_counter()
     try:
@@ -48,8 +54,9 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         ctrl = factory.build_controller(values)
         ref = factory.build_reference(values)
         steps = factory.steps_of(values)
+        run = simulate_fast if task.get("fast", True) and supports(ctrl, plant) else simulate
         with np.errstate(all="ignore"):
-            tr = simulate(ctrl, plant, ref, steps, values["sample_time"])
+            tr = run(ctrl, plant, ref, steps, values["sample_time"])
         ramp = values["reference.ramp_time"]
         m = tracking_metrics(tr.t, tr.y, tr.yd, tr.u, tr.pose, tr.pose_d, tr.saturated,
                              tr.sigma, steady_from=ramp)
