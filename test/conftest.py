@@ -10,6 +10,15 @@ from collections.abc import Iterator
 import pytest
 
 
+@pytest.fixture(scope="session", autouse=True)
+def warm_kernels() -> None:
+    """Compile the numba kernels (or load them from the cache) once, before any test starts
+    node processes: otherwise parallel nodes would each compile them at the same time."""
+    from arnnedvsc_ros import factory
+
+    factory.warm_kernels()
+
+
 @pytest.fixture
 def procs() -> Iterator[list[subprocess.Popen]]:
     """Processes a test starts (each in its own group); all are SIGKILLed at teardown."""

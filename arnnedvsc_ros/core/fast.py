@@ -32,7 +32,7 @@ from arnnedvsc_ros.core.reference import Reference
 from arnnedvsc_ros.core.robot_loop import RobotLoop
 from arnnedvsc_ros.core.robot_loop_kernel import robot_step
 from arnnedvsc_ros.core.scenarios import ScenarioDMRPlant
-from arnnedvsc_ros.core.simulate import Trace
+from arnnedvsc_ros.core.simulate import Trace, reference_tables
 
 LAW, ROBOT, PI = 0, 1, 2
 
@@ -116,8 +116,7 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     if not supports(controller, plant):
         raise ValueError("simulate_fast: unsupported controller/plant (use simulate)")
     offs = controller.sample_offsets()
-    yd_table = np.array([reference.output(k * h) for k in range(steps + offs + 1)], float)
-    pose_d = np.array([reference.pose(k * h) for k in range(steps)], float).reshape(steps, 3)
+    yd_table, pose_d = reference_tables(reference, steps, offs, h)
     delay = int(getattr(controller, "compute_delay", 0))
     start = time.perf_counter()
     y0 = np.asarray(plant.reset(), float)
@@ -130,7 +129,8 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     law = _law_of(controller)
     dummy_robot = RobotLoop.dummy_kernel_args()
     if isinstance(controller, PIController):
-        kind, largs, rargs, pargs_pi = PI, DVSC.dummy_kernel_args(), dummy_robot, controller.kernel_args()
+        kind, largs, rargs = PI, DVSC.dummy_kernel_args(), dummy_robot
+        pargs_pi = controller.kernel_args()
         out_n = controller.out_buffer().shape[0]
     else:
         kind = ROBOT if isinstance(controller, RobotLoop) else LAW

@@ -16,6 +16,10 @@ from typing import Protocol
 
 import numpy as np
 
+from arnnedvsc_ros.core.jit import njit
+
+CIRCLE, LINE, FIGURE_EIGHT = 0, 1, 2
+
 
 class Reference(Protocol):
     def output(self, t: float) -> np.ndarray:
@@ -27,6 +31,7 @@ class Reference(Protocol):
         ...
 
 
+@njit
 def ramp(t: float, T: float) -> tuple[float, float]:
     """(s(t), integral_0^t s): the cosine ramp from 0 to 1 over [0, T]."""
     if t <= 0.0:
@@ -39,8 +44,52 @@ def ramp(t: float, T: float) -> tuple[float, float]:
             0.5 * t - T / (2.0 * math.pi) * math.sin(math.pi * t / T))
 
 
+@njit
+def curve_terms(shape: int, a: float, phi: float
+                ) -> tuple[float, float, float, float, float, float]:
+    """c(phi), c'(phi), c''(phi) of the circle (a = radius), the line, or the lemniscate of
+    Gerono (a = size), as (cx, cy, dx, dy, ddx, ddy)."""
+    if shape == CIRCLE:
+        s, c = math.sin(phi), math.cos(phi)
+        return a * s, a * (1.0 - c), a * c, a * s, -a * s, a * c
+    if shape == LINE:
+        return phi, 0.0, 1.0, 0.0, 0.0, 0.0
+    s = math.sin(phi)
+    return (a * s, a * s * math.cos(phi), a * math.cos(phi), a * math.cos(2.0 * phi),
+            -a * s, -2.0 * a * math.sin(2.0 * phi))
+
+
+@njit
+def path_sample(shape: int, a: float, rate: float, ramp_time: float, rot: float, x0: float,
+                y0: float, t: float, out: np.ndarray) -> None:
+    """[v_d, w_d, x_d, y_d, theta_d] at time t into ``out``."""
+    s, integral = ramp(t, ramp_time)
+    phi, phid = rate * integral, rate * s
+    cx, cy, dx, dy, ddx, ddy = curve_terms(shape, a, phi)
+    speed2 = dx * dx + dy * dy
+    out[0] = math.sqrt(speed2) * phid
+    out[1] = (dx * ddy - dy * ddx) / speed2 * phid
+    c, sn = math.cos(rot), math.sin(rot)
+    theta = math.atan2(dy, dx) + rot
+    out[2] = x0 + c * cx - sn * cy
+    out[3] = y0 + sn * cx + c * cy
+    out[4] = math.atan2(math.sin(theta), math.cos(theta))
+
+
+@njit
+def path_table(shape: int, a: float, rate: float, ramp_time: float, rot: float, x0: float,
+               y0: float, h: float, out: np.ndarray) -> None:
+    """``path_sample`` at t = k h for every row k of ``out`` (rows, 5)."""
+    for k in range(out.shape[0]):
+        path_sample(shape, a, rate, ramp_time, rot, x0, y0, k * h, out[k])
+
+
 class PathReference:
-    """A planar path travelled from rest. Subclasses give c(phi), c'(phi), c''(phi)."""
+    """A planar path travelled from rest: the shape ``shape`` (CIRCLE, LINE, FIGURE_EIGHT) of
+    size ``size``, evaluated by the compiled :func:`path_sample`."""
+
+    shape = LINE
+    size = 0.0
 
     def __init__(self, rate: float, ramp_time: float,
                  start_pose: tuple[float, float, float] = (0.0, 0.0, math.pi / 2)) -> None:
@@ -48,40 +97,43 @@ class PathReference:
         self.start = start_pose
         d = self.d1(0.0)
         self._rot = start_pose[2] - math.atan2(d[1], d[0])
+        self._buf = np.zeros(5)
+
+    def _terms(self, phi: float) -> tuple[float, ...]:
+        return curve_terms(self.shape, float(self.size), float(phi))
 
     def curve(self, phi: float) -> tuple[float, float]:
-        raise NotImplementedError
+        return self._terms(phi)[0:2]
 
     def d1(self, phi: float) -> tuple[float, float]:
-        raise NotImplementedError
+        return self._terms(phi)[2:4]
 
     def d2(self, phi: float) -> tuple[float, float]:
-        raise NotImplementedError
+        return self._terms(phi)[4:6]
 
     def phase(self, t: float) -> tuple[float, float]:
         """(phi(t), phi_dot(t))."""
-        s, integral = ramp(t, self.ramp_time)
+        s, integral = ramp(float(t), float(self.ramp_time))
         return self.rate * integral, self.rate * s
 
+    def _sample(self, t: float) -> np.ndarray:
+        path_sample(self.shape, float(self.size), float(self.rate), float(self.ramp_time),
+                    self._rot, float(self.start[0]), float(self.start[1]), float(t), self._buf)
+        return self._buf
+
     def output(self, t: float) -> np.ndarray:
-        phi, phid = self.phase(t)
-        dx, dy = self.d1(phi)
-        ddx, ddy = self.d2(phi)
-        speed2 = dx * dx + dy * dy
-        speed = math.sqrt(speed2)
-        v = speed * phid
-        w = (dx * ddy - dy * ddx) / speed2 * phid
-        return np.array([v, w])
+        return self._sample(t)[0:2].copy()
 
     def pose(self, t: float) -> tuple[float, float, float]:
-        phi, _ = self.phase(t)
-        cx, cy = self.curve(phi)
-        dx, dy = self.d1(phi)
-        c, s = math.cos(self._rot), math.sin(self._rot)
-        x0, y0, _ = self.start
-        theta = math.atan2(dy, dx) + self._rot
-        return (x0 + c * cx - s * cy, y0 + s * cx + c * cy,
-                math.atan2(math.sin(theta), math.cos(theta)))
+        b = self._sample(t)
+        return (float(b[2]), float(b[3]), float(b[4]))
+
+    def table(self, steps: int, h: float) -> np.ndarray:
+        """(steps, 5): [v_d, w_d, x_d, y_d, theta_d] at t = k h, k = 0..steps-1."""
+        out = np.zeros((steps, 5))
+        path_table(self.shape, float(self.size), float(self.rate), float(self.ramp_time),
+                   self._rot, float(self.start[0]), float(self.start[1]), float(h), out)
+        return out
 
     def path(self, duration: float, points: int = 400) -> np.ndarray:
         """(points, 3) poses along the path over [0, duration], for display."""
@@ -91,54 +143,33 @@ class PathReference:
 class Circle(PathReference):
     """The paper's circle: radius r1, angular rate r2, counter-clockwise from the start pose."""
 
+    shape = CIRCLE
+
     def __init__(self, radius: float = 3.0, omega: float = 0.496, ramp_time: float = 0.0,
                  start_pose: tuple[float, float, float] = (0.0, 0.0, math.pi / 2)) -> None:
-        self.radius = radius
+        self.radius = self.size = radius
         super().__init__(omega, ramp_time, start_pose)
-
-    def curve(self, phi: float) -> tuple[float, float]:
-        return self.radius * math.sin(phi), self.radius * (1.0 - math.cos(phi))
-
-    def d1(self, phi: float) -> tuple[float, float]:
-        return self.radius * math.cos(phi), self.radius * math.sin(phi)
-
-    def d2(self, phi: float) -> tuple[float, float]:
-        return -self.radius * math.sin(phi), self.radius * math.cos(phi)
 
 
 class Line(PathReference):
     """A straight line along the start heading at ``speed``."""
 
+    shape = LINE
+
     def __init__(self, speed: float = 1.0, ramp_time: float = 0.0,
                  start_pose: tuple[float, float, float] = (0.0, 0.0, math.pi / 2)) -> None:
         super().__init__(speed, ramp_time, start_pose)
-
-    def curve(self, phi: float) -> tuple[float, float]:
-        return phi, 0.0
-
-    def d1(self, phi: float) -> tuple[float, float]:
-        return 1.0, 0.0
-
-    def d2(self, phi: float) -> tuple[float, float]:
-        return 0.0, 0.0
 
 
 class FigureEight(PathReference):
     """Lemniscate of Gerono c(phi) = a (sin phi, sin phi cos phi), phase rate ``omega``."""
 
+    shape = FIGURE_EIGHT
+
     def __init__(self, size: float = 3.0, omega: float = 0.2, ramp_time: float = 0.0,
                  start_pose: tuple[float, float, float] = (0.0, 0.0, math.pi / 2)) -> None:
         self.size = size
         super().__init__(omega, ramp_time, start_pose)
-
-    def curve(self, phi: float) -> tuple[float, float]:
-        return self.size * math.sin(phi), self.size * math.sin(phi) * math.cos(phi)
-
-    def d1(self, phi: float) -> tuple[float, float]:
-        return self.size * math.cos(phi), self.size * math.cos(2.0 * phi)
-
-    def d2(self, phi: float) -> tuple[float, float]:
-        return -self.size * math.sin(phi), -2.0 * self.size * math.sin(2.0 * phi)
 
 
 class NarmaReference:

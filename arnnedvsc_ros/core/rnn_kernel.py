@@ -80,7 +80,7 @@ def rnn_psi(W1: np.ndarray, W4: np.ndarray, rp: np.ndarray, lst: np.ndarray, s: 
             s_norm: float, psi: np.ndarray) -> None:
     """Psi(k) of (27) for the step in ``lst``, into ``psi`` (n,)."""
     m, n = W1.shape
-    ox, od, op = offsets(m, n)
+    ox, _, op = offsets(m, n)
     g1, g2, g3, g4, e1, e2, e3, e4 = rp[0], rp[1], rp[2], rp[3], rp[4], rp[5], rp[6], rp[7]
     xx = 0.0
     for j in range(2 * n + 1):
@@ -128,7 +128,7 @@ def rnn_update(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray, r
                lst: np.ndarray, s: np.ndarray, s_norm: float) -> None:
     """The paper's laws (19)-(21) with the projection (20), in place."""
     m, n = W1.shape
-    ox, od, op = offsets(m, n)
+    ox, _, op = offsets(m, n)
     g1, g2, g3, g4, e1, e2, e3, e4 = rp[0], rp[1], rp[2], rp[3], rp[4], rp[5], rp[6], rp[7]
     kappa, bound = rp[8], rp[10]
     for i in range(m):
@@ -166,7 +166,7 @@ def rnn_update_innovation(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, rp: np
                           lst: np.ndarray, err: np.ndarray) -> None:
     """One normalised gradient step moving Delta2_hat of the step ``lst`` by ``err``."""
     m, n = W1.shape
-    ox, od, op = offsets(m, n)
+    ox = offsets(m, n)[0]
     g1, g2, g3, e1, e2, e3 = rp[0], rp[1], rp[2], rp[4], rp[5], rp[6]
     pp = 0.0
     for i in range(m):

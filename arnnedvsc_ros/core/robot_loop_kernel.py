@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from arnnedvsc_ros.core import law_kernel as lk
-from arnnedvsc_ros.core.law_kernel import shift_in
 from arnnedvsc_ros.core.jit import njit
+from arnnedvsc_ros.core.law_kernel import shift_in
 from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
 from arnnedvsc_ros.core.pose_loop import kanayama_of, odometry_of, pose_error_of
 from arnnedvsc_ros.core.rnn_kernel import rnn_update_innovation
@@ -37,10 +37,10 @@ STATE_SIZE = 30
 @njit
 def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndarray,
                valid: np.ndarray, sat: np.ndarray, hist: np.ndarray, uhist: np.ndarray,
-               scr: tuple, y: np.ndarray, yd: np.ndarray, out: np.ndarray, lp: np.ndarray, hm: np.ndarray,
-               t1: np.ndarray, t2: np.ndarray, d3: np.ndarray, xs: np.ndarray, kind: int,
-               mc: np.ndarray, yh: np.ndarray, uh: np.ndarray, sh: np.ndarray, ep: np.ndarray,
-               W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
+               scr: tuple, y: np.ndarray, yd: np.ndarray, out: np.ndarray, lp: np.ndarray,
+               hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d3: np.ndarray, xs: np.ndarray,
+               kind: int, mc: np.ndarray, yh: np.ndarray, uh: np.ndarray, sh: np.ndarray,
+               ep: np.ndarray, W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
                phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, lscr: tuple, ny: int,
                nu: int) -> int:
     """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status."""

@@ -50,6 +50,19 @@ class Controller(Protocol):
     def step(self, y: np.ndarray, yd: np.ndarray): ...
 
 
+def reference_tables(reference: Reference, steps: int, offs: int, h: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Y_d(k h) for k = 0..steps+offs and the desired pose for k < steps (one compiled call
+    for a path reference)."""
+    table = getattr(reference, "table", None)
+    if table is not None:
+        tab = table(steps + offs + 1, h)
+        return np.ascontiguousarray(tab[:, :2]), tab[:steps, 2:5].copy()
+    yd = np.array([reference.output(k * h) for k in range(steps + offs + 1)], float)
+    pose_d = np.array([reference.pose(k * h) for k in range(steps)], float).reshape(steps, 3)
+    return yd, pose_d
+
+
 def simulate(controller: Controller, plant: Plant, reference: Reference, steps: int,
              h: float, progress=None) -> Trace:
     """Run ``steps`` samples of the closed loop; deterministic given the objects' seeds.
@@ -62,9 +75,10 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     s_norm, xi, sigma = np.zeros(steps), np.zeros(steps), np.zeros(steps)
     learning, saturated = np.zeros(steps, bool), np.zeros(steps, bool)
     w_norms = np.zeros((steps, 4))
-    pose, pose_d = np.full((steps, 3), math.nan), np.full((steps, 3), math.nan)
+    pose = np.full((steps, 3), math.nan)
     has_pose = hasattr(plant, "pose")
-    yd_table = np.array([reference.output(k * h) for k in range(steps + offs + 1)])
+    yd_table, ref_pose = reference_tables(reference, steps, offs, h)
+    pose_d = ref_pose if has_pose else np.full((steps, 3), math.nan)
     tick = max(1, steps // 100)
     # A command computed at k acts from k + compute_delay (the real-time loop's timing).
     pending = deque([np.zeros(n)] * getattr(controller, "compute_delay", 0))
@@ -73,7 +87,6 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     for k in range(steps):
         if has_pose:
             pose[k] = plant.pose
-            pose_d[k] = reference.pose(k * h)
         out = controller.step(y, yd_table[k:k + offs + 1])
         cols["y"][k], cols["yd"][k] = y, yd_table[k]
         cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (

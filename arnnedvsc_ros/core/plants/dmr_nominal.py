@@ -22,7 +22,6 @@ keep the general K (choice: no need to refuse them, the model stays exact).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
