@@ -17,6 +17,7 @@ paper; a hook for scenarios).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -178,16 +179,21 @@ class NoiseStream:
         return out
 
 
+@functools.lru_cache(maxsize=64)
 def period_constants(params: DMRParams, h: float, substeps: int) -> np.ndarray:
     """The constants of ``dmr_kernel.dmr_period`` for a period h of ``substeps`` sub-steps:
-    the zero-order-hold matrices expm of the augmented linear system over one sub-step."""
+    the zero-order-hold matrices expm of the augmented linear system over one sub-step.
+
+    Cached (a sweep builds the same few plants over and over) and read-only: shared."""
     hs = h / substeps
     A, B, G = linear_matrices(params)
     aug = np.zeros((8, 8))
     aug[:4, :4], aug[:4, 4:6], aug[:4, 6:8] = A, B, G
-    return dk.period_constants(expm(aug * hs), params.force_law(), params.torque_law(),
-                               params.force_gains(), 0.5 * params.wheel_separation,
-                               params.mass, params.inertia, hs, params.wheel_radius)
+    c = dk.period_constants(expm(aug * hs), params.force_law(), params.torque_law(),
+                            params.force_gains(), 0.5 * params.wheel_separation,
+                            params.mass, params.inertia, hs, params.wheel_radius)
+    c.flags.writeable = False
+    return c
 
 
 class DMRPlant(NoiseStream):
