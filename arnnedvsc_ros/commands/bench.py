@@ -30,6 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run only these sections (repeatable); default: all")
     p.add_argument("--ros-duration", type=float, default=60.0,
                    help="seconds of the real-time ROS run")
+    p.add_argument("--baseline", metavar="DIR",
+                   help="sweep section: time the step-by-step path of the arnnedvsc_ros in this "
+                        "source tree (e.g. main's, from git archive) instead of this one")
 
 
 def step_times(controller: str, steps: int) -> np.ndarray:
@@ -117,7 +120,12 @@ def run(args: argparse.Namespace) -> int:
         except ImportError as exc:
             print(f"  {section} section skipped: {exc}", file=sys.stderr)
             continue
-        fig.update(bench(args.ros_duration) if section == "ros" else bench())
+        if section == "ros":
+            fig.update(bench(args.ros_duration))
+        elif section == "sweep":
+            fig.update(bench(baseline=args.baseline))
+        else:
+            fig.update(bench())
     print(table(fig))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -11,6 +11,12 @@ Runs per second of 15 s DMR closed loops on all cores, measured twice in the sam
   4096-count encoders, so every scenario also runs with encoders);
 * ``sweep_speedup``: their ratio; and the kernels' compile (cold cache) and load (warm cache)
   times of a fresh process (``kernels_cold_s``, ``kernels_warm_s``).
+
+The compiled path is timed on the matrix x ``seeds`` seeds, so that the fixed cost of starting
+the worker processes (and loading the kernels in each) is spread as it is in a real sweep.
+``baseline``: a source tree (e.g. ``git archive main | tar -x -C /tmp/main``) whose
+``arnnedvsc_ros`` runs the step-by-step path instead of this one: "today's path" before the
+kernels, measured in the same bench run.
 """
 
 from __future__ import annotations
@@ -28,8 +34,8 @@ CONTROLLERS = ("arnnedvsc", "dvsc", "pi")
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 
 
-def matrix(duration: float = 15.0) -> list[dict[str, Any]]:
-    """Every (config, controller, DMR scenario) run of ``duration`` s, seed 0, as tasks."""
+def matrix(duration: float = 15.0, seeds: int = 1) -> list[dict[str, Any]]:
+    """Every (config, controller, DMR scenario, seed) run of ``duration`` s, as tasks."""
     from arnnedvsc_ros.core.scenarios import DMR_SCENARIOS
     from arnnedvsc_ros.sweep.spec import expand
 
@@ -37,7 +43,7 @@ def matrix(duration: float = 15.0) -> list[dict[str, Any]]:
     for cfg in CONFIGS:
         doc = {"base": str(CONFIG_DIR / cfg), "set": {"sim.duration": duration},
                "controllers": list(CONTROLLERS),
-               "scenarios": {sc: {} for sc in DMR_SCENARIOS}, "seeds": [0]}
+               "scenarios": {sc: {} for sc in DMR_SCENARIOS}, "seeds": list(range(seeds))}
         tasks += [r.task() for r in expand(doc)]
     return tasks
 
@@ -48,6 +54,31 @@ def _throughput(tasks: list[dict[str, Any]], workers: int) -> tuple[float, int]:
 
     with tempfile.TemporaryDirectory(prefix="arnnedvsc_bench_") as out:
         res = execute(tasks, out, workers=workers, progress=False)
+    return res["runs_per_s"], res["failed"]
+
+
+_BASELINE_RUN = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from arnnedvsc_ros.sweep.execute import execute
+tasks = json.load(open(sys.argv[2]))
+print(json.dumps(execute(tasks, sys.argv[3], workers=int(sys.argv[4]), progress=False)))
+"""
+
+
+def _baseline_throughput(src: str, tasks: list[dict[str, Any]], workers: int
+                         ) -> tuple[float, int]:
+    """``_throughput`` with the ``arnnedvsc_ros`` of the source tree ``src``."""
+    import json
+
+    with tempfile.TemporaryDirectory(prefix="arnnedvsc_bench_") as tmp:
+        spec = Path(tmp) / "tasks.json"
+        spec.write_text(json.dumps(tasks))
+        env = {**os.environ, "PYTHONPATH": str(Path(src).resolve())}
+        out = subprocess.run([sys.executable, "-c", _BASELINE_RUN, str(Path(src).resolve()),
+                              str(spec), str(Path(tmp) / "out"), str(workers)], env=env,
+                             check=True, capture_output=True, text=True, cwd=tmp).stdout
+    res = json.loads(out.strip().splitlines()[-1])
     return res["runs_per_s"], res["failed"]
 
 
@@ -65,17 +96,20 @@ def kernel_start_times() -> tuple[float, float]:
     return times[0], times[1]
 
 
-def sweep_benchmark(workers: int | None = None, single_runs: int = 12) -> dict[str, float]:
+def sweep_benchmark(workers: int | None = None, single_runs: int = 12, seeds: int = 5,
+                    baseline: str | None = None) -> dict[str, float]:
     """The figures of the module docstring."""
     workers = workers or os.cpu_count() or 1
-    tasks = matrix()
+    tasks = matrix(seeds=seeds)
     # the step-by-step path on a spread subset (every k-th run: each config and controller)
-    stride = max(1, len(tasks) // single_runs)
-    single = [{**t, "fast": False} for t in tasks[::stride][:single_runs]]
-    print(f"  {len(single)} step-by-step runs of 15 s on {workers} workers ...",
-          file=sys.stderr, flush=True)
+    one_seed = [t for t in tasks if t["seed"] == 0]
+    stride = max(1, len(one_seed) // single_runs)
+    single = [{**t, "fast": False} for t in one_seed[::stride][:single_runs]]
+    which = f"step-by-step runs of 15 s ({baseline or 'this tree'})"
+    print(f"  {len(single)} {which} on {workers} workers ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
-    single_rate, single_failed = _throughput(single, workers)
+    single_rate, single_failed = (_baseline_throughput(baseline, single, workers) if baseline
+                                  else _throughput(single, workers))
     print(f"  {len(tasks)} compiled runs of 15 s on {workers} workers ...", file=sys.stderr,
           flush=True)
     sweep_rate, sweep_failed = _throughput(tasks, workers)
