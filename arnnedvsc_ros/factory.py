@@ -186,6 +186,24 @@ def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:
     return math.floor((duration or values["sim.duration"]) / values["sample_time"] + 1e-9)
 
 
+def prime(obj: Any) -> None:
+    """Compile (or load from numba's cache) the kernels ``obj`` steps, on a copy of it: a node
+    calls this before its loop starts, so that a cold cache costs start-up time rather than a
+    first step that takes seconds. ``obj`` is a controller, a plant or a reference."""
+    import copy
+
+    if hasattr(obj, "output"):  # a reference: stateless
+        obj.output(0.0)
+        obj.pose(0.0)
+        return
+    twin = copy.deepcopy(obj)
+    if hasattr(twin, "sample_offsets"):
+        twin.step(np.zeros(2), np.zeros((twin.sample_offsets() + 1, 2)))
+    else:
+        twin.reset()
+        twin.step(np.zeros(2))
+
+
 def warm_kernels() -> float:
     """Compile, or load from numba's cache, every kernel a node and the fast driver call: a
     few steps of each controller on the default DMR, stepped and as one driver run. Returns

@@ -87,6 +87,7 @@ class Controller(Node):
         self.lockstep = values["timing.mode"] == "lockstep"
         self.kind = values["controller.type"]
         self.law = factory.build_controller(values)
+        factory.prime(self.law)  # compile/load the kernels before the loop starts
         self.offs = self.law.sample_offsets()
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])

@@ -86,6 +86,7 @@ class PlantSimulator(Node):
         self.lockstep = values["timing.mode"] == "lockstep"
         self.steps = factory.steps_of(values)
         self.plant = factory.build_plant(values)
+        factory.prime(self.plant)  # compile/load the kernels before the loop starts
         self.y = self.plant.reset()
         self.k = 0
         self.u = np.zeros(2)

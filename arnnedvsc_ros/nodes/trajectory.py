@@ -57,6 +57,7 @@ class Trajectory(Node):
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"
         self.reference = factory.build_reference(values)
+        factory.prime(self.reference)
         self.shape = values["reference.shape"]
         self.next_k = 0  # next sample index to publish
         self.epoch_ns: int | None = 0 if self.lockstep else None
