@@ -20,7 +20,7 @@ NAME = "bench"
 HELP = "Measure controller step time, offline run time and (optionally) ROS timing."
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "dmr_circle.yaml"
-SECTIONS = ("core", "ros", "bag")
+SECTIONS = ("core", "ros", "bag", "sweep")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,6 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run only these sections (repeatable); default: all")
     p.add_argument("--ros-duration", type=float, default=60.0,
                    help="seconds of the real-time ROS run")
+    p.add_argument("--baseline", metavar="DIR",
+                   help="sweep section: time the step-by-step path of the arnnedvsc_ros in this "
+                        "source tree (e.g. main's, from git archive) instead of this one")
 
 
 def step_times(controller: str, steps: int) -> np.ndarray:
@@ -84,6 +87,7 @@ TARGETS = {
     "lockstep_realtime_factor": (">=", 10.0),
     "analyze_1h_wall_s": ("<=", 60.0),
     "analyze_1h_peak_rss_mb": ("<=", 2048.0),
+    "sweep_speedup": (">=", 10.0),
 }
 
 
@@ -110,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
         fig.update(core_figures(args.steps))
     # The ROS and bag sections live with their code; each is optional.
     for section, module, func in (("ros", "arnnedvsc_ros.runner.bench", "ros_benchmark"),
-                                  ("bag", "arnnedvsc_ros.bag.bench", "bag_benchmark")):
+                                  ("bag", "arnnedvsc_ros.bag.bench", "bag_benchmark"),
+                                  ("sweep", "arnnedvsc_ros.sweep.bench", "sweep_benchmark")):
         if section not in sections:
             continue
         try:
@@ -118,7 +123,12 @@ def run(args: argparse.Namespace) -> int:
         except ImportError as exc:
             print(f"  {section} section skipped: {exc}", file=sys.stderr)
             continue
-        fig.update(bench(args.ros_duration, progress=True) if section == "ros" else bench())
+        if section == "ros":
+            fig.update(bench(args.ros_duration, progress=True))
+        elif section == "sweep":
+            fig.update(bench(baseline=args.baseline))
+        else:
+            fig.update(bench())
     print(table(fig))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

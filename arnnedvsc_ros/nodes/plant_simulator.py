@@ -94,6 +94,7 @@ class PlantSimulator(Node):
         # sim.duration 0: run until stopped
         self.steps = factory.steps_of(values) if values["sim.duration"] > 0 else None
         self.plant = factory.build_plant(values)
+        factory.prime(self.plant)  # compile/load the kernels before the loop starts
         self.y = self.plant.reset()
         self.k = 0
         self.u = np.zeros(2)
