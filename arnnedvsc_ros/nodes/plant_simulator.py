@@ -287,7 +287,7 @@ class PlantSimulator(Node):
         p = self.plant
         msg = self._state_msg  # reused: the names stay, the rest is overwritten
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        msg.position = [p.wheel_angle_l, p.wheel_angle_r]
+        msg.position = list(p.wheel_angles)  # the encoder's counts with plant.encoder_counts
         msg.velocity = [left, right]
         msg.effort = [p.torque_l, p.torque_r]
         self._pub_stamp, self._answered = stamp_ns, False

@@ -320,6 +320,12 @@ class DMRPlant(NoiseStream):
     # --- outputs ------------------------------------------------------------------------------
     # computed on demand: the sub-step loop should not pay for outputs nobody reads
     @property
+    def wheel_angles(self) -> tuple[float, float]:
+        """The measured wheel angles [rad]: exact here (a scenario plant with
+        ``plant.encoder_counts`` quantises them)."""
+        return (self.wheel_angle_l, self.wheel_angle_r)
+
+    @property
     def wheel_rate_l(self) -> float:
         """Left wheel rate (v + L w/2)/r [rad/s]; the left wheel is outer in a + turn."""
         return (self.v + self._half * self.w) / self.params.wheel_radius
