@@ -10,6 +10,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -118,3 +119,16 @@ def test_the_same_source_runs_as_plain_python_with_numba_disabled():
     u = simulate_fast(c, p, r, 60, 0.0025).u
     np.testing.assert_allclose(u, u_py, rtol=0, atol=1e-12)
     assert np.ptp(u) > 0.1
+
+
+def test_the_kernel_cache_fingerprint_covers_every_kernel_file():
+    """numba does not invalidate a cached caller when a kernel it calls changes in another
+    file; jit.py's cache directory is keyed by a hash of every kernel source, so the list
+    must name every file that compiles one."""
+    from arnnedvsc_ros.core import jit
+
+    core = Path(jit.__file__).resolve().parent
+    using = sorted(str(p.relative_to(core)) for p in core.rglob("*.py")
+                   if "jit import njit" in p.read_text() or p.name == "jit.py")
+    assert sorted(jit.KERNEL_SOURCES) == using
+    assert jit.fingerprint() in str(jit.cache_dir())

@@ -42,6 +42,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the sweep's run store (resumable)")
     p.add_argument("--workers", type=int, default=None, help="local processes (all cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    p.add_argument("--tuned", metavar="PRESET", default=None,
+                   help="also run a tuned preset (an `arnnedvsc tune` best.yaml) as the "
+                   "controller 'tuned', and compare the tune's score of it and of the robot "
+                   "preset over the page's runs")
+    p.add_argument("--tune-spec", default=str(ROOT / "config" / "tune_robot.yaml"),
+                   help="the tune spec whose objective scores --tuned (default tune_robot.yaml)")
     p.add_argument("--seeds", type=int, default=None,
                    help="use seeds 0..N-1 instead of the spec's (a quicker, coarser page)")
     p.add_argument("--quiet", action="store_true")
@@ -263,7 +269,18 @@ CONTROLLER_TEXT = {
                          "network's initial output is 0, so it contributes nothing).",
     "robot_no_network": "ablation: `robot` with DVSC as the inner law (the whole network "
                         "off).",
+    "tuned": "`robot` with the gains `arnnedvsc tune config/tune_robot.yaml` found "
+             "(its best.yaml, given with --tuned).",
 }
+
+
+def tune_scores(records: Sequence[Mapping[str, Any]], objective: Any) -> dict[str, float]:
+    """controller -> the tune objective's mean run score over the page's runs (lower is
+    better): how a tuned preset and the robot preset compare on the page itself."""
+    by: dict[str, list[float]] = {}
+    for rec in records:
+        by.setdefault(rec["controller"], []).append(objective.run_score(rec)[0])
+    return {c: float(np.mean(v)) for c, v in by.items()}
 
 
 def _ratio(a: float, b: float) -> float:
@@ -405,6 +422,14 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any],
     ]
     lines += [f"| {what} | {val} | {'yes' if ok else '**no**'} |"
               for what, val, ok in targets(summ, unc)]
+    if meta.get("tune_scores"):
+        ts = meta["tune_scores"]
+        lines += ["", "The tune's score (the objective of `config/tune_robot.yaml`, mean over "
+                  "every run of the page, lower is better): " + ", ".join(
+                      f"`{c}` {_f(v, 4)}" for c, v in ts.items() if c in (ROBOT, "tuned"))
+                  + f"; `tuned` is `{meta['tuned']}`: "
+                  + ("it equals or beats the robot preset." if ts.get("tuned", math.inf)
+                     <= ts.get(ROBOT, -math.inf) else "it does **not** beat the robot preset.")]
     if unc:
         by_sc: dict[str, list[Mapping[str, Any]]] = {}
         for res in unc:
@@ -504,6 +529,12 @@ def run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return 2
         spec["seeds"] = args.seeds
+    if args.tuned:
+        tuned = Path(args.tuned).resolve()
+        if not tuned.is_file():
+            print(f"arnnedvsc robustness: --tuned {args.tuned}: no such preset", file=sys.stderr)
+            return 2
+        spec["controllers"] = {**spec["controllers"], "tuned": {"preset": str(tuned)}}
     runs = expand(spec)
     t0 = time.perf_counter()
     summary = execute([r.task() for r in runs], args.work, args.workers, args.scheduler,
@@ -526,6 +557,12 @@ def run(args: argparse.Namespace) -> int:
             "wall_s": compute, "workers": args.workers or __import__("os").cpu_count(),
             "runs_per_s": len(rows) / compute if compute > 0 else math.nan,
             "wheel_separation": v0["dmr.wheel_separation"]}
+    if args.tuned:
+        from arnnedvsc_ros.tune.spec import load_tune_spec
+
+        meta["tune_scores"] = tune_scores([done[k] for k in keys if k in done],
+                                          load_tune_spec(args.tune_spec).objective)
+        meta["tuned"] = args.tuned
     unc = uncertainty_study(runs, args.workers)
     page = write_report(rows, Path(args.out), meta, unc, feasibility(runs))
     print(json.dumps({**summary, "page": str(page)}, indent=2))

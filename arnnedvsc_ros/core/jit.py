@@ -2,22 +2,56 @@
 
 Why one helper: every kernel is compiled the same way (no fastmath, so a compiled kernel
 computes what its Python source says, to rounding), and ``NUMBA_DISABLE_JIT=1`` turns them all
-back into the plain Python functions they are written as (for debugging and coverage). The
-cache goes next to the sources when that directory is writable, else numba falls back to its
-user cache directory (``NUMBA_CACHE_DIR`` or ~/.cache), which is what a colcon install gets.
+back into the plain Python functions they are written as (for debugging and coverage).
+
+The cache. numba invalidates a cached kernel when *its own* file changes, but not when a
+kernel it calls from another file does: the whole-run driver (``fast.py``) would keep running
+an old ``robot_step``. So the cache lives in a directory named by a fingerprint of every
+kernel source (``KERNEL_SOURCES``): any change to any of them starts a fresh cache. It is
+``$NUMBA_CACHE_DIR`` if the user set one, else ``$XDG_CACHE_HOME`` (or ~/.cache)
+``/arnnedvsc_ros/numba/<fingerprint>``, writable for a colcon install as for a checkout.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import TypeVar
 
 F = TypeVar("F", bound=Callable)
+
+_CORE = Path(__file__).resolve().parent
+# every file with a kernel (a test checks that this list is complete)
+KERNEL_SOURCES = ("jit.py", "fast.py", "law_kernel.py", "pi_kernel.py", "pose_loop.py",
+                  "reference.py", "rnn_kernel.py", "robot_loop_kernel.py",
+                  "plants/dmr_kernel.py", "plants/nominal_kernel.py",
+                  "plants/scenario_kernel.py")
+
+
+def fingerprint() -> str:
+    """A hash of every kernel source file."""
+    h = hashlib.sha256()
+    for name in KERNEL_SOURCES:
+        h.update(name.encode())
+        h.update((_CORE / name).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """Where the compiled kernels are cached (see the module docstring)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "arnnedvsc_ros" / "numba" / fingerprint()
+
 
 try:
     import numba
 except ImportError:  # pragma: no cover - numba is an install requirement
     numba = None
+else:
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        numba.config.CACHE_DIR = str(cache_dir())
 
 
 def njit(fn: F) -> F:

@@ -77,7 +77,10 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
         return lk.law_step(lp, hm, t1, t2, d3, xs, kind, mc, yh, uh, sh, ep, yf, ydm, out,
                            W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
     if rs[HAS_YHAT] == 0.0:
-        rs[YHAT], rs[YHAT + 1], rs[HAS_YHAT] = yf[0], yf[1], 1.0
+        # the model starts where the law's history does (at rest on the DMR), not at the
+        # first measurement: a noisy first sample would kick the model's -a0 mode and the
+        # inputs would alternate for the first ~0.1 s (7 V steps with encoder noise)
+        rs[YHAT], rs[YHAT + 1], rs[HAS_YHAT] = yh[0, 0], yh[0, 1], 1.0
     yhat[0], yhat[1] = rs[YHAT], rs[YHAT + 1]
     eps0, eps1 = yf[0] - yhat[0], yf[1] - yhat[1]
     rs[MODEL_ERROR], rs[MODEL_ERROR + 1] = eps0, eps1
