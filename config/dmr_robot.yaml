@@ -2,7 +2,9 @@
 # its model (internal-model feedback), a network that learns the model error, a velocity
 # estimator for 4096-count encoders and an outer pose loop. Every departure from the paper is
 # a parameter that is off in config/dmr_circle.yaml; docs/design-notes.md says why, with the
-# measurements.
+# measurements. The gains are those `arnnedvsc tune config/tune_robot.yaml --trials 300` found
+# (trial 275 of 300, 2 min 55 s on 2 cores; score 0.0133 against 0.0188 for the hand-tuned
+# gains it started from): docs/robustness.md compares them over 20 seeds.
 /**:
   ros__parameters:
     sample_time: 0.0025
@@ -37,27 +39,27 @@
     arnn:
       beta_tilde: 0.005
       kappa: 0.5
-      gamma: [0.03, 0.006, 0.006, 0.0005]
-      eta: [0.0001, 0.0001, 0.0001, 0.15]
+      gamma: [0.0070524, 0.000239862, 0.0858761, 0.0005]
+      eta: [1.47852e-05, 0.0001, 0.0001, 0.15]
       ns1: 1.0
       ns2: 0.9
     robot:
       feedback: model
-      input_hold: 1.0
-      surface_decay: 0.5
+      input_hold: 0.696608
+      surface_decay: 0.0744797
       switching_scale: 0.0
-      friction_band: [0.2, 0.2]
-      filter_time_constant: 0.05
-      estimator_time_constant: 0.01
+      friction_band: [0.944521, 0.944521]
+      filter_time_constant: 0.0179092
+      estimator_time_constant: 0.0148585
       learning_law: innovation
-      input_scale: [1.5, 0.5, 24.0, 24.0]
+      input_scale: [4.88663, 2.4899, 24.0, 24.0]
       learn_when_saturated: false
       learn_in_stick_band: false
-      learning_filter_time_constant: 0.3
+      learning_filter_time_constant: 0.0427906
     pose_loop:
       enabled: true
-      k_x: 1.0
-      k_y: 1.0
-      k_theta: 1.0
+      k_x: 7.28711
+      k_y: 1.45445
+      k_theta: 1.11165
     sim:
       duration: 15.0
