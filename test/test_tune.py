@@ -225,8 +225,10 @@ def _states(db: Path) -> dict[int, str]:
 
 
 def test_kill_9_mid_study_then_resume_loses_and_repeats_no_trial(tmp_path, procs):
-    spec = _spec(tmp_path, set={"sim.duration": 0.5, "reference.ramp_time": 0.1})
-    out, n = tmp_path / "out", 14
+    # long enough runs that a trial is seen RUNNING: the compiled path runs a 0.5 s run in
+    # well under a millisecond, and a whole study of those could end between two polls
+    spec = _spec(tmp_path, set={"sim.duration": 60.0, "reference.ramp_time": 0.1})
+    out, n = tmp_path / "out", 20
     env = dict(os.environ, PYTHONPATH=f"{REPO}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     p = subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", "tune", str(spec),
                           "--trials", str(n), "--out", str(out), "--workers", "2", "--quiet"],
@@ -236,7 +238,7 @@ def test_kill_9_mid_study_then_resume_loses_and_repeats_no_trial(tmp_path, procs
     deadline = time.monotonic() + 120
     workers: list[int] = []
     while time.monotonic() < deadline and p.poll() is None:
-        time.sleep(0.2)
+        time.sleep(0.05)
         states = _states(out / "study.db")  # read-only: never races the tune's own writes
         done = [k for k, s in states.items() if s in ("COMPLETE", "PRUNED")]
         if len(done) >= 3 and "RUNNING" in states.values():
