@@ -770,7 +770,10 @@ def parse_set(items: Iterable[str]) -> dict[str, Any]:
         try:
             out[name.strip()] = load_yaml(text)
         except yaml.YAMLError as exc:
-            raise ParameterError(name.strip(), text, f"not a YAML value ({exc})") from None
+            # the parser's problem says what (e.g. "expected ',' or ']'"), without its dump
+            why = " ".join(str(getattr(exc, "problem", None) or exc).split())
+            raise ParameterError(name.strip(), text, f"not a YAML value ({why}); e.g. "
+                                 "arnn.eta=[0.1,0.1,0.1,0.1] or dvsc.c1=0.8") from None
     return out
 
 

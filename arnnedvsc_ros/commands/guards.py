@@ -15,24 +15,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from arnnedvsc_ros import params
 from arnnedvsc_ros.params import ParameterError
-
-
-def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
-    """``--set NAME=VALUE`` items to a dict; a VALUE that is not YAML is a one-line error."""
-    out: dict[str, Any] = {}
-    for item in items:  # one at a time, to name the item the parser chokes on
-        try:
-            out.update(params.parse_set([item]))
-        except yaml.YAMLError as exc:
-            # the parser's problem says what (e.g. "expected ',' or ']'"), without its dump
-            why = " ".join(str(getattr(exc, "problem", None) or exc).split())
-            raise ParameterError("--set", item, f"VALUE is not valid YAML ({why}); e.g. "
-                                 "arnn.eta=[0.1,0.1,0.1,0.1] or dvsc.c1=0.8") from None
-    return out
 
 
 def suggest(name: str, known: Iterable[str] = params.BY_NAME) -> str:

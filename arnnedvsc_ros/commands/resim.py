@@ -123,11 +123,12 @@ def ratio_note(changed: dict, recorded: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros import params
     from arnnedvsc_ros.analysis.batch import check_bag_dir
     from arnnedvsc_ros.bag.errors import BagError
     from arnnedvsc_ros.commands import guards
 
-    overrides = guards.parse_overrides(args.overrides)
+    overrides = params.parse_set(args.overrides)
     guards.check_out_dir(args.out)
     guards.check_new_bag(args.bag_out, "--bag-out")
     guards.with_duration({}, args.duration)  # its range, before the bag is read

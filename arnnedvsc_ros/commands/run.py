@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
 
     # everything the nodes would refuse, and every output path, before a node starts: the
     # same validator as the nodes' (params), so a refusal comes at once and once
-    overrides = guards.parse_overrides(args.overrides)
+    overrides = params.parse_set(args.overrides)
     checked = guards.with_duration(overrides, args.duration)
     if args.mode:
         checked["timing.mode"] = args.mode

@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.plots import remove_plots
 
     # every check before the loop runs: a bad value or path never costs a simulation
-    overrides = guards.with_duration(guards.parse_overrides(args.overrides), args.duration)
+    overrides = guards.with_duration(params.parse_set(args.overrides), args.duration)
     if args.controller:
         overrides["controller.type"] = args.controller
     values = params.load(args.config, overrides)
