@@ -41,6 +41,29 @@ def period_constants(E: np.ndarray, force_law, torque_law, force_gains: tuple[fl
 
 
 @njit
+def friction_substep(x: float, mode: float, prev: float, applied: float, band: float,
+                     a_pos: float, d_pos: float, a_neg: float, d_neg: float, visc: float,
+                     inv_xs: float, stop: float, s_pos: float, s_neg: float
+                     ) -> tuple[float, float, float]:
+    """One sub-step's friction (force against v, or torque against w, with its constants):
+    (the value to apply, the slip value to extrapolate from next time, the mode).
+
+    Slip (|x| > band): f = a + d exp(-|x| / x_s) + C x, applied as the midpoint value
+    1.5 f - 0.5 f_prev when the previous sub-step slipped the same way (else f itself).
+    Stick: the value that stops the motion within the sub-step, ``applied + stop x``, clipped
+    to breakaway [s_neg, s_pos]; the slip history is kept.
+    """
+    if x > band:
+        f = a_pos + d_pos * math.exp(-x * inv_xs) + visc * x
+        return (1.5 * f - 0.5 * prev if mode == 1.0 else f), f, 1.0
+    if x < -band:
+        f = a_neg + d_neg * math.exp(x * inv_xs) + visc * x
+        return (1.5 * f - 0.5 * prev if mode == -1.0 else f), f, -1.0
+    fe = applied + stop * x
+    return (s_pos if fe > s_pos else (s_neg if fe < s_neg else fe)), prev, 0.0
+
+
+@njit
 def dmr_period(st: np.ndarray, c: np.ndarray, ul: float, ur: float, dforce: float,
                dtorque: float, substeps: int) -> None:
     """Hold (ul, ur) and the disturbance over one period of ``substeps`` sub-steps; ``st`` is
@@ -71,32 +94,12 @@ def dmr_period(st: np.ndarray, c: np.ndarray, ul: float, ur: float, dforce: floa
     fe = 0.0
     te = 0.0
     for _ in range(substeps):
-        # friction force, mode decided at the sub-step start
-        if v > fb:  # slip +: fa = f_s+ - delta+
-            f = fap + fdp * math.exp(-v * fix) + fc * v
-            fe = 1.5 * f - 0.5 * fprev if mode_v == 1.0 else f
-            fprev, mode_v = f, 1.0
-        elif v < -fb:
-            f = fan + fdn * math.exp(v * fix) + fc * v
-            fe = 1.5 * f - 0.5 * fprev if mode_v == -1.0 else f
-            fprev, mode_v = f, -1.0
-        else:  # stick: stop within the sub-step, up to breakaway
-            fe = kl * il + kr * ir + dforce + stop_v * v
-            fe = fsp if fe > fsp else (fsn if fe < fsn else fe)
-            mode_v = 0.0
-        # friction torque, likewise
-        if w > tb:
-            t = tap + tdp * math.exp(-w * tix) + tc * w
-            te = 1.5 * t - 0.5 * tprev if mode_w == 1.0 else t
-            tprev, mode_w = t, 1.0
-        elif w < -tb:
-            t = tan + tdn * math.exp(w * tix) + tc * w
-            te = 1.5 * t - 0.5 * tprev if mode_w == -1.0 else t
-            tprev, mode_w = t, -1.0
-        else:
-            te = half * (kl * il - kr * ir) + dtorque + stop_w * w
-            te = tsp if te > tsp else (tsn if te < tsn else te)
-            mode_w = 0.0
+        # friction force and torque, each mode decided at the sub-step start
+        fe, fprev, mode_v = friction_substep(v, mode_v, fprev, kl * il + kr * ir + dforce,
+                                             fb, fap, fdp, fan, fdn, fc, fix, stop_v, fsp, fsn)
+        te, tprev, mode_w = friction_substep(w, mode_w, tprev,
+                                             half * (kl * il - kr * ir) + dtorque,
+                                             tb, tap, tdp, tan, tdn, tc, tix, stop_w, tsp, tsn)
         # exact zero-order-hold propagation of the linear part
         v1 = p00 * v + p01 * w + p02 * il + p03 * ir + c0 - g00 * fe - g01 * te
         w1 = p10 * v + p11 * w + p12 * il + p13 * ir + c1 - g10 * fe - g11 * te
