@@ -180,6 +180,7 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
                            if not values["robot.learn_in_stick_band"] else (0.0, 0.0),
                            learning_filter_time_constant=values[
                                "robot.learning_filter_time_constant"],
+                           learning_noise_level=tuple(values["robot.learning_noise_level"]),
                            pose=pose)
 
 

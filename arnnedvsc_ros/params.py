@@ -356,6 +356,11 @@ SCHEMA: tuple[Param, ...] = (
        "Y and the inputs through the same first-order low-pass of this time constant (it "
        "commutes with the model's linear part, so it removes encoder noise without bias).",
        (CTRL,), lo=0.0025, hi=10.0, read_only=True),
+    _p("robot.learning_noise_level", DOUBLES, [0.0, 0.0], "m/s, rad/s", "robot.learning_law "
+       "innovation: per channel, the learning step is scaled by s^2 / (s^2 + E[e^2]), e the "
+       "one-step model error and E its running mean over 0.2 s: full rate while the error is "
+       "small or systematic, slow where it is encoder noise. [0, 0]: unscaled.", (CTRL,),
+       length=2, lo=0.0, hi=100.0, read_only=True),
     _p("pose_loop.enabled", BOOL, False, "", "Outer kinematic loop (Kanayama et al. 1990): "
        "turn the pose error into the [v_d, w_d] the inner law tracks. The pose is the "
        "wheel odometry (the measured rates integrated), the desired pose the reference "

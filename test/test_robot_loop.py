@@ -193,3 +193,49 @@ def test_robot_preset_is_smooth_and_tracks_with_encoders(scenario):
     assert m["pos_rms_after_ramp"] <= 0.02
     _, paper = _run(PAPER, over)
     assert paper["chattering"] > 1.0 and paper["pos_rms_after_ramp"] > 0.2
+
+
+def test_the_estimator_lag_cancels_in_the_model_error():
+    """eps = F_e(Y) - F_e(Yhat): with the controller's own model as the plant, the same inputs
+    give the same outputs, and one linear filter on both keeps them equal, so the model error
+    stays at rounding level on the ramp, where the estimate itself lags Y by tau_e * slope."""
+    from arnnedvsc_ros.core.plants.model_plant import ModelPlant
+
+    v = params.load(ROBOT, {"pose_loop.enabled": False, "arnn.gamma": [1e-12, 1e-12, 1e-12, 1e-12],
+                            "robot.estimator_time_constant": 0.02, "plant.encoder_counts": 0})
+    ctrl = factory.build_controller(v)
+    plant = ModelPlant(factory.build_nominal(v), input_lag=1)
+    ref = factory.build_reference(v)
+    h, offs = v["sample_time"], ctrl.sample_offsets()
+    y = plant.reset()
+    yf = np.zeros(2)
+    a_e = 1.0 - math.exp(-h / 0.02)
+    worst_eps, worst_lag = 0.0, 0.0
+    for k in range(800):  # 2 s of the 3 s ramp
+        out = ctrl.step(y, np.array([ref.output((k + i) * h) for i in range(offs + 1)]))
+        yf = y.copy() if k == 0 else yf + a_e * (y - yf)
+        worst_eps = max(worst_eps, float(np.abs(ctrl.model_error).max()))
+        worst_lag = max(worst_lag, float(np.abs(y - yf).max()))
+        y = plant.step(out.u)
+    assert worst_lag > 1e-3       # what eps would hold against the unfiltered model
+    assert worst_eps < 1e-9
+
+
+@pytest.mark.parametrize(("level", "same"), [(100.0, True), (1e-9, False)])
+def test_the_learning_rate_scales_by_the_noise_level(level, same):
+    """robot.learning_noise_level s scales each step by s^2 / (s^2 + E[e^2]): s far above any
+    one-step error learns as unscaled (to rounding), s far below it learns almost nothing."""
+    over = {"plant.scenario": "noise", "sim.duration": 2.0}
+    base = params.load(ROBOT, {**over, "robot.learning_noise_level": [0.0, 0.0]})
+    scaled = params.load(ROBOT, {**over, "robot.learning_noise_level": [level, level]})
+    w = []
+    for values in (base, scaled):
+        ctrl = factory.build_controller(values)
+        w0 = ctrl.rnn.W1.copy()
+        simulate(ctrl, factory.build_plant(values), factory.build_reference(values),
+                 factory.steps_of(values), values["sample_time"])
+        w.append(np.abs(ctrl.rnn.W1 - w0).sum())
+    if same:
+        assert w[1] == pytest.approx(w[0], rel=1e-6)
+    else:
+        assert w[0] > 0.0 and w[1] < 1e-3 * w[0]

@@ -10,14 +10,23 @@ then be fed back through a low-pass filter: internal-model control (IMC; Morari 
 
     Yhat(k+1) = F1bar(Xhat(k+1)) + F2bar U(k+1-d) + delta_hat(k+1)     (the law's own prediction
                                                                          plus the learned part)
-    eps(k)    = Yf(k) - Yhat(k)                                          (model error)
+    eps(k)    = Yf(k) - Yhat_f(k)                                        (model error)
     eps_F     = F(z) eps,  F = (a / (1 - (1-a) z^-1))^2,  a = 1 - exp(-h / tau)
     the law   = ARNNEDVSC on Yhat, tracking Y_d + F(z) [c - eps]   (c: the pose correction)
 
 With F(1) = 1 any constant model error is removed without a steady-state error, and the
-network, trained on eps (``RNN.update_innovation``), carries the model error so that eps, and
-with it the feedback, stays small. ``Yf`` is the measured Y through a first-order low-pass
-(the velocity estimator for encoder rates; tau_e = 0 passes Y through).
+network, trained on the one-step model error (``rnn_update_innovation``), carries the model
+error so that eps, and with it the feedback, stays small. ``Yf`` is the measured Y through a
+first-order low-pass (the velocity estimator for encoder rates; tau_e = 0 passes Y through)
+and ``Yhat_f`` the model's output through the same low-pass, so that the estimator's lag
+cancels in eps (against Yhat itself a ramp of slope s left tau_e s in eps, and the feedback
+put it into the output).
+
+Learning rate under noise (``robot.learning_noise_level`` s): each channel's step is scaled
+by s^2 / (s^2 + v), v the running mean of (e(k) - e(k-1))^2 / 2 over ``NOISE_TIME_CONSTANT``.
+For white noise of variance q that is q; for a bias, a drift or a step (a model error, a
+disturbance) it is ~0, so the network learns those at the full rate and encoder noise
+slowly.
 
 The outer loop (``pose_loop``): the pose is the odometry of the measured rates (each
 measured rate is the period's mean rate, as an encoder-derived one is), the desired pose the
@@ -38,6 +47,11 @@ from arnnedvsc_ros.core.dvsc import DVSC, ControlOutput, SingularInputGainError
 from arnnedvsc_ros.core.law_kernel import SINGULAR
 from arnnedvsc_ros.core.pose_loop import KanayamaGains
 
+# [s] the window of the running mean of the one-step error's squared sample-to-sample change,
+# which sets the learning rate (long against the 2.5 ms of encoder noise, short against a
+# floor change)
+NOISE_TIME_CONSTANT = 0.2
+
 
 @dataclass(frozen=True)
 class RobotLoopConfig:
@@ -57,6 +71,8 @@ class RobotLoopConfig:
     # commutes with the model's linear part, so it removes encoder noise without biasing the
     # one-step error (a filter on Y alone lags Y against U and teaches a spurious input term)
     learning_filter_time_constant: float = 0.1
+    # per channel: the learning step is scaled by s^2 / (s^2 + mean e^2) (0: unscaled)
+    learning_noise_level: tuple[float, float] = (0.0, 0.0)
     pose: KanayamaGains | None = None   # None: no outer loop
 
 
@@ -82,6 +98,8 @@ class RobotLoop:
         cp[rk.C_A_L] = 1.0 - math.exp(-cfg.h / cfg.learning_filter_time_constant)
         cp[rk.C_LEARN], cp[rk.C_LEARN_SAT] = cfg.learn, cfg.learn_when_saturated
         cp[rk.C_BAND:rk.C_BAND + 2] = cfg.learning_dead_band
+        cp[rk.C_NOISE:rk.C_NOISE + 2] = cfg.learning_noise_level
+        cp[rk.C_A_V] = 1.0 - math.exp(-cfg.h / NOISE_TIME_CONSTANT)
         if cfg.pose is not None:
             cp[rk.C_POSE] = 1.0
             cp[rk.C_K:rk.C_K + 3] = (cfg.pose.k_x, cfg.pose.k_y, cfg.pose.k_theta)
@@ -142,7 +160,7 @@ class RobotLoop:
 
     @property
     def model_error(self) -> np.ndarray:
-        """eps(k) = Yf(k) - Yhat(k)."""
+        """eps(k) = Yf(k) - Yhat_f(k)."""
         return self._rs[rk.MODEL_ERROR:rk.MODEL_ERROR + 2].copy()
 
     @property

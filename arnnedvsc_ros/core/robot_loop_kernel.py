@@ -25,13 +25,14 @@ from arnnedvsc_ros.core.rnn_kernel import rnn_update_innovation
 
 # cp indices
 (C_H, C_MODEL_FEEDBACK, C_A_F, C_A_E, C_A_L, C_LEARN, C_LEARN_SAT, C_BAND, C_POSE, C_K,
- C_T1) = 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 13
-CONFIG_SIZE = 15
+ C_T1, C_NOISE, C_A_V) = 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 13, 15, 17
+CONFIG_SIZE = 18
 # rs indices
 (YF, HAS_YF, YHAT, HAS_YHAT, Z1, Z2, POSE, POSE_D, YD_PREV, HAS_YD_PREV, YL, HAS_YL, UL,
- HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST) = (0, 2, 3, 5, 6, 8, 10, 13, 16, 18, 19, 21, 22, 24,
-                                            25, 27, 29)
-STATE_SIZE = 30
+ HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST, YHATF, EVAR, EPREV) = (0, 2, 3, 5, 6, 8, 10, 13, 16, 18,
+                                                                19, 21, 22, 24, 25, 27, 29,
+                                                                30, 32, 34)
+STATE_SIZE = 36
 
 
 @njit
@@ -82,7 +83,15 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
         # inputs would alternate for the first ~0.1 s (7 V steps with encoder noise)
         rs[YHAT], rs[YHAT + 1], rs[HAS_YHAT] = yh[0, 0], yh[0, 1], 1.0
     yhat[0], yhat[1] = rs[YHAT], rs[YHAT + 1]
-    eps0, eps1 = yf[0] - yhat[0], yf[1] - yhat[1]
+    # the model's output through the estimator's own low-pass: compared with the estimate, the
+    # estimator's lag cancels (eps = F_e (Y - Yhat)); against Yhat itself a ramp of slope s
+    # left a standing error tau_e s that the feedback then put into the output
+    if rs[HAS_YHAT] == 1.0:
+        rs[YHATF], rs[YHATF + 1], rs[HAS_YHAT] = yhat[0], yhat[1], 2.0
+    else:
+        rs[YHATF] += cp[C_A_E] * (yhat[0] - rs[YHATF])
+        rs[YHATF + 1] += cp[C_A_E] * (yhat[1] - rs[YHATF + 1])
+    eps0, eps1 = yf[0] - rs[YHATF], yf[1] - rs[YHATF + 1]
     rs[MODEL_ERROR], rs[MODEL_ERROR + 1] = eps0, eps1
     # F on the pose correction and the model error alike
     a = cp[C_A_F]
@@ -119,7 +128,23 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
                     - rs[DELTA_HAT]
                 e1 = hist[0, 1] - (f1[1] + (f2[1, 0] * uhist[0, 0] + f2[1, 1] * uhist[0, 1])) \
                     - rs[DELTA_HAT + 1]
-            err[0], err[1] = -cp[C_T1] * e0, -cp[C_T1 + 1] * e1
+            # the rate falls where the one-step error is noise: each channel's step is scaled
+            # by s^2 / (s^2 + v), v the running mean of (e(k) - e(k-1))^2 / 2, which is the
+            # variance of white noise but ~0 for a bias or a step, so a model error or a
+            # disturbance is learned at the full rate (robot.learning_noise_level s; 0: off)
+            a_v = cp[C_A_V]
+            d0, d1 = e0 - rs[EPREV], e1 - rs[EPREV + 1]
+            rs[EPREV], rs[EPREV + 1] = e0, e1
+            rs[EVAR] += a_v * (0.5 * d0 * d0 - rs[EVAR])
+            rs[EVAR + 1] += a_v * (0.5 * d1 * d1 - rs[EVAR + 1])
+            q0 = 1.0
+            q1 = 1.0
+            s0, s1 = cp[C_NOISE] ** 2, cp[C_NOISE + 1] ** 2
+            if s0 > 0.0:
+                q0 = s0 / (s0 + rs[EVAR])
+            if s1 > 0.0:
+                q1 = s1 / (s1 + rs[EVAR + 1])
+            err[0], err[1] = -cp[C_T1] * e0 * q0, -cp[C_T1 + 1] * e1 * q1
             if not abs(y[0]) > cp[C_BAND]:
                 err[0] *= 0.0
             if not abs(y[1]) > cp[C_BAND + 1]:
