@@ -42,11 +42,12 @@ space:
   robot.learning_filter_time_constant: {low: 0.03, high: 3.0, log: true}
   robot.input_scale[0]: {low: 0.3, high: 10.0, log: true}
   robot.input_scale[1]: {low: 0.1, high: 5.0, log: true}
-  arnn.gamma[0]: {low: 0.001, high: 0.3, log: true}
+  arnn.gamma[0]: {low: 0.01, high: 10.0, log: true}
   arnn.gamma[1]: {low: 0.0001, high: 0.1, log: true}
   arnn.gamma[2]: {low: 0.0001, high: 0.1, log: true}
   arnn.eta[0]: {low: 0.00001, high: 0.01, log: true}
   arnn.neurons: {low: 2, high: 12}
+  robot.learning_noise_level[*]: {low: 0.00001, high: 0.01, log: true}
   pose_loop.k_x: {low: 0.1, high: 10.0, log: true}
   pose_loop.k_y: {low: 0.1, high: 50.0, log: true}
   pose_loop.k_theta: {low: 0.1, high: 10.0, log: true}
@@ -67,5 +68,14 @@ objective:
     du_max: {max: 5.0}
     saturation_fraction: {max: 0.2}
   failure_score: 10.0
+  # issue 8: the network, not the feedback, must carry the model error. Each model-error run
+  # is run again with learning off (the page's robot_no_learning); a run whose twin scores
+  # less than twice as badly pays 0.005 per unit of the shortfall (the preset scores ~0.01).
+  ablation:
+    set: {arnn.gamma: [1.0e-12, 1.0e-12, 1.0e-12, 0.0005]}
+    scenarios: [mass_0.7, mass_1.5, friction_0.5, friction_1.5, resistance_1.2, floor_change,
+                payload]
+    min_ratio: 2.0
+    weight: 0.005
 prune: {keep_percentile: 75, startup_trials: 20, warmup_scenarios: 2}
 seed: 0

@@ -70,6 +70,20 @@ def _cli(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
     ({"base": "no_such_preset.yaml"}, ["base", "no such preset"]),
     ({"seeds": 0}, ["sweep.seeds"]),
     ({"grid": {"dvsc.c1": [1.0]}}, ["SPEC", "grid"]),
+    ({"objective": {"weights": {"rms_v": 1.0},
+                    "ablation": {"set": {"dvsc.c1": 1.0}, "scenarios": ["floor"]}}},
+     ["objective.ablation.scenarios", "floor", "nominal, mismatch"]),
+    ({"objective": {"weights": {"rms_v": 1.0},
+                    "ablation": {"set": {"dvsc.nope": 1.0}, "scenarios": ["nominal"]}}},
+     ["objective.ablation.set.dvsc.nope", "unknown parameter"]),
+    ({"objective": {"weights": {"rms_v": 1.0},
+                    "ablation": {"set": {"dvsc.c2": 1.5}, "scenarios": ["nominal"]}}},
+     ["objective.ablation.set.dvsc.c2", "(0, 1]"]),
+    ({"objective": {"weights": {"rms_v": 1.0}, "ablation": {
+        "set": {"dvsc.c1": 1.0}, "scenarios": ["nominal"], "min_ratio": 0}}},
+     ["objective.ablation.min_ratio", "> 0"]),
+    ({"objective": {"weights": {"rms_v": 1.0}, "ablation": {"scenarios": ["nominal"]}}},
+     ["objective.ablation", "{set, scenarios, min_ratio, weight}"]),
 ])
 def test_a_bad_spec_is_one_line_naming_it(tmp_path, capsys, change, names):
     rc = main(["tune", str(_spec(tmp_path, **change)), "--trials", "2", "--out",
@@ -149,6 +163,34 @@ def test_constraints_and_missing_metrics_are_failures():
     gone = {"status": "ok", "metrics": {"rms_v_true": 0.2, "saturation_fraction": 0.0}}
     assert obj.run_score(gone)[0] == 7.0
     assert obj.run_score({"status": "diverged", "metrics": {}})[0] == 7.0
+
+
+def test_the_ablation_penalty_is_the_weighted_shortfall_of_the_ratio():
+    from arnnedvsc_ros.tune.objective import Ablation
+
+    ab = Ablation({"arnn.gamma": [0.0] * 4}, ("nominal",), min_ratio=2.0, weight=0.5)
+    assert ab.penalty(0.01, 0.015) == pytest.approx(0.5 * (2.0 - 1.5))
+    assert ab.penalty(0.01, 0.01) == pytest.approx(0.5)
+    assert ab.penalty(0.01, 0.03) == 0.0       # the part matters more than asked: no cost
+    assert ab.penalty(0.01, math.inf) == 0.0   # without it the run fails: it matters
+
+
+def test_an_ablation_that_changes_nothing_costs_weight_times_the_shortfall(tmp_path):
+    # the ablation sets the base preset's own value, so every twin scores as its run: the
+    # ratio is 1 and each run of the ablated scenario pays weight * (min_ratio - 1)
+    plain = _spec(tmp_path, "plain.yaml", prune=False)
+    doc = yaml.safe_load(plain.read_text())
+    doc["objective"]["ablation"] = {"set": {"dvsc.c2": 0.98}, "scenarios": ["mismatch"],
+                                    "min_ratio": 3.0, "weight": 0.25}
+    ablated = tmp_path / "ablated.yaml"
+    ablated.write_text(yaml.safe_dump(doc, sort_keys=False))
+    _, s0, _ = run_tune(plain, tmp_path / "a", 1, workers=1, progress=False)
+    _, s1, _ = run_tune(ablated, tmp_path / "b", 1, workers=1, progress=False)
+    t0, t1 = s0.trials[0], s1.trials[0]
+    assert t0.params == t1.params  # trial 0: the base preset's point in both
+    assert t1.user_attrs["score:nominal"] == pytest.approx(t0.user_attrs["score:nominal"])
+    assert t1.user_attrs["score:mismatch"] == pytest.approx(
+        t0.user_attrs["score:mismatch"] + 0.25 * (3.0 - 1.0))
 
 
 # --- every trial is valid ---------------------------------------------------------------------

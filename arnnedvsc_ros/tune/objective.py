@@ -10,6 +10,14 @@ over the metrics the SPEC's ``objective.weights`` names (lower is better). The r
 finite, or when a constraint ``{metric: {max: x}}`` / ``{min: x}`` is broken. A trial's score
 is the mean of its runs' scores, so one failed run in twenty costs failure_score / 20: far
 more than any tracking difference between two working sets, which is the point.
+
+An ``objective.ablation`` ({set, scenarios, min_ratio, weight}) asks that a part of the
+controller matter: each run of the named scenarios is run again with ``set`` applied (e.g. the
+network's learning off), and the run's score gains
+
+    weight * max(0, min_ratio - score_ablated / score)
+
+so a set whose ablated twin tracks nearly as well (the part carries little) pays for it.
 """
 
 from __future__ import annotations
@@ -39,12 +47,30 @@ DEFAULT_FAILURE = 10.0
 
 
 @dataclass(frozen=True)
+class Ablation:
+    """Parameters that switch a part off, the scenarios where it must matter, the ratio of
+    scores asked for and the weight of the shortfall."""
+
+    set: Mapping[str, Any]
+    scenarios: tuple[str, ...]
+    min_ratio: float
+    weight: float
+
+    def penalty(self, score: float, ablated: float) -> float:
+        """weight * max(0, min_ratio - ablated / score); an ablated failure costs nothing."""
+        if not (score > 0.0 and math.isfinite(ablated)):
+            return 0.0
+        return self.weight * max(0.0, self.min_ratio - ablated / score)
+
+
+@dataclass(frozen=True)
 class Objective:
     """Weights, constraints (metric -> (min, max), None for no bound) and the failure score."""
 
     weights: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
     constraints: Mapping[str, tuple[float | None, float | None]] = field(default_factory=dict)
     failure_score: float = DEFAULT_FAILURE
+    ablation: Ablation | None = None
 
     def run_score(self, rec: Mapping[str, Any]) -> tuple[float, str]:
         """(score, '') for a good run; (failure_score, why) for a failed one."""
@@ -104,10 +130,10 @@ def parse_objective(doc: Any) -> Objective:
         return Objective()
     if not isinstance(doc, Mapping):
         raise ParameterError("objective", doc, "a mapping {weights, constraints, failure_score}")
-    unknown = sorted(set(doc) - {"weights", "constraints", "failure_score"})
+    unknown = sorted(set(doc) - {"weights", "constraints", "failure_score", "ablation"})
     if unknown:
         raise ParameterError("objective", unknown, "unknown keys; the objective takes "
-                             "weights, constraints, failure_score")
+                             "weights, constraints, failure_score, ablation")
     raw_w = doc.get("weights", DEFAULT_WEIGHTS)
     if not isinstance(raw_w, Mapping) or not raw_w:
         raise ParameterError("objective.weights", raw_w, "a non-empty mapping metric: weight")
@@ -137,4 +163,28 @@ def parse_objective(doc: Any) -> Objective:
     if isinstance(fs, bool) or not isinstance(fs, int | float) or not math.isfinite(fs) \
             or fs <= 0:
         raise ParameterError("objective.failure_score", fs, "a finite number > 0")
-    return Objective(weights, constraints, float(fs))
+    return Objective(weights, constraints, float(fs), _ablation(doc.get("ablation")))
+
+
+def _ablation(doc: Any) -> Ablation | None:
+    """``objective.ablation`` (its set and scenarios are checked against the runs by the
+    spec loader, which knows them)."""
+    if doc is None:
+        return None
+    key = "objective.ablation"
+    if not isinstance(doc, Mapping) or set(doc) - {"set", "scenarios", "min_ratio", "weight"} \
+            or not {"set", "scenarios"} <= set(doc):
+        raise ParameterError(key, doc, "a mapping {set, scenarios, min_ratio, weight}")
+    sets, scen = doc["set"], doc["scenarios"]
+    if not isinstance(sets, Mapping) or not sets:
+        raise ParameterError(f"{key}.set", sets, "a non-empty mapping parameter: value")
+    if not isinstance(scen, list) or not scen or not all(isinstance(x, str) for x in scen):
+        raise ParameterError(f"{key}.scenarios", scen, "a non-empty list of scenario names")
+    nums = {}
+    for name, default in (("min_ratio", 2.0), ("weight", 1.0)):
+        x = doc.get(name, default)
+        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) \
+                or x <= 0:
+            raise ParameterError(f"{key}.{name}", x, "a finite number > 0")
+        nums[name] = float(x)
+    return Ablation(dict(sets), tuple(scen), nums["min_ratio"], nums["weight"])

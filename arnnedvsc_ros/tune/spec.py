@@ -27,7 +27,7 @@ from typing import Any
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
-from arnnedvsc_ros.sweep.spec import expand, seeds_of
+from arnnedvsc_ros.sweep.spec import expand, run_key, seeds_of
 from arnnedvsc_ros.tune.objective import Objective, parse_objective
 from arnnedvsc_ros.tune.space import Dim, parse_space
 
@@ -67,6 +67,20 @@ class TuneSpec:
         """The values best.yaml writes: base + set + the tuned values, validated."""
         values = params.validate({**self.base_values, **overrides})
         return {n: values[n] for n in params.BY_NAME if n in self.preset_names}
+
+    def ablated_tasks(self, tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        """The tasks with ``objective.ablation.set`` applied (validated), as their twins."""
+        ab = self.objective.ablation
+        out = []
+        for t in tasks:
+            try:
+                values = params.validate({**t["values"], **ab.set})
+            except ParameterError as exc:
+                raise ParameterError(f"objective.ablation.set.{exc.name}", exc.value,
+                                     exc.rule) from None
+            out.append({**t, "values": values, "key": run_key(values),
+                        "controller": f"{t.get('controller')}+ablation"})
+        return out
 
     @property
     def n_runs(self) -> int:
@@ -125,7 +139,19 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
     spec = TuneSpec(path, hashlib.sha256(path.read_bytes()).hexdigest(), sweep, space,
                     parse_objective(doc.get("objective")), _prune(doc.get("prune")), seed,
                     base_values, base_preset, sorted(names))
-    spec.groups({})  # every run of the base set must be valid: scenarios, draws, seeds
+    groups = spec.groups({})  # every run of the base set must be valid: scenarios, draws, seeds
+    ab = spec.objective.ablation
+    if ab is not None:
+        names = [g for g, _ in groups]
+        missing = [x for x in ab.scenarios if x not in names]
+        if missing:
+            raise ParameterError("objective.ablation.scenarios", missing,
+                                 f"not scenarios of this spec ({', '.join(names)})")
+        for name in ab.set:
+            if name not in params.BY_NAME:
+                raise ParameterError(f"objective.ablation.set.{name}", ab.set[name],
+                                     "unknown parameter")
+        spec.ablated_tasks(groups[0][1])
     return spec
 
 

@@ -216,7 +216,7 @@ def run_trial(study: Any, trial: Any, spec: TuneSpec, evaluate: Evaluate) -> Non
         scores: list[float] = []
         failures: list[str] = []
         for step, (scenario, tasks) in enumerate(groups):
-            part = _score_group(spec, evaluate, tasks, failures)
+            part = _score_group(spec, evaluate, tasks, failures, scenario)
             trial.set_user_attr(f"score:{scenario}", mean_score(part))
             scores += part
             trial.report(mean_score(scores), step)
@@ -241,8 +241,21 @@ def _summary(trial: Any, scores: list[float], failures: list[str]) -> None:
 
 
 def _score_group(spec: TuneSpec, evaluate: Evaluate, tasks: list[dict[str, Any]],
-                 failures: list[str]) -> list[float]:
-    """The scores of one scenario's runs; an evaluator that raises fails all of them."""
+                 failures: list[str], scenario: str = "") -> list[float]:
+    """The scores of one scenario's runs, with the ablation's penalty where it applies."""
+    out = _scores(spec, evaluate, tasks, failures)
+    ab = spec.objective.ablation
+    if ab is None or scenario not in ab.scenarios:
+        return out
+    twins = _scores(spec, evaluate, spec.ablated_tasks(tasks), [])
+    fs = spec.objective.failure_score
+    return [s if s >= fs else s + ab.penalty(s, a if a < fs else math.inf)
+            for s, a in zip(out, twins, strict=True)]
+
+
+def _scores(spec: TuneSpec, evaluate: Evaluate, tasks: list[dict[str, Any]],
+            failures: list[str]) -> list[float]:
+    """The scores of runs; an evaluator that raises fails all of them."""
     try:
         recs = evaluate(tasks)
         if len(recs) != len(tasks):
