@@ -1,5 +1,5 @@
 # The robustness report's sweep (docs/robustness.md, `arnnedvsc robustness`): four controllers
-# and two ablations of the robot preset on thirteen DMR scenarios x 20 seeds, 15 s runs of the
+# and four ablations of the robot preset on twelve DMR scenarios x 20 seeds, 15 s runs of the
 # 6 m circle (3 s ramp). Per seed (the same draw for every controller and scenario: paired
 # comparisons) the circle varies, radius 2.5-3.25 m and rate 0.42-0.50 rad/s, and so do the
 # event times; the seed also sets the RNN's initial weights and the noise stream. A scenario
@@ -20,6 +20,13 @@ controllers:
   robot_no_network:                         # ablation: the whole network off (DVSC inside)
     preset: dmr_robot.yaml
     controller.type: dvsc
+  robot_slow_feedback:                      # ablation: a slower internal-model feedback,
+    preset: dmr_robot.yaml                  # so that the network must carry more
+    robot.filter_time_constant: 0.05
+  robot_slow_feedback_no_learning:          # ... and that with learning off
+    preset: dmr_robot.yaml
+    robot.filter_time_constant: 0.05
+    arnn.gamma: [1.0e-12, 1.0e-12, 1.0e-12, 0.0005]
 scenarios:
   nominal: {}
   encoders_noise: {plant.scenario: noise, plant.encoder_counts: 4096}

@@ -69,20 +69,56 @@ def test_true_uncertainty_of_a_friction_error_is_what_the_model_structure_says()
     a0 = DMRNominal(p).coefficients["a0"]
     expected = -(1.0 - a0 * a0) * v["sample_time"] * dtau / p.inertia
     assert np.mean(tr["delta"][late, 1]) == pytest.approx(expected, rel=0.05)
-    # and the network's estimate moves toward it (right sign, growing, not past it)
+    # and the network's estimate carries it: within 5 % from a second after the ramp on
     means = [np.mean(tr["delta_hat"][(tr["t"] >= a) & (tr["t"] < a + 1.0), 1])
              for a in (4.0, 9.0, 14.0)]
-    assert all(m * expected > 0 for m in means)
-    assert abs(means[0]) < abs(means[1]) < abs(means[2]) < abs(expected)
-    assert abs(means[2]) > 0.1 * abs(expected)
+    assert all(m == pytest.approx(expected, rel=0.05) for m in means), (means, expected)
 
 
 def test_the_robustness_spec_expands_to_issue_8s_study():
-    """12 scenarios x (4 controllers + 2 ablations) x 20 seeds, each run valid."""
+    """12 scenarios x (4 controllers + 4 ablations) x 20 seeds, each run valid."""
     runs = expand(load_spec(CONFIG / "sweep_full.yaml"))
     assert len({r.scenario for r in runs}) == 12
     assert {r.controller for r in runs} == {"robot", "paper", "dvsc", "pi",
-                                            "robot_no_learning", "robot_no_network"}
-    assert len(runs) == 12 * 6 * 20
+                                            "robot_no_learning", "robot_no_network",
+                                            "robot_slow_feedback",
+                                            "robot_slow_feedback_no_learning"}
+    assert len(runs) == 12 * 8 * 20
     heavy = next(r.values for r in runs if r.scenario == "mass_1.5")
     assert (heavy["scenario.mass_scale"], heavy["scenario.friction_scale"]) == (1.5, 1.0)
+
+
+@pytest.mark.parametrize("scales", [
+    {"scenario.mass_scale": 1.5, "scenario.inertia_scale": 1.5},
+    {"scenario.friction_scale": 0.5},
+    {"scenario.resistance_scale": 1.2, "scenario.friction_scale": 1.5},
+])
+def test_the_known_model_twin_steps_the_same_true_robot(scales):
+    """The twin moves the scenario's constants into dmr.* and drops the scenario: driven by
+    the same voltages, its plant's true motion equals the scenario plant's, while the
+    controller's model (built from dmr.*) now has the true constants."""
+    from arnnedvsc_ros import factory
+    from arnnedvsc_ros.sweep.known_model import known_model_values
+
+    base = {"plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
+            "scenario.inertia_scale": 1.0, "scenario.friction_scale": 1.0,
+            "scenario.resistance_scale": 1.0}
+    values = params.load(CONFIG / "dmr_circle.yaml", {**base, **scales})
+    twin = known_model_values(values)
+    assert twin["plant.scenario"] == "nominal"
+    assert twin["dmr.mass"] == pytest.approx(20.0 * scales.get("scenario.mass_scale", 1.0))
+    assert twin["dmr.torque_viscous"] == pytest.approx(
+        0.5 * scales.get("scenario.friction_scale", 1.0))
+    assert twin["dmr.resistance"][0] == pytest.approx(
+        scales.get("scenario.resistance_scale", 1.0))
+    a, b = factory.build_plant(values), factory.build_plant(twin)
+    a.reset(), b.reset()
+    rng = np.random.default_rng(3)
+    for k in range(1200):
+        u = np.array([12.0, 9.0]) + rng.normal(0.0, 2.0, 2) if k > 40 else np.zeros(2)
+        ya, yb = a.step(u), b.step(u)
+        np.testing.assert_allclose(ya, yb, rtol=0, atol=1e-12)
+    assert np.abs(ya).max() > 0.1  # it moved
+    with pytest.raises(ValueError, match="mismatch"):
+        known_model_values(params.load(CONFIG / "dmr_circle.yaml",
+                                       {"plant.scenario": "floor_change"}))

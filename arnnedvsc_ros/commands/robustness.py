@@ -27,7 +27,8 @@ HELP = ("Run the robustness sweep (robot ARNNEDVSC, paper ARNNEDVSC, DVSC, PI an
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "config" / "sweep_full.yaml"
 FAIL_V, FAIL_W = 0.05, 0.05  # steady-state true RMS error above which a run "fails to track"
-ROBOT, ABLATIONS = "robot", ("robot_no_learning", "robot_no_network")
+ROBOT = "robot"
+KNOWN = "known_model"  # robot_no_learning with the true robot's constants as its model
 OTHERS = ("paper", "dvsc", "pi")  # the robot preset is compared with these
 # the scenarios with a model error (the robot's network must carry it: issue 8, "Adapts")
 MODEL_ERROR = ("mass_0.7", "mass_1.5", "friction_0.5", "friction_1.5", "resistance_1.2",
@@ -83,7 +84,16 @@ def _median(vals: Sequence[Any]) -> float:
 
 
 METRICS = ("err", "err_after", "chattering", "du_max", "saturation_fraction",
-           "pos_rms_after_ramp", "rms_v_true_steady", "rms_omega_true_steady")
+           "pos_rms_after_ramp", "rms_v_true_steady", "rms_omega_true_steady", "ramp_share")
+SLOW = ("robot_slow_feedback", "robot_slow_feedback_no_learning")  # the feedback ablation
+
+
+def ramp_share(err: float, after: float, duration: float, ramp: float) -> float:
+    """The share of a run's squared tracking error that falls inside the ramp:
+    1 - after^2 (T - T_r) / (err^2 T), from the whole-run and after-ramp RMS errors."""
+    if not (err > 0.0 and math.isfinite(after)):
+        return math.nan
+    return 1.0 - after * after * (duration - ramp) / (err * err * duration)
 
 
 def summarise(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
@@ -167,6 +177,21 @@ def feasibility(runs: Sequence[Any]) -> dict[str, tuple[float, float]]:
     return out
 
 
+def known_model_tasks(runs: Sequence[Any]) -> list[dict[str, Any]]:
+    """The known-model twins (controller ``known_model``) of the learning-off ablation's runs
+    of the constant-mismatch scenarios."""
+    from arnnedvsc_ros.sweep.known_model import is_constant_mismatch, known_model_values
+    from arnnedvsc_ros.sweep.spec import run_key
+
+    out = []
+    for r in runs:
+        if r.controller == "robot_no_learning" and is_constant_mismatch(r.values):
+            values = known_model_values(r.values)
+            out.append({**r.task(), "controller": KNOWN, "values": values,
+                        "key": run_key(values)})
+    return out
+
+
 # --- the network's estimate against the truth -------------------------------------------------
 
 def _uncertainty_task(task: dict[str, Any]) -> dict[str, Any]:
@@ -179,7 +204,10 @@ def _uncertainty_task(task: dict[str, Any]) -> dict[str, Any]:
     d, e = tr["delta"][sel], tr["delta_hat"][sel]
     carried = [1.0 - float(np.sqrt(np.mean((d[:, i] - e[:, i]) ** 2))
                            / np.sqrt(np.mean(d[:, i] ** 2))) for i in range(2)]
-    out = {"scenario": task["scenario"], "seed": task["seed"], "corr": corr, "carried": carried}
+    # how much Delta2 moves after the ramp, against its size: std / RMS
+    moves = [float(np.std(d[:, i]) / np.sqrt(np.mean(d[:, i] ** 2))) for i in range(2)]
+    out = {"scenario": task["scenario"], "seed": task["seed"], "corr": corr, "carried": carried,
+           "corr_run": correlation_after(tr, 0.0), "moves": moves}
     if task.get("keep"):
         out["trace"] = {k: np.asarray(v).tolist() for k, v in tr.items()}
     return out
@@ -269,6 +297,14 @@ CONTROLLER_TEXT = {
                          "network's initial output is 0, so it contributes nothing).",
     "robot_no_network": "ablation: `robot` with DVSC as the inner law (the whole network "
                         "off).",
+    KNOWN: "`robot_no_learning` whose nominal model holds the true robot's constants (the "
+           "constant-mismatch scenarios only; sweep/known_model.py): no model error is left "
+           "to learn, so its error is the best a network that carried the scenario's "
+           "uncertainty exactly could reach.",
+    "robot_slow_feedback": "ablation: `robot` with the internal-model filter slowed to "
+                           "0.05 s (robot.filter_time_constant), so the feedback carries less "
+                           "and the network more.",
+    "robot_slow_feedback_no_learning": "ablation: `robot_slow_feedback` with learning off.",
     "tuned": "`robot` with the gains `arnnedvsc tune config/tune_robot.yaml` found "
              "(its best.yaml, given with --tuned).",
 }
@@ -331,8 +367,16 @@ def targets(summ: Mapping[str, Mapping[str, Mapping[str, Any]]],
     ratios = [(sc, _ratio(summ[sc]["robot_no_learning"]["err"], summ[sc][ROBOT]["err"]))
               for sc in MODEL_ERROR if sc in summ and "robot_no_learning" in summ[sc]]
     ok = [r >= 2.0 for _, r in ratios]
+
+    def bound(sc: str) -> str:  # what exact knowledge of the true robot is worth
+        if KNOWN not in summ[sc]:
+            return ""
+        b = _ratio(summ[sc]["robot_no_learning"]["err"], summ[sc][KNOWN]["err"])
+        return f" (known model {_f(b, 2)}x)"
+
     rows.append(("learning off raises the whole-run error >= 2x, every model-error scenario",
-                 ", ".join(f"{sc} {_f(r, 2)}x" for sc, r in ratios), bool(ok) and all(ok)))
+                 ", ".join(f"{sc} {_f(r, 2)}x{bound(sc)}" for sc, r in ratios),
+                 bool(ok) and all(ok)))
     by_sc: dict[str, list[float]] = {}
     for res in unc:
         by_sc.setdefault(res["scenario"], []).append(res["corr"][1])
@@ -349,6 +393,38 @@ def targets(summ: Mapping[str, Mapping[str, Mapping[str, Any]]],
     return rows
 
 
+def worth_of_learning(summ: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
+    """The section that says what turning learning off costs, and what bounds it."""
+    scen = [sc for sc in MODEL_ERROR if sc in summ and "robot_no_learning" in summ[sc]]
+    if not scen:
+        return []
+    lines = ["", "## What learning is worth", "",
+             "Medians over the seeds. off/on = the whole-run error of `robot_no_learning` over "
+             "`robot`'s, and the same after the ramp; known model = `robot_no_learning`'s over "
+             "`known_model`'s (exact knowledge of the true constants: what carrying the "
+             "scenario's model error perfectly could give); in ramp = the share of "
+             "`robot_no_learning`'s squared error that falls inside the 3 s ramp (the "
+             "breakaway from stick, where learning is frozen because the friction is "
+             "set-valued); slow feedback = the same two ratios with the internal-model filter "
+             "slowed to 0.05 s (`robot_slow_feedback*`), and that controller's whole-run "
+             "error against `robot`'s.", "",
+             "| scenario | off/on, whole run | off/on, after the ramp | known model | in ramp "
+             "| slow feedback: off/on | slow feedback: its error / robot's |",
+             "|---|---|---|---|---|---|---|"]
+    for sc in scen:
+        d = summ[sc]
+        off = d["robot_no_learning"]
+        known = _f(_ratio(off["err"], d[KNOWN]["err"]), 2) if KNOWN in d else "-"
+        slow = slow_cost = "-"
+        if all(c in d for c in SLOW):
+            slow = _f(_ratio(d[SLOW[1]]["err"], d[SLOW[0]]["err"]), 2)
+            slow_cost = _f(_ratio(d[SLOW[0]]["err"], d[ROBOT]["err"]), 2)
+        lines.append(f"| {sc} | {_f(_ratio(off['err'], d[ROBOT]['err']), 2)} | "
+                     f"{_f(_ratio(off['err_after'], d[ROBOT]['err_after']), 2)} | {known} | "
+                     f"{_f(100 * off['ramp_share'], 3)} % | {slow} | {slow_cost} |")
+    return lines
+
+
 def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any],
                  unc: Sequence[Mapping[str, Any]] = (),
                  feasible: Mapping[str, tuple[float, float]] | None = None) -> Path:
@@ -360,6 +436,7 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any],
     for r in rows:
         r["err"] = tracking_error(r, half)
         r["err_after"] = tracking_error(r, half, after_ramp=True)
+        r["ramp_share"] = ramp_share(r["err"], r["err_after"], meta["duration"], meta["ramp"])
         r["fail"] = failed(r)
     write_table(rows, out)
     pngs = box_plots(rows, out, metrics=(
@@ -373,6 +450,9 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any],
     summ = summarise(rows)
     scen = list(summ)
     ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    main = [c for c in ctrls if c != KNOWN]
+    n_known = sum(r["controller"] == KNOWN for r in rows)
+    known = f", plus {n_known} known-model twins" if n_known else ""
     rel = out.name
     lines = [
         "# Robustness: the robot-ready ARNNEDVSC against the paper's, DVSC and a wheel PI",
@@ -380,8 +460,8 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any],
         f"Generated by `arnnedvsc robustness --out {meta['out_arg']}` from "
         f"`{meta['spec']}` (page written at commit `{meta['commit']}`; the runs are kept in "
         "the `--work` store and reused while their parameters do not change: delete it to "
-        f"recompute): {len(rows)} runs ({len(scen)} scenarios x {len(ctrls)} controllers x "
-        f"{meta['seeds']} seeds, {meta['duration']:g} s each, h = 2.5 ms), computed in "
+        f"recompute): {len(rows)} runs ({len(scen)} scenarios x {len(main)} controllers x "
+        f"{meta['seeds']} seeds{known}, {meta['duration']:g} s each, h = 2.5 ms), computed in "
         f"{meta['wall_s']:.0f} s on {meta['workers']} worker processes "
         f"({meta['runs_per_s']:.2f} runs/s). Every number below comes from those runs (and, "
         "for the estimate of the uncertainty, from the robot controller's runs of the "
@@ -435,17 +515,24 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any],
         for res in unc:
             by_sc.setdefault(res["scenario"], []).append(res)
         lines += ["", "## The network's estimate against the true uncertainty", "",
-                  "Medians over the seeds, after the ramp. corr = Pearson correlation of the "
-                  "estimate with the true Delta2; carried = 1 - RMS(Delta2 - estimate) / "
-                  "RMS(Delta2), the share of the uncertainty the network carries (1: all, "
-                  "0: none, < 0: worse than none).", "",
-                  "| scenario | corr v | corr w | carried v | carried w |",
-                  "|---|---|---|---|---|"]
+                  "Medians over the seeds. corr = Pearson correlation of the estimate with "
+                  "the true Delta2 after the ramp, and over the whole run (ramp included, "
+                  "where Delta2 moves); carried = 1 - RMS(Delta2 - estimate) / RMS(Delta2) "
+                  "after the ramp, the share of the uncertainty the network carries (1: all, "
+                  "0: none, < 0: worse than none); moves = std(Delta2) / RMS(Delta2) after "
+                  "the ramp (0: a constant, which no correlation can follow).", "",
+                  "| scenario | corr v | corr w | corr w, whole run | carried v | carried w "
+                  "| moves v | moves w |",
+                  "|---|---|---|---|---|---|---|---|"]
         for sc, rs in by_sc.items():
             med = [_median([r["corr"][i] for r in rs]) for i in range(2)]
             car = [_median([r["carried"][i] for r in rs]) for i in range(2)]
-            lines.append(f"| {sc} | {_f(med[0], 2)} | {_f(med[1], 2)} | {_f(car[0], 2)} | "
-                         f"{_f(car[1], 2)} |")
+            mov = [_median([r["moves"][i] for r in rs]) for i in range(2)]
+            whole = _median([r["corr_run"][1] for r in rs])
+            lines.append(f"| {sc} | {_f(med[0], 2)} | {_f(med[1], 2)} | {_f(whole, 2)} | "
+                         f"{_f(car[0], 2)} | {_f(car[1], 2)} | {_f(mov[0], 2)} | "
+                         f"{_f(mov[1], 2)} |")
+    lines += worth_of_learning(summ)
     lines += ["", "## Per scenario", "",
               "Medians over the seeds (du_max: median and worst); fails = runs that do not "
               "track after the ramp.", ""]
@@ -488,19 +575,23 @@ which says how each was measured.
   DVSC is the same law without the network, and behaves the same.
 * **The robot preset is smooth because the law is closed around its model** (internal-model
   control): the measurement reaches the voltages only through a second-order filter of the
-  model error (tau = 0.05 s), and the model's -0.97 zero, its friction jump at rest and the
+  model error (tau = 18 ms), and the model's -0.97 zero, its friction jump at rest and the
   switching term's start-up bang are taken out (robot.input_hold, robot.friction_band,
   robot.switching_scale). Its feedback has integral action (F(1) = 1), so a constant model
   error leaves no steady-state error with or without the network.
 * **What the network adds.** It learns the nominal model's one-step error from the measured
-  history (filtered, outside the stick band) and corrects the model with it. Where the IMC
-  feedback alone is already exact in steady state, learning changes little (the ablation
-  ratios near 1); where the nominal model's damping is too high for the true robot (friction
-  x0.5) the feedback alone falls into a limit cycle in w and the learned correction removes
-  it. The estimate converges over seconds, not within the ramp, and after the ramp the true
-  Delta2 is nearly constant on a circle, so a correlation of the two measures mostly how
-  their small fluctuations align; the share carried says how much of the uncertainty the
-  network holds.
+  history (filtered, outside the stick band) and corrects the model with it, fast (an output
+  layer step of gamma1 = 3 in the normalised gradient) where that error is a bias, a drift or
+  a step, and slowly where it is encoder noise (robot.learning_noise_level scales each step by
+  s^2 / (s^2 + v), v the running mean square of the error's sample-to-sample change). After the
+  ramp it carries all but a few per cent of the true Delta2 in w. It acts as a disturbance
+  observer too: the pulse is rejected as fast as the paper's bang-bang law rejects it, without
+  its +-24 V. The whole-run error, though, is mostly made in the ramp's first seconds, where
+  the wheels break away from stick: the friction there is set-valued, learning is frozen,
+  and neither the network nor exact knowledge of the true constants (`known_model`) removes
+  that transient; hence off/on ratios of 1-1.5 rather than 2. A slower feedback makes the
+  network indispensable (off/on up to 5x) but makes the robot itself worse, most of all under
+  encoder noise, where the network cannot learn.
 * **The pose loop.** The paper tracks [v, w] only, so an error made during the ramp is never
   corrected: the paper's preset ends about half a metre off the circle on a nominal robot.
   The robot preset's Kanayama loop (on wheel odometry) brings the path error to millimetres;
@@ -536,12 +627,13 @@ def run(args: argparse.Namespace) -> int:
             return 2
         spec["controllers"] = {**spec["controllers"], "tuned": {"preset": str(tuned)}}
     runs = expand(spec)
+    tasks = [r.task() for r in runs] + known_model_tasks(runs)
     t0 = time.perf_counter()
-    summary = execute([r.task() for r in runs], args.work, args.workers, args.scheduler,
+    summary = execute(tasks, args.work, args.workers, args.scheduler,
                       progress=not args.quiet)
     wall = time.perf_counter() - t0
     done = load_results(args.work)
-    keys = [r.key for r in runs]
+    keys = [t["key"] for t in tasks]
     rows = rows_of([done[k] for k in keys if k in done], order=keys)
     # the wall time of the computation (a resumed run reports the runs' own wall time sum)
     compute = wall if summary["skipped"] == 0 else sum(r.get("wall_s") or 0 for r in rows) / (
@@ -556,7 +648,7 @@ def run(args: argparse.Namespace) -> int:
             "seeds": len({r.seed for r in runs}), "duration": v0["sim.duration"],
             "wall_s": compute, "workers": args.workers or __import__("os").cpu_count(),
             "runs_per_s": len(rows) / compute if compute > 0 else math.nan,
-            "wheel_separation": v0["dmr.wheel_separation"]}
+            "wheel_separation": v0["dmr.wheel_separation"], "ramp": v0["reference.ramp_time"]}
     if args.tuned:
         from arnnedvsc_ros.tune.spec import load_tune_spec
 

@@ -1,0 +1,43 @@
+"""The robot controller given the true robot's constants: what perfect learning could reach.
+
+A constant model-error scenario (``plant.scenario: mismatch``: mass, inertia, friction or
+resistance scaled from the start) changes the true robot only. Its *known-model* twin gives
+the controller's nominal model those same true constants (``dmr.*``) and runs the plant
+without the scenario, so the true robot is the same and the model error the network was
+meant to learn is gone. With learning off, the twin's tracking error is what a network that
+carried the scenario's uncertainty exactly would reach at best, and
+
+    err(learning off) / err(known model, learning off)
+
+bounds the factor by which learning the scenario's model error can lower the error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+from arnnedvsc_ros import params
+from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.scenarios import Scenario, true_params
+
+
+def is_constant_mismatch(values: Mapping[str, Any]) -> bool:
+    """A scenario whose true robot differs from the model by constants fixed from the start."""
+    return values["plant.scenario"] == "mismatch"
+
+
+def known_model_values(values: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` with the controller's model set to the true robot's constants and the plant
+    run without the scenario (validated). Only for :func:`is_constant_mismatch` runs."""
+    if not is_constant_mismatch(values):
+        raise ValueError(f"plant.scenario {values['plant.scenario']!r}: the known-model twin "
+                         "is defined for the constant mismatch scenario only")
+    truth = true_params(DMRParams.from_values(values), Scenario.from_values(values))
+    out = dict(values)
+    for f in dataclasses.fields(DMRParams):
+        v = getattr(truth, f.name)
+        out[f"dmr.{f.name}"] = list(v) if isinstance(v, tuple) else v
+    out["plant.scenario"] = "nominal"
+    return params.validate(out)
