@@ -26,7 +26,9 @@ Learning rate under noise (``robot.learning_noise_level`` s): each channel's ste
 by s^2 / (s^2 + v), v the running mean of (e(k) - e(k-1))^2 / 2 over ``NOISE_TIME_CONSTANT``.
 For white noise of variance q that is q; for a bias, a drift or a step (a model error, a
 disturbance) it is ~0, so the network learns those at the full rate and encoder noise
-slowly.
+slowly. v is never taken below the sample's own (e(k) - e(k-1))^2 / 2, so a lone jump (the
+first encoder count after the robot stood still, or a step of a disturbance) is not learnt
+at the full rate in the sample it appears; a step is learnt from the next sample on.
 
 The outer loop (``pose_loop``): the pose is the odometry of the measured rates (each
 measured rate is the period's mean rate, as an encoder-derived one is), the desired pose the

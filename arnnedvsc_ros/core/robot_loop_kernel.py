@@ -140,10 +140,12 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
             q0 = 1.0
             q1 = 1.0
             s0, s1 = cp[C_NOISE] ** 2, cp[C_NOISE + 1] ** 2
+            # v is also never below this sample's own d^2 / 2: the first encoder count after a
+            # still spell (a 0.049 m/s jump, v ~ 0 before it) is not learnt at the full rate
             if s0 > 0.0:
-                q0 = s0 / (s0 + rs[EVAR])
+                q0 = s0 / (s0 + max(rs[EVAR], 0.5 * d0 * d0))
             if s1 > 0.0:
-                q1 = s1 / (s1 + rs[EVAR + 1])
+                q1 = s1 / (s1 + max(rs[EVAR + 1], 0.5 * d1 * d1))
             err[0], err[1] = -cp[C_T1] * e0 * q0, -cp[C_T1 + 1] * e1 * q1
             if not abs(y[0]) > cp[C_BAND]:
                 err[0] *= 0.0
