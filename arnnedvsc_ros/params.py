@@ -357,9 +357,11 @@ SCHEMA: tuple[Param, ...] = (
        "commutes with the model's linear part, so it removes encoder noise without bias).",
        (CTRL,), lo=0.0025, hi=10.0, read_only=True),
     _p("robot.learning_noise_level", DOUBLES, [0.0, 0.0], "m/s, rad/s", "robot.learning_law "
-       "innovation: per channel, the learning step is scaled by s^2 / (s^2 + E[e^2]), e the "
-       "one-step model error and E its running mean over 0.2 s: full rate while the error is "
-       "small or systematic, slow where it is encoder noise. [0, 0]: unscaled.", (CTRL,),
+       "innovation: per channel, the learning step is scaled by 1 / (1 + (v / s^2)^2), v the "
+       "running mean over 0.2 s of half the squared sample-to-sample change of the one-step "
+       "model error (the variance of white noise; ~0 for a bias, a drift or a step): full "
+       "rate for a model error or a disturbance, almost none for encoder noise. [0, 0]: "
+       "unscaled.", (CTRL,),
        length=2, lo=0.0, hi=100.0, read_only=True),
     _p("pose_loop.enabled", BOOL, False, "", "Outer kinematic loop (Kanayama et al. 1990): "
        "turn the pose error into the [v_d, w_d] the inner law tracks. The pose is the "

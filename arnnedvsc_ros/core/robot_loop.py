@@ -23,10 +23,11 @@ cancels in eps (against Yhat itself a ramp of slope s left tau_e s in eps, and t
 put it into the output).
 
 Learning rate under noise (``robot.learning_noise_level`` s): each channel's step is scaled
-by s^2 / (s^2 + v), v the running mean of (e(k) - e(k-1))^2 / 2 over ``NOISE_TIME_CONSTANT``.
-For white noise of variance q that is q; for a bias, a drift or a step (a model error, a
-disturbance) it is ~0, so the network learns those at the full rate and encoder noise
-slowly. v is never taken below the sample's own (e(k) - e(k-1))^2 / 2, so a lone jump (the
+by 1 / (1 + (v / s^2)^2), v the running mean of (e(k) - e(k-1))^2 / 2 over
+``NOISE_TIME_CONSTANT``. For white noise of variance q that is q; for a bias, a drift or a
+step (a model error, a disturbance) it is ~0, so the network learns those at the full rate
+and encoder noise hardly at all (the square makes the fall steep: 1/2 at v = s^2, 1 % at
+10 s^2). v is never taken below the sample's own (e(k) - e(k-1))^2 / 2, so a lone jump (the
 first encoder count after the robot stood still, or a step of a disturbance) is not learnt
 at the full rate in the sample it appears; a step is learnt from the next sample on.
 

@@ -129,8 +129,8 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
                 e1 = hist[0, 1] - (f1[1] + (f2[1, 0] * uhist[0, 0] + f2[1, 1] * uhist[0, 1])) \
                     - rs[DELTA_HAT + 1]
             # the rate falls where the one-step error is noise: each channel's step is scaled
-            # by s^2 / (s^2 + v), v the running mean of (e(k) - e(k-1))^2 / 2, which is the
-            # variance of white noise but ~0 for a bias or a step, so a model error or a
+            # by 1 / (1 + (v / s^2)^2), v the running mean of (e(k) - e(k-1))^2 / 2, which is
+            # the variance of white noise but ~0 for a bias or a step, so a model error or a
             # disturbance is learned at the full rate (robot.learning_noise_level s; 0: off)
             a_v = cp[C_A_V]
             d0, d1 = e0 - rs[EPREV], e1 - rs[EPREV + 1]
@@ -143,9 +143,11 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
             # v is also never below this sample's own d^2 / 2: the first encoder count after a
             # still spell (a 0.049 m/s jump, v ~ 0 before it) is not learnt at the full rate
             if s0 > 0.0:
-                q0 = s0 / (s0 + max(rs[EVAR], 0.5 * d0 * d0))
+                r0 = max(rs[EVAR], 0.5 * d0 * d0) / s0
+                q0 = 1.0 / (1.0 + r0 * r0)
             if s1 > 0.0:
-                q1 = s1 / (s1 + max(rs[EVAR + 1], 0.5 * d1 * d1))
+                r1 = max(rs[EVAR + 1], 0.5 * d1 * d1) / s1
+                q1 = 1.0 / (1.0 + r1 * r1)
             err[0], err[1] = -cp[C_T1] * e0 * q0, -cp[C_T1 + 1] * e1 * q1
             if not abs(y[0]) > cp[C_BAND]:
                 err[0] *= 0.0
