@@ -2,9 +2,11 @@
 # its model (internal-model feedback), a network that learns the model error, a velocity
 # estimator for 4096-count encoders and an outer pose loop. Every departure from the paper is
 # a parameter that is off in config/dmr_circle.yaml; docs/design-notes.md says why, with the
-# measurements. The gains are those `arnnedvsc tune config/tune_robot.yaml --trials 300` found
-# (trial 275 of 300, 2 min 55 s on 2 cores; score 0.0133 against 0.0188 for the hand-tuned
-# gains it started from): docs/robustness.md compares them over 20 seeds.
+# measurements. The loop's gains are those `arnnedvsc tune` found in its first round (300
+# trials); the learning's (arnn.gamma[0], robot.learning_noise_level, the learning filter and
+# learning in the stick band) are trial 89 of `arnnedvsc tune config/tune_learning.yaml
+# --trials 120` (design-notes: why 89 and not the best, 96): docs/robustness.md compares them
+# over 20 seeds.
 /**:
   ros__parameters:
     sample_time: 0.0025
@@ -39,7 +41,7 @@
     arnn:
       beta_tilde: 0.005
       kappa: 0.5
-      gamma: [0.0070524, 0.000239862, 0.0858761, 0.0005]
+      gamma: [9.5802, 0.000239862, 0.0858761, 0.0005]
       eta: [1.47852e-05, 0.0001, 0.0001, 0.15]
       ns1: 1.0
       ns2: 0.9
@@ -54,8 +56,9 @@
       learning_law: innovation
       input_scale: [4.88663, 2.4899, 24.0, 24.0]
       learn_when_saturated: false
-      learn_in_stick_band: false
-      learning_filter_time_constant: 0.0427906
+      learn_in_stick_band: true
+      learning_filter_time_constant: 0.0132607
+      learning_noise_level: [0.000355667, 0.000355667]
     pose_loop:
       enabled: true
       k_x: 7.28711

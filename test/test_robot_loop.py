@@ -239,3 +239,25 @@ def test_the_learning_rate_scales_by_the_noise_level(level, same):
         assert w[1] == pytest.approx(w[0], rel=1e-6)
     else:
         assert w[0] > 0.0 and w[1] < 1e-3 * w[0]
+
+
+@pytest.mark.parametrize("scales", [{"scenario.mass_scale": 1.5, "scenario.inertia_scale": 1.5},
+                                    {"scenario.friction_scale": 1.5}])
+def test_learning_off_at_least_doubles_the_whole_run_error_under_a_model_error(scales):
+    """Issue 8's "Adapts" target on one seed (the page has 20): with a model error from the
+    start and exact rates, the network's learning halves the true whole-run tracking error
+    (the ablation sets gamma1..3 = 1e-12, as the page's robot_no_learning)."""
+    from arnnedvsc_ros.core.fast import simulate_fast
+
+    base = {"plant.encoder_counts": 0, "plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
+            "scenario.inertia_scale": 1.0, "scenario.friction_scale": 1.0,
+            "scenario.resistance_scale": 1.0, "sim.duration": 15.0, **scales}
+    err = []
+    for gamma in (None, [1e-12, 1e-12, 1e-12, 0.0005]):
+        v = params.load(ROBOT, {**base, **({"arnn.gamma": gamma} if gamma else {})})
+        plant = factory.build_plant(v)
+        tr = simulate_fast(factory.build_controller(v), plant, factory.build_reference(v),
+                           factory.steps_of(v), v["sample_time"])
+        e = tr.yd - np.asarray(plant.true_y)[:len(tr.t)]
+        err.append(math.sqrt(np.mean(e[:, 0] ** 2) + 0.125 ** 2 * np.mean(e[:, 1] ** 2)))
+    assert err[1] >= 2.0 * err[0], err

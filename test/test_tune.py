@@ -410,6 +410,21 @@ def test_the_robot_spec_covers_15_gains_over_10_scenarios_x_2_seeds():
     assert len(groups) >= 10 and all(len(tasks) >= 2 for _, tasks in groups)
 
 
+def test_the_learning_spec_tunes_the_learning_only_and_asks_it_to_matter():
+    from arnnedvsc_ros.tune import load_tune_spec
+
+    robot = load_tune_spec(REPO / "config" / "tune_robot.yaml")
+    learning = load_tune_spec(REPO / "config" / "tune_learning.yaml")
+    names = {d.name for d in learning.space}
+    assert names == {"arnn.gamma", "robot.learning_noise_level",
+                     "robot.learning_filter_time_constant", "robot.learn_in_stick_band"}
+    assert [n for n, _ in learning.groups({})] == [n for n, _ in robot.groups({})]
+    ab = learning.objective.ablation
+    assert ab is not None and ab.min_ratio == 2.0 and "friction_1.5" in ab.scenarios
+    twin = learning.ablated_tasks(learning.groups({})[0][1])[0]["values"]
+    assert twin["arnn.gamma"][:3] == [1e-12] * 3
+
+
 def test_dask_trials_equal_local_trials(tmp_path):
     import distributed
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,

@@ -401,11 +401,13 @@ def worth_of_learning(summ: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> li
     lines = ["", "## What learning is worth", "",
              "Medians over the seeds. off/on = the whole-run error of `robot_no_learning` over "
              "`robot`'s, and the same after the ramp; known model = `robot_no_learning`'s over "
-             "`known_model`'s (exact knowledge of the true constants: what carrying the "
-             "scenario's model error perfectly could give); in ramp = the share of "
-             "`robot_no_learning`'s squared error that falls inside the 3 s ramp (the "
-             "breakaway from stick, where learning is frozen because the friction is "
-             "set-valued); slow feedback = the same two ratios with the internal-model filter "
+             "`known_model`'s: what exact knowledge of the true constants would give the "
+             "learning-off controller (near or below 1: its error is not made by the "
+             "scenario's constants, and what the network wins it wins by learning more than "
+             "them, the breakaway from stick); in ramp = the share of "
+             "`robot_no_learning`'s squared error that falls inside the 3 s ramp (mostly the "
+             "breakaway of w from stick); slow feedback = the same two ratios with the "
+             "internal-model filter "
              "slowed to 0.05 s (`robot_slow_feedback*`), and that controller's whole-run "
              "error against `robot`'s.", "",
              "| scenario | off/on, whole run | off/on, after the ramp | known model | in ramp "
@@ -580,18 +582,20 @@ which says how each was measured.
   robot.switching_scale). Its feedback has integral action (F(1) = 1), so a constant model
   error leaves no steady-state error with or without the network.
 * **What the network adds.** It learns the nominal model's one-step error from the measured
-  history (filtered, outside the stick band) and corrects the model with it, fast (an output
-  layer step of gamma1 = 3 in the normalised gradient) where that error is a bias, a drift or
-  a step, and slowly where it is encoder noise (robot.learning_noise_level scales each step by
-  s^2 / (s^2 + v), v the running mean square of the error's sample-to-sample change). After the
-  ramp it carries all but a few per cent of the true Delta2 in w. It acts as a disturbance
-  observer too: the pulse is rejected as fast as the paper's bang-bang law rejects it, without
-  its +-24 V. The whole-run error, though, is mostly made in the ramp's first seconds, where
-  the wheels break away from stick: the friction there is set-valued, learning is frozen,
-  and neither the network nor exact knowledge of the true constants (`known_model`) removes
-  that transient; hence off/on ratios of 1-1.5 rather than 2. A slower feedback makes the
-  network indispensable (off/on up to 5x) but makes the robot itself worse, most of all under
-  encoder noise, where the network cannot learn.
+  history (Y and U through one low-pass) and corrects the model with it: fast (an output-layer
+  step of gamma1 = 9.6 in the normalised gradient) where that error is a bias, a drift or a
+  step, hardly at all where it is encoder noise (robot.learning_noise_level scales each step
+  by 1 / (1 + (v / s^2)^2), v the running mean of the error's squared sample-to-sample
+  change).
+  After the ramp it carries all but a few per cent of the true Delta2 in w; it rejects the
+  disturbance pulse as a disturbance observer would, as fast as the paper's bang-bang law and
+  without its +-24 V; and in the ramp it learns the breakaway of w from stick, where most of
+  the learning-off controller's error is made (the internal-model feedback removes a
+  constant model error by itself, so without learning the error after the ramp stays small;
+  exact knowledge of the true constants, `known_model`, does not remove the breakaway
+  either). A slower feedback makes the network more indispensable still, but the robot worse.
+  Where the rates come from the 4096-count encoders, the one-step error is quantisation
+  noise: the network, by design, learns almost nothing there, and costs nothing.
 * **The pose loop.** The paper tracks [v, w] only, so an error made during the ramp is never
   corrected: the paper's preset ends about half a metre off the circle on a nominal robot.
   The robot preset's Kanayama loop (on wheel odometry) brings the path error to millimetres;
