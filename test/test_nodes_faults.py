@@ -510,3 +510,83 @@ def test_a_poisoned_law_is_reset_said_and_resumes(capfd):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_path):
+    """Real time, states queued behind a busy callback: only the newest is answered, but the
+    law steps through the skipped ones first. Bursts of states make the controller skip; the
+    answer to each burst's newest state equals an offline robot loop stepped through every
+    state in order (a loop stepped once per burst gives another voltage)."""
+    import numpy as np
+    from nav_msgs.msg import Odometry
+    from ros_helpers import REPO
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from arnnedvsc_ros import factory, params, topics
+    from arnnedvsc_ros.nodes import wire
+    from arnnedvsc_ros.nodes.base import COMMAND_QOS, reference_qos
+
+    preset = REPO / "config" / "dmr_robot.yaml"
+    values = params.load(preset, {"timing.compute_delay": 1})  # what a real-time node uses
+    h, geom = values["sample_time"], (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+    n_states, burst = 240, 6
+    ref = [(min(1.0, 0.5 * k * h) + 0.3, 0.2 + 0.1 * k * h) for k in range(n_states + 8)]
+    meas = [np.array([0.95 * v + 0.01 * math.sin(0.3 * k), 1.02 * w])
+            for k, (v, w) in enumerate(ref[:n_states])]
+    with nodes_and_probe(tmp_path) as (nodes, probe):
+        nodes.start("controller", params_file=preset, sets={"timing.compute_delay": "1"})
+        probe.watch_diagnostics()
+        probe.collect(Float64MultiArray, "motor_voltages", COMMAND_QOS)
+        spub = probe.node.create_publisher(JointState, "wheel_states", COMMAND_QOS)
+        rpub = probe.node.create_publisher(Odometry, "reference",
+                                           reference_qos(wire.REFERENCE_DEPTH))
+        probe.spin_until(lambda: spub.get_subscription_count() > 0
+                         and rpub.get_subscription_count() > 0, 30, "the controller")
+        t0 = probe.node.get_clock().now().nanoseconds - 5_000_000_000
+        stamp = [t0 + k * round(h * 1e9) for k in range(len(ref))]
+        for i in range(0, len(ref), 32):  # the reference first, in bursts the buffer holds
+            for k in range(i, min(i + 32, len(ref))):
+                m = Odometry()
+                m.header.stamp.sec, m.header.stamp.nanosec = wire.split_ns(stamp[k])
+                m.twist.twist.linear.x, m.twist.twist.angular.z = ref[k]
+                rpub.publish(m)
+            probe.spin(0.05)
+
+        def state(k):
+            m = JointState()
+            m.header.stamp.sec, m.header.stamp.nanosec = wire.split_ns(stamp[k])
+            m.name = list(wire.JOINTS)
+            m.velocity = [float(x) for x in topics.wheel_rates(meas[k], *geom)]
+            return m
+
+        newest = []
+        for i in range(0, n_states, burst):
+            for k in range(i, min(i + burst, n_states)):  # back to back: they queue up
+                spub.publish(state(k))
+            newest.append(min(i + burst, n_states) - 1)
+            label = topics.answer_label(stamp[newest[-1]])
+            probe.spin_until(lambda lb=label: any(
+                c.layout.dim and c.layout.dim[0].label == lb
+                for c in probe.got["motor_voltages"]), 10, "the burst's answer")
+        name = "/controller"
+        probe.spin_until(lambda: probe.diag_value(name, "computed") >= len(newest), 5,
+                         "the diagnostics")
+        skipped = probe.diag_value(name, "skipped_states")
+        caught = probe.diag_value(name, "caught_up")
+        answers = {c.layout.dim[0].label: np.array(c.data) for c in probe.got["motor_voltages"]
+                   if c.layout.dim}
+    assert skipped >= 1, "no burst queued up: the test did not exercise skipping"
+    assert caught == skipped
+    law = factory.build_controller(values)
+    offs = law.sample_offsets()
+    want = {}
+    for k in range(n_states):
+        # the node's y: the body rates of the wheel rates it was sent
+        left, right = topics.wheel_rates(meas[k], *geom)
+        y = np.array(topics.body_rates(float(left), float(right), *geom))
+        u = law.step(y, np.array(ref[k:k + offs + 1])).u
+        want[topics.answer_label(stamp[k])] = u
+    for k in newest:
+        lb = topics.answer_label(stamp[k])
+        np.testing.assert_allclose(answers[lb], want[lb], rtol=0, atol=1e-9)

@@ -22,7 +22,11 @@ published unasked, since the plant takes any command as the answer to its curren
 
 Real time: only the newest state matters. If states queued up behind a slow callback, the
 older ones are skipped (``skipped_states``) and the newest one is answered, so one hiccup
-does not turn into a backlog of late answers. ``motor_voltages`` goes out first; the
+does not turn into a backlog of late answers. The law still steps through the skipped ones
+first, unanswered (``caught_up``): its histories and internal model stay on the plant's
+sample grid. Stepped once for three samples, the robot loop's model fell two samples behind
+the plant and the next command jumped by 2.0-2.8 V (a 13 ms stall in the ramp); caught up,
+0.37 V. ``motor_voltages`` goes out first; the
 ``controller/state`` message (reused, only stamp and values set) after it.
 
 With ``timing.compute_delay`` 1 the law predicts one more step (the command computed from
@@ -115,6 +119,8 @@ class Controller(Node):
         self.dropped_states = self.dropped_refs = self.old_states = self.resent = 0
         self.interpolated = 0
         self.skipped_states = 0
+        self.caught_up = 0
+        self._caught_up_ns = -1
         self.misstamped_states = self.misstamped_refs = 0
         self.lost_states = self.lost_refs = 0
         self.law_resets = self.runs = 0
@@ -193,6 +199,7 @@ class Controller(Node):
             self.runs += 1
             self.law.reset()
             self._last_stamp, self._last_answer, self._pending = -1, None, None
+            self._caught_up_ns = -1
             keep = ns > self._epoch  # real time: a later epoch; lock-step: 0 again
             old = [k for k in self._ref_keys if not keep or k < ns]
             for k in old:
@@ -298,14 +305,18 @@ class Controller(Node):
         if not self.lockstep:
             # real time: answer the newest usable state; older ones still queued are stale
             # (skipped), unusable ones are dropped and counted
+            skipped = []
             newer = _take_newest(self.state_sub)
             while newer is not None:
                 got_new = self._usable(newer)
                 if got_new is not None:
                     if got is not None:
                         self.skipped_states += 1
+                        skipped.append(got)
                     got = got_new
                 newer = _take_newest(self.state_sub)
+            for old_ns, old_y in skipped:
+                self._catch_up(old_ns, old_y)
         if got is None:
             return
         ns, y = got
@@ -380,6 +391,23 @@ class Controller(Node):
         self._last_good_ns = now
         self._stale_logged = False
         self._answer(ns, u, out, y, yd[0], dt_us)
+
+    def _catch_up(self, ns: int, y: np.ndarray) -> None:
+        """Real time: step the law on a skipped state (oldest first), unanswered."""
+        if ns <= self._last_stamp or ns <= self._caught_up_ns:
+            return
+        yd = self._lookup(ns)
+        if yd is None:
+            return
+        try:
+            bad = _non_finite(self.law.step(y, yd))
+        except Exception as exc:
+            bad = f"{type(exc).__name__}: {exc}"
+        if bad is not None:
+            self._reset_law(bad)
+            return
+        self._caught_up_ns = ns
+        self.caught_up += 1
 
     def _reset_law(self, why: str) -> None:
         """The law failed or its state is no longer finite: it must not stay poisoned. Reset it
@@ -460,7 +488,7 @@ class Controller(Node):
             "errors": self.errors, "dropped_states": self.dropped_states,
             "dropped_references": self.dropped_refs, "old_states": self.old_states,
             "resent": self.resent, "interpolated": self.interpolated,
-            "skipped_states": self.skipped_states,
+            "skipped_states": self.skipped_states, "caught_up": self.caught_up,
             "misstamped_states": self.misstamped_states,
             "misstamped_references": self.misstamped_refs,
             "lost_states": self.lost_states, "lost_references": self.lost_refs,
