@@ -60,7 +60,9 @@ def test_plant_timeout_clipping_and_bad_commands(tmp_path):
         assert states and all(math.isfinite(x) for s in states[-50:] for x in s.velocity)
 
 
-def test_controller_drops_bad_messages_and_zeroes_without_reference(tmp_path):
+def _feed_controller(probe):
+    """Publishers of wheel_states and reference to a lone controller, once it reads both;
+    its diagnostics and motor_voltages collected."""
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
@@ -68,15 +70,25 @@ def test_controller_drops_bad_messages_and_zeroes_without_reference(tmp_path):
     from arnnedvsc_ros.nodes import wire
     from arnnedvsc_ros.nodes.base import COMMAND_QOS, reference_qos
 
+    probe.watch_diagnostics()
+    probe.collect(Float64MultiArray, "motor_voltages", COMMAND_QOS)
+    spub = probe.node.create_publisher(JointState, "wheel_states", COMMAND_QOS)
+    rpub = probe.node.create_publisher(Odometry, "reference",
+                                       reference_qos(wire.REFERENCE_DEPTH))
+    probe.spin_until(lambda: spub.get_subscription_count() > 0
+                     and rpub.get_subscription_count() > 0, 30, "the controller")
+    return spub, rpub
+
+
+def test_controller_drops_bad_messages_and_zeroes_without_reference(tmp_path):
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+
+    from arnnedvsc_ros.nodes import wire
+
     with nodes_and_probe(tmp_path) as (nodes, probe):
         nodes.start("controller", sets={"controller.input_timeout": "0.05"})
-        probe.watch_diagnostics()
-        probe.collect(Float64MultiArray, "motor_voltages", COMMAND_QOS)
-        spub = probe.node.create_publisher(JointState, "wheel_states", COMMAND_QOS)
-        rpub = probe.node.create_publisher(Odometry, "reference",
-                                           reference_qos(wire.REFERENCE_DEPTH))
-        probe.spin_until(lambda: spub.get_subscription_count() > 0
-                         and rpub.get_subscription_count() > 0, 30, "the controller")
+        spub, rpub = _feed_controller(probe)
         now = probe.node.get_clock().now().nanoseconds
 
         def state(k, vel, names=wire.JOINTS):
@@ -521,11 +533,9 @@ def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_pat
     from nav_msgs.msg import Odometry
     from ros_helpers import REPO
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
 
     from arnnedvsc_ros import factory, params, topics
     from arnnedvsc_ros.nodes import wire
-    from arnnedvsc_ros.nodes.base import COMMAND_QOS, reference_qos
 
     preset = REPO / "config" / "dmr_robot.yaml"
     values = params.load(preset, {"timing.compute_delay": 1})  # what a real-time node uses
@@ -536,13 +546,7 @@ def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_pat
             for k, (v, w) in enumerate(ref[:n_states])]
     with nodes_and_probe(tmp_path) as (nodes, probe):
         nodes.start("controller", params_file=preset, sets={"timing.compute_delay": "1"})
-        probe.watch_diagnostics()
-        probe.collect(Float64MultiArray, "motor_voltages", COMMAND_QOS)
-        spub = probe.node.create_publisher(JointState, "wheel_states", COMMAND_QOS)
-        rpub = probe.node.create_publisher(Odometry, "reference",
-                                           reference_qos(wire.REFERENCE_DEPTH))
-        probe.spin_until(lambda: spub.get_subscription_count() > 0
-                         and rpub.get_subscription_count() > 0, 30, "the controller")
+        spub, rpub = _feed_controller(probe)
         t0 = probe.node.get_clock().now().nanoseconds - 5_000_000_000
         stamp = [t0 + k * round(h * 1e9) for k in range(len(ref))]
         for i in range(0, len(ref), 32):  # the reference first, in bursts the buffer holds
