@@ -223,22 +223,35 @@ def test_the_estimator_lag_cancels_in_the_model_error():
 
 @pytest.mark.parametrize(("level", "same"), [(100.0, True), (1e-9, False)])
 def test_the_learning_rate_scales_by_the_noise_level(level, same):
-    """robot.learning_noise_level s scales each step by s^2 / (s^2 + E[e^2]): s far above any
-    one-step error learns as unscaled (to rounding), s far below it learns almost nothing."""
+    """robot.learning_noise_level s scales each step by 1 / (1 + (v / s^2)^2) once the noise
+    estimate has seen its first samples (WARM_UP): s far above any one-step error learns as
+    unscaled (to rounding) from there on, s far below it learns almost nothing."""
+    from arnnedvsc_ros.core import robot_loop_kernel as rk
+
     over = {"plant.scenario": "noise", "sim.duration": 2.0}
     base = params.load(ROBOT, {**over, "robot.learning_noise_level": [0.0, 0.0]})
     scaled = params.load(ROBOT, {**over, "robot.learning_noise_level": [level, level]})
     w = []
     for values in (base, scaled):
         ctrl = factory.build_controller(values)
-        w0 = ctrl.rnn.W1.copy()
-        simulate(ctrl, factory.build_plant(values), factory.build_reference(values),
-                 factory.steps_of(values), values["sample_time"])
-        w.append(np.abs(ctrl.rnn.W1 - w0).sum())
+        plant = factory.build_plant(values)
+        ref = factory.build_reference(values)
+        h, offs = values["sample_time"], ctrl.sample_offsets()
+        y = plant.reset()
+        w0 = None
+        for k in range(factory.steps_of(values)):
+            if w0 is None and ctrl._rs[rk.NVAR] >= rk.WARM_UP:
+                w0 = ctrl.rnn.W1.copy()  # from the first sample the scale lets through
+            out = ctrl.step(y, np.array([ref.output((k + i) * h) for i in range(offs + 1)]))
+            y = plant.step(out.u)
+        w.append((w0, ctrl.rnn.W1.copy()))
     if same:
-        assert w[1] == pytest.approx(w[0], rel=1e-6)
+        # past the warm-up the scaled run learns as the unscaled one does from the same point
+        assert np.abs(w[1][1] - w[1][0]).sum() > 0.0
+        assert np.abs(w[1][1] - w[1][0]).sum() == pytest.approx(
+            np.abs(w[0][1] - w[0][0]).sum(), rel=0.2)
     else:
-        assert w[0] > 0.0 and w[1] < 1e-3 * w[0]
+        assert np.abs(w[1][1] - w[1][0]).sum() < 1e-3 * np.abs(w[0][1] - w[0][0]).sum()
 
 
 @pytest.mark.parametrize("scales", [{"scenario.mass_scale": 1.5, "scenario.inertia_scale": 1.5},

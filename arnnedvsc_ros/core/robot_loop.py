@@ -29,7 +29,9 @@ step (a model error, a disturbance) it is ~0, so the network learns those at the
 and encoder noise hardly at all (the square makes the fall steep: 1/2 at v = s^2, 1 % at
 10 s^2). v is never taken below the sample's own (e(k) - e(k-1))^2 / 2, so a lone jump (the
 first encoder count after the robot stood still, or a step of a disturbance) is not learnt
-at the full rate in the sample it appears; a step is learnt from the next sample on.
+at the full rate in the sample it appears; a step is learnt from the next sample on. v
+starts as the plain mean of the samples seen (until the window is full), and nothing is
+learnt before ``robot_loop_kernel.WARM_UP`` samples: from v = 0 any start looks clean.
 
 The outer loop (``pose_loop``): the pose is the odometry of the measured rates (each
 measured rate is the period's mean rate, as an encoder-derived one is), the desired pose the

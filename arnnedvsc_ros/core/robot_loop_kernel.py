@@ -29,10 +29,11 @@ from arnnedvsc_ros.core.rnn_kernel import rnn_update_innovation
 CONFIG_SIZE = 18
 # rs indices
 (YF, HAS_YF, YHAT, HAS_YHAT, Z1, Z2, POSE, POSE_D, YD_PREV, HAS_YD_PREV, YL, HAS_YL, UL,
- HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST, YHATF, EVAR, EPREV) = (0, 2, 3, 5, 6, 8, 10, 13, 16, 18,
-                                                                19, 21, 22, 24, 25, 27, 29,
-                                                                30, 32, 34)
-STATE_SIZE = 36
+ HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST, YHATF, EVAR, EPREV, NVAR) = (0, 2, 3, 5, 6, 8, 10, 13, 16,
+                                                                      18, 19, 21, 22, 24, 25,
+                                                                      27, 29, 30, 32, 34, 36)
+STATE_SIZE = 37
+WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets learning in
 
 
 @njit
@@ -135,8 +136,10 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
             a_v = cp[C_A_V]
             d0, d1 = e0 - rs[EPREV], e1 - rs[EPREV + 1]
             rs[EPREV], rs[EPREV + 1] = e0, e1
-            rs[EVAR] += a_v * (0.5 * d0 * d0 - rs[EVAR])
-            rs[EVAR + 1] += a_v * (0.5 * d1 * d1 - rs[EVAR + 1])
+            rs[NVAR] += 1.0
+            a_n = max(a_v, 1.0 / rs[NVAR])  # the plain mean until the window is full
+            rs[EVAR] += a_n * (0.5 * d0 * d0 - rs[EVAR])
+            rs[EVAR + 1] += a_n * (0.5 * d1 * d1 - rs[EVAR + 1])
             q0 = 1.0
             q1 = 1.0
             s0, s1 = cp[C_NOISE] ** 2, cp[C_NOISE + 1] ** 2
@@ -148,6 +151,12 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
             if s1 > 0.0:
                 r1 = max(rs[EVAR + 1], 0.5 * d1 * d1) / s1
                 q1 = 1.0 / (1.0 + r1 * r1)
+            # no learning before v has seen one window of samples (from 0 it would call any
+            # start "clean": at rest under encoder noise the first 20 samples taught a bias
+            # that the model then integrated into a drift, and the law banged +-24 V)
+            if (s0 > 0.0 or s1 > 0.0) and rs[NVAR] < WARM_UP:
+                q0 = 0.0
+                q1 = 0.0
             err[0], err[1] = -cp[C_T1] * e0 * q0, -cp[C_T1 + 1] * e1 * q1
             if not abs(y[0]) > cp[C_BAND]:
                 err[0] *= 0.0
