@@ -5,7 +5,8 @@
 # measurements. The loop's gains are those `arnnedvsc tune` found in its first round (300
 # trials); the learning's (arnn.gamma[0], robot.learning_noise_level, the learning filter and
 # learning in the stick band) are trial 89 of `arnnedvsc tune config/tune_learning.yaml
-# --trials 120` (design-notes: why 89 and not the best, 96): docs/robustness.md compares them
+# --trials 120` (design-notes: why 89 and not the best, 96); the network's input U is divided
+# by 240 V, not 24 (design-notes: a sample-rate oscillation). docs/robustness.md compares them
 # over 20 seeds.
 /**:
   ros__parameters:
@@ -54,7 +55,7 @@
       filter_time_constant: 0.0179092
       estimator_time_constant: 0.0148585
       learning_law: innovation
-      input_scale: [4.88663, 2.4899, 24.0, 24.0]
+      input_scale: [4.88663, 2.4899, 240.0, 240.0]
       learn_when_saturated: false
       learn_in_stick_band: true
       learning_filter_time_constant: 0.0132607

@@ -600,6 +600,11 @@ which says how each was measured.
   corrected: the paper's preset ends about half a metre off the circle on a nominal robot.
   The robot preset's Kanayama loop (on wheel odometry) brings the path error to millimetres;
   under slip the odometry itself is wrong, which no controller on encoders can see.
+* **Slip is where learning costs.** A wheel that spins is a model error the network also
+  learns, in the stick band and out of it, and in 2 of 20 runs that learnt correction keeps
+  w in a slow limit cycle for seconds after the ramp (the learning-off twin and the preset
+  with learning frozen in the stick band track those runs to 0.03 rad/s): the robot's [v, w]
+  error after the ramp there is above the PI's, while its path stays centimetres better.
 * **The PI** is smooth on every scenario but has no pose loop and a slow start.
 
 ## The distributed engine
