@@ -99,3 +99,20 @@ def test_dask_local_cluster_equals_local(spec, tmp_path):
                     progress=False)
     assert s["ran"] == 6
     assert _metrics(tmp_path / "local") == _metrics(tmp_path / "dask")
+
+
+def test_a_run_key_changes_with_the_kernels():
+    """A stored run is reused only for the same parameters *and* the same compiled law and
+    plant: another kernel source (its fingerprint) gives another key."""
+    from arnnedvsc_ros.core import jit
+    from arnnedvsc_ros.sweep.spec import run_key
+
+    values = {"seed": 0, "dvsc.c1": 1.1}
+    k = run_key(values)
+    assert run_key(dict(values)) == k
+    real = jit.fingerprint
+    try:
+        jit.fingerprint = lambda: "another kernel"
+        assert run_key(values) != k
+    finally:
+        jit.fingerprint = real

@@ -69,9 +69,13 @@ class RunSpec:
 
 
 def run_key(values: Mapping[str, Any]) -> str:
-    """A hash of the full parameter set (and the record version)."""
-    text = json.dumps({"v": RECORD_VERSION, "values": dict(values)}, sort_keys=True,
-                      separators=(",", ":"))
+    """A hash of the full parameter set, the record version and the compiled kernels' sources
+    (a changed law or plant kernel gives other numbers for the same parameters, so a stored
+    run of the old one must not be reused)."""
+    from arnnedvsc_ros.core.jit import fingerprint
+
+    text = json.dumps({"v": RECORD_VERSION, "values": dict(values), "kernels": fingerprint()},
+                      sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
