@@ -334,7 +334,10 @@ def test_stamps_that_do_not_fit_the_run_are_dropped_and_reset_nothing(tmp_path):
 def test_a_new_plant_epoch_is_a_new_run_for_the_controller(tmp_path):
     with running_system(tmp_path) as (nodes, probe):
         nodes.kill("plant_simulator")
-        probe.spin(0.5)
+        # the controller's diagnostics come once a second: wait for one (the loop may have
+        # run its 400 commands before the first), then it has seen no new run yet
+        probe.spin_until(lambda: math.isfinite(probe.diag_value(CTRL, "runs")), 10,
+                         "the controller's diagnostics")
         runs = probe.diag_value(CTRL, "runs")
         assert runs == 0
         # a restarted plant publishes a new epoch: that, not any one state, starts a run
