@@ -87,9 +87,17 @@ def test_sigkill_then_reindex_recovers_flushed_messages(tmp_path: Path) -> None:
     report = reindex(path)
     recovered = report.topics["/wheel_states"]
     assert flushed <= recovered <= last + 20
-    assert len(report.files) >= 2 and report.files[-1].status == "recovered"
+    assert len(report.files) >= 2
     assert "parameters" in report.records
-    assert (path / f"{report.files[-1].name}.orig").exists()  # the damaged original is kept
+    torn = report.files[-1]
+    if torn.status == "complete":
+        # the kill fell between a split file's end and the next file's first write (a ~135
+        # message file every ~70 ms): nothing was torn, and nothing needs an .orig
+        assert not (path / f"{torn.name}.orig").exists()
+        assert all(f.status == "complete" for f in report.files)
+    else:
+        assert torn.status == "recovered"
+        assert (path / f"{torn.name}.orig").exists()  # the damaged original is kept
 
     info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["message_count"] == recovered and info["version"] == 9

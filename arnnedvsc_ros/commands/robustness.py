@@ -605,7 +605,7 @@ which says how each was measured.
   learns, in the stick band and out of it, and in 2 of 20 runs that learnt correction keeps
   w in a slow limit cycle for seconds after the ramp (the learning-off twin and the preset
   with learning frozen in the stick band track those runs to 0.03 rad/s): the robot's [v, w]
-  error after the ramp there is above the PI's, while its path stays centimetres better.
+  error after the ramp there is above the PI's, while its path stays far closer (cm, not m).
 * **The PI** is smooth on every scenario but has no pose loop and a slow start.
 
 ## The distributed engine

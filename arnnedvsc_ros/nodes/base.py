@@ -78,6 +78,8 @@ class LeanExecutor(SingleThreadedExecutor):
     COLD_PERIOD_S = 0.01
     COLD_AFTER_MSG_S = 0.005
     COLD_MAX_CALLBACKS = 20
+    # rclpy's __del__ reads it: a signal inside Executor.__init__ must not add a traceback
+    _sigint_gc = None
 
     def can_execute(self, entity) -> bool:
         if getattr(entity, "_arnnedvsc_hot", False):
@@ -251,9 +253,14 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
             if rclpy.ok():
                 raise
             return 0  # a signal during start-up: the context is gone, nothing to run
-        executor = make_executor()
-        for node in nodes:
-            executor.add_node(node)
+        try:
+            executor = make_executor()
+            for node in nodes:
+                executor.add_node(node)
+        except Exception:
+            if rclpy.ok():
+                raise
+            return 0  # a signal while the executor was built: as above
         try:
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
