@@ -34,7 +34,10 @@ from arnnedvsc_ros.runner.roles import NODES, as_ros_args, node_overrides
 
 TIMING_KEYS = ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_ms",
                "realtime_factor", "clock_lag_s", "clock_lag_max_s")
-END_WAIT_S = 5.0  # after the run: how long the nodes have to end by themselves
+# after the run: how long the nodes have to end by themselves. A node logs its end 0.3 s
+# after plant/finished; the rest is DDS teardown, which took over 5 s once on a loaded
+# 2-core CI machine (the trajectory, in a lock-step test), so 10 s
+END_WAIT_S = 10.0
 
 
 class RunError(RuntimeError):
