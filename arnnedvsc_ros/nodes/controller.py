@@ -372,17 +372,12 @@ class Controller(Node):
             return
         self._pending = None
         t0 = time.perf_counter()
-        try:
-            out = self.law.step(y, yd)
-            u = out.u
-            bad = _non_finite(out)
-        except Exception as exc:
-            bad = f"{type(exc).__name__}: {exc}"
-        if bad is not None:
-            self._reset_law(bad)
+        out = self._step_law(y, yd)
+        if out is None:
             self.zeroed += 1
             self._answer(ns, np.zeros(2), None, y, yd[0], (time.perf_counter() - t0) * 1e6)
             return
+        u = out.u
         dt_us = (time.perf_counter() - t0) * 1e6
         self.compute_us.append(dt_us)
         if len(self.compute_us) > 100_000:
@@ -397,17 +392,23 @@ class Controller(Node):
         if ns <= self._last_stamp or ns <= self._caught_up_ns:
             return
         yd = self._lookup(ns)
-        if yd is None:
+        if yd is None or self._step_law(y, yd) is None:
             return
+        self._caught_up_ns = ns
+        self.caught_up += 1
+
+    def _step_law(self, y: np.ndarray, yd: np.ndarray):
+        """One step of the law; None (the law reset, said and counted) if it raised or its
+        output is not finite."""
         try:
-            bad = _non_finite(self.law.step(y, yd))
+            out = self.law.step(y, yd)
+            bad = _non_finite(out)
         except Exception as exc:
             bad = f"{type(exc).__name__}: {exc}"
         if bad is not None:
             self._reset_law(bad)
-            return
-        self._caught_up_ns = ns
-        self.caught_up += 1
+            return None
+        return out
 
     def _reset_law(self, why: str) -> None:
         """The law failed or its state is no longer finite: it must not stay poisoned. Reset it
