@@ -14,6 +14,7 @@ kernel source (``KERNEL_SOURCES``): any change to any of them starts a fresh cac
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 from collections.abc import Callable
@@ -30,8 +31,10 @@ KERNEL_SOURCES = ("jit.py", "fast.py", "law_kernel.py", "pi_kernel.py", "pose_lo
                   "plants/scenario_kernel.py")
 
 
+@functools.cache
 def fingerprint() -> str:
-    """A hash of every kernel source file."""
+    """A hash of every kernel source file, read once per process (the kernels a process runs
+    are compiled from the sources it saw first; a sweep asks for it once per run key)."""
     h = hashlib.sha256()
     for name in KERNEL_SOURCES:
         h.update(name.encode())
