@@ -181,15 +181,10 @@ def known_model_tasks(runs: Sequence[Any]) -> list[dict[str, Any]]:
     """The known-model twins (controller ``known_model``) of the learning-off ablation's runs
     of the constant-mismatch scenarios."""
     from arnnedvsc_ros.sweep.known_model import is_constant_mismatch, known_model_values
-    from arnnedvsc_ros.sweep.spec import run_key
+    from arnnedvsc_ros.sweep.spec import twin_task
 
-    out = []
-    for r in runs:
-        if r.controller == "robot_no_learning" and is_constant_mismatch(r.values):
-            values = known_model_values(r.values)
-            out.append({**r.task(), "controller": KNOWN, "values": values,
-                        "key": run_key(values)})
-    return out
+    return [twin_task(r.task(), known_model_values(r.values), KNOWN) for r in runs
+            if r.controller == "robot_no_learning" and is_constant_mismatch(r.values)]
 
 
 # --- the network's estimate against the truth -------------------------------------------------

@@ -68,6 +68,13 @@ class RunSpec:
                 "drawn": self.drawn}
 
 
+def twin_task(task: Mapping[str, Any], values: Mapping[str, Any],
+              controller: str) -> dict[str, Any]:
+    """``task`` run with other (validated) ``values``, labelled ``controller``, under its own
+    run key: an ablation's or a known-model twin."""
+    return {**task, "controller": controller, "values": dict(values), "key": run_key(values)}
+
+
 def run_key(values: Mapping[str, Any]) -> str:
     """A hash of the full parameter set, the record version and the compiled kernels' sources
     (a changed law or plant kernel gives other numbers for the same parameters, so a stored

@@ -27,7 +27,7 @@ from typing import Any
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
-from arnnedvsc_ros.sweep.spec import expand, run_key, seeds_of
+from arnnedvsc_ros.sweep.spec import expand, seeds_of, twin_task
 from arnnedvsc_ros.tune.objective import Objective, parse_objective
 from arnnedvsc_ros.tune.space import Dim, parse_space
 
@@ -78,8 +78,7 @@ class TuneSpec:
             except ParameterError as exc:
                 raise ParameterError(f"objective.ablation.set.{exc.name}", exc.value,
                                      exc.rule) from None
-            out.append({**t, "values": values, "key": run_key(values),
-                        "controller": f"{t.get('controller')}+ablation"})
+            out.append(twin_task(t, values, f"{t.get('controller')}+ablation"))
         return out
 
     @property
