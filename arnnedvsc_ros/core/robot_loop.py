@@ -76,7 +76,7 @@ class RobotLoopConfig:
     # commutes with the model's linear part, so it removes encoder noise without biasing the
     # one-step error (a filter on Y alone lags Y against U and teaches a spurious input term)
     learning_filter_time_constant: float = 0.1
-    # per channel: the learning step is scaled by s^2 / (s^2 + mean e^2) (0: unscaled)
+    # per channel s: the learning step is scaled by 1 / (1 + (v / s^2)^2) (0: unscaled)
     learning_noise_level: tuple[float, float] = (0.0, 0.0)
     pose: KanayamaGains | None = None   # None: no outer loop
 

@@ -1,15 +1,16 @@
-"""The robot controller given the true robot's constants: what perfect learning could reach.
+"""The robot controller given the true robot's constants: what exact knowledge of them gives.
 
 A constant model-error scenario (``plant.scenario: mismatch``: mass, inertia, friction or
 resistance scaled from the start) changes the true robot only. Its *known-model* twin gives
 the controller's nominal model those same true constants (``dmr.*``) and runs the plant
 without the scenario, so the true robot is the same and the model error the network was
-meant to learn is gone. With learning off, the twin's tracking error is what a network that
-carried the scenario's uncertainty exactly would reach at best, and
+meant to learn is gone. With learning off,
 
     err(learning off) / err(known model, learning off)
 
-bounds the factor by which learning the scenario's model error can lower the error.
+says how much of the learning-off controller's error the scenario's constants make. It is no
+bound on learning: the network also learns what no constant describes (the breakaway from
+stick), and on the robustness page it beats the known model by far.
 """
 
 from __future__ import annotations
