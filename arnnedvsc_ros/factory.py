@@ -181,6 +181,10 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
                            learning_filter_time_constant=values[
                                "robot.learning_filter_time_constant"],
                            learning_noise_level=tuple(values["robot.learning_noise_level"]),
+                           model_correction_time_constant=values[
+                               "robot.model_correction_time_constant"],
+                           model_correction_slow_time_constant=values[
+                               "robot.model_correction_slow_time_constant"],
                            pose=pose)
 
 

@@ -363,6 +363,17 @@ SCHEMA: tuple[Param, ...] = (
        "rate for a model error or a disturbance, almost none for encoder noise. [0, 0]: "
        "unscaled.", (CTRL,),
        length=2, lo=0.0, hi=100.0, read_only=True),
+    _p("robot.model_correction_time_constant", DOUBLE, 0.0, "s", "robot.feedback model: "
+       "the model's state is pulled to the robot's, at this time constant, by the part of "
+       "the model error faster than robot.model_correction_slow_time_constant (target and "
+       "model move together, so the move itself does not act on the command). Without it "
+       "the model runs open loop and an offset from an event it does not know (a wheel "
+       "slip, a breakaway) decays only at its mechanical rate. 0: none.", (CTRL,),
+       lo=0.0, hi=10.0, read_only=True),
+    _p("robot.model_correction_slow_time_constant", DOUBLE, 0.1, "s", "The part of the "
+       "model error slower than this is left to the filter (its unit gain at rest removes a "
+       "constant model error; moving it into the model would leave a steady-state error).",
+       (CTRL,), lo=0.0025, hi=100.0, read_only=True),
     _p("pose_loop.enabled", BOOL, False, "", "Outer kinematic loop (Kanayama et al. 1990): "
        "turn the pose error into the [v_d, w_d] the inner law tracks. The pose is the "
        "wheel odometry (the measured rates integrated), the desired pose the reference "

@@ -60,6 +60,8 @@
       learn_in_stick_band: true
       learning_filter_time_constant: 0.0132607
       learning_noise_level: [0.000355667, 0.000355667]
+      model_correction_time_constant: 0.125
+      model_correction_slow_time_constant: 0.1
     pose_loop:
       enabled: true
       k_x: 7.28711

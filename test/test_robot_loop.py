@@ -228,7 +228,10 @@ def test_the_learning_rate_scales_by_the_noise_level(level, same):
     unscaled (to rounding) from there on, s far below it learns almost nothing."""
     from arnnedvsc_ros.core import robot_loop_kernel as rk
 
-    over = {"plant.scenario": "noise", "sim.duration": 2.0}
+    # without the model correction: with it, the two runs' paths part more after the warm-up
+    # (the base run learnt from its first sample) and the comparison measures that instead
+    over = {"plant.scenario": "noise", "sim.duration": 2.0,
+            "robot.model_correction_time_constant": 0.0}
     base = params.load(ROBOT, {**over, "robot.learning_noise_level": [0.0, 0.0]})
     scaled = params.load(ROBOT, {**over, "robot.learning_noise_level": [level, level]})
     w = []

@@ -78,6 +78,10 @@ class RobotLoopConfig:
     learning_filter_time_constant: float = 0.1
     # per channel s: the learning step is scaled by 1 / (1 + (v / s^2)^2) (0: unscaled)
     learning_noise_level: tuple[float, float] = (0.0, 0.0)
+    # s: the model's state is pulled to the robot's by the part of the model error faster
+    # than model_correction_slow_time_constant, at this time constant (0: an open-loop model)
+    model_correction_time_constant: float = 0.0
+    model_correction_slow_time_constant: float = 0.1
     pose: KanayamaGains | None = None   # None: no outer loop
 
 
@@ -105,6 +109,9 @@ class RobotLoop:
         cp[rk.C_BAND:rk.C_BAND + 2] = cfg.learning_dead_band
         cp[rk.C_NOISE:rk.C_NOISE + 2] = cfg.learning_noise_level
         cp[rk.C_A_V] = 1.0 - math.exp(-cfg.h / NOISE_TIME_CONSTANT)
+        if cfg.feedback == "model" and cfg.model_correction_time_constant > 0.0:
+            cp[rk.C_A_C] = 1.0 - math.exp(-cfg.h / cfg.model_correction_time_constant)
+            cp[rk.C_A_S] = 1.0 - math.exp(-cfg.h / cfg.model_correction_slow_time_constant)
         if cfg.pose is not None:
             cp[rk.C_POSE] = 1.0
             cp[rk.C_K:rk.C_K + 3] = (cfg.pose.k_x, cfg.pose.k_y, cfg.pose.k_theta)

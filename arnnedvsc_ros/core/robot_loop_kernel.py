@@ -25,14 +25,13 @@ from arnnedvsc_ros.core.rnn_kernel import rnn_update_innovation
 
 # cp indices
 (C_H, C_MODEL_FEEDBACK, C_A_F, C_A_E, C_A_L, C_LEARN, C_LEARN_SAT, C_BAND, C_POSE, C_K,
- C_T1, C_NOISE, C_A_V) = 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 13, 15, 17
-CONFIG_SIZE = 18
+ C_T1, C_NOISE, C_A_V, C_A_C, C_A_S) = 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 13, 15, 17, 18, 19
+CONFIG_SIZE = 20
 # rs indices
 (YF, HAS_YF, YHAT, HAS_YHAT, Z1, Z2, POSE, POSE_D, YD_PREV, HAS_YD_PREV, YL, HAS_YL, UL,
- HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST, YHATF, EVAR, EPREV, NVAR) = (0, 2, 3, 5, 6, 8, 10, 13, 16,
-                                                                      18, 19, 21, 22, 24, 25,
-                                                                      27, 29, 30, 32, 34, 36)
-STATE_SIZE = 37
+ HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST, YHATF, EVAR, EPREV, NVAR, EPS_SLOW) = (
+    0, 2, 3, 5, 6, 8, 10, 13, 16, 18, 19, 21, 22, 24, 25, 27, 29, 30, 32, 34, 36, 37)
+STATE_SIZE = 39
 WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets learning in
 
 
@@ -192,4 +191,33 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
     rs[DELTA_HAT + 1] = -comps[0, 1] / cp[C_T1 + 1]
     rs[YHAT] = out[2 * lk.Y_PRED] + rs[DELTA_HAT]
     rs[YHAT + 1] = out[2 * lk.Y_PRED + 1] + rs[DELTA_HAT + 1]
+    if cp[C_A_C] > 0.0:
+        correct_model(cp[C_A_C], cp[C_A_S], rs, yh)
     return 0
+
+
+@njit
+def correct_model(b: float, a_s: float, rs: np.ndarray, yh: np.ndarray) -> None:
+    """Move the fast part of the model error into the model (robot.model_correction_*).
+
+    Per channel, with eps the model error and eps_s its low-pass (coefficient ``a_s``):
+    D = b (eps - eps_s) is added to the model's output Yhat, to its low-passed twin, to the
+    law's Y history and to both states of F. Target and model move together, so the law's
+    error Y_d + F[c - eps] - Yhat, and with it the command, is not changed by the move; the
+    next eps is D smaller. So the model's state follows the robot's through an event the
+    model does not know (a wheel slip, a breakaway), where an open-loop model's offset
+    decays only at the model's own mechanical rate and F's lag on that slow change puts it
+    into the output. The slow part eps_s is left to F, whose F(1) = 1 keeps removing a
+    constant model error without a steady-state error (moving all of eps would leave
+    b / a_F of it).
+    """
+    for c in range(2):
+        e = rs[MODEL_ERROR + c]
+        rs[EPS_SLOW + c] += a_s * (e - rs[EPS_SLOW + c])
+        d = b * (e - rs[EPS_SLOW + c])
+        rs[YHAT + c] += d
+        rs[YHATF + c] += d
+        rs[Z1 + c] += d
+        rs[Z2 + c] += d
+        for j in range(yh.shape[0]):
+            yh[j, c] += d
