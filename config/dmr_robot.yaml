@@ -6,8 +6,9 @@
 # trials); the learning's (arnn.gamma[0], robot.learning_noise_level, the learning filter and
 # learning in the stick band) are trial 89 of `arnnedvsc tune config/tune_learning.yaml
 # --trials 120` (design-notes: why 89 and not the best, 96); the network's input U is divided
-# by 240 V, not 24 (design-notes: a sample-rate oscillation). docs/robustness.md compares them
-# over 20 seeds.
+# by 240 V, not 24 (design-notes: a sample-rate oscillation). The model correction (0.125 s /
+# 0.1 s) is the fourth round's (design-notes: the model follows the robot; slip).
+# docs/robustness.md compares them over 20 seeds.
 /**:
   ros__parameters:
     sample_time: 0.0025

@@ -1,5 +1,5 @@
 # The robustness report's sweep (docs/robustness.md, `arnnedvsc robustness`): four controllers
-# and four ablations of the robot preset on twelve DMR scenarios x 20 seeds, 15 s runs of the
+# and five ablations of the robot preset on twelve DMR scenarios x 20 seeds, 15 s runs of the
 # 6 m circle (3 s ramp). Per seed (the same draw for every controller and scenario: paired
 # comparisons) the circle varies, radius 2.5-3.25 m and rate 0.42-0.50 rad/s, and so do the
 # event times; the seed also sets the RNN's initial weights and the noise stream. A scenario
@@ -27,6 +27,9 @@ controllers:
     preset: dmr_robot.yaml
     robot.filter_time_constant: 0.05
     arnn.gamma: [1.0e-12, 1.0e-12, 1.0e-12, 0.0005]
+  robot_open_model:                         # ablation: the model runs open loop (no
+    preset: dmr_robot.yaml                  # model correction)
+    robot.model_correction_time_constant: 0.0
 scenarios:
   nominal: {}
   encoders_noise: {plant.scenario: noise, plant.encoder_counts: 4096}

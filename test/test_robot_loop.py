@@ -277,3 +277,81 @@ def test_learning_off_at_least_doubles_the_whole_run_error_under_a_model_error(s
         e = tr.yd - np.asarray(plant.true_y)[:len(tr.t)]
         err.append(math.sqrt(np.mean(e[:, 0] ** 2) + 0.125 ** 2 * np.mean(e[:, 1] ** 2)))
     assert err[1] >= 2.0 * err[0], err
+
+
+# --- the model correction (robot.model_correction_*) ----------------------------------------
+
+def test_the_model_correction_moves_nothing_when_the_model_is_right():
+    """D = b (eps - eps_s) is made of the model error only: with the controller's own model as
+    the plant the model error stays at rounding, and the commands with and without the
+    correction agree to rounding."""
+    from arnnedvsc_ros.core.plants.model_plant import ModelPlant
+
+    us = []
+    for tau in (0.0, 0.125):
+        v = params.load(ROBOT, {"pose_loop.enabled": False, "plant.encoder_counts": 0,
+                                "arnn.gamma": [1e-12, 1e-12, 1e-12, 1e-12],
+                                "robot.model_correction_time_constant": tau})
+        ctrl = factory.build_controller(v)
+        plant = ModelPlant(factory.build_nominal(v), input_lag=1)
+        ref = factory.build_reference(v)
+        h, offs = v["sample_time"], ctrl.sample_offsets()
+        y, u = plant.reset(), []
+        for k in range(1200):
+            out = ctrl.step(y, np.array([ref.output((k + i) * h) for i in range(offs + 1)]))
+            u.append(out.u.copy())
+            y = plant.step(out.u)
+        us.append(np.array(u))
+    assert np.abs(us[0]).max() > 1.0
+    np.testing.assert_allclose(us[1], us[0], rtol=0, atol=1e-7)
+
+
+def test_the_model_correction_keeps_the_feedbacks_integral_action():
+    """Only the part of eps faster than eps_s is moved, so F still sees a constant model error
+    whole and F(1) = 1 removes it: learning off, friction x 1.5 from the start, the tracking
+    error at rest on the circle is a small fraction of the model error the feedback holds
+    (moving all of b eps would leave b / a_F ~ 15 % of it)."""
+    v = params.load(ROBOT, {"pose_loop.enabled": False, "plant.encoder_counts": 0,
+                            "arnn.gamma": [1e-12, 1e-12, 1e-12, 0.0005],
+                            "plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
+                            "scenario.inertia_scale": 1.0, "scenario.friction_scale": 1.5,
+                            "scenario.resistance_scale": 1.0, "sim.duration": 10.0})
+    ctrl = factory.build_controller(v)
+    plant = factory.build_plant(v)
+    ref = factory.build_reference(v)
+    h, offs = v["sample_time"], ctrl.sample_offsets()
+    y = plant.reset()
+    e, eps = [], []
+    for k in range(factory.steps_of(v)):
+        yd = np.array([ref.output((k + i) * h) for i in range(offs + 1)])
+        out = ctrl.step(y, yd)
+        if k * h >= 8.0:
+            e.append(np.asarray(plant.true_y[-1]) - yd[0])
+            eps.append(ctrl.model_error.copy())
+        y = plant.step(out.u)
+    e, eps = np.mean(e, axis=0), np.mean(eps, axis=0)
+    assert np.all(np.abs(eps) > 1e-3), eps      # the feedback holds a real model error
+    assert np.all(np.abs(e) < 0.02 * np.abs(eps)), (e, eps)
+
+
+def test_the_model_correction_brings_slip_within_the_pis_tracking():
+    """Issue 8's [v, w] target in slip, as the page reads it: over the page's 20 slip runs the
+    median error after the ramp is within 1.2x of the PI's median; with the model open loop
+    (the previous preset, the page's robot_open_model) it is not."""
+    from arnnedvsc_ros.commands.robustness import tracking_error
+    from arnnedvsc_ros.sweep.execute import run_one
+    from arnnedvsc_ros.sweep.spec import expand, load_spec
+
+    runs = [r for r in expand(load_spec(REPO_CONFIG / "sweep_full.yaml"))
+            if r.scenario == "slip" and r.controller in ("robot", "robot_open_model", "pi")]
+    after: dict[str, list[float]] = {}
+    for r in runs:
+        rec = run_one({"key": r.key, "scenario": r.scenario, "controller": r.controller,
+                       "set": r.set, "seed": r.seed, "values": r.values})
+        assert rec["status"] == "ok", rec
+        after.setdefault(r.controller, []).append(
+            tracking_error(rec["metrics"], 0.125, after_ramp=True))
+    med = {c: float(np.median(e)) for c, e in after.items()}
+    assert all(len(e) == 20 for e in after.values())
+    assert med["robot"] <= 1.2 * med["pi"], med
+    assert med["robot_open_model"] > 1.2 * med["pi"], med

@@ -76,14 +76,15 @@ def test_true_uncertainty_of_a_friction_error_is_what_the_model_structure_says()
 
 
 def test_the_robustness_spec_expands_to_issue_8s_study():
-    """12 scenarios x (4 controllers + 4 ablations) x 20 seeds, each run valid."""
+    """12 scenarios x (4 controllers + 5 ablations) x 20 seeds, each run valid."""
     runs = expand(load_spec(CONFIG / "sweep_full.yaml"))
     assert len({r.scenario for r in runs}) == 12
     assert {r.controller for r in runs} == {"robot", "paper", "dvsc", "pi",
                                             "robot_no_learning", "robot_no_network",
                                             "robot_slow_feedback",
-                                            "robot_slow_feedback_no_learning"}
-    assert len(runs) == 12 * 8 * 20
+                                            "robot_slow_feedback_no_learning",
+                                            "robot_open_model"}
+    assert len(runs) == 12 * 9 * 20
     heavy = next(r.values for r in runs if r.scenario == "mass_1.5")
     assert (heavy["scenario.mass_scale"], heavy["scenario.friction_scale"]) == (1.5, 1.0)
 

@@ -300,6 +300,9 @@ CONTROLLER_TEXT = {
                            "0.05 s (robot.filter_time_constant), so the feedback carries less "
                            "and the network more.",
     "robot_slow_feedback_no_learning": "ablation: `robot_slow_feedback` with learning off.",
+    "robot_open_model": "ablation: `robot` with its model run open loop "
+                        "(robot.model_correction_time_constant = 0, as before that "
+                        "parameter).",
     "tuned": "`robot` with the gains `arnnedvsc tune config/tune_robot.yaml` found "
              "(its best.yaml, given with --tuned).",
 }
@@ -575,7 +578,13 @@ which says how each was measured.
   model error (tau = 18 ms), and the model's -0.97 zero, its friction jump at rest and the
   switching term's start-up bang are taken out (robot.input_hold, robot.friction_band,
   robot.switching_scale). Its feedback has integral action (F(1) = 1), so a constant model
-  error leaves no steady-state error with or without the network.
+  error leaves no steady-state error with or without the network. The model does not run
+  open loop: the part of the model error faster than 0.1 s is moved into the model's state
+  (robot.model_correction_*, with the target, so the command does not jump). Open loop
+  (`robot_open_model`), an offset from an event the model does not know, a wheel slip or
+  the breakaway from stick, decayed only at the model's own mechanical rate, and the
+  filter's lag on that slow change went into the output: open loop, the whole-run error is
+  1.06-1.7x the preset's in every scenario, and 4.9x in slip.
 * **What the network adds.** It learns the nominal model's one-step error from the measured
   history (Y and U through one low-pass) and corrects the model with it: fast (an output-layer
   step of gamma1 = 9.6 in the normalised gradient) where that error is a bias, a drift or a
@@ -595,11 +604,13 @@ which says how each was measured.
   corrected: the paper's preset ends about half a metre off the circle on a nominal robot.
   The robot preset's Kanayama loop (on wheel odometry) brings the path error to millimetres;
   under slip the odometry itself is wrong, which no controller on encoders can see.
-* **Slip is where learning costs.** A wheel that spins is a model error the network also
-  learns, in the stick band and out of it, and in 2 of 20 runs that learnt correction keeps
-  w in a slow limit cycle for seconds after the ramp (the learning-off twin and the preset
-  with learning frozen in the stick band track those runs to 0.03 rad/s): the robot's [v, w]
-  error after the ramp there is above the PI's, while its path stays far closer (cm, not m).
+* **Slip.** A wheel pushed past its 30 N of traction spins, and its encoder reports a
+  motion the body does not make. The robot preset pushes that hard in few runs (in the
+  ramp, when w breaks away from stick; docs/design-notes.md counts them), so its median
+  error after the ramp is a fifth of the PI's; the runs that do slip track after the ramp at
+  1.6-2.9x the PI's median (results.csv), the spinning wheel's rate taken for the body's.
+  With its model open loop (`robot_open_model`) it slipped in twice as many runs: error
+  after the ramp 1.5x the PI's, and 2 of 20 runs failed.
 * **The PI** is smooth on every scenario but has no pose loop and a slow start.
 
 ## The distributed engine
