@@ -1,5 +1,6 @@
-"""The robot-ready loop around the paper's law: velocity estimator, internal-model feedback,
-innovation learning and the outer pose loop (all beyond the paper; docs/design-notes.md).
+"""The robot-ready loop around the paper's law: velocity estimator, internal-model feedback
+and its model correction, innovation learning and the outer pose loop (all beyond the paper;
+docs/design-notes.md).
 
 Why. The paper's equivalent control (7)/(22) inverts the nominal model over d = 2 samples, in
 which a volt moves v by only ~4e-5 m/s: every m/s of measurement noise or of model error
@@ -32,6 +33,15 @@ first encoder count after the robot stood still, or a step of a disturbance) is 
 at the full rate in the sample it appears; a step is learnt from the next sample on. v
 starts as the plain mean of the samples seen (until the window is full), and nothing is
 learnt before ``robot_loop_kernel.WARM_UP`` samples: from v = 0 any start looks clean.
+
+Model correction (``robot.model_correction_*``): run open loop, the model keeps any offset
+from the robot's state that an event it does not know made (the breakaway from stick, a
+wheel slip) until its own mechanical modes let it decay, and F's lag on that slow change of
+eps goes into the output. So each sample the part of eps faster than the slow time constant,
+times b = 1 - exp(-h / tau_c), is moved into the model (its output, the law's Y history)
+and, with it, into F's states: the target moves with the model, so the move does not act
+on the command (``robot_loop_kernel.correct_model``). The slow part stays with F, whose
+F(1) = 1 then still removes a constant model error.
 
 The outer loop (``pose_loop``): the pose is the odometry of the measured rates (each
 measured rate is the period's mean rate, as an encoder-derived one is), the desired pose the
