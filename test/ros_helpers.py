@@ -180,6 +180,16 @@ class Probe:
         if not cond():
             raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
+    def fresh_diag(self, name: str, keys, timeout: float = 15.0) -> dict[str, float]:
+        """``keys`` of the next diagnostics ``name`` publishes (once a second): a count read
+        before the first message has come is nan, and one read from the last message can be a
+        second old."""
+        old = self.diag.get(name)
+        self.spin_until(lambda: self.diag.get(name) is not old
+                        and all(math.isfinite(self.diag_value(name, k)) for k in keys),
+                        timeout, f"fresh diagnostics of {name}")
+        return {k: self.diag_value(name, k) for k in keys}
+
     def diag_value(self, name: str, key: str) -> float:
         try:
             return float(self.diag[name][key])

@@ -256,8 +256,8 @@ def test_absurd_but_finite_inputs_are_dropped_and_never_poison_the_law(tmp_path)
     with running_system(tmp_path, mode="lockstep", duration=600.0) as (nodes, probe):
         spub, rpub, _ = _attack_publishers(probe)
         probe.spin(1.0)
-        before = {k: probe.diag_value(CTRL, k) for k in ("dropped_states", "dropped_references",
-                                                         "errors", "computed")}
+        before = probe.fresh_diag(CTRL, ("dropped_states", "dropped_references", "errors",
+                                         "computed"))
         now = _newest_stamp(probe)
         for i in range(5):   # 1e308 rad/s, on the grid: it turned the weights to NaN
             spub.publish(_state_msg(now + i * 2_500_000, [1e308, 1e308]))
@@ -265,10 +265,13 @@ def test_absurd_but_finite_inputs_are_dropped_and_never_poison_the_law(tmp_path)
             rpub.publish(_ref_msg(now + 50_000_000 + i * 2_500_000, 1e308, 1e308))
         # implausible, not only huge: 1000 rad/s is 60x the wheels' no-load speed
         spub.publish(_state_msg(now + 20_000_000, [1000.0, 0.0]))
-        probe.spin_until(lambda: probe.diag_value(CTRL, "dropped_states")
-                         == before["dropped_states"] + 6
-                         and probe.diag_value(CTRL, "dropped_references")
-                         == before["dropped_references"] + 10, 10, "the drops counted")
+        try:
+            probe.spin_until(lambda: probe.diag_value(CTRL, "dropped_states")
+                             == before["dropped_states"] + 6
+                             and probe.diag_value(CTRL, "dropped_references")
+                             == before["dropped_references"] + 10, 10, "the drops counted")
+        except AssertionError as e:  # what was counted, to tell a lost message from a miscount
+            raise AssertionError(f"{e}: before {before}, now {probe.diag.get(CTRL)}") from None
         probe.spin(3.0)
         assert probe.diag_value(CTRL, "errors") == before["errors"] == 0
         assert probe.diag_value(CTRL, "law_resets") == 0
@@ -285,7 +288,7 @@ def test_stamps_that_do_not_fit_the_run_are_dropped_and_reset_nothing(tmp_path):
         probe.spin(1.0)
         keys = ("misstamped_states", "misstamped_references", "old_states", "held", "zeroed",
                 "interpolated", "runs", "law_resets")
-        before = {k: probe.diag_value(CTRL, k) for k in keys}
+        before = probe.fresh_diag(CTRL, keys)
         now = probe.node.get_clock().now().nanoseconds
         epoch = _epoch(probe)
         n_before = len(probe.got["controller/state"])
@@ -355,14 +358,25 @@ def test_one_misstamped_message_cannot_deadlock_lockstep(tmp_path):
         probe.spin(0.5)
         last = probe.got["controller/state"][-1].header.stamp
         now = last.sec * 1_000_000_000 + last.nanosec
-        # a state 50 ms (20 samples) ahead, on the grid: answered, it made every real state
+        # a state 1 s (400 samples) ahead, on the grid: answered, it made every real state
         # after it "old" and the plant waited for ever; a reference 1000 s ahead cleared the
-        # buffer the waiting state needed
-        spub.publish(_state_msg(now + 50_000_000, [1.0, 1.0]))
+        # buffer the waiting state needed. Ahead of the newest state the probe has seen, by
+        # more than a loaded machine lets the run get past that (then it would be old, not
+        # misstamped); sent again until one is counted, as the first can come before the
+        # controller's reader has matched the probe's writer (volatile: it is lost)
+        def sent_and_counted() -> bool:
+            if probe.diag_value(CTRL, "misstamped_states") >= 1:
+                return True
+            last = probe.got["controller/state"][-1].header.stamp
+            spub.publish(_state_msg(last.sec * 1_000_000_000 + last.nanosec + 10**9,
+                                    [1.0, 1.0]))
+            probe.spin(0.5)
+            return False
+
         rpub.publish(_ref_msg(now + 1000 * 10**9, 0.5, 0.1))
-        probe.spin_until(lambda: probe.diag_value(CTRL, "misstamped_states") >= 1
-                         and probe.diag_value(CTRL, "misstamped_references") >= 1, 10,
-                         "the two misstamped counted")
+        probe.spin_until(sent_and_counted, 20, "the misstamped state counted")
+        probe.spin_until(lambda: probe.diag_value(CTRL, "misstamped_references") >= 1, 10,
+                         "the misstamped reference counted")
         steps = probe.diag_value(PLANT, "steps")
         probe.spin_until(lambda: probe.diag_value(PLANT, "steps") > steps + 2000, 30,
                          "the clock moving on")
@@ -434,7 +448,7 @@ def test_a_flood_is_counted_with_what_the_transport_lost_and_tracking_recovers(t
         spub, rpub, cpub = _attack_publishers(probe)
         probe.spin(1.0)
         keys = ("misstamped_states", "lost_states", "misstamped_references", "lost_references")
-        before = {k: probe.diag_value(CTRL, k) for k in keys}
+        before = probe.fresh_diag(CTRL, keys)
         dropped = probe.diag_value(PLANT, "dropped_commands")
         # a loaded machine tracks worse in real time: recovery is to the error before
         clean = max(0.05, 2.0 * _tracking_error(probe, 200))
