@@ -581,9 +581,9 @@ which says how each was measured.
   error leaves no steady-state error with or without the network. The model does not run
   open loop: the part of the model error faster than 0.1 s is moved into the model's state
   (robot.model_correction_*, with the target, so the command does not jump). Open loop
-  (`robot_open_model`), an offset from an event the model does not know, a wheel slip or
-  the breakaway from stick, decayed only at the model's own mechanical rate, and the
-  filter's lag on that slow change went into the output: open loop, the whole-run error is
+  (`robot_open_model`), an offset from an event the model does not know, such as the
+  breakaway from stick, decayed only at the model's own mechanical rate, and the filter's
+  lag on that slow change went into the output: open loop, the whole-run error is
   1.06-1.7x the preset's in every scenario, and 4.9x in slip.
 * **What the network adds.** It learns the nominal model's one-step error from the measured
   history (Y and U through one low-pass) and corrects the model with it: fast (an output-layer
@@ -609,8 +609,8 @@ which says how each was measured.
   ramp, when w breaks away from stick; docs/design-notes.md counts them), so its median
   error after the ramp is a fifth of the PI's; the runs that do slip track after the ramp at
   1.6-2.9x the PI's median (results.csv), the spinning wheel's rate taken for the body's.
-  With its model open loop (`robot_open_model`) it slipped in twice as many runs: error
-  after the ramp 1.5x the PI's, and 2 of 20 runs failed.
+  With its model open loop (`robot_open_model`) it slipped in more runs (13 of 20, not 5):
+  error after the ramp 1.5x the PI's, and 2 of 20 runs failed.
 * **The PI** is smooth on every scenario but has no pose loop and a slow start.
 
 ## The distributed engine
