@@ -275,3 +275,37 @@ def test_a_bag_directory_named_dot_bag_opens(small_bag: Path, tmp_path: Path) ->
     assert len(read_arrays(dotbag, "/clock", ["clock.sec"])["log_time"]) == 5000
     assert bag_info(dotbag).message_count == 5000
     assert run_cli("info", str(dotbag)) == 0
+
+
+def test_a_disk_that_fills_at_a_chunks_first_byte_still_gets_a_complete_bag(
+        tmp_path: Path, small_disk) -> None:
+    """The worst moment for the disk to fill: nothing free when a whole chunk (chunk_size,
+    1 MiB) is handed to the disk. The reserve holds the summary's room plus one chunk, so the
+    chunk, the summary and metadata.yaml all land in it and the bag is complete; with the
+    summary's room only (256 KiB) the chunk's write failed and the bag needed a reindex (1 of
+    a few fresh-clone CI runs met it in the recorder's full-disk test)."""
+    if small_disk is None:
+        pytest.skip("needs a filesystem of its own to fill (tmpfs or a loop mount)")
+    path = small_disk / "edge"
+    bag = BagWriter(path, reserve=True, flush_interval=1e9, flush_messages=10**9)
+    bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    fd = os.open(small_disk / "filler", os.O_WRONLY | os.O_CREAT)
+    for block in (1 << 16, 1 << 12, 1):  # to the last byte the filesystem gives
+        try:
+            while True:
+                os.write(fd, b"\0" * block)
+        except OSError:
+            pass
+    os.close(fd)  # the disk is full now, but for the reserve
+    i = 0
+    while bag.disk_full is None:  # chunks close at chunk_size only: ~24 000 messages
+        bag.write("/clock", i, bytes([0, 1, 0, 0]) + i.to_bytes(4, "little") + bytes(4))
+        i += 1
+        assert i < 200_000, "the disk never filled"
+    bag.close()
+    info = bag_info(path)  # metadata.yaml is there
+    assert not (path / ".reserve").exists()
+    with info.files[0].open("rb") as fh:
+        stamps = [m.log_time for _, _, m in make_reader(fh).iter_messages()]
+    assert len(stamps) == info.message_count > 20_000  # the chunk the disk filled at is in
+    assert stamps == list(range(len(stamps)))

@@ -4,9 +4,11 @@ A bag is only readable once its files have a summary and footer and the director
 metadata.yaml, and all of that is written at the end. On a full disk there would be no
 room left for it, so the recorder would lose the whole recording rather than its last
 seconds. :class:`Reserve` holds a few hundred KiB (growing with the number of chunks, which
-the summary indexes) in ``DIR/.reserve``; :class:`GuardedFile`, on ENOSPC, deletes it,
-finishes the write it was doing, and raises the ``full`` flag, so the writer can close the
-bag at once in the space that was kept for it.
+the summary indexes) in ``DIR/.reserve``, plus room for one whole chunk: the disk can fill
+at the first byte of a chunk's write, and the rest of that write comes out of the reserve
+too. :class:`GuardedFile`, on ENOSPC, deletes it, finishes the write it was doing, and
+raises the ``full`` flag, so the writer can close the bag at once in the space that was
+kept for it.
 """
 
 from __future__ import annotations
@@ -21,14 +23,19 @@ PER_CHUNK_BYTES = 512  # one chunk index entry in the summary, with room to spar
 
 
 class Reserve:
-    """Disk space kept back in ``path`` (preallocated); released on the first ENOSPC."""
+    """Disk space kept back in ``path`` (preallocated); released on the first ENOSPC.
 
-    def __init__(self, path: Path, size: int = BASE_BYTES) -> None:
+    ``headroom``: bytes held on top of the summary's, for the largest single write the
+    writer makes (a chunk).
+    """
+
+    def __init__(self, path: Path, headroom: int = 0) -> None:
         self.path = path
         self.size = 0
+        self.headroom = headroom
         self.full: str | None = None  # why it was released (None: still held)
         self._fd: int | None = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        self.grow(size)
+        self.grow(BASE_BYTES + headroom)
 
     def grow(self, size: int) -> bool:
         """Hold at least ``size`` bytes; on a full disk release everything, return False."""
@@ -46,7 +53,7 @@ class Reserve:
 
     def for_chunks(self, chunks: int) -> bool:
         """Grow with the summary the chunks written so far will need."""
-        return self.grow(BASE_BYTES + PER_CHUNK_BYTES * chunks)
+        return self.grow(BASE_BYTES + PER_CHUNK_BYTES * chunks + self.headroom)
 
     def release(self, why: str) -> bool:
         """Give the space back (once); True if there was something to give."""

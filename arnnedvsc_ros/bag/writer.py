@@ -27,6 +27,7 @@ from arnnedvsc_ros.bag.metadata import BagSummary, FileRecord, TopicRecord
 # as this MCAP metadata record at once: reindex restores it after a crash.
 CUSTOM_DATA_RECORD = "custom_data"
 RESERVE_NAME = ".reserve"  # disk space kept for the ending while recording
+CHUNK_SLACK = 128 * 1024  # [bytes] a chunk's last message and its message index records
 
 
 def absolute_topic(topic: str) -> str:
@@ -79,7 +80,10 @@ class BagWriter:
         self._file_record: FileRecord | None = None
         self._closed = False
         self.path.mkdir(parents=True)
-        self._reserve = Reserve(self.path / RESERVE_NAME) if reserve else None
+        # a chunk closes once it holds chunk_size bytes: one message more, and its message
+        # index, are the most a single chunk write can be over it
+        self._reserve = Reserve(self.path / RESERVE_NAME, headroom=chunk_size + CHUNK_SLACK) \
+            if reserve else None
         self._file_options["reserve"] = self._reserve
         self._open_file()
 
