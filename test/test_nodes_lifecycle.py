@@ -328,3 +328,27 @@ def test_a_signal_during_start_up_ends_a_node_cleanly(tmp_path, delay):
             nodes.stop()
     assert code == 0 and took <= 2.0, (code, took, text)
     assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+
+
+def test_sigusr1_writes_a_nodes_stacks_to_its_log_and_it_runs_on(tmp_path):
+    """What the runner asks of a node that does not end after its run: every thread's stack in
+    its log (where it was), and the node not disturbed by the asking."""
+    with ros_domain(tmp_path) as env:
+        nodes = Nodes(tmp_path, env)
+        try:
+            proc = nodes.start("trajectory")
+            deadline = time.monotonic() + 60
+            while "lockstep" not in proc.output() and "samples ahead" not in proc.output():
+                assert proc.poll() is None and time.monotonic() < deadline, proc.output()
+                time.sleep(0.1)
+            os.kill(proc.popen.pid, signal.SIGUSR1)
+            deadline = time.monotonic() + 10
+            while "most recent call first" not in proc.output():
+                assert time.monotonic() < deadline, proc.output()
+                time.sleep(0.1)
+            time.sleep(1.0)
+            assert proc.poll() is None, proc.output()  # still running
+            assert "spin" in proc.output()  # the main thread's stack: in the executor
+        finally:
+            codes = nodes.stop()
+    assert all(c == 0 for c in codes.values()), codes

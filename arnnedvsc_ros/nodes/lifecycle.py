@@ -7,6 +7,9 @@
   calls the handler it replaced, i.e. this one: so no signal ever raises KeyboardInterrupt
   or kills the process half-way through closing (a second Ctrl-C inside ``destroy_node`` or
   the recorder's metadata), and after rclpy's handlers are gone a signal is still harmless.
+* :func:`stacks_on_request`: SIGUSR1 writes every thread's stack to stderr (the node's log)
+  and the node goes on; the runner asks a node that does not end after the run for it
+  before stopping it, so the log says where it was stuck.
 * :func:`die_with_parent`: the runner (``arnnedvsc run``, the launch file) names itself in
   ``ARNNEDVSC_PARENT_PID``; the node asks the kernel for SIGTERM when that parent dies
   (``PR_SET_PDEATHSIG``), so a SIGKILLed runner leaves no node behind and the recorder
@@ -16,6 +19,7 @@
 from __future__ import annotations
 
 import ctypes
+import faulthandler
 import os
 import signal
 
@@ -35,6 +39,12 @@ def exit_on_signals() -> None:
     at once, with exit 0 and no KeyboardInterrupt traceback."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _exit_now)
+
+
+def stacks_on_request() -> None:
+    """SIGUSR1: every thread's stack to stderr, from C (works while Python is stuck in a
+    native call, as a DDS teardown is)."""
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 
 def _note(signum, _frame) -> None:

@@ -34,10 +34,13 @@ from arnnedvsc_ros.runner.roles import NODES, as_ros_args, node_overrides
 
 TIMING_KEYS = ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_ms",
                "realtime_factor", "clock_lag_s", "clock_lag_max_s")
-# after the run: how long the nodes have to end by themselves. A node logs its end 0.3 s
-# after plant/finished; the rest is DDS teardown, which took over 5 s once on a loaded
-# 2-core CI machine (the trajectory, in a lock-step test), so 10 s
-END_WAIT_S = 10.0
+# after the run: how long the nodes have to end by themselves (the wait ends as soon as they
+# have: ~1 s). A node logs its end 0.3 s after plant/finished; the rest is its teardown,
+# which on a loaded 2-core CI machine took over 5 s once (a trajectory node) and over 10 s
+# once (a controller, with a tune's workers beside it), so 20 s; a node still up then is
+# asked for its stacks (SIGUSR1, into its log) before it is stopped
+END_WAIT_S = 20.0
+STACKS_WAIT_S = 1.0
 
 
 class RunError(RuntimeError):
@@ -416,6 +419,8 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
         node.destroy_node()
     finally:
         ended_alone = {p.spec.name: p.poll() for p in procs}
+        if error is None and any(c is None for c in ended_alone.values()):
+            _ask_for_stacks([p for p in procs if ended_alone[p.spec.name] is None])
         codes = stop_all(procs)
         logs = {p.spec.name: p.output() for p in procs}
         rclpy.try_shutdown(context=ctx)
@@ -427,7 +432,9 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
     if late:
         # every node must end with the run; one that had to be stopped is a defect
         raise RunError("the run finished, but these nodes did not end by themselves within "
-                       f"{END_WAIT_S:g} s (stopped): {', '.join(late)}")
+                       f"{END_WAIT_S:g} s (stopped): {', '.join(late)}\n"
+                       + "\n".join(f"--- {n}, where it was ---\n" + _tail(logs[n], 40)
+                                    for n in late))
     bad = {n: c for n, c in codes.items() if c != 0}
     if bad:
         raise RunError("nodes ended with an error after the run: "
@@ -460,6 +467,17 @@ def _stall_message(rec: _Recorder, h: float, waited: float) -> str:
                                              "dropped_states") if n in c)
     return (f"the simulated clock stalled at t = {k * h:.4f} s (sample {k}) for {waited:.0f} "
             f"s: {what}" + (f" (controller: {seen})" if seen else ""))
+
+
+def _ask_for_stacks(procs: list[Process]) -> None:
+    """SIGUSR1 to each node itself (not its group): it writes its threads' stacks to its
+    log (``lifecycle.stacks_on_request``)."""
+    for p in procs:
+        try:
+            os.kill(p.popen.pid, signal.SIGUSR1)
+        except ProcessLookupError:
+            pass
+    time.sleep(STACKS_WAIT_S)
 
 
 def _tail(text: str, lines: int = 15) -> str:
