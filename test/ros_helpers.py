@@ -171,14 +171,18 @@ class Probe:
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.01)
 
-    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str = "") -> None:
+    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str = "",
+                   detail: Callable[[], object] | None = None) -> None:
+        """Spin until ``cond()``; on a timeout the error names ``what`` and, if given, what
+        ``detail()`` says then (e.g. the counts seen, to tell a lost message from a miscount)."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if cond():
                 return
             self.executor.spin_once(timeout_sec=0.02)
         if not cond():
-            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            more = f": {detail()}" if detail is not None else ""
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}{more}")
 
     def fresh_diag(self, name: str, keys, timeout: float = 15.0) -> dict[str, float]:
         """``keys`` of the next diagnostics ``name`` publishes (once a second): a count read

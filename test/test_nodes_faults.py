@@ -265,13 +265,11 @@ def test_absurd_but_finite_inputs_are_dropped_and_never_poison_the_law(tmp_path)
             rpub.publish(_ref_msg(now + 50_000_000 + i * 2_500_000, 1e308, 1e308))
         # implausible, not only huge: 1000 rad/s is 60x the wheels' no-load speed
         spub.publish(_state_msg(now + 20_000_000, [1000.0, 0.0]))
-        try:
-            probe.spin_until(lambda: probe.diag_value(CTRL, "dropped_states")
-                             == before["dropped_states"] + 6
-                             and probe.diag_value(CTRL, "dropped_references")
-                             == before["dropped_references"] + 10, 10, "the drops counted")
-        except AssertionError as e:  # what was counted, to tell a lost message from a miscount
-            raise AssertionError(f"{e}: before {before}, now {probe.diag.get(CTRL)}") from None
+        probe.spin_until(lambda: probe.diag_value(CTRL, "dropped_states")
+                         == before["dropped_states"] + 6
+                         and probe.diag_value(CTRL, "dropped_references")
+                         == before["dropped_references"] + 10, 10, "the drops counted",
+                         detail=lambda: f"before {before}, now {probe.diag.get(CTRL)}")
         probe.spin(3.0)
         assert probe.diag_value(CTRL, "errors") == before["errors"] == 0
         assert probe.diag_value(CTRL, "law_resets") == 0
@@ -305,13 +303,11 @@ def test_stamps_that_do_not_fit_the_run_are_dropped_and_reset_nothing(tmp_path):
         # references of no sample of this run: stamped 0, long ago, and off the sample grid
         for ns in (0, now - 20 * 10**9, now - 10**9 + 1_234_567):
             rpub.publish(_ref_msg(ns, 0.5, 0.1))
-        try:
-            probe.spin_until(lambda: probe.diag_value(CTRL, "misstamped_states")
-                             == before["misstamped_states"] + 4
-                             and probe.diag_value(CTRL, "misstamped_references")
-                             == before["misstamped_references"] + 3, 10, "the misstamped")
-        except AssertionError as exc:
-            raise AssertionError(f"{exc}: {before} -> {probe.diag.get(CTRL)}") from None
+        probe.spin_until(lambda: probe.diag_value(CTRL, "misstamped_states")
+                         == before["misstamped_states"] + 4
+                         and probe.diag_value(CTRL, "misstamped_references")
+                         == before["misstamped_references"] + 3, 10, "the misstamped",
+                         detail=lambda: f"{before} -> {probe.diag.get(CTRL)}")
         probe.spin(3.0)
         after = {k: probe.diag_value(CTRL, k) for k in keys}
         for k in ("runs", "law_resets", "interpolated"):
@@ -339,9 +335,7 @@ def test_a_new_plant_epoch_is_a_new_run_for_the_controller(tmp_path):
         nodes.kill("plant_simulator")
         # the controller's diagnostics come once a second: wait for one (the loop may have
         # run its 400 commands before the first), then it has seen no new run yet
-        probe.spin_until(lambda: math.isfinite(probe.diag_value(CTRL, "runs")), 10,
-                         "the controller's diagnostics")
-        runs = probe.diag_value(CTRL, "runs")
+        runs = probe.fresh_diag(CTRL, ("runs",), timeout=10)["runs"]
         assert runs == 0
         # a restarted plant publishes a new epoch: that, not any one state, starts a run
         nodes.start("plant_simulator", sets={"timing.mode": "realtime",
@@ -356,8 +350,7 @@ def test_one_misstamped_message_cannot_deadlock_lockstep(tmp_path):
     with running_system(tmp_path, mode="lockstep", duration=600.0) as (_nodes, probe):
         spub, rpub, _ = _attack_publishers(probe)
         probe.spin(0.5)
-        last = probe.got["controller/state"][-1].header.stamp
-        now = last.sec * 1_000_000_000 + last.nanosec
+        now = _newest_stamp(probe)
         # a state 1 s (400 samples) ahead, on the grid: answered, it made every real state
         # after it "old" and the plant waited for ever; a reference 1000 s ahead cleared the
         # buffer the waiting state needed. Ahead of the newest state the probe has seen, by
@@ -367,9 +360,7 @@ def test_one_misstamped_message_cannot_deadlock_lockstep(tmp_path):
         def sent_and_counted() -> bool:
             if probe.diag_value(CTRL, "misstamped_states") >= 1:
                 return True
-            last = probe.got["controller/state"][-1].header.stamp
-            spub.publish(_state_msg(last.sec * 1_000_000_000 + last.nanosec + 10**9,
-                                    [1.0, 1.0]))
+            spub.publish(_state_msg(_newest_stamp(probe) + 10**9, [1.0, 1.0]))
             probe.spin(0.5)
             return False
 

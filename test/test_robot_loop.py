@@ -346,8 +346,7 @@ def test_the_model_correction_brings_slip_within_the_pis_tracking():
             if r.scenario == "slip" and r.controller in ("robot", "robot_open_model", "pi")]
     after: dict[str, list[float]] = {}
     for r in runs:
-        rec = run_one({"key": r.key, "scenario": r.scenario, "controller": r.controller,
-                       "set": r.set, "seed": r.seed, "values": r.values})
+        rec = run_one(r.task())
         assert rec["status"] == "ok", rec
         after.setdefault(r.controller, []).append(
             tracking_error(rec["metrics"], 0.125, after_ramp=True))
