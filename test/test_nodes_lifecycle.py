@@ -352,3 +352,21 @@ def test_sigusr1_writes_a_nodes_stacks_to_its_log_and_it_runs_on(tmp_path):
         finally:
             codes = nodes.stop()
     assert all(c == 0 for c in codes.values()), codes
+
+
+def test_a_teardown_that_hangs_is_cut_off_with_its_stacks_and_exit_0():
+    """lifecycle.bound_teardown, armed once a node's work is closed: a process then stuck (as
+    a DDS teardown in destroy_node was, for over 20 s in a CI run) ends after the bound,
+    says so, leaves its stacks in the log, and exits 0."""
+    code = ("import time\n"
+            "from arnnedvsc_ros.nodes import lifecycle\n"
+            "lifecycle.bound_teardown(0.5)\n"
+            "time.sleep(60)  # the stuck teardown\n")
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=30, cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    assert time.monotonic() - t0 < 20
+    assert "teardown did not finish within 0.5 s" in r.stderr
+    assert "most recent call first" in r.stderr
+    assert 'File "<string>", line 4' in r.stderr  # where it was stuck

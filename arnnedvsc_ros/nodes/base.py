@@ -229,7 +229,8 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
     they are invalid: then nothing was advertised. Several nodes (plant and controller in one
     process) share one executor. Signals: the first SIGINT/SIGTERM ends the spin (rclpy's
     handler shuts the context down); every later one is ignored, so closing (the recorder's
-    bag, destroy_node) is never interrupted by a KeyboardInterrupt.
+    bag, destroy_node) is never interrupted by a KeyboardInterrupt. After a run, once every
+    node is closed, the teardown is bounded (``lifecycle.bound_teardown``).
     """
     makers = [make] if callable(make) else list(make)
     lifecycle.quiet_signals()
@@ -241,6 +242,7 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
         lifecycle.ignore_signals()
         return 0
     nodes: list[Node] = []
+    ran = False
     try:
         try:
             for m in makers:
@@ -265,6 +267,7 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        ran = True
     finally:
         for node in nodes:
             close = getattr(node, "close", None)
@@ -273,6 +276,9 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
                     close()
                 except Exception as exc:
                     print(f"error while closing: {exc}", file=sys.stderr)
+        if ran:  # the node's work is closed: what is left is rclpy's and DDS's teardown
+            lifecycle.bound_teardown()
+        for node in nodes:
             try:
                 node.destroy_node()
             except Exception:  # a handle the shut-down context already took

@@ -10,6 +10,10 @@
 * :func:`stacks_on_request`: SIGUSR1 writes every thread's stack to stderr (the node's log)
   and the node goes on; the runner asks a node that does not end after the run for it
   before stopping it, so the log says where it was stuck.
+* :func:`bound_teardown`: once a node's run is over and its work is closed (the recorder's
+  bag finished), rclpy's node and DDS teardown gets a few seconds; if it is still stuck
+  then, its stacks go to the log and the process exits 0 (a CI run met a trajectory node
+  stuck in ``destroy_node`` for over 20 s).
 * :func:`die_with_parent`: the runner (``arnnedvsc run``, the launch file) names itself in
   ``ARNNEDVSC_PARENT_PID``; the node asks the kernel for SIGTERM when that parent dies
   (``PR_SET_PDEATHSIG``), so a SIGKILLed runner leaves no node behind and the recorder
@@ -22,6 +26,8 @@ import ctypes
 import faulthandler
 import os
 import signal
+import sys
+import threading
 
 PARENT_ENV = "ARNNEDVSC_PARENT_PID"
 _PR_SET_PDEATHSIG = 1
@@ -45,6 +51,23 @@ def stacks_on_request() -> None:
     """SIGUSR1: every thread's stack to stderr, from C (works while Python is stuck in a
     native call, as a DDS teardown is)."""
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+
+
+TEARDOWN_S = 5.0  # [s] for destroy_node and rclpy's shutdown once the node's work is closed
+
+
+def bound_teardown(seconds: float = TEARDOWN_S) -> None:
+    """From now on the process has ``seconds`` to end; then it says so, writes its stacks
+    and exits 0 (everything it had to do is done; only the DDS teardown is left)."""
+    def give_up() -> None:
+        print(f"teardown did not finish within {seconds:g} s (stuck in rclpy/DDS, stacks "
+              "below): exiting", file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(all_threads=True)
+        os._exit(0)
+
+    timer = threading.Timer(seconds, give_up)
+    timer.daemon = True
+    timer.start()
 
 
 def _note(signum, _frame) -> None:

@@ -37,8 +37,9 @@ TIMING_KEYS = ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_
 # after the run: how long the nodes have to end by themselves (the wait ends as soon as they
 # have: ~1 s). A node logs its end 0.3 s after plant/finished; the rest is its teardown,
 # which on a loaded 2-core CI machine took over 5 s once (a trajectory node) and over 10 s
-# once (a controller, with a tune's workers beside it), so 20 s; a node still up then is
-# asked for its stacks (SIGUSR1, into its log) before it is stopped
+# once (a controller, with a tune's workers beside it), stuck in rclpy's destroy_node; nodes
+# now cut their own teardown off after lifecycle.TEARDOWN_S, and a node still up after 20 s
+# is asked for its stacks (SIGUSR1, into its log) before it is stopped
 END_WAIT_S = 20.0
 STACKS_WAIT_S = 1.0
 
