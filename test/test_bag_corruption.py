@@ -8,11 +8,14 @@ if it were fine.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import struct
+import sys
 from pathlib import Path
 
 import pytest
+import yaml
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
@@ -34,7 +37,7 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     values = params.load(str(CONFIG), {"sim.duration": 1.0})
     trace = run_values(values)
     out = {}
-    for name, compression in (("plain", None), ("zstd", "zstd")):
+    for name, compression in (("plain", None), ("zstd", "zstd"), ("lz4", "lz4")):
         out[name] = write_trace(trace, values, root / name, compression=compression,
                                 split_size=None)
     return out
@@ -219,3 +222,266 @@ def test_flipped_metadata_yaml_is_one_line(bags, tmp_path: Path, capsys) -> None
             if argv[0] == "analyze" and code == 0:
                 _same_unless_said(intact, argv[3], bag.name, offset)
         shutil.rmtree(bag)
+
+
+# --- hostile bags: crafted, not flipped -----------------------------------------------------------
+# Each case mutates a real bag in a way meant to make a reader leave its folder, eat memory or
+# raise; every reader must answer in one line (or a warning), and must not open a file
+# outside the bag folder (an audit hook records every open of this process).
+
+_OPENED: list[str] = []
+_WATCH = [False]
+
+
+def _audit(event: str, args: tuple) -> None:
+    if _WATCH[0] and event == "open" and isinstance(args[0], (str, bytes, os.PathLike)):
+        _OPENED.append(os.fsdecode(args[0]))
+
+
+sys.addaudithook(_audit)
+
+
+def _run_watched(capsys, *argv: str) -> tuple[int, str, str, list[str]]:
+    """``_cli`` recording the paths this process opens meanwhile (absolute, resolved)."""
+    _OPENED.clear()
+    _WATCH[0] = True
+    try:
+        code, out, err = _cli(capsys, *argv)
+    finally:
+        _WATCH[0] = False
+    return code, out, err, [str(Path(p).resolve()) for p in _OPENED if not p.startswith("<")]
+
+
+def _readers(bag: Path, tmp: Path) -> list[list[str]]:
+    """Every bag-reading command on ``bag`` that needs no ROS graph."""
+    return [["bag", "info", str(bag)],
+            ["analyze", str(bag), "--out", str(tmp / "an"), "--quiet", "--no-plots"],
+            ["resim", str(bag), "--out", str(tmp / "rs"), "--quiet", "--no-plots",
+             "--duration", "0.05"]]
+
+
+def _set_paths(bag: Path, paths) -> None:
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    meta["rosbag2_bagfile_information"]["relative_file_paths"] = paths
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+
+
+def _one_refusal(code: int, err: str, opened: list[str], outside: Path, *words: str) -> None:
+    assert code == 1, err
+    _one_line_errors(err)
+    assert len(err.strip().splitlines()) == 1, err
+    for w in words:
+        assert w in err, (w, err)
+    assert not [p for p in opened if p.startswith(str(outside))], opened
+
+
+@pytest.mark.parametrize("how", ["dotdot", "absolute", "symlink"])
+def test_storage_files_outside_the_folder_are_refused(bags, tmp_path: Path, capsys,
+                                                      how: str) -> None:
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    bag, file = _copy(bags["plain"], tmp_path / "inbox" / "bag")
+    secret = outside / "secret.mcap"
+    shutil.copy(file, secret)  # a valid bag file: only the folder rule can refuse it
+    file.unlink()
+    if how == "dotdot":
+        entry = "../../outside/secret.mcap"
+        _set_paths(bag, [entry])
+    elif how == "absolute":
+        entry = str(secret)
+        _set_paths(bag, [entry])
+    else:
+        entry = file.name
+        file.symlink_to(secret)
+    for argv in _readers(bag, tmp_path):
+        code, _out, err, opened = _run_watched(capsys, *argv)
+        _one_refusal(code, err, opened, outside, repr(entry), "outside the bag folder",
+                     "--allow-outside")
+    # reindex reads the folder's own *.mcap, never metadata.yaml's list
+    code, _out, err, opened = _run_watched(capsys, "bag", "reindex", str(bag))
+    _one_refusal(code, err, opened, outside, *(
+        [repr(entry), "outside the bag folder"] if how == "symlink" else ["no .mcap files"]))
+    # said explicitly, the same bag reads (and really from outside)
+    code, out, err, opened = _run_watched(capsys, "bag", "info", str(bag), "--allow-outside")
+    assert code == 0, err
+    assert str(secret) in opened and "Messages:" in out
+
+
+def test_a_fifo_in_the_folder_is_never_opened(bags, tmp_path: Path, capsys) -> None:
+    bag, file = _copy(bags["plain"], tmp_path / "fifo")
+    file.unlink()
+    os.mkfifo(file)  # opening it for reading would block this test forever
+    for argv in [*_readers(bag, tmp_path), ["bag", "reindex", str(bag)]]:
+        code, _out, err, opened = _run_watched(capsys, *argv)
+        _one_refusal(code, err, opened, file, "is a FIFO", "regular files")
+
+
+@pytest.mark.parametrize("paths", [[["a", "b"]], [{"x": 1}], [None], "plain_0.mcap", [7]])
+def test_yaml_typed_paths_are_one_line(bags, tmp_path: Path, capsys, paths) -> None:
+    bag, _file = _copy(bags["plain"], tmp_path / "typed")
+    _set_paths(bag, paths)
+    for argv in _readers(bag, tmp_path):
+        code, _out, err, _opened = _run_watched(capsys, *argv)
+        assert code == 1 and "relative_file_paths" in err, err
+        _one_line_errors(err)
+
+
+def _raw_summary(file: Path) -> list[tuple[int, int, int]]:
+    """(position, opcode, length) of every record of the summary section, parsed here."""
+    data = file.read_bytes()
+    footer = len(data) - 8 - 29
+    start = struct.unpack_from("<Q", data, footer + 9)[0]
+    out, pos = [], start
+    while pos < footer:
+        op, length = struct.unpack_from("<BQ", data, pos)
+        out.append((pos, op, length))
+        pos += 9 + length
+    return out
+
+
+def _no_summary_crc(file: Path) -> None:
+    """Zero the footer's summary CRC (0 = not computed), so a patched summary is read."""
+    data = bytearray(file.read_bytes())
+    data[len(data) - 8 - 4:len(data) - 8] = b"\0\0\0\0"
+    file.write_bytes(bytes(data))
+
+
+def _patch(file: Path, offset: int, fmt: str, *values) -> None:
+    data = bytearray(file.read_bytes())
+    struct.pack_into(fmt, data, offset, *values)
+    file.write_bytes(bytes(data))
+
+
+def _string_end(data: bytes, pos: int) -> int:
+    return pos + 4 + struct.unpack_from("<I", data, pos)[0]
+
+
+def test_duplicate_channel_ids_are_one_line(bags, tmp_path: Path, capsys) -> None:
+    bag, file = _copy(bags["plain"], tmp_path / "dup")
+    channels = [(pos, n) for pos, op, n in _raw_summary(file) if op == 0x04]
+    assert len(channels) >= 2
+    first = struct.unpack_from("<H", file.read_bytes(), channels[0][0] + 9)[0]
+    _patch(file, channels[1][0] + 9, "<H", first)  # a second topic under the first one's id
+    _no_summary_crc(file)
+    for argv in _readers(bag, tmp_path):
+        code, _out, err, _opened = _run_watched(capsys, *argv)
+        assert code == 1 and f"channel id {first} is defined twice" in err, err
+        _one_line_errors(err)
+    assert _replay_error(bag, capsys)
+
+
+def _replay_error(bag: Path, capsys) -> str:
+    """`arnnedvsc replay`'s one line on a bag it refuses before starting ROS."""
+    code, _out, err = _cli(capsys, "replay", str(bag), "--quiet", "--delay", "0")
+    assert code == 1, err
+    _one_line_errors(err)
+    return err
+
+
+def _chunk_indexes(file: Path) -> list[int]:
+    return [pos for pos, op, _n in _raw_summary(file) if op == 0x08]
+
+
+@pytest.mark.parametrize("what", ["chunk_length", "message_index_length"])
+def test_huge_index_lengths_are_one_line(bags, tmp_path: Path, capsys, what: str) -> None:
+    bag, file = _copy(bags["plain"], tmp_path / what)
+    pos = _chunk_indexes(file)[0] + 9
+    data = file.read_bytes()
+    after_map = _string_end(data, pos + 32)  # start, end, chunk offset, chunk length, map
+    _patch(file, pos + 24 if what == "chunk_length" else after_map, "<Q", 1 << 62)
+    _no_summary_crc(file)
+    for argv in _readers(bag, tmp_path):
+        code, _out, err, _opened = _run_watched(capsys, *argv)
+        assert code == 1 and "past the end of the file" in err, err
+        _one_line_errors(err)
+    assert "past the end of the file" in _replay_error(bag, capsys)
+
+
+def test_a_huge_message_record_length_skips_its_chunk(bags, tmp_path: Path, capsys) -> None:
+    """A message record claims 2^64 - 1 bytes inside an intact-looking chunk (CRC zeroed)."""
+    from arnnedvsc_ros.commands.replay import messages
+
+    bag, file = _copy(bags["plain"], tmp_path / "reclen")
+    summary = _summary(file)
+    second = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[1]
+    wheel = next(c.id for c in summary.channels.values() if c.topic == "/wheel_states")
+    records = second.chunk_start_offset + RECORDS_AT
+    with file.open("rb") as fh:
+        fh.seek(second.message_index_offsets[wheel] + 15)
+        _log, rel = struct.unpack("<QQ", fh.read(16))
+    _patch(file, records + rel + 1, "<Q", (1 << 64) - 1)
+    _patch(file, second.chunk_start_offset + 1 + 8 + 8 + 8 + 8, "<I", 0)  # no CRC to catch it
+    code, out, err = _cli(capsys, "analyze", str(bag), "--out", str(tmp_path / "an"),
+                          "--quiet", "--no-plots")
+    assert code == 0 and "Traceback" not in err
+    assert "skipped in damaged chunk 2" in out and "runs past the end of the chunk" in out
+    warned: list[str] = []
+    sent = list(messages([file], {"/wheel_states"}, warned.append))
+    assert warned and "chunk 2" in warned[0]
+    total = _summary(bags["plain"] / file.name).statistics.channel_message_counts[wheel]
+    assert len(sent) == total - _chunk_counts(bags["plain"] / file.name, 2)["/wheel_states"]
+    times = [t for _topic, t, _data in sent]
+    assert times == sorted(times)
+
+
+def _bomb(compression: str, inflated: int, room: int) -> bytes:
+    """A frame of ``inflated`` zero bytes, padded to exactly ``room`` bytes with a skippable
+    frame (both formats skip magic 0x184D2A5?)."""
+    zeros = b"\0" * inflated
+    if compression == "zstd":
+        import zstandard
+
+        frame = zstandard.ZstdCompressor(level=19).compress(zeros)
+    else:
+        import lz4.frame
+
+        frame = lz4.frame.compress(zeros)
+    pad = room - len(frame) - 8
+    assert pad >= 0, (len(frame), room)
+    return frame + struct.pack("<II", 0x184D2A50, pad) + b"\0" * pad
+
+
+@pytest.mark.parametrize("kind", ["zstd", "lz4"])
+def test_a_chunk_inflating_past_its_declared_size_is_stopped(bags, tmp_path: Path, capsys,
+                                                             kind: str) -> None:
+    """The chunk still declares its real size; its data inflates to 8 MiB (lz4's ratio caps
+    what fits) or 64 MiB: decompression stops one byte past the declared size."""
+    bag, file = _copy(bags[kind], tmp_path / kind)
+    summary = _summary(file)
+    second = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[1]
+    data = bytearray(file.read_bytes())
+    at = second.chunk_start_offset + 1 + 8 + 8 + 8 + 8 + 4
+    records_at = _string_end(bytes(data), at)
+    (room,) = struct.unpack_from("<Q", data, records_at)
+    data[records_at + 8:records_at + 8 + room] = _bomb(kind, (64 if kind == "zstd" else 8) << 20,
+                                                       room)
+    file.write_bytes(bytes(data))
+    code, _out, err = _cli(capsys, "bag", "info", str(bag))
+    assert code == 0 and f"{kind} data inflates past its declared" in err, err
+    _one_line_errors(err)
+    code, out, err = _cli(capsys, "analyze", str(bag), "--out", str(tmp_path / "an"),
+                          "--quiet", "--no-plots")
+    assert code == 0 and "inflates past its declared" in out, (out, err)
+    warned: list[str] = []
+    from arnnedvsc_ros.commands.replay import messages
+
+    list(messages([file], {"/wheel_states"}, warned.append))
+    assert warned and "inflates past its declared" in warned[0]
+
+
+def test_a_declared_bomb_is_refused_before_any_work(bags, tmp_path: Path, capsys) -> None:
+    """A zstd chunk declaring 2 GiB decompressed (in its header and its index)."""
+    bag, file = _copy(bags["zstd"], tmp_path / "declared")
+    second = sorted(_summary(file).chunk_indexes, key=lambda c: c.chunk_start_offset)[1]
+    _patch(file, second.chunk_start_offset + 1 + 8 + 8 + 8, "<Q", 2 << 30)
+    pos = _chunk_indexes(file)[1] + 9
+    data = file.read_bytes()
+    at = _string_end(data, _string_end(data, pos + 32) + 8)  # map, index length, compression
+    assert struct.unpack_from("<Q", data, at + 8)[0] == second.uncompressed_size
+    _patch(file, at + 8, "<Q", 2 << 30)
+    _no_summary_crc(file)
+    for argv in _readers(bag, tmp_path):
+        code, _out, err, _opened = _run_watched(capsys, *argv)
+        assert code == 1 and "over the 64 MiB limit per chunk" in err, err
+        assert "ARNNEDVSC_BAG_MAX_CHUNK_MIB" in err
+        _one_line_errors(err)

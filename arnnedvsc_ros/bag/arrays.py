@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from arnnedvsc_ros.bag import metadata, schema
+from arnnedvsc_ros.bag import folder, metadata, schema
 from arnnedvsc_ros.bag.cdrlayout import Layout, LayoutError, layout
 from arnnedvsc_ros.bag.chunks import DamagedChunk
 from arnnedvsc_ros.bag.errors import BagError, BagWarning
@@ -147,14 +147,14 @@ def read_arrays(path: str | Path, topic: str, fields: list[str], *,
         raise BagError(f"{directory}: not a bag directory")
     name, msgtype = find_topic(info, topic, directory)
     sink: dict[str, list[np.ndarray]] = {k: [] for k in ["log_time", *fields]}
-    for rel in info["relative_file_paths"]:
-        file = directory / rel
-        if not file.is_file():
+    for rel in folder.entries(info, directory / "metadata.yaml"):
+        file = folder.storage_file(directory, rel)
+        if not file.exists():
             raise BagError(f"{file}: listed in metadata.yaml but missing; "
                            f"run `arnnedvsc bag reindex {directory}`")
         check_file(file, directory)  # the summary's own CRC, before trusting its indexes
         damaged: list[DamagedChunk] = []
-        with file.open("rb") as fh:
+        with folder.open_regular(file) as fh:
             chunks = channel_chunks(fh, name, damaged) if rel.endswith(".mcap") else None
             if chunks is not None:
                 bad = sum(_decode_chunk(chunk, msgtype, fields, sink) for chunk in chunks)

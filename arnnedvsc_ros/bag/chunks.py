@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, BinaryIO
@@ -24,13 +25,20 @@ from arnnedvsc_ros.bag.errors import BagError
 if TYPE_CHECKING:
     from mcap.summary import Summary
 
-CHUNK, MESSAGE_INDEX, MESSAGE, FOOTER = 0x06, 0x07, 0x05, 0x02
+CHUNK, MESSAGE_INDEX, MESSAGE, FOOTER, CHANNEL = 0x06, 0x07, 0x05, 0x02, 0x04
+_DATA_END = 0x0F
 MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_BODY = 8 + 8 + 4  # summary_start, summary_offset_start, summary_crc
 _FOOTER_RECORD = 1 + 8 + _FOOTER_BODY
 # chunk header: opcode, length, start, end, uncompressed size, crc, compression (u32 + str)
 _CHUNK_FIXED = 1 + 8 + 8 + 8 + 8 + 4 + 4
 _MAX_COMPRESSION_NAME = 16
+# bounds on what one chunk may decompress to (docs/bags.md): real chunks are <= a few MiB
+# at ~8:1; lz4's format cannot exceed 255:1
+CEILING_ENV = "ARNNEDVSC_BAG_MAX_CHUNK_MIB"
+DEFAULT_MAX_CHUNK_MIB = 64.0
+MAX_RATIO = 256
+RATIO_SLACK = 64 * 1024
 
 # verified chunks of this process: (file identity, offset); a topic-by-topic reader
 # decompresses each chunk once per topic, the CRC need only be computed the first time
@@ -63,17 +71,59 @@ def _identity(fh: BinaryIO) -> tuple[str, int, int]:
     return (f"{st.st_dev}:{st.st_ino}", st.st_size, st.st_mtime_ns)
 
 
+def max_chunk_bytes() -> int:
+    """The largest decompressed chunk any reader accepts (``ARNNEDVSC_BAG_MAX_CHUNK_MIB``)."""
+    raw = os.environ.get(CEILING_ENV, "")
+    try:
+        mib = float(raw) if raw else DEFAULT_MAX_CHUNK_MIB
+    except ValueError:
+        mib = DEFAULT_MAX_CHUNK_MIB
+    return int(max(mib, 1.0) * (1 << 20))
+
+
+def check_declared(size: int, compressed: int, compression: str) -> None:
+    """ChunkError unless a chunk may decompress to ``size`` bytes (before any work on it).
+
+    At most :func:`max_chunk_bytes`, and, when compressed, at most :data:`MAX_RATIO` times its
+    compressed length (plus :data:`RATIO_SLACK`): what real bags show is ~8:1.
+    """
+    ceiling = max_chunk_bytes()
+    if size > ceiling:
+        raise ChunkError(f"declares {size} bytes decompressed, over the {ceiling >> 20} MiB "
+                         f"limit per chunk (raise it with {CEILING_ENV}=MIB)")
+    if compression and size > MAX_RATIO * compressed + RATIO_SLACK:
+        raise ChunkError(f"declares {size} bytes from {compressed} compressed, over "
+                         f"{MAX_RATIO}:1")
+
+
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    """``data`` decompressed to at most ``size`` bytes (one more would be an error)."""
     if compression == "":
         return data
     if compression == "zstd":
         import zstandard
 
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        # not decompress(max_output_size=): it trusts a frame's own content size instead
+        with zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True) as rd:
+            parts, got = [], 0
+            while got <= size:
+                part = rd.read(size + 1 - got)
+                if not part:
+                    break
+                parts.append(part)
+                got += len(part)
+        if got > size:
+            raise ChunkError(f"zstd data inflates past its declared {size} bytes")
+        return b"".join(parts)
     if compression == "lz4":
         import lz4.frame
 
-        return lz4.frame.decompress(data)
+        out = lz4.frame.LZ4FrameDecompressor()
+        # one byte over the declared size proves a lie without inflating the rest
+        data = out.decompress(data, max_length=size + 1)
+        if len(data) > size:
+            raise ChunkError(f"lz4 data inflates past its declared {size} bytes")
+        return data
     raise ChunkError(f"unknown compression {compression[:_MAX_COMPRESSION_NAME]!r}")
 
 
@@ -98,6 +148,7 @@ def parse_chunk(raw: bytes, verified: bool = False) -> bytes:
     (records_len,) = struct.unpack_from("<Q", raw, pos)
     if pos + 8 + records_len != len(raw):
         raise ChunkError("chunk data length does not match the record")
+    check_declared(size, records_len, compression)
     try:
         data = _decompress(compression, raw[pos + 8:], size)
     except ChunkError:
@@ -114,6 +165,9 @@ def parse_chunk(raw: bytes, verified: bool = False) -> bytes:
 def read_chunk(fh: BinaryIO, offset: int, length: int) -> bytes:
     """The checked, decompressed records of the chunk record at ``offset`` (``length`` bytes)."""
     key = (*_identity(fh), offset)
+    if offset < 0 or length < 0 or offset + length > key[1]:
+        raise ChunkError(f"chunk of {length} bytes at byte {offset} runs past the end of the "
+                         f"file ({key[1]} bytes)")
     fh.seek(offset)
     raw = fh.read(length)
     if len(raw) != length:
@@ -129,6 +183,7 @@ def message_index(fh: BinaryIO, offset: int, channel_id: int, end: int) -> np.nd
     ChunkError when the record is not a message index of ``channel_id`` or runs past
     ``end`` (the end of the chunk's index block).
     """
+    end = min(end, os.fstat(fh.fileno()).st_size)  # a lying index ends at the file's end
     fh.seek(offset)
     head = fh.read(1 + 8 + 2 + 4)
     if len(head) < 15 or head[0] != MESSAGE_INDEX:
@@ -186,6 +241,51 @@ def check_summary_crc(fh: BinaryIO, size: int) -> None:
         raise BagError("summary CRC mismatch")
 
 
+def check_summary(fh: BinaryIO, size: int, summary: Summary | None) -> None:
+    """BagError unless the summary's indexes fit the file: every chunk and message index
+    inside it, every chunk's declared size within bounds (:func:`check_declared`), and no
+    channel id defined twice (the mcap reader would keep one silently and read the other
+    topic's messages as it)."""
+    if summary is None:
+        return
+    for ci in summary.chunk_indexes:
+        if ci.chunk_start_offset + ci.chunk_length + ci.message_index_length > size or \
+                any(off + 15 > size for off in ci.message_index_offsets.values()):
+            raise BagError(f"the chunk index at byte {ci.chunk_start_offset} points past the "
+                           f"end of the file ({size} bytes)")
+        try:
+            check_declared(ci.uncompressed_size, ci.compressed_size, ci.compression)
+        except ChunkError as exc:
+            raise BagError(f"the chunk at byte {ci.chunk_start_offset} {exc}") from None
+    seen: dict[int, bytes] = {}
+    for body in _summary_records(fh, size, CHANNEL):
+        (cid,) = struct.unpack_from("<H", body)
+        if seen.setdefault(cid, body) != body:
+            raise BagError(f"channel id {cid} is defined twice, with different topics or "
+                           "schemas; the messages cannot be told apart")
+
+
+def _summary_records(fh: BinaryIO, size: int, opcode: int) -> Iterator[bytes]:
+    """Bodies of the summary section's records of ``opcode`` (lengths checked first)."""
+    fh.seek(size - len(MAGIC) - _FOOTER_RECORD)
+    _op, _len, start, _offsets, _crc = struct.unpack("<BQQQI", fh.read(_FOOTER_RECORD))
+    end = size - len(MAGIC) - _FOOTER_RECORD
+    if start == 0 or not len(MAGIC) <= start <= end:
+        return
+    pos = start
+    while pos + 9 <= end:
+        fh.seek(pos)
+        op, length = struct.unpack("<BQ", fh.read(9))
+        if pos + 9 + length > end:
+            raise BagError(f"a summary record at byte {pos} claims {length} bytes, past the "
+                           "footer")
+        if op == opcode:
+            body = fh.read(length)
+            if len(body) >= 2:
+                yield body
+        pos += 9 + length
+
+
 def verify_chunks(fh: BinaryIO, summary: Summary) -> list[DamagedChunk]:
     """Check every chunk the summary indexes; the damaged ones with their message counts."""
     indexes = sorted(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset)
@@ -207,6 +307,43 @@ def verify_chunks(fh: BinaryIO, summary: Summary) -> list[DamagedChunk]:
     return out
 
 
+def first_damage(fh: BinaryIO, summary: Summary | None, ids: set[int] | None = None
+                 ) -> str | None:
+    """Where and why the first unusable chunk is (None: all sound), before a library reads
+    them unbounded (rosbags' and mcap's readers inflate a chunk with no size limit).
+
+    ``ids``: only the chunks that hold these channels (all when None). A file whose summary
+    indexes no chunks is walked record by record, every length checked against its size.
+    """
+    name = Path(str(getattr(fh, "name", "?"))).name
+    if summary is not None and summary.chunk_indexes:
+        for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            if ids is not None and ci.message_index_offsets and \
+                    not ids & set(ci.message_index_offsets):
+                continue
+            try:
+                read_chunk(fh, ci.chunk_start_offset, ci.chunk_length)
+            except ChunkError as exc:
+                return f"chunk at byte {ci.chunk_start_offset} of {name}: {exc}"
+        return None
+    size = os.fstat(fh.fileno()).st_size
+    pos = len(MAGIC)
+    while pos + 9 <= size:
+        fh.seek(pos)
+        opcode, length = struct.unpack("<BQ", fh.read(9))
+        if pos + 9 + length > size:
+            return f"record at byte {pos} of {name} claims {length} bytes, past the end"
+        if opcode in (FOOTER, _DATA_END):
+            break
+        if opcode == CHUNK:
+            try:
+                read_chunk(fh, pos, 9 + length)
+            except ChunkError as exc:
+                return f"chunk at byte {pos} of {name}: {exc}"
+        pos += 9 + length
+    return None
+
+
 def describe_counts(chunk: DamagedChunk, topics: dict[int, str]) -> str:
     """``400 /wheel_states, 400 /odom`` (``?`` where the message index is damaged too)."""
     if not chunk.messages:
@@ -215,5 +352,6 @@ def describe_counts(chunk: DamagedChunk, topics: dict[int, str]) -> str:
                      for cid, n in sorted(chunk.messages.items()))
 
 
-__all__ = ["ChunkError", "DamagedChunk", "check_summary_crc", "describe_counts", "message_index",
-           "parse_chunk", "read_chunk", "verify_chunks", "walk_messages"]
+__all__ = ["ChunkError", "DamagedChunk", "check_declared", "check_summary", "check_summary_crc",
+           "describe_counts", "first_damage", "max_chunk_bytes", "message_index", "parse_chunk",
+           "read_chunk", "verify_chunks", "walk_messages"]

@@ -127,3 +127,55 @@ def _walked(records: bytes, ids: set[int]) -> tuple[np.ndarray, np.ndarray, np.n
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
     a = np.asarray(rows, dtype=np.int64)
     return a[:, 0], a[:, 1], a[:, 2]
+
+
+def raw_messages(fh: BinaryIO, topics: set[str], damaged: list[DamagedChunk]
+                 ) -> Iterator[tuple[str, int, bytes]] | None:
+    """``(topic, log time, CDR bytes)`` of ``topics`` in log-time order, from checked chunks
+    only (a damaged one is appended to ``damaged`` and skipped); None without chunk indexes.
+
+    Chunks are opened lazily in order of their first message, so memory holds the chunks
+    whose time ranges overlap, not the file.
+    """
+    import heapq
+
+    try:
+        summary = make_reader(fh).get_summary()
+    except Exception:  # the caller checked the file; an unreadable summary: no fast path
+        return None
+    if summary is None or not summary.chunk_indexes:
+        return None
+    names = {c.id: c.topic for c in summary.channels.values() if c.topic in topics}
+    order = sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time,
+                                                        c.chunk_start_offset))
+    number = {ci.chunk_start_offset: n for n, ci in enumerate(
+        sorted(order, key=lambda c: c.chunk_start_offset), start=1)}
+    name = Path(str(getattr(fh, "name", "?"))).name
+
+    def generate() -> Iterator[tuple[str, int, bytes]]:
+        heap: list[tuple[int, int, int, str, bytes]] = []
+        seq, i = 0, 0
+        while i < len(order) or heap:
+            # open every chunk that may hold a message before the earliest one in hand
+            while i < len(order) and (not heap or order[i].message_start_time <= heap[0][0]):
+                ci = order[i]
+                i += 1
+                if ci.message_index_offsets and not set(names) & set(ci.message_index_offsets):
+                    continue
+                try:
+                    records = read_chunk(fh, ci.chunk_start_offset, ci.chunk_length)
+                    found = walk_messages(records)
+                except ChunkError as exc:
+                    damaged.append(DamagedChunk(name, number[ci.chunk_start_offset],
+                                                len(order), ci.chunk_start_offset, str(exc)))
+                    continue
+                for cid, log_time, start, length in found:
+                    if cid in names:
+                        heapq.heappush(heap, (log_time, seq, cid, names[cid],
+                                              records[start:start + length]))
+                        seq += 1
+            if heap:
+                log_time, _, _, topic, data = heapq.heappop(heap)
+                yield topic, log_time, data
+
+    return generate()

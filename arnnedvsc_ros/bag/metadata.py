@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 
 from arnnedvsc_ros.bag.errors import BagError
+from arnnedvsc_ros.bag.folder import entries
 from arnnedvsc_ros.bag.qos import QosProfile
 
 VERSION = 9
@@ -144,4 +145,5 @@ def read(directory: Path) -> dict[str, Any]:
         if key not in info:
             raise BagError(f"{path}: missing {key!r}; "
                            f"run `arnnedvsc bag reindex {directory}` to rebuild it")
+    entries(info, path)  # each a plain file name, before anything joins it to the folder
     return info

@@ -19,8 +19,14 @@ from typing import Any
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from arnnedvsc_ros.bag import metadata, schema
-from arnnedvsc_ros.bag.chunks import check_summary_crc, describe_counts, verify_chunks
+from arnnedvsc_ros.bag import folder, metadata, schema
+from arnnedvsc_ros.bag.chunks import (
+    check_summary,
+    check_summary_crc,
+    describe_counts,
+    first_damage,
+    verify_chunks,
+)
 from arnnedvsc_ros.bag.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -42,9 +48,9 @@ def _check_directory(path: str | Path) -> Path:
 
 def check_file(file: Path, directory: Path) -> None:
     """Raise BagError unless ``file`` is a complete MCAP file (magic at both ends, summary)."""
-    if not file.is_file():
+    if not file.exists():
         raise BagError(f"{file}: listed in metadata.yaml but missing")
-    with file.open("rb") as fh:
+    with folder.open_regular(file) as fh:
         head = fh.read(len(MAGIC))
         fh.seek(0, 2)
         size = fh.tell()
@@ -58,7 +64,10 @@ def check_file(file: Path, directory: Path) -> None:
         try:
             check_summary_crc(fh, size)
             fh.seek(0)
-            make_reader(fh).get_summary()
+            summary = make_reader(fh).get_summary()
+            check_summary(fh, size, summary)
+        except BagError as exc:
+            raise BagError(f"{file}: {exc}; {_hint(directory)}") from None
         except Exception as exc:  # the mcap parser raises anything on flipped bytes
             raise BagError(f"{file}: corrupt MCAP summary ({_short(exc)}); "
                            f"{_hint(directory)}") from None
@@ -134,13 +143,13 @@ def bag_info(path: str | Path, *, verify: bool = False) -> BagInfo:
     """
     directory = _check_directory(path)
     info = metadata.read(directory)
-    files = [directory / rel for rel in info["relative_file_paths"]]
+    files = folder.storage_files(directory, info)
     records: dict[str, dict[str, str]] = {}
     compressions: set[str] = set()
     warnings: list[str] = []
     for file in files:
         check_file(file, directory)
-        with file.open("rb") as fh:
+        with folder.open_regular(file) as fh:
             reader = make_reader(fh)
             summary = reader.get_summary()
             for index in summary.chunk_indexes if summary else []:
@@ -195,10 +204,11 @@ class Bag:
     def __init__(self, directory: Path, files: list[str] | None = None) -> None:
         self.path = directory
         self.info = metadata.read(directory)
-        rels = files if files is not None else list(self.info["relative_file_paths"])
-        for rel in rels:
-            check_file(directory / rel, directory)
-        self._files = [directory / rel for rel in rels]
+        rels = files if files is not None else folder.entries(self.info,
+                                                               directory / "metadata.yaml")
+        self._files = [folder.storage_file(directory, rel) for rel in rels]
+        for file in self._files:
+            check_file(file, directory)
         self._reader: AnyReader | None = None
 
     def __enter__(self) -> Bag:
@@ -244,12 +254,28 @@ class Bag:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         if not conns:
             return  # rosbags reads *every* connection when given none
+        self._check_chunks({c.topic for c in conns})
         try:
             for conn, stamp, raw in reader.messages(connections=conns):
                 yield conn.topic, conn.msgtype, stamp, reader.deserialize(raw, conn.msgtype)
         except Exception as exc:  # the same: a damaged record, whatever the parser raises
             raise BagError(f"{self.path}: bag is damaged ({_short(exc)}); "
                            f"{_hint(self.path)}") from None
+
+    def _check_chunks(self, topics: set[str]) -> None:
+        """BagError for the first unusable chunk of ``topics`` (rosbags would inflate a
+        bomb without limit, or read a damaged chunk)."""
+        for file in self._files:
+            with folder.open_regular(file) as fh:
+                try:
+                    summary = make_reader(fh).get_summary()
+                except Exception:  # no usable summary: walk the records instead
+                    summary = None
+                ids = None if summary is None else {
+                    c.id for c in summary.channels.values() if c.topic in topics}
+                damage = first_damage(fh, summary, ids)
+            if damage:
+                raise BagError(f"{self.path}: unusable {damage}; {_hint(self.path)}")
 
     def __iter__(self) -> Iterator[tuple[str, str, int, object]]:
         return self.messages()

@@ -32,7 +32,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 
-from arnnedvsc_ros.bag import schema
+from arnnedvsc_ros.bag import folder, schema
 from arnnedvsc_ros.bag.chunks import (
     CHUNK,
     MAGIC,
@@ -140,7 +140,7 @@ class _State:
 
 def _index_complete(file: Path, state: _State) -> FileReport:
     """Account for a file that has its summary, straight from the summary."""
-    with file.open("rb") as fh:
+    with folder.open_regular(file) as fh:
         reader = make_reader(fh)
         summary = reader.get_summary()
         if summary is None or summary.statistics is None:
@@ -159,7 +159,7 @@ def _index_complete(file: Path, state: _State) -> FileReport:
 
 def _needs_rewrite(file: Path) -> tuple[bool, Summary | None, str]:
     """(rewrite?, the trusted summary or None, why) for a file that passed check_file."""
-    with file.open("rb") as fh:
+    with folder.open_regular(file) as fh:
         reader = make_reader(fh)
         summary = reader.get_summary()
         if summary is None or summary.statistics is None:
@@ -272,7 +272,7 @@ class _Rewrite:
     def run(self) -> FileReport:
         """Walk the file; returns the report (the tmp file stays open until :meth:`finish`)."""
         stopped = "reached the end cleanly"
-        with self.file.open("rb") as fh:
+        with folder.open_regular(self.file) as fh:
             size = os.fstat(fh.fileno()).st_size
             pos, number = len(MAGIC), 0
             while pos + 9 <= size:
@@ -358,7 +358,7 @@ def _classify(file: Path, directory: Path) -> tuple[str, Summary | None, str]:
     try:
         check_file(file, directory)
     except BagError as exc:
-        with file.open("rb") as fh:
+        with folder.open_regular(file) as fh:
             if fh.read(len(MAGIC)) != MAGIC:
                 return "unreadable", None, "not MCAP"
         return "rewrite", None, str(exc)
@@ -381,7 +381,9 @@ def reindex(path: str | Path, *, keep_original: bool = True) -> ReindexReport:
     directory = Path(path)
     if not directory.is_dir():
         raise BagError(f"{directory}: no such bag directory")
-    files = sorted(directory.glob("*.mcap"), key=_split_index)
+    # a symlink out of the folder or a FIFO is refused here, before anything opens it
+    files = sorted((folder.storage_file(directory, f.name) for f in directory.glob("*.mcap")),
+                   key=_split_index)
     if not files:
         raise BagError(f"{directory}: no .mcap files to reindex")
     # a killed recorder's disk reserve: never part of the bag, and its space helps here

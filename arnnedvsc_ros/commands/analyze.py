@@ -18,12 +18,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot-points", type=int, default=20_000,
                    help="samples per curve in the plots (long runs are thinned)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--allow-outside", action="store_true",
+                   help="read storage files that metadata.yaml places outside the bag folder "
+                   "(absolute paths, .., symlinks out); refused by default")
     p.add_argument("--label", action="append", default=[], metavar="NAME",
                    help="the name of a bag's curves and column (repeatable, in bag order; "
                    "default: the bag's folder, or its parent's for a folder named 'bag')")
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.bag.folder import allow_outside
+
+    allow_outside(args.allow_outside)
     from arnnedvsc_ros.analysis.batch import analyze
     from arnnedvsc_ros.commands.guards import check_out_dir
 

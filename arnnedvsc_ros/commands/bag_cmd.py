@@ -21,6 +21,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     reindex.add_argument("directory", metavar="DIR")
     reindex.add_argument("--no-backup", action="store_true",
                          help="do not keep damaged originals as <file>.orig")
+    for action in (info, reindex):
+        action.add_argument("--allow-outside", action="store_true",
+                            help="read storage files that metadata.yaml places outside the "
+                            "bag folder (absolute paths, .., symlinks out); refused by default")
 
 
 def _stamp(ns: int) -> str:
@@ -73,7 +77,9 @@ def _print_info(directory: str, show_qos: bool, verify: bool = True) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.bag.errors import BagError
+    from arnnedvsc_ros.bag.folder import allow_outside
 
+    allow_outside(args.allow_outside)
     try:
         if args.bag_command == "info":
             _print_info(args.directory, args.qos, verify=not args.no_verify)

@@ -31,6 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
                    help="before starting, wait (up to 30 s) until every topic has N subscribers")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--allow-outside", action="store_true",
+                   help="read storage files that metadata.yaml places outside the bag folder "
+                   "(absolute paths, .., symlinks out); refused by default")
 
 
 def plan(bag: str | Path, topics: list[str] | None):
@@ -50,15 +53,28 @@ def plan(bag: str | Path, topics: list[str] | None):
     return info, chosen
 
 
-def messages(files: list[Path], topics: set[str]):
-    """(topic, log_time, raw CDR) over the files in order, each in log-time order."""
-    from mcap.reader import make_reader
+def messages(files: list[Path], topics: set[str], warn=None):
+    """(topic, log_time, raw CDR) over the files in order, each in log-time order, from
+    checked chunks only: a damaged chunk is skipped and said (``warn``), never published."""
+    from arnnedvsc_ros.bag import folder
+    from arnnedvsc_ros.bag.chunks import DamagedChunk
+    from arnnedvsc_ros.bag.errors import BagError
+    from arnnedvsc_ros.bag.mcapindex import raw_messages
 
     for file in files:
-        with file.open("rb") as fh:
-            for _s, channel, message in make_reader(fh).iter_messages(
-                    topics=sorted(topics), log_time_order=True):
-                yield channel.topic, message.log_time, message.data
+        damaged: list[DamagedChunk] = []
+        with folder.open_regular(file) as fh:
+            stream = raw_messages(fh, topics, damaged)
+            if stream is None:
+                raise BagError(f"{file}: no chunk index to replay from; run `arnnedvsc bag "
+                               f"reindex {file.parent}` to write one")
+            yield from stream
+        for d in damaged:
+            (warn or _warn)(f"skipped damaged {d.where()}: its messages were not published")
+
+
+def _warn(text: str) -> None:
+    print(f"arnnedvsc replay: warning: {text}", file=sys.stderr)
 
 
 def _qos(summary):
@@ -160,6 +176,9 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: list[str] | None = Non
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.bag.folder import allow_outside
+
+    allow_outside(args.allow_outside)
     from arnnedvsc_ros.bag.errors import BagError
 
     try:

@@ -32,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--namespace", help="the robot's namespace when the bag holds several")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--allow-outside", action="store_true",
+                   help="read storage files that metadata.yaml places outside the bag folder "
+                   "(absolute paths, .., symlinks out); refused by default")
 
 
 def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | None = None,
@@ -123,6 +126,9 @@ def ratio_note(changed: dict, recorded: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.bag.folder import allow_outside
+
+    allow_outside(args.allow_outside)
     from arnnedvsc_ros import params
     from arnnedvsc_ros.analysis.batch import check_bag_dir
     from arnnedvsc_ros.bag.errors import BagError
