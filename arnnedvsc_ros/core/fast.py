@@ -32,18 +32,28 @@ from arnnedvsc_ros.core.reference import Reference
 from arnnedvsc_ros.core.robot_loop import RobotLoop
 from arnnedvsc_ros.core.robot_loop_kernel import robot_step
 from arnnedvsc_ros.core.scenarios import ScenarioDMRPlant
-from arnnedvsc_ros.core.simulate import Trace, reference_tables
+from arnnedvsc_ros.core.simulate import (
+    Divergence,
+    Trace,
+    nan_after,
+    output_divergence,
+    reference_tables,
+)
 
 LAW, ROBOT, PI = 0, 1, 2
+# closed_loop's status beside the law's (0, lk.SINGULAR): the run stopped as diverged
+LAW_DIVERGED, PLANT_DIVERGED = 2, 3
 
 
 @njit
 def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
                 noise: np.ndarray, loss: np.ndarray, delay: int, yd_table: np.ndarray,
                 offs: int, y0: np.ndarray, ys: np.ndarray, outs: np.ndarray,
-                true_y: np.ndarray, pose: np.ndarray) -> tuple[int, int]:
-    """``simulate``'s loop over ``ys.shape[0]`` steps; returns (status, step): (0, steps), or
-    the law's status and the step it stopped at."""
+                true_y: np.ndarray, pose: np.ndarray, bounds: np.ndarray) -> tuple[int, int]:
+    """``simulate``'s loop over ``ys.shape[0]`` steps; returns (status, step): (0, steps);
+    the law's status (SINGULAR) and the step it stopped at; or LAW_DIVERGED / PLANT_DIVERGED
+    and the step whose output / whose period's plant state was unsound (``simulate``'s
+    checks: ``lk.first_nonfinite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
     lp, hm, t1, t2, d3, xs, mkind, mc, yh, uh, sh, ep, W1, W2, W3, W4, phi_prev, rp, lst, \
         lscr, ny, nu = law
     cp, rs, comps, stps, valid, sat, hist, uhist, rscr = robot
@@ -72,6 +82,8 @@ def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
             return status, k
         ys[k] = y
         outs[k] = out
+        if lk.first_nonfinite(out) >= 0:
+            return LAW_DIVERGED, k
         u0, u1 = out[0], out[1]
         if delay > 0:
             a0, a1 = pending[0, 0], pending[0, 1]
@@ -81,6 +93,8 @@ def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
             u0, u1 = a0, a1
         sk.scenario_step(sp, ss, st, c0, c1, fifo, u0, u1, loss[k], noise[k, 0], noise[k, 1],
                          y_new, true_y[k + 1])
+        if dk.runaway_of(st, bounds) != 0:
+            return PLANT_DIVERGED, k
         y[0], y[1] = y_new[0], y_new[1]
     return 0, steps
 
@@ -141,10 +155,18 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     ys, outs = np.zeros((steps, 2)), np.zeros((steps, out_n))
     true_y, pose = np.zeros((steps + 1, 2)), np.full((steps, 3), math.nan)
     status, k_end = closed_loop(kind, largs, rargs, pargs_pi, pargs, noise, loss, delay,
-                                yd_table, offs, y0, ys, outs, true_y, pose)
+                                yd_table, offs, y0, ys, outs, true_y, pose, plant.bounds)
     wall = time.perf_counter() - start
+    divergence, true_rows = None, k_end + 1
+    if status in (LAW_DIVERGED, PLANT_DIVERGED):
+        stepped = 1 if status == PLANT_DIVERGED else 0  # the plant stepped the period k_end
+        what = output_divergence(outs[k_end], 2) if not stepped else plant.divergence()
+        divergence = Divergence(k_end, (k_end + stepped) * h, what)
+        true_rows = k_end + 1 + stepped
+        k_end += 1  # that step was computed
+        nan_after(k_end, ys, outs)
     if isinstance(plant, ScenarioDMRPlant):
-        plant.true_y = [tuple(r) for r in true_y[:k_end + 1].tolist()]
+        plant.true_y = [tuple(r) for r in true_y[:true_rows].tolist()]
     counter = law if law is not None else controller
     counter.k += k_end
     if status == lk.SINGULAR:
@@ -155,8 +177,8 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     return Trace(t=np.arange(steps) * h, y=ys, yd=yd_table[:steps].copy(), u=outs[:, 0:2],
                  u_eq=outs[:, 2:4], u_sw=outs[:, 4:6], s=outs[:, 6:8],
                  s_norm=outs[:, o + lk.S_NORM].copy(), xi=outs[:, o + lk.XI].copy(),
-                 sigma=outs[:, o + lk.SIGMA].copy(), learning=outs[:, o + lk.LEARNING] != 0.0,
+                 sigma=outs[:, o + lk.SIGMA].copy(), learning=outs[:, o + lk.LEARNING] == 1.0,
                  w_norms=outs[:, o + lk.W_NORMS:o + lk.W_NORMS + 4] if arnn
                  else np.zeros((steps, 4)),
-                 saturated=outs[:, o + lk.SATURATED] != 0.0, pose=pose, pose_d=pose_d,
-                 wall_s=wall)
+                 saturated=outs[:, o + lk.SATURATED] == 1.0, pose=pose, pose_d=pose_d,
+                 wall_s=wall, divergence=divergence)

@@ -40,6 +40,23 @@ def out_size(n: int) -> int:
     return 5 * n + 9
 
 
+def out_names(n: int) -> tuple[str, ...]:
+    """The name of every slot of ``out`` (5n + 9 of them), e.g. ``u_eq[1]``, ``xi``."""
+    vec = [f"{name}[{i}]" for name in ("u", "u_eq", "u_sw", "s", "y_pred") for i in range(n)]
+    return (*vec, "s_norm", "xi", "sigma", "learning", "saturated",
+            *(f"w_norms[{j}]" for j in range(4)))
+
+
+@njit
+def first_nonfinite(out: np.ndarray) -> int:
+    """The index of the first slot of ``out`` that is not finite, or -1 (the law's
+    divergence check: every value it publishes)."""
+    for i in range(out.shape[0]):
+        if not math.isfinite(out[i]):
+            return i
+    return -1
+
+
 @njit
 def surface_into(hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, sp: np.ndarray, o: int,
              e: np.ndarray, e_prev: np.ndarray, res: np.ndarray) -> None:

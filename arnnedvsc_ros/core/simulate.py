@@ -11,12 +11,36 @@ import math
 import time
 from collections import deque
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.plants.base import Plant
 from arnnedvsc_ros.core.reference import Reference
+
+
+class Divergence(NamedTuple):
+    """Where a run was stopped because it diverged (``Trace.divergence``).
+
+    ``step`` is the last row of the trace that was computed (rows after it are NaN), ``t`` the
+    time of the state found unsound [s] (``step h`` for the law's output, ``(step + 1) h``
+    for the plant's state after that period), ``what`` says which value and why, e.g.
+    ``plant state v = 3.1e+15 beyond its runaway bound 2.1e+03`` or ``controller output
+    u_eq[1] is not finite (nan)``. The summary line is ``diverged at t = {t} s: {what}``.
+    """
+
+    step: int
+    t: float
+    what: str
+
+
+def output_divergence(out: np.ndarray, n: int) -> str | None:
+    """What is unsound in a controller's published values (its ``out`` buffer), or None."""
+    i = lk.first_nonfinite(out)
+    if i < 0:
+        return None
+    return f"controller output {lk.out_names(n)[i]} is not finite ({out[i]})"
 
 
 @dataclass
@@ -39,6 +63,8 @@ class Trace:
     pose: np.ndarray      # (steps, 3) true pose at k (NaN for NARMA plants)
     pose_d: np.ndarray    # (steps, 3) desired pose at k
     wall_s: float = 0.0
+    # None, or where the run was stopped as diverged (the rows after divergence.step are NaN)
+    divergence: Divergence | None = None
 
 
 class Controller(Protocol):
@@ -67,7 +93,10 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
              h: float, progress=None) -> Trace:
     """Run ``steps`` samples of the closed loop; deterministic given the objects' seeds.
 
-    ``progress(k, steps)`` is called every 1 % if given.
+    ``progress(k, steps)`` is called every 1 % if given. A run whose controller publishes a
+    non-finite value, or whose plant's state becomes non-finite or runs away (a plant with
+    ``divergence()``), stops there: ``Trace.divergence`` says when and what, the rows after
+    it are NaN (so no metric of the run looks sound).
     """
     n = plant.n
     offs = controller.sample_offsets()
@@ -84,6 +113,9 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     pending = deque([np.zeros(n)] * getattr(controller, "compute_delay", 0))
     start = time.perf_counter()
     y = plant.reset()
+    out_buffer = getattr(controller, "out_buffer", None)
+    plant_check = getattr(plant, "divergence", None)
+    divergence = None
     for k in range(steps):
         if has_pose:
             pose[k] = plant.pose
@@ -93,14 +125,32 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
             out.u, out.u_eq, out.u_sw, out.s)
         s_norm[k], xi[k], sigma[k] = out.s_norm, out.xi, out.sigma
         learning[k], saturated[k], w_norms[k] = out.learning, out.saturated, out.w_norms
+        what = (output_divergence(out_buffer(), n) if out_buffer is not None
+                else output_divergence(np.asarray(out.u, float), n))
+        if what is not None:
+            divergence = Divergence(k, k * h, what)
+            break
         if pending:
             pending.append(out.u)
             y = plant.step(pending.popleft())
         else:
             y = plant.step(out.u)
+        what = plant_check() if plant_check is not None else None
+        if what is not None:
+            divergence = Divergence(k, (k + 1) * h, what)
+            break
         if progress is not None and k % tick == 0:
             progress(k, steps)
     wall = time.perf_counter() - start
+    if divergence is not None:
+        nan_after(divergence.step + 1, *(a for name, a in cols.items() if name != "yd"), s_norm,
+                  xi, sigma, w_norms, pose)
     return Trace(t=np.arange(steps) * h, s_norm=s_norm, xi=xi, sigma=sigma, learning=learning,
                  w_norms=w_norms, saturated=saturated, pose=pose, pose_d=pose_d, wall_s=wall,
-                 **cols)
+                 divergence=divergence, **cols)
+
+
+def nan_after(k: int, *arrays: np.ndarray) -> None:
+    """Rows k.. of every array to NaN (a run stopped at a divergence)."""
+    for a in arrays:
+        a[k:] = math.nan

@@ -30,6 +30,8 @@ from . import dmr_kernel as dk
 from .friction import FrictionLaw, karnopp_friction
 
 Pair = tuple[float, float]
+# No robot's supply comes near this: a state beyond what it could drive is a runaway
+RUNAWAY_VOLTAGE = 1.0e4
 
 
 def _pair(x: Any) -> Pair:
@@ -92,6 +94,15 @@ class DMRParams:
         return FrictionLaw(self.torque_coulomb[0], self.torque_coulomb[1],
                            self.torque_stribeck[0], self.torque_stribeck[1], self.torque_viscous,
                            self.stribeck_velocity[1], self.stick_band[1])
+
+    def runaway_bounds(self) -> np.ndarray:
+        """(v_max, w_max, i_max) of the divergence check (``dmr_kernel.runaway_of``): the
+        no-load speeds at RUNAWAY_VOLTAGE (wheel rate V / (K_b N)) and twice its stall current
+        V / R (a reversal at full speed), far beyond any supply a robot carries."""
+        emf = min(k * n for k, n in zip(self.back_emf, self.gear_ratio, strict=True))
+        v = RUNAWAY_VOLTAGE * self.wheel_radius / emf
+        return np.array([v, 2.0 * v / self.wheel_separation,
+                         2.0 * RUNAWAY_VOLTAGE / min(self.resistance)])
 
     def force_gains(self) -> Pair:
         """Wheel-force per ampere N K_t / r of (left, right)."""
@@ -262,6 +273,7 @@ class DMRPlant(NoiseStream):
         """Change the physical constants (e.g. a different floor); the state is kept."""
         self.params = params
         self._c = period_constants(params, self.h, self.substeps)
+        self.bounds = params.runaway_bounds()
         self._half = 0.5 * params.wheel_separation
         st = self._st
         st[dk.MODE_V] = st[dk.MODE_W] = 2.0  # no valid friction history: no extrapolation
@@ -294,6 +306,18 @@ class DMRPlant(NoiseStream):
         dk.dmr_period(self._st, self._c, float(u[0]), float(u[1]), self.disturbance[0],
                       self.disturbance[1], self.substeps)
         return self._measure()
+
+    def divergence(self) -> str | None:
+        """What is unsound in the true state (non-finite, or v, w, a current beyond
+        ``runaway_bounds``), or None: the check the whole-run kernel makes after each period."""
+        j = dk.runaway_of(self._st, self.bounds)
+        if j == 0:
+            return None
+        name, x = dk.CHECKED_STATES[j - 1], self._st[j - 1]
+        if not math.isfinite(x):
+            return f"plant state {name} is not finite ({x})"
+        return (f"plant state {name} = {x:.3g} beyond its runaway bound "
+                f"{self.bounds[min(j - 1, 2)]:.3g}")
 
     # --- the state, in the kernel's vector -----------------------------------------------------
     def _slot(index: int, doc: str):  # noqa: N805 - a property over one state-vector slot

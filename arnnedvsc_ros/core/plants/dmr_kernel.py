@@ -20,6 +20,8 @@ V, W, IL, IR, X, Y, TH, ANG_L, ANG_R, F_FORCE, F_TORQUE, MODE_V, MODE_W, F_PREV,
     range(15)
 STATE_SIZE = 15
 CONST_SIZE = 57
+# the states runaway_of checks, in its order (its code is 1 + the index here)
+CHECKED_STATES = ("v", "w", "i_l", "i_r", "x", "y", "theta")
 
 
 def period_constants(E: np.ndarray, force_law, torque_law, force_gains: tuple[float, float],
@@ -133,3 +135,17 @@ def dmr_period(st: np.ndarray, c: np.ndarray, ul: float, ur: float, dforce: floa
     st[ANG_R] += (dist - half * turn) / r
     st[F_FORCE], st[F_TORQUE] = fe, te
     st[MODE_V], st[MODE_W], st[F_PREV], st[T_PREV] = mode_v, mode_w, fprev, tprev
+
+
+@njit
+def runaway_of(st: np.ndarray, bounds: np.ndarray) -> int:
+    """0 when the state is sound, else 1 + the index in ``CHECKED_STATES`` of the first state
+    that is not finite or, for v, w and the currents, beyond its runaway bound
+    ``bounds`` = (v_max, w_max, i_max) (:meth:`DMRParams.runaway_bounds`)."""
+    for j in range(7):
+        x = st[j]
+        if not math.isfinite(x):
+            return j + 1
+        if j < 4 and abs(x) > bounds[j if j < 2 else 2]:
+            return j + 1
+    return 0
