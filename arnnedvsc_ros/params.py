@@ -21,6 +21,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from arnnedvsc_ros import limits
+from arnnedvsc_ros.limits import brief
+
 # Which processes use a parameter. "sim" is the offline simulator (it reads all).
 PLANT, TRAJ, CTRL, REC = "plant_simulator", "trajectory", "controller", "recorder"
 ALL_NODES = frozenset({PLANT, TRAJ, CTRL, REC})
@@ -40,7 +43,7 @@ class ParameterError(ValueError):
         self.name, self.value, self.rule = name, value, rule
         self.partners = dict(partners or {})
         with_ = ", ".join(f"{n} = {v!r}" for n, v in self.partners.items())
-        super().__init__(f"parameter '{name}' = {value!r}: {rule}"
+        super().__init__(f"parameter '{name}' = {brief(value)}: {rule}"
                          + (f" (with {with_})" if with_ else ""))
 
     def naming(self, changed: Iterable[str]) -> ParameterError:
@@ -702,15 +705,25 @@ StrictLoader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def load_yaml(text: str) -> Any:
-    """YAML text as every reader of the package reads it (:class:`StrictLoader`)."""
+def load_yaml(text: str, what: str = "YAML") -> Any:
+    """YAML text as every reader of the package reads it (:class:`StrictLoader`), within
+    :mod:`~arnnedvsc_ros.limits` (LimitError, before any work on it)."""
+    limits.check_yaml(text, what)
     return yaml.load(text, Loader=StrictLoader)  # a SafeLoader subclass: no object tags
 
 
 def read_yaml_mapping(path: Path, name: str, what: str, shape: str) -> Mapping[str, Any]:
     """A YAML file that must hold a mapping; errors name ``name`` (the option) and the file."""
     try:
-        doc = load_yaml(path.read_text())
+        size = path.stat().st_size  # a FIFO would block read_text, a huge file fill memory
+        if not path.is_file():
+            raise limits.LimitError(f"the {what} is not a regular file")
+        if size > limits.MAX_YAML_BYTES:
+            raise limits.LimitError(f"a {what} of {size} bytes; at most "
+                                    f"{limits.MAX_YAML_BYTES} bytes")
+        doc = load_yaml(path.read_text(), f"the {what}")
+    except limits.LimitError as exc:
+        raise ParameterError(name, str(path), str(exc)) from None
     except yaml.MarkedYAMLError as exc:  # one line: what and where
         where = exc.problem_mark
         at = f" at line {where.line + 1}, column {where.column + 1}" if where else ""
@@ -786,7 +799,9 @@ def parse_set(items: Iterable[str]) -> dict[str, Any]:
         if not sep or not name:
             raise ParameterError(item, item, "--set takes NAME=VALUE")
         try:
-            out[name.strip()] = load_yaml(text)
+            out[name.strip()] = load_yaml(text, "the value")
+        except limits.LimitError as exc:
+            raise ParameterError(name.strip(), text, str(exc)) from None
         except yaml.YAMLError as exc:
             # the parser's problem says what (e.g. "expected ',' or ']'"), without its dump
             why = " ".join(str(getattr(exc, "problem", None) or exc).split())

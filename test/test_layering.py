@@ -6,7 +6,8 @@ import sys
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "arnnedvsc_ros"
-NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "params.py", "factory.py", "plots.py"]
+NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "params.py", "factory.py", "plots.py",
+          "limits.py"]
 
 
 def _imports(path: Path) -> set[str]:
@@ -46,7 +47,7 @@ def test_offline_commands_run_with_rclpy_unimportable(tmp_path):
 # Each part may import only parts of a lower layer (or itself). Every import counts, also the
 # ones inside functions: a lazy import still couples the layers.
 LAYERS = [
-    ["__init__", "core"],
+    ["__init__", "core", "limits"],
     ["params", "topics", "progress"],
     ["factory"],
     ["bag", "plots"],

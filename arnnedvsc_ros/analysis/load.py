@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.bag.arrays import read_arrays
@@ -127,7 +126,7 @@ class Run:
 
 def parse_parameters(text: str) -> dict[str, Any]:
     """A ``ros__parameters`` YAML text (as stored in a bag) to one flat dict."""
-    doc = yaml.safe_load(text) or {}
+    doc = params.load_yaml(text, "the recorded parameters") or {}
     merged: dict[str, Any] = {}
     for section in doc.values():
         if isinstance(section, dict):

@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from arnnedvsc_ros import limits
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.folder import entries
 from arnnedvsc_ros.bag.qos import QosProfile
@@ -21,6 +22,7 @@ from arnnedvsc_ros.bag.qos import QosProfile
 VERSION = 9
 ROS_DISTRO = "jazzy"
 STORAGE = "mcap"
+METADATA_MAX_BYTES = 4 << 20  # a 1000-file split bag's is ~200 KB
 
 
 @dataclass
@@ -132,8 +134,16 @@ def read(directory: Path) -> dict[str, Any]:
         raise BagError(
             f"{directory}: no metadata.yaml (the recording did not finish cleanly?); "
             f"run `arnnedvsc bag reindex {directory}` to rebuild it from the .mcap files")
+    if not path.is_file() or path.stat().st_size > METADATA_MAX_BYTES:
+        raise BagError(f"{path}: not a regular file of at most {METADATA_MAX_BYTES >> 20} MiB; "
+                       f"run `arnnedvsc bag reindex {directory}` to rebuild it")
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        limits.check_yaml(text, "metadata.yaml", max_bytes=METADATA_MAX_BYTES,
+                          max_keys=10 * limits.MAX_KEYS)
+        doc = yaml.safe_load(text)
+    except limits.LimitError as exc:
+        raise BagError(f"{path}: {exc}") from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise BagError(f"{path}: not valid YAML ({exc}); "
                        f"run `arnnedvsc bag reindex {directory}` to rebuild it") from None

@@ -626,6 +626,7 @@ identical results (tested).
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros import limits
     from arnnedvsc_ros.sweep import execute, expand, load_results, load_spec, rows_of
 
     spec = load_spec(args.spec)
@@ -643,6 +644,8 @@ def run(args: argparse.Namespace) -> int:
         spec["controllers"] = {**spec["controllers"], "tuned": {"preset": str(tuned)}}
     runs = expand(spec)
     tasks = [r.task() for r in runs] + known_model_tasks(runs)
+    if not args.scheduler:  # once here, not again in each pool below
+        args.workers = limits.cap_workers(args.workers)
     t0 = time.perf_counter()
     summary = execute(tasks, args.work, args.workers, args.scheduler,
                       progress=not args.quiet)

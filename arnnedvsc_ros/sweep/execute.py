@@ -27,6 +27,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from arnnedvsc_ros import limits
 from arnnedvsc_ros.progress import ProgressLine
 
 RESULTS = "results.jsonl"
@@ -230,7 +231,7 @@ def execute(tasks: list[dict[str, Any]], out: str | Path, workers: int | None = 
         if t["key"] not in done and t["key"] not in seen:
             todo.append(t)
             seen.add(t["key"])
-    workers = workers or os.cpu_count() or 1
+    workers = (workers or os.cpu_count() or 1) if scheduler else limits.cap_workers(workers)
     store = ResultStore(out)
     bar = Progress(len(todo), skipped=len(tasks) - len(todo), enabled=progress)
     t0 = time.perf_counter()

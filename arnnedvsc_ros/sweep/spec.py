@@ -33,6 +33,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -41,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from arnnedvsc_ros import params
+from arnnedvsc_ros import limits, params
 from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice")
@@ -130,6 +131,8 @@ def parameter_sets(doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     if grid:
         names = list(grid)
         lists = [v if isinstance(v, list) else [v] for v in grid.values()]
+        _within(limits.check_runs, "sweep.grid", f"{len(names)} parameters",
+                math.prod(len(v) for v in lists))
         for combo in itertools.product(*lists):
             label = ",".join(f"{n}={json.dumps(c)}" for n, c in zip(names, combo, strict=True))
             out[label] = dict(zip(names, combo, strict=True))
@@ -143,10 +146,19 @@ def seeds_of(doc: Mapping[str, Any]) -> list[int]:
     if isinstance(s, int) and not isinstance(s, bool):
         if s < 1:
             raise ParameterError("sweep.seeds", s, "needs at least 1 seed")
+        _within(limits.check_seeds, "sweep.seeds", s, s)
         return list(range(s))
     if isinstance(s, list) and s and all(isinstance(x, int) for x in s):
         return [int(x) for x in s]
     raise ParameterError("sweep.seeds", s, "a count >= 1 or a list of integers")
+
+
+def _within(check, name: str, value: Any, count: int) -> None:
+    """A :mod:`~arnnedvsc_ros.limits` check as the ParameterError of ``name``."""
+    try:
+        check(count)
+    except limits.LimitError as exc:
+        raise ParameterError(name, value, str(exc)) from None
 
 
 def _resolve_preset(path: Path, name: str, value: Any) -> str:
@@ -198,9 +210,12 @@ def expand(doc: Mapping[str, Any]) -> list[RunSpec]:
     scenarios = _named(doc, "scenarios", ["nominal"])
     controllers = _named(doc, "controllers", ["arnnedvsc"])
     psets = parameter_sets(doc)
+    seeds = seeds_of(doc)
+    _within(limits.check_runs, "SPEC", "scenarios x controllers x sets x seeds",
+            len(scenarios) * len(controllers) * len(psets) * len(seeds))
     runs: list[RunSpec] = []
     for (sc, sc_over), (ct, ct_over), (ps, ps_over), seed in itertools.product(
-            scenarios.items(), controllers.items(), psets.items(), seeds_of(doc)):
+            scenarios.items(), controllers.items(), psets.items(), seeds):
         merged: dict[str, Any] = dict(base)
         merged.update(common)
         merged.update(rand)

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from arnnedvsc_ros import limits
 from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.tune import workers as wk
 from arnnedvsc_ros.tune.evaluate import evaluate_runs
@@ -55,7 +56,7 @@ def run_tune(spec_path: str | Path, out: str | Path, trials: int, workers: int |
                                 user_attrs={"base": True})
         requeue_interrupted(study)
         bar = Progress(trials, counts(study), enabled=progress)
-        n = workers or os.cpu_count() or 1
+        n = (workers or os.cpu_count() or 1) if scheduler else limits.cap_workers(workers)
         t0 = time.perf_counter()
         try:
             if scheduler:
