@@ -21,7 +21,8 @@ def wrap(angle: np.ndarray) -> np.ndarray:
 # is late (> 1.5 h between ticks) or an answer misses its tick; a recorder only sees its own
 # receive times, which are a different quantity (``receive_*`` in the analysis).
 PLANT_COUNTS = ("steps", "late_periods", "late_fraction", "missed_deadlines",
-                "command_timeouts", "dropped_commands", "clipped_commands", "late_replies")
+                "command_timeouts", "dropped_commands", "clipped_commands", "late_replies",
+                "shared_commands")  # applied while motor_voltages had several publishers
 # the plant's timing of the same run: tick periods and state -> command latency
 PLANT_TIMING = ("period_p50_ms", "period_p99_ms", "period_max_ms", "latency_p50_ms",
                 "latency_p99_ms", "latency_max_ms", "realtime_factor")
@@ -30,7 +31,7 @@ PLANT_TIMING = ("period_p50_ms", "period_p99_ms", "period_max_ms", "latency_p50_
 # the controller's counters (its last periodic /diagnostics status: up to a second old at the
 # end of a run), under controller_* names: answers held or zeroed, bad messages dropped
 CONTROLLER_COUNTS = ("held", "zeroed", "errors", "dropped_states", "dropped_references",
-                     "old_states")
+                     "old_states", "foreign_epochs", "foreign_finished")  # not from its plant
 
 
 def controller_counts(diag: Mapping[str, str]) -> dict[str, float | int]:

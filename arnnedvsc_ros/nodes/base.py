@@ -17,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Header
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.nodes import lifecycle, rtsched, wire
+from arnnedvsc_ros.nodes import lifecycle, rtsched
 from arnnedvsc_ros.params import ParameterError
 
 # Commands and states: reliable (a lost sample is a lost control period), shallow (only the
@@ -320,7 +320,9 @@ def end_with_plant(node: Node, linger_s: float = 0.3) -> None:
         if state["timer"] is None:
             state["timer"] = node.create_timer(linger_s, stop, clock=steady_clock())
 
-    subscription(node, Header, wire.PLANT_FINISHED, on_finished, LATCHED_QOS)
+    from arnnedvsc_ros.nodes.plant_guard import guard_of
+
+    guard_of(node).on_finished(on_finished)  # its own plant's only (plant_guard)
 
 
 def main_of(make: Callable[[], Node]) -> Callable[[], None]:

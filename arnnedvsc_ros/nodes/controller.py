@@ -50,7 +50,6 @@ from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
-    LATCHED_QOS,
     RECORD_QOS,
     STATE_QOS,
     drain,
@@ -65,6 +64,7 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
+from arnnedvsc_ros.nodes.plant_guard import guard_of
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
 REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
@@ -144,7 +144,7 @@ class Controller(Node):
         self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
                                     _deeper(reference_qos(wire.REFERENCE_DEPTH)),
                                     message_lost=self._lost_refs)
-        subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
+        guard_of(self).on_epoch(self._on_epoch)  # the plant's epochs only (plant_guard)
         if self.lockstep:
             hot(self.ref_sub)  # the plant may be waiting for a state that waits for these
         # real time: the reference is 40 samples ahead; its bursts are taken right after an
@@ -500,6 +500,7 @@ class Controller(Node):
             "u_l": float(self.u[0]), "u_r": float(self.u[1]),
             "rejected_parameter_changes": self.live.rejected,
             "accepted_parameter_changes": self.live.accepted,
+            **guard_of(self).counts(),
         }
         level = DiagnosticStatus.WARN if (self.errors or self.zeroed or self.law_resets) \
             else DiagnosticStatus.OK

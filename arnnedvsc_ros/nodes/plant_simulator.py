@@ -61,6 +61,7 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
+from arnnedvsc_ros.nodes.plant_guard import foreign_publishers, new_token, plant_mark
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 from arnnedvsc_ros.nodes.stats import Samples
 from arnnedvsc_ros.params import ParameterError
@@ -146,6 +147,11 @@ class PlantSimulator(Node):
                                         self._on_command, COMMAND_QOS,
                                         message_lost=self._lost_commands))
         self._steady = steady_clock()
+        # signs its epoch and finished (plant_guard); counts who else commands the motors
+        self._mark = plant_mark(self, new_token())
+        self._controller = self.get_namespace().rstrip("/") + "/controller"
+        self.command_publishers, self.shared_commands = 0, 0
+        self._foreign: list[str] = []
         self._wait_for_peers = values["plant.wait_for_peers"]
         self._start_delay = values["plant.start_delay"]
         self._odom_subs = values["plant.wait_for_odom_subscribers"]
@@ -208,7 +214,7 @@ class PlantSimulator(Node):
         self.get_logger().info("started")
 
     def _publish_epoch(self) -> None:
-        self.epoch_pub.publish(Header(stamp=_time(self.epoch_ns), frame_id=wire.ODOM_FRAME))
+        self.epoch_pub.publish(Header(stamp=_time(self.epoch_ns), frame_id=self._mark))
 
     # --- the loop -------------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -341,6 +347,8 @@ class PlantSimulator(Node):
             self.clipped += 1
         self.u = clipped
         self.commands += 1
+        if self.command_publishers > 1:
+            self.shared_commands += 1  # while someone besides the controller publishes
         if self._last_cmd_ns is None or self._timed_out:
             self.get_logger().info("motor commands " + ("resumed" if self._timed_out
                                                          else "received"))
@@ -377,7 +385,7 @@ class PlantSimulator(Node):
         self._publish_diagnostics()
         # tell every node that the run is over, then end (after a moment, so the last
         # answers, diagnostics and the announcement itself reach their readers)
-        self.finished_pub.publish(Header(stamp=_time(self.epoch_ns), frame_id="finished"))
+        self.finished_pub.publish(Header(stamp=_time(self.epoch_ns), frame_id=self._mark))
         self.create_timer(FINISH_LINGER_S, self._end, clock=self._steady)
 
     def _end(self) -> None:
@@ -422,6 +430,9 @@ class PlantSimulator(Node):
             "timed_out": int(self._timed_out),
             "rejected_parameter_changes": self.live.rejected,
             "accepted_parameter_changes": self.live.accepted,
+            "command_publishers": self.command_publishers,
+            "shared_commands": self.shared_commands,
+            "foreign_command_publishers": ",".join(self._foreign) or "none",
         }
 
     def _check_behind(self) -> str:
@@ -440,7 +451,20 @@ class PlantSimulator(Node):
         return (f"falling behind: {100 * frac:.1f} % late periods, sample clock "
                 f"{lag:.2f} s behind wall time" if self.falling_behind else "")
 
+    def _check_commanders(self) -> None:
+        """Who publishes motor_voltages (rclpy gives no sender per message: the graph,
+        once a second); a new stranger is logged once, naming it."""
+        infos = self.get_publishers_info_by_topic(self.cmd_sub.topic_name)
+        self.command_publishers = len(infos)
+        foreign = foreign_publishers(self, wire.MOTOR_VOLTAGES, {self._controller})
+        if foreign != self._foreign and foreign:
+            self.get_logger().warning(
+                f"motor_voltages has {len(infos)} publishers; not {self._controller}: "
+                f"{', '.join(foreign)} (their commands are applied and counted as shared)")
+        self._foreign = foreign
+
     def _publish_diagnostics(self) -> None:
+        self._check_commanders()
         # while running: over the newest samples (cheap; one callback, not a stall);
         # at the end: over the whole run
         behind = self._check_behind()

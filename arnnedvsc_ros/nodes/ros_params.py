@@ -15,6 +15,8 @@ a double and a read-only value set to what it already is (so ``ros2 param load``
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -34,7 +36,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from arnnedvsc_ros import params
+from arnnedvsc_ros.limits import brief
 from arnnedvsc_ros.params import ParameterError
+
+# a client's refusals: at most this many log lines per window, all of them counted
+REJECTIONS_PER_WINDOW = 5
+REJECTION_WINDOW_S = 10.0
+REASON_CHARS = 200  # of a refusal's reason, in the log and the reply
 
 _PTYPE = {
     params.DOUBLE: ParameterType.PARAMETER_DOUBLE,
@@ -166,6 +174,9 @@ class LiveParameters:
         self._apply = apply
         self.rejected = 0
         self.accepted = 0
+        self._window_start = -math.inf
+        self._logged_in_window = 0
+        self._unlogged = 0  # refusals since the last logged one that were not logged
         self._counted = False  # the refusal in flight was counted by _on_set already
         node.add_on_set_parameters_callback(self._on_set)
         self._guard_services()
@@ -180,9 +191,25 @@ class LiveParameters:
                 srv.callback = self._serve_set_atomically
 
     def _refuse(self, reason: str) -> SetParametersResult:
-        self.rejected += 1
-        self.node.get_logger().warning(f"rejected parameter change: {reason}")
+        reason = _bounded(reason)
+        self._rejection(reason)
         return SetParametersResult(successful=False, reason=reason)
+
+    def _rejection(self, reason: str) -> None:
+        """Count a refusal; log it unless the log has had its burst lately (a client cannot
+        flood the log: the next line says how many went unlogged)."""
+        self.rejected += 1
+        now = time.monotonic()
+        if now - self._window_start >= REJECTION_WINDOW_S:
+            self._window_start, self._logged_in_window = now, 0
+        if self._logged_in_window >= REJECTIONS_PER_WINDOW:
+            self._unlogged += 1
+            return
+        self._logged_in_window += 1
+        more = (f" (and {self._unlogged} more not logged; {self.rejected} rejected in all)"
+                if self._unlogged else "")
+        self._unlogged = 0
+        self.node.get_logger().warning(f"rejected parameter change: {_bounded(reason)}{more}")
 
     def _screen(self, msg) -> Parameter | SetParametersResult | None:
         """One requested parameter: the Parameter to set, a refusal, or None (nothing to do:
@@ -210,17 +237,19 @@ class LiveParameters:
         if p.read_only:
             if clean == self.values.get(name):
                 return None
-            return self._refuse(f"parameter '{name}' = {value!r}: read-only (set at start-up; "
-                                f"it is {self.values.get(name)!r})")
+            return self._refuse(f"parameter '{name}' = {brief(value)}: read-only (set at "
+                                f"start-up; it is {brief(self.values.get(name))})")
         return Parameter(name, _RCLPY_TYPE.get(p.type, prm.type_), _to_ros(p, clean))
 
     def _set(self, plist: list[Parameter]) -> SetParametersResult:
         self._counted = False
         result = self.node.set_parameters_atomically(plist)
         if not result.successful and not self._counted:
-            self.rejected += 1  # refused by rclpy itself (e.g. use_sim_time of a wrong type)
-            self.node.get_logger().warning(f"rejected parameter change: {result.reason}")
+            # refused by rclpy itself (e.g. use_sim_time of a wrong type)
+            self._rejection(result.reason)
         self._counted = False
+        if not result.successful:
+            result.reason = _bounded(result.reason)
         return result
 
     def _serve_set(self, request, response):
@@ -261,15 +290,20 @@ class LiveParameters:
             if self._apply is not None:
                 self._apply(clean, changed)
         except ParameterError as exc:
-            self.rejected += 1
             self._counted = True
-            self.node.get_logger().warning(f"rejected parameter change: {exc}")
-            return SetParametersResult(successful=False, reason=str(exc))
+            self._rejection(str(exc))
+            return SetParametersResult(successful=False, reason=_bounded(str(exc)))
         self.values = clean
         self.accepted += 1
         self.node.get_logger().info(
             "parameter change applied: " + ", ".join(f"{n}={clean[n]}" for n in sorted(changed)))
         return SetParametersResult(successful=True)
+
+
+def _bounded(text: str, width: int = REASON_CHARS) -> str:
+    """A refusal's reason cut to ``width`` characters (a name or value can be any size)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 def require_dmr(values: Mapping[str, Any], who: str) -> None:

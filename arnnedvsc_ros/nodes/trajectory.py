@@ -40,6 +40,7 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
+from arnnedvsc_ros.nodes.plant_guard import guard_of
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
 
 MAX_BURST = 400  # samples per callback when catching up (bounds one callback's run time)
@@ -77,7 +78,7 @@ class Trajectory(Node):
             hot(subscription(self, Clock, wire.CLOCK, self._on_clock, 10))
             self._publish_up_to(wire.REFERENCE_LEAD)
         else:
-            subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
+            guard_of(self).on_epoch(self._on_epoch)  # the plant's epochs only (plant_guard)
             # one message per BURST samples: one wake-up per burst, not per sample
             hot(subscription(self, Clock, wire.SAMPLE_CLOCK, self._on_sample_clock, 10))
         self.create_timer(1.0, self._diagnostics, clock=steady)
@@ -162,7 +163,7 @@ class Trajectory(Node):
         arr.status = [status(self, "waiting for the plant's epoch" if self.epoch_ns is None
                              else "publishing",
                              {"samples_published": self.published, "next_sample": self.next_k,
-                              "lead_samples": wire.REFERENCE_LEAD})]
+                              "lead_samples": wire.REFERENCE_LEAD, **guard_of(self).counts()})]
         self.diag_pub.publish(arr)
 
 

@@ -197,7 +197,8 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
 
-    from arnnedvsc_ros.nodes.base import LATCHED_QOS, RECORD_QOS, drain, subscription
+    from arnnedvsc_ros.nodes.base import RECORD_QOS, drain, subscription
+    from arnnedvsc_ros.nodes.plant_guard import guard_of
 
     ns = "/" + namespace.strip("/") if namespace else "/"
     node = Node("arnnedvsc_run_monitor", namespace=ns, context=context,
@@ -248,8 +249,9 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     subs["wheels"] = subscription(node, JointState, wire.WHEEL_STATES,
                                   draining("wheels", on_wheels), RECORD_QOS)
     node.state_sub = subs["state"]
-    subscription(node, Header, wire.EPOCH, on_epoch, LATCHED_QOS)
-    subscription(node, Header, wire.PLANT_FINISHED, on_finished, LATCHED_QOS)
+    guard = guard_of(node)  # the plant's own epoch and end, not a stranger's
+    guard.on_epoch(on_epoch)
+    guard.on_finished(on_finished)
     subscription(node, DiagnosticArray, wire.DIAGNOSTICS, on_diag, 50)
     return node
 
