@@ -26,6 +26,7 @@ from arnnedvsc_ros.cli import main
 from arnnedvsc_ros.commands.sim import run_values
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "dmr_circle.yaml"
+pytest_plugins = ["disk_helpers"]  # the small_disk fixture
 # an uncompressed chunk record: opcode, length, start, end, size, crc, "" (u32), records (u64)
 RECORDS_AT = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8
 
@@ -485,3 +486,31 @@ def test_a_declared_bomb_is_refused_before_any_work(bags, tmp_path: Path, capsys
         assert code == 1 and "over the 64 MiB limit per chunk" in err, err
         assert "ARNNEDVSC_BAG_MAX_CHUNK_MIB" in err
         _one_line_errors(err)
+
+
+def test_sim_bag_on_a_full_disk_is_complete_with_what_fit(tmp_path: Path, small_disk,
+                                                           capsys) -> None:
+    """`sim --bag` on a 2 MB filesystem (a 6 s run needs ~4 MB): one line, and a complete
+    bag of the samples that fit, which every reader opens."""
+    if small_disk is None:
+        pytest.skip("no filesystem of our own to fill on this machine (tmpfs/loop mount)")
+    bag = small_disk / "run"
+    code, _out, err = _cli(capsys, "sim", "--config", str(CONFIG), "--duration", "6",
+                           "--out", str(tmp_path / "out"), "--bag", str(bag), "--no-plots",
+                           "--quiet")
+    assert code == 1, err
+    _one_line_errors(err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "no space left on device after" in lines[0], err
+    assert "of 2400 samples; the bag is complete with what fit" in lines[0]
+    kept = int(lines[0].split(" after ")[1].split(" of ")[0])
+    assert 0 < kept < 2400
+    assert (bag / "metadata.yaml").is_file() and not (bag / ".reserve").exists()
+    code, _out, err = _cli(capsys, "bag", "info", str(bag))
+    assert code == 0 and err == "", err  # every chunk whole, summary and footer in place
+    with next(bag.glob("*.mcap")).open("rb") as fh:  # the mcap library's own count
+        counts = make_reader(fh).get_summary().statistics.channel_message_counts
+    topics = {c.id: c.topic for c in _summary(next(bag.glob("*.mcap"))).channels.values()}
+    assert {topics[c]: n for c, n in counts.items()}["/wheel_states"] == kept
+    m = json.loads(_analyze(capsys, bag, tmp_path / "an"))["run"]
+    assert m["steps"] == kept

@@ -33,6 +33,7 @@ import numpy as np
 from arnnedvsc_ros import params, topics
 from arnnedvsc_ros.bag import schema
 from arnnedvsc_ros.bag.cdrlayout import layout
+from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.writer import BagWriter
 
 # the MCAP metadata record (and metadata.yaml custom_data prefix) of a run's provenance
@@ -264,7 +265,10 @@ def write_trace(trace, values: Mapping[str, Any], path: str | Path, *,
     types = {"wheel_states": JOINT_STATE, "motor_voltages": FLOAT_ARRAY, "reference": ODOMETRY,
              "odom": ODOMETRY, "controller/state": JOINT_STATE}
     record = provenance(values, "sim", wall_s=f"{trace.wall_s!r}", steps=n)
-    with BagWriter(path, compression=compression, split_size=split_size) as bag:
+    # the recorder's disk reserve: a full disk ends the bag, complete, with what fit
+    bag = BagWriter(path, compression=compression, split_size=split_size, reserve=True)
+    k = 0
+    try:
         store_provenance(bag, record)
         poses = reference_path(values)
         if poses is not None:
@@ -274,11 +278,28 @@ def write_trace(trace, values: Mapping[str, Any], path: str | Path, *,
             bag.add_topic(topic, types[topic])
         tick = max(1, n // 100)
         for k in range(n):
+            if bag.disk_full:
+                break
             ts = int(stamps[k])
             for topic, it in streams:
                 bag.write(topic, ts, next(it))
             if progress is not None and k % tick == 0:
                 progress(k, n)
+        else:
+            k = n
+        full = bag.disk_full
+        bag.close()
+    except OSError as exc:  # the reserve did not cover it (or EIO, EFBIG): leave it to reindex
+        bag.abandon()
+        raise BagError(f"{path}: {(exc.strerror or str(exc)).lower()} after {k} of {n} "
+                       f"samples; run `arnnedvsc bag reindex {path}` once there is space"
+                       ) from None
+    except BaseException:
+        bag.close()  # what was written is still valid data
+        raise
+    if full:
+        raise BagError(f"{path}: {full.lower()} after {k} of {n} samples; the bag is "
+                       "complete with what fit")
     return Path(path)
 
 
