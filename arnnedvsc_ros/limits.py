@@ -25,7 +25,7 @@ MAX_DEPTH = 32
 MAX_ALIASES = 1_000
 MAX_SEEDS = 100_000
 MAX_RUNS = 1_000_000
-SHOWN_CHARS = 60  # of a value in an error or a log line (:func:`brief`)
+SHOWN_CHARS = 120  # of a value in an error or a log line (:func:`brief`)
 
 
 class LimitError(ValueError):

@@ -412,6 +412,9 @@ def test_a_huge_message_record_length_skips_its_chunk(bags, tmp_path: Path, caps
         _log, rel = struct.unpack("<QQ", fh.read(16))
     _patch(file, records + rel + 1, "<Q", (1 << 64) - 1)
     _patch(file, second.chunk_start_offset + 1 + 8 + 8 + 8 + 8, "<I", 0)  # no CRC to catch it
+    code, _out, err = _cli(capsys, "bag", "info", str(bag))
+    assert code == 0 and "damaged chunk 2" in err and "runs past the end of the chunk" in err
+    _one_line_errors(err)
     code, out, err = _cli(capsys, "analyze", str(bag), "--out", str(tmp_path / "an"),
                           "--quiet", "--no-plots")
     assert code == 0 and "Traceback" not in err

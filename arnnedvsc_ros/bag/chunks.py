@@ -159,6 +159,8 @@ def parse_chunk(raw: bytes, verified: bool = False) -> bytes:
         raise ChunkError(f"decompresses to {len(data)} bytes, not {size}")
     if not verified and crc != 0 and zlib.crc32(data) != crc:
         raise ChunkError("CRC mismatch")
+    if not verified and crc == 0:
+        walk_messages(data)  # no CRC to trust: at least every record must fit the chunk
     return data
 
 

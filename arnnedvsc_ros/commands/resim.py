@@ -53,9 +53,10 @@ def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | No
     )
     from arnnedvsc_ros.bag.errors import BagError
     from arnnedvsc_ros.commands.guards import check_steps
-    from arnnedvsc_ros.commands.sim import metrics_of, run_values
 
-    recorded = load_run(bag, namespace=namespace, progress=progress)
+    recorded = load_run(bag, namespace=namespace, progress=progress)  # a bad bag: said first
+    from arnnedvsc_ros.commands.sim import metrics_of, run_values  # the loop (numba) after
+
     if recorded.values is None:
         if config is None:
             raise BagError(f"{bag}: no recorded parameters (a bag of `ros2 bag record`?); "

@@ -42,7 +42,7 @@ from arnnedvsc_ros.params import ParameterError
 # a client's refusals: at most this many log lines per window, all of them counted
 REJECTIONS_PER_WINDOW = 5
 REJECTION_WINDOW_S = 10.0
-REASON_CHARS = 200  # of a refusal's reason, in the log and the reply
+REASON_CHARS = 190  # of a refusal's reason, in the log and the reply
 
 _PTYPE = {
     params.DOUBLE: ParameterType.PARAMETER_DOUBLE,
