@@ -517,3 +517,45 @@ def test_sim_bag_on_a_full_disk_is_complete_with_what_fit(tmp_path: Path, small_
     assert {topics[c]: n for c, n in counts.items()}["/wheel_states"] == kept
     m = json.loads(_analyze(capsys, bag, tmp_path / "an"))["run"]
     assert m["steps"] == kept
+
+
+def _unindexed_with_bomb(file: Path, frame: bytes, declared: int) -> None:
+    """Rewrite ``file`` without summary or message indexes (as a writer that never finished
+    its index would leave it), its chunk 2's data replaced by an lz4 ``frame`` that declares
+    ``declared`` bytes: readers must walk it, and the libraries would inflate it unbounded."""
+    data = file.read_bytes()
+    out, pos, n = bytearray(data[:8]), 8, 0
+    while True:
+        op, length = struct.unpack_from("<BQ", data, pos)
+        if op == 0x0F:  # data end
+            break
+        body = data[pos:pos + 9 + length]
+        if op == 0x06:
+            n += 1
+            if n == 2:
+                start, end = struct.unpack_from("<QQ", data, pos + 9)
+                rest = (struct.pack("<QQQI", start, end, declared, 0) + struct.pack("<I", 3)
+                        + b"lz4" + struct.pack("<Q", len(frame)) + frame)
+                body = struct.pack("<BQ", 0x06, len(rest)) + rest
+        if op != 0x07:  # message indexes would point into the old layout
+            out += body
+        pos += 9 + length
+    out += struct.pack("<BQI", 0x0F, 4, 0) + struct.pack("<BQQQI", 0x02, 20, 0, 0, 0) + data[:8]
+    file.write_bytes(bytes(out))
+
+
+def test_an_unindexed_lz4_bomb_is_walked_not_inflated(bags, tmp_path: Path, capsys) -> None:
+    import lz4.frame
+
+    bag, file = _copy(bags["lz4"], tmp_path / "unindexed")
+    _unindexed_with_bomb(file, lz4.frame.compress(b"\0" * (64 << 20)), 1000)
+    code, _out, err = _cli(capsys, "bag", "info", str(bag))
+    assert code == 0 and "damaged chunk 2" in err and "inflates past its declared 1000" in err
+    _one_line_errors(err)
+    for argv in _readers(bag, tmp_path)[1:]:
+        code, _out, err, _opened = _run_watched(capsys, *argv)
+        assert code == 1 and "inflates past its declared 1000 bytes" in err, err
+        _one_line_errors(err)
+    assert "no chunk index to replay from" in _replay_error(bag, capsys)
+    code, out, err = _cli(capsys, "bag", "reindex", str(bag))
+    assert code == 0 and "inflates past its declared 1000 bytes" in out, (out, err)

@@ -328,22 +328,47 @@ def first_damage(fh: BinaryIO, summary: Summary | None, ids: set[int] | None = N
             except ChunkError as exc:
                 return f"chunk at byte {ci.chunk_start_offset} of {name}: {exc}"
         return None
+    for d in walk_damage(fh, first_only=True):
+        return d.where()
+    return None
+
+
+def top_records(fh: BinaryIO) -> Iterator[tuple[int, int, int]]:
+    """``(position, opcode, length)`` of the file's records outside chunks, in file order, up
+    to the data end; ChunkError where a length runs past the file (nothing is read first)."""
     size = os.fstat(fh.fileno()).st_size
     pos = len(MAGIC)
     while pos + 9 <= size:
         fh.seek(pos)
         opcode, length = struct.unpack("<BQ", fh.read(9))
         if pos + 9 + length > size:
-            return f"record at byte {pos} of {name} claims {length} bytes, past the end"
+            raise ChunkError(f"record at byte {pos} claims {length} bytes, past the end")
         if opcode in (FOOTER, _DATA_END):
-            break
-        if opcode == CHUNK:
+            return
+        yield pos, opcode, length
+        pos += 9 + length
+
+
+def walk_damage(fh: BinaryIO, first_only: bool = False) -> list[DamagedChunk]:
+    """The unusable chunks of a file without chunk indexes, found by walking its records
+    (each chunk checked as :func:`read_chunk` does); a broken framing ends the walk."""
+    name = Path(str(getattr(fh, "name", "?"))).name
+    out: list[DamagedChunk] = []
+    number = 0
+    try:
+        for pos, opcode, length in top_records(fh):
+            if opcode != CHUNK:
+                continue
+            number += 1
             try:
                 read_chunk(fh, pos, 9 + length)
             except ChunkError as exc:
-                return f"chunk at byte {pos} of {name}: {exc}"
-        pos += 9 + length
-    return None
+                out.append(DamagedChunk(name, number, 0, pos, str(exc)))
+                if first_only:
+                    return out
+    except ChunkError as exc:
+        out.append(DamagedChunk(name, number + 1, 0, 0, str(exc)))
+    return out
 
 
 def describe_counts(chunk: DamagedChunk, topics: dict[int, str]) -> str:
@@ -354,6 +379,20 @@ def describe_counts(chunk: DamagedChunk, topics: dict[int, str]) -> str:
                      for cid, n in sorted(chunk.messages.items()))
 
 
-__all__ = ["ChunkError", "DamagedChunk", "check_declared", "check_summary", "check_summary_crc",
-           "describe_counts", "first_damage", "max_chunk_bytes", "message_index", "parse_chunk",
-           "read_chunk", "verify_chunks", "walk_messages"]
+__all__ = [
+    "ChunkError",
+    "DamagedChunk",
+    "check_declared",
+    "check_summary",
+    "check_summary_crc",
+    "describe_counts",
+    "first_damage",
+    "max_chunk_bytes",
+    "message_index",
+    "parse_chunk",
+    "read_chunk",
+    "top_records",
+    "verify_chunks",
+    "walk_damage",
+    "walk_messages",
+]

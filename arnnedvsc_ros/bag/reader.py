@@ -25,11 +25,14 @@ from arnnedvsc_ros.bag.chunks import (
     check_summary_crc,
     describe_counts,
     first_damage,
+    top_records,
     verify_chunks,
+    walk_damage,
 )
 from arnnedvsc_ros.bag.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
+METADATA = 0x0C
 
 
 def _hint(directory: Path) -> str:
@@ -155,20 +158,38 @@ def bag_info(path: str | Path, *, verify: bool = False) -> BagInfo:
             for index in summary.chunk_indexes if summary else []:
                 compressions.add(index.compression or "none")
             try:
-                for record in reader.iter_metadata():
+                # without a summary the mcap reader would stream (and inflate) every chunk
+                found = reader.iter_metadata() if summary is not None else _metadata(fh)
+                for record in found:
                     if record.name not in ("rosbag2", "custom_data"):
                         records.setdefault(record.name, dict(record.metadata))
             except Exception as exc:  # a flipped byte in a record: the rest is still a bag
                 warnings.append(f"{file.name}: metadata records unreadable ({_short(exc)})")
-            if verify and summary is not None:
-                topics = {cid: c.topic for cid, c in summary.channels.items()}
+            if verify:
+                topics = {cid: c.topic for cid, c in summary.channels.items()} if summary \
+                    else {}
+                damaged = verify_chunks(fh, summary) if summary and summary.chunk_indexes \
+                    else walk_damage(fh)
                 warnings += [f"damaged {d.where()}: {describe_counts(d, topics)} lost"
-                             for d in verify_chunks(fh, summary)]
+                             for d in damaged]
     try:
         return _info(directory, info, files, records, compressions, warnings)
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise BagError(f"{directory / 'metadata.yaml'}: malformed ({_short(exc)}); "
                        f"run `arnnedvsc bag reindex {directory}` to rebuild it") from None
+
+
+def _metadata(fh):
+    """The metadata records of a file without a summary, walked past its chunks unread."""
+    from io import BytesIO
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Metadata
+
+    for pos, opcode, length in top_records(fh):
+        if opcode == METADATA:
+            fh.seek(pos + 9)
+            yield Metadata.read(ReadDataStream(BytesIO(fh.read(length))))
 
 
 def _info(directory: Path, info: dict[str, Any], files: list[Path],
@@ -212,6 +233,16 @@ class Bag:
         self._reader: AnyReader | None = None
 
     def __enter__(self) -> Bag:
+        for file in self._files:  # rosbags indexes a file without chunk indexes by reading
+            with folder.open_regular(file) as fh:  # (and inflating) all of it: check first
+                try:
+                    summary = make_reader(fh).get_summary()
+                except Exception:  # check_file passed: an unusable summary means none
+                    summary = None
+                if summary is None or not summary.chunk_indexes:
+                    damage = first_damage(fh, None)
+                    if damage:
+                        raise BagError(f"{self.path}: unusable {damage}; {_hint(self.path)}")
         try:
             # the storage files, not the directory: AnyReader takes a path ending in ".bag"
             # for a ROS 1 bag file, so a directory named "run.bag" would not open
