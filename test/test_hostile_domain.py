@@ -39,7 +39,8 @@ class Stranger:
             node = probe.node
             fin = publisher(node, Header, PLANT_FINISHED, LATCHED_QOS)
             epoch = publisher(node, Header, EPOCH, LATCHED_QOS)
-            cmd = publisher(node, Float64MultiArray, MOTOR_VOLTAGES, 10)
+            cmd = publisher(node, Float64MultiArray, MOTOR_VOLTAGES, 10) if self.voltages \
+                else None
             fin.publish(Header(frame_id="finished"))
             self.sent["finished"] += 1
             k = 0
@@ -49,7 +50,7 @@ class Stranger:
                     h.stamp.sec = 1000 + k
                     epoch.publish(h)
                     self.sent["epoch"] += 1
-                if self.voltages:
+                if cmd is not None:
                     cmd.publish(Float64MultiArray(data=[12.0, -12.0]))
                     self.sent["voltages"] += 1
                 k += 1
@@ -85,6 +86,7 @@ def test_a_stranger_cannot_end_or_restart_a_lockstep_run(tmp_path) -> None:
     assert m["controller_foreign_finished"] >= 1, res.controller_diag
     assert m["controller_foreign_epochs"] >= 1, res.controller_diag
     assert f"/{ns}/test_probe" in res.controller_diag["foreign_plant_publishers"]
+    assert m["shared_commands"] == 0  # the stranger never published motor commands
     off = run_values(params.load(CONFIG, {"sim.duration": duration}))
     assert int(m["steps"]) == len(off.t)
     for key in ("y", "u", "s_norm"):  # tracking as without the stranger, to the last bit
