@@ -18,6 +18,7 @@ from std_msgs.msg import Header
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.nodes import lifecycle, rtsched
+from arnnedvsc_ros.nodes.plant_guard import PlantGuard
 from arnnedvsc_ros.params import ParameterError
 
 # Commands and states: reliable (a lost sample is a lost control period), shallow (only the
@@ -320,9 +321,18 @@ def end_with_plant(node: Node, linger_s: float = 0.3) -> None:
         if state["timer"] is None:
             state["timer"] = node.create_timer(linger_s, stop, clock=steady_clock())
 
-    from arnnedvsc_ros.nodes.plant_guard import guard_of
-
     guard_of(node).on_finished(on_finished)  # its own plant's only (plant_guard)
+
+
+def guard_of(node: Node) -> PlantGuard:
+    """The node's one :class:`~arnnedvsc_ros.nodes.plant_guard.PlantGuard`, the only reader
+    of its plant's epoch and end (made on first use)."""
+    guard = getattr(node, "_plant_guard", None)
+    if guard is None:
+        guard = PlantGuard(node, lambda topic, cb: subscription(node, Header, topic, cb,
+                                                                LATCHED_QOS))
+        node._plant_guard = guard
+    return guard
 
 
 def main_of(make: Callable[[], Node]) -> Callable[[], None]:

@@ -54,6 +54,7 @@ from arnnedvsc_ros.nodes.base import (
     STATE_QOS,
     drain,
     end_with_plant,
+    guard_of,
     hot,
     main_of,
     publisher,
@@ -64,7 +65,6 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
-from arnnedvsc_ros.nodes.plant_guard import guard_of
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
 REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)

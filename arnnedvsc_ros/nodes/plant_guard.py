@@ -61,9 +61,8 @@ class PlantGuard:
     """The only subscriber to ``plant/epoch`` and ``plant/finished`` in a node: hands on
     what its plant sent, counts what it did not."""
 
-    def __init__(self, node: Node) -> None:
-        from arnnedvsc_ros.nodes.base import LATCHED_QOS, subscription
-
+    def __init__(self, node: Node, subscribe: Callable[[str, Callable], object]) -> None:
+        """``subscribe(topic, callback)``: a latched Header subscription of ``node``."""
         self.node = node
         self.plant = expected_plant(node)
         self.token: str | None = None
@@ -71,8 +70,8 @@ class PlantGuard:
         self.foreign_finished = 0
         self._epoch_cbs: list[Callable[[Header], None]] = []
         self._finished_cbs: list[Callable[[Header], None]] = []
-        subscription(node, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
-        subscription(node, Header, wire.PLANT_FINISHED, self._on_finished, LATCHED_QOS)
+        subscribe(wire.EPOCH, self._on_epoch)
+        subscribe(wire.PLANT_FINISHED, self._on_finished)
 
     def on_epoch(self, callback: Callable[[Header], None]) -> None:
         self._epoch_cbs.append(callback)
@@ -119,11 +118,3 @@ class PlantGuard:
                 "foreign_finished": self.foreign_finished,
                 "foreign_plant_publishers": ",".join(others) or "none"}
 
-
-def guard_of(node: Node) -> PlantGuard:
-    """The node's one :class:`PlantGuard` (made on first use)."""
-    guard = getattr(node, "_plant_guard", None)
-    if guard is None:
-        guard = PlantGuard(node)
-        node._plant_guard = guard
-    return guard

@@ -30,6 +30,7 @@ from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     LATCHED_QOS,
     end_with_plant,
+    guard_of,
     hot,
     main_of,
     publisher,
@@ -40,7 +41,6 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
-from arnnedvsc_ros.nodes.plant_guard import guard_of
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
 
 MAX_BURST = 400  # samples per callback when catching up (bounds one callback's run time)

@@ -197,8 +197,7 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
 
-    from arnnedvsc_ros.nodes.base import RECORD_QOS, drain, subscription
-    from arnnedvsc_ros.nodes.plant_guard import guard_of
+    from arnnedvsc_ros.nodes.base import RECORD_QOS, drain, guard_of, subscription
 
     ns = "/" + namespace.strip("/") if namespace else "/"
     node = Node("arnnedvsc_run_monitor", namespace=ns, context=context,
