@@ -210,6 +210,9 @@ SCHEMA: tuple[Param, ...] = (
        _PC, length=2, hi=100.0, **_POS),
     _p("dmr.stribeck_velocity", DOUBLES, [0.1, 0.1], "m/s, rad/s", "Stribeck velocities "
        "[x1, x2] (chosen).", _PC, length=2, hi=100.0, **_POS),
+    _p("dmr.rotor_inertia", DOUBLES, [0.0, 0.0], "kg m^2", "Rotor inertia [J_l, J_r] of each "
+       "motor at its shaft; the gear reflects it as a mass N^2 J / r^2 at the wheel (not in "
+       "the paper: 0).", _PC, length=2, lo=0.0, hi=10.0),
     # --- the plant simulator / motor driver ---------------------------------------------------
     _p("plant.model", STR, "dmr", "", "Which plant: the DMR (33)-(41), or the NARMA "
        "Examples 1-2 (28)-(32).", (PLANT, CTRL), choices=("dmr", "example1", "example2"),
@@ -256,9 +259,11 @@ SCHEMA: tuple[Param, ...] = (
     _p("controller.mode", STR, "causal", "", "causal: predict the unmeasured Y(k+1) (a real "
        "robot); paper: compute U(k-2) after Y(k-1) is known (NARMA simulations only).",
        (CTRL,), choices=("causal", "paper"), read_only=True),
-    _p("controller.nominal_form", STR, "exact", "", "DMR nominal model: the exact "
-       "Euler-consistent form, or the printed truncation of (42).", (CTRL,),
-       choices=("exact", "truncated"), read_only=True),
+    _p("controller.nominal_form", STR, "exact", "", "DMR nominal model: the printed Euler "
+       "(42)-(44) in its exact form or its printed truncation, valid while L/R >> "
+       "sample_time; zoh, the motors and body discretised exactly over the sample time (any "
+       "motor); reduced, the body alone with the current algebraic (L/R << sample_time).",
+       (CTRL,), choices=("exact", "truncated", "zoh", "reduced"), read_only=True),
     _p("controller.voltage_limit", DOUBLE, 24.0, "V", "Saturation of each voltage (1e6: "
        "none, for analysis).", (CTRL,), hi=1e6, **_POS),
     _p("controller.input_timeout", DOUBLE, 0.05, "s", "Hold the last voltage this long "
@@ -410,14 +415,18 @@ SCHEMA: tuple[Param, ...] = (
        "uncertainty (NARMA only: scenario.uncertainty_scale x the paper's).", (PLANT,),
        choices=("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip",
                 "payload", "timing", "uncertainty"), read_only=True),
-    _p("scenario.mass_scale", DOUBLE, 1.5, "", "mismatch: true mass / dmr.mass.", (PLANT,),
+    _p("scenario.mass_scale", DOUBLE, 1.0, "", "mismatch: true mass / dmr.mass.", (PLANT,),
        read_only=True, hi=100.0, **_POS),
-    _p("scenario.inertia_scale", DOUBLE, 1.5, "", "mismatch: true inertia / dmr.inertia.",
+    _p("scenario.inertia_scale", DOUBLE, 1.0, "", "mismatch: true inertia / dmr.inertia.",
        (PLANT,), read_only=True, hi=100.0, **_POS),
-    _p("scenario.friction_scale", DOUBLE, 2.0, "", "mismatch: every friction constant "
+    _p("scenario.friction_scale", DOUBLE, 1.0, "", "mismatch: every friction constant "
        "(Coulomb, Stribeck drop, viscous; force and torque) x this.", (PLANT,),
        read_only=True, lo=0.0, hi=100.0),
-    _p("scenario.resistance_scale", DOUBLE, 1.3, "", "mismatch: true armature resistance / "
+    *(_p(f"scenario.{name}_scale", DOUBLE, 1.0, "", f"mismatch: true dmr.{name} / the "
+         "model's (both sides).", (PLANT,), read_only=True, hi=100.0, **_POS)
+      for name in ("inductance", "back_emf", "torque_constant", "gear_ratio", "wheel_radius",
+                   "wheel_separation", "stick_band", "stribeck_velocity", "rotor_inertia")),
+    _p("scenario.resistance_scale", DOUBLE, 1.0, "", "mismatch: true armature resistance / "
        "dmr.resistance.", (PLANT,), read_only=True, hi=100.0, **_POS),
     _p("scenario.floor_time", DOUBLE, 7.5, "s", "floor_change: the friction changes from the "
        "period starting at round(this / h) h.", (PLANT,), read_only=True, lo=0.0,

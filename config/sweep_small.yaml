@@ -8,7 +8,8 @@ set:
 controllers: [arnnedvsc, dvsc, pi]
 scenarios:
   nominal: {}
-  mismatch: {}
+  mismatch: {scenario.mass_scale: 1.5, scenario.inertia_scale: 1.5, scenario.friction_scale: 2.0,
+             scenario.resistance_scale: 1.3}
   disturbance:
     scenario.disturbance_start: {uniform: [1.5, 3.0]}
     scenario.disturbance_length: 0.5

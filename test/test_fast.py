@@ -24,7 +24,9 @@ from arnnedvsc_ros.sweep.execute import run_one
 STEPS = 240  # 0.6 s
 EVENTS = {"scenario.floor_time": 0.25, "scenario.payload_time": 0.25,
           "scenario.disturbance_start": 0.1, "scenario.disturbance_length": 0.2,
-          "reference.ramp_time": 0.2}
+          "reference.ramp_time": 0.2, "scenario.mass_scale": 1.5, "scenario.inertia_scale": 1.5,
+          "scenario.friction_scale": 2.0, "scenario.resistance_scale": 1.3,
+          "scenario.wheel_radius_scale": 1.02, "scenario.inductance_scale": 0.8}
 FIELDS = ("y", "yd", "u", "u_eq", "u_sw", "s", "s_norm", "xi", "sigma", "w_norms", "pose",
           "pose_d")
 

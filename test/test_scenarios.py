@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,7 +11,13 @@ import pytest
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant
 from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant
-from arnnedvsc_ros.core.scenarios import ScaledNarmaPlant, ScenarioDMRPlant, scale_friction
+from arnnedvsc_ros.core.scenarios import (
+    ScaledNarmaPlant,
+    Scenario,
+    ScenarioDMRPlant,
+    scale_friction,
+    true_params,
+)
 from arnnedvsc_ros.params import ParameterError
 
 U = np.array([18.6, 15.1])
@@ -31,7 +38,9 @@ def test_nominal_is_the_plain_plant():
 
 
 def test_mismatch_scales_exactly_those_parameters_and_not_the_model():
-    v = params.load(None, {"plant.scenario": "mismatch"})
+    v = params.load(None, {"plant.scenario": "mismatch", "scenario.mass_scale": 1.5,
+                           "scenario.inertia_scale": 1.5, "scenario.friction_scale": 2.0,
+                           "scenario.resistance_scale": 1.3})
     true = factory.build_plant(v).params
     nom = DMRParams()
     a, b = _fields(true), _fields(nom)
@@ -151,7 +160,7 @@ def test_slip_with_a_high_limit_is_the_nominal_plant():
 
 
 def test_live_set_params_keeps_the_scenario():
-    p = _plant("mismatch")
+    p = _plant("mismatch", **{"scenario.mass_scale": 1.5})
     p.set_params(dataclasses.replace(DMRParams(), mass=10.0))
     assert p.params.mass == pytest.approx(15.0)
     p.noise_std = (0.0, 0.0)  # as the plant node does on a live change
@@ -194,3 +203,28 @@ def test_scenario_wrapper_is_a_plant_for_simulate():
     assert isinstance(plant, ScenarioDMRPlant)
     tr = simulate(factory.build_controller(v), plant, factory.build_reference(v), 200, 0.0025)
     assert np.isfinite(tr.pose).all() and len(plant.true_y) == 201
+
+
+def test_every_mismatch_scale_defaults_to_no_error_and_scales_its_constant_alone():
+    from arnnedvsc_ros.core.scenarios import SCALED_CONSTANTS
+
+    assert factory.build_plant(params.load(None, {"plant.scenario": "mismatch"})).params \
+        == DMRParams()
+    nom = replace(DMRParams(), rotor_inertia=(1e-5, 2e-5))
+    for name in SCALED_CONSTANTS:
+        true = true_params(nom, Scenario(kind="mismatch", **{f"{name}_scale": 1.25}))
+        a, b = _fields(true), _fields(nom)
+        np.testing.assert_allclose(a[name], 1.25 * np.asarray(b[name]), rtol=1e-15)
+        assert all(a[k] == b[k] for k in a if k != name), name
+
+
+def test_a_wheel_radius_error_is_an_odometry_error():
+    # the encoders turn wheel angles into rates with the model's radius: a true wheel 2 %
+    # larger rolls 2 % farther than the robot believes
+    v = params.load(None, {"plant.scenario": "mismatch", "scenario.wheel_radius_scale": 1.02,
+                           "plant.encoder_counts": 1 << 20})
+    plant = factory.build_plant(v)
+    plant.reset()
+    for _ in range(800):
+        y = plant.step(U)
+    assert y[0] == pytest.approx(plant.v / 1.02, rel=2e-3)

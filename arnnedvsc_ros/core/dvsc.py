@@ -24,6 +24,7 @@ import numpy as np
 
 from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.plants.base import NominalModel
+from arnnedvsc_ros.core.plants.nominal_kernel import NO_MODEL, ModelParams, model_params
 from arnnedvsc_ros.core.rnn_kernel import step_size
 
 
@@ -120,11 +121,11 @@ def output_of(out: np.ndarray, n: int, preview: int, arnn: bool) -> ControlOutpu
                          y_pred=v[4 * n:5 * n] if preview else None)
 
 
-def kernel_model(model: NominalModel) -> tuple[int, np.ndarray] | None:
-    """(kind, constants) of a model the compiled kernels evaluate, or None (a Python model:
-    the law then calls its ``evaluate`` between the kernel's parts)."""
+def kernel_model(model: NominalModel) -> ModelParams:
+    """The record of a model the compiled kernels evaluate, or one of kind NO_MODEL (a Python
+    model: the law then calls its ``evaluate`` between the kernel's parts)."""
     get = getattr(model, "kernel_model", None)
-    return get() if get is not None else None
+    return get() if get is not None else model_params(NO_MODEL)
 
 
 class DVSC:
@@ -173,10 +174,14 @@ class DVSC:
     @model.setter
     def model(self, model: NominalModel) -> None:
         self._model = model
-        km = kernel_model(model)
-        self._kind, self._mc = (-1, np.zeros(1)) if km is None else km
+        self._model_params = kernel_model(model)
         self._d3 = np.asarray(model.input_jacobian(), float) if self.input_hold \
             else np.zeros((self.n, self.n))
+
+    @property
+    def model_compiled(self) -> bool:
+        """Whether the kernels evaluate the model themselves (else its Python ``evaluate``)."""
+        return self._model_params.kind != NO_MODEL
 
     @property
     def gains(self) -> Gains:
@@ -246,16 +251,16 @@ class DVSC:
         """The arguments of ``law_kernel.law_step`` after (y, yd, out), in its order: what
         the fast driver (core/fast.py) steps in place."""
         m = self.model
-        return (self._lp, self._hm, self._t1, self._t2, self._d3, self._x_scale(), self._kind,
-                self._mc, self._yh, self._uh, self._sh, self._ep, *self._rnn_args(), self._scr,
-                m.ny, m.nu)
+        return (self._lp, self._hm, self._t1, self._t2, self._d3, self._x_scale(),
+                self._model_params, self._yh, self._uh, self._sh, self._ep, *self._rnn_args(),
+                self._scr, m.ny, m.nu)
 
     @staticmethod
     def dummy_kernel_args() -> tuple:
         """Placeholders of :meth:`kernel_args`' types (for a driver running no law)."""
         z1, z2 = np.zeros(1), np.zeros((1, 1))
-        return (z1, z2, z1, z1, z2, z1, 0, z1, z2, z2, z2, z1, z2, z2, z2, z1, z1, z1, z1,
-                (z2,) * 6, 0, 0)
+        return (z1, z2, z1, z1, z2, z1, model_params(NO_MODEL), z2, z2, z2, z1, z2, z2, z2,
+                z1, z1, z1, z1, (z2,) * 6, 0, 0)
 
     # -- the law -----------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
@@ -287,9 +292,8 @@ class DVSC:
     def _raw_step(self, y: np.ndarray, yd: np.ndarray) -> None:
         """The kernel call(s) of one step, results in ``self._out``."""
         args = self.kernel_args()
-        if self._kind >= 0:
-            status = lk.law_step(*args[:6], self._kind, self._mc, self._yh, self._uh,
-                                 self._sh, self._ep, y, yd, self._out, *args[12:])
+        if self.model_compiled:
+            status = lk.law_step(*args[:11], y, yd, self._out, *args[11:])
         else:
             status = self._python_model_step(y, yd, args)
         if status == lk.SINGULAR:
@@ -314,4 +318,4 @@ class DVSC:
         f1, f2 = m.evaluate(ys[:ny], uh[:nu])
         return lk.law_finish(self._lp, hm, t1, t2, self._d3, args[5], np.asarray(f1, float),
                              np.array(f2, float), uh, yd, ys, ss, es, s_meas, self._out,
-                             *args[12:19], a, v)
+                             *args[11:18], a, v)

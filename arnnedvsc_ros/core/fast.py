@@ -54,7 +54,7 @@ def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
     the law's status (SINGULAR) and the step it stopped at; or LAW_DIVERGED / PLANT_DIVERGED
     and the step whose output / whose period's plant state was unsound (``simulate``'s
     checks: ``lk.first_nonfinite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
-    lp, hm, t1, t2, d3, xs, mkind, mc, yh, uh, sh, ep, W1, W2, W3, W4, phi_prev, rp, lst, \
+    lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, W1, W2, W3, W4, phi_prev, rp, lst, \
         lscr, ny, nu = law
     cp, rs, comps, stps, valid, sat, hist, uhist, rscr = robot
     pp, z = pi
@@ -70,11 +70,11 @@ def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
         yd = yd_table[k:k + offs + 1]
         status = 0
         if kind == LAW:
-            status = lk.law_step(lp, hm, t1, t2, d3, xs, mkind, mc, yh, uh, sh, ep, y, yd, out,
+            status = lk.law_step(lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, y, yd, out,
                                  W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
         elif kind == ROBOT:
             status = robot_step(cp, rs, comps, stps, valid, sat, hist, uhist, rscr, y, yd, out,
-                                lp, hm, t1, t2, d3, xs, mkind, mc, yh, uh, sh, ep, W1, W2, W3,
+                                lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, W1, W2, W3,
                                 W4, phi_prev, rp, lst, lscr, ny, nu)
         else:
             pi_step(pp, z, y, yd, out)
@@ -101,7 +101,7 @@ def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
 
 def _law_of(ctrl) -> DVSC | None:
     law = ctrl.law if isinstance(ctrl, RobotLoop) else ctrl
-    return law if isinstance(law, DVSC) and law.n == 2 and law.kernel_args()[6] >= 0 else None
+    return law if isinstance(law, DVSC) and law.n == 2 and law.model_compiled else None
 
 
 def supports(controller, plant) -> bool:
@@ -117,7 +117,8 @@ def _plain_plant_args(plant: DMRPlant) -> tuple:
     sp[sk.KIND], sp[sk.SPLIT], sp[sk.INNER_SUB], sp[sk.H] = sk.NOMINAL, 1, plant.substeps, plant.h
     sp[sk.NOISE_STD:sk.NOISE_STD + 2] = plant.noise_std
     p = plant.params
-    sp[[sk.R, sk.SEP]] = (p.wheel_radius, p.wheel_separation)
+    sp[[sk.R, sk.SEP, sk.R_M, sk.SEP_M]] = (p.wheel_radius, p.wheel_separation,
+                                            p.wheel_radius, p.wheel_separation)
     ss = np.zeros(sk.STATE_SIZE)
     ss[sk.EXTRA:sk.EXTRA + 2] = plant.disturbance
     return (sp, ss, plant._st, plant._c, plant._c, np.zeros((0, 3)))

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from arnnedvsc_ros.core.jit import njit
-from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
+from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams, model_eval
 from arnnedvsc_ros.core.rnn_kernel import offsets, rnn_forward, rnn_norms, rnn_psi, rnn_update
 
 # lp indices
@@ -310,12 +310,12 @@ def law_finish(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d
 
 @njit
 def law_step(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d3: np.ndarray,
-             xs: np.ndarray, kind: int, mc: np.ndarray, yh: np.ndarray, uh: np.ndarray,
+             xs: np.ndarray, model: ModelParams, yh: np.ndarray, uh: np.ndarray,
              sh: np.ndarray, ep: np.ndarray, y: np.ndarray, yd: np.ndarray, out: np.ndarray,
              W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
              phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, scr: tuple, ny: int,
              nu: int) -> int:
-    """The whole step with the compiled model ``kind``: ``y`` = Y(k), ``yd[i]`` = Y_d(k+i);
+    """The whole step with the compiled ``model``: ``y`` = Y(k), ``yd[i]`` = Y_d(k+i);
     ``scr`` is :func:`scratch`."""
     p = int(lp[PREVIEW])
     ys, ss, es, f2, a, v = scr
@@ -324,9 +324,9 @@ def law_step(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d3:
     law_begin(hm, t1, t2, p, yh, sh, ep, y, yd, ys, ss, es, s_meas, res)
     for j in range(1, p + 1):
         top = p - j + 1
-        model_eval(kind, mc, ys[top:top + ny], uh[top:top + nu], f1, f2)
+        model_eval(model, ys[top:top + ny], uh[top:top + nu], f1, f2)
         law_predict(hm, t1, t2, p, j, f1, f2, uh, yd, ys, ss, es, res)
-    model_eval(kind, mc, ys[0:ny], uh[0:nu], f1, f2)
+    model_eval(model, ys[0:ny], uh[0:nu], f1, f2)
     return law_finish(lp, hm, t1, t2, d3, xs, f1, f2, uh, yd, ys, ss, es, s_meas, out, W1, W2,
                       W3, W4, phi_prev, rp, lst, a, v)
 

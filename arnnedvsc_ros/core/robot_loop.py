@@ -104,7 +104,7 @@ class RobotLoop:
             raise ValueError(f"robot.feedback must be measured|model, not {cfg.feedback!r}")
         if cfg.feedback == "model" and law.preview < 1:
             raise ValueError("robot.feedback model needs the causal mode (a one-step prediction)")
-        if law.n != 2 or law.kernel_args()[6] < 0:
+        if law.n != 2 or not law.model_compiled:
             raise ValueError("the robot loop needs a compiled nominal model with n = 2")
         self.law, self.cfg = law, cfg
         self.compute_delay = law.compute_delay
@@ -150,7 +150,7 @@ class RobotLoop:
     def reset(self) -> None:
         self.law.reset()
         p, m = self.law.preview, self.law.model
-        lst = self.law.kernel_args()[18]
+        lst = self.law.kernel_args()[17]
         self._rs = np.zeros(rk.STATE_SIZE)
         self._comps = np.zeros((p + 1, 2))
         self._steps = np.zeros((p + 1, lst.shape[0]))

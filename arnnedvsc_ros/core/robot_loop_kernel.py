@@ -19,7 +19,7 @@ import numpy as np
 from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.law_kernel import shift_in
-from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
+from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams, model_eval
 from arnnedvsc_ros.core.pose_loop import kanayama_of, odometry_of, pose_error_of
 from arnnedvsc_ros.core.rnn_kernel import rnn_update_innovation
 
@@ -40,7 +40,7 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
                valid: np.ndarray, sat: np.ndarray, hist: np.ndarray, uhist: np.ndarray,
                scr: tuple, y: np.ndarray, yd: np.ndarray, out: np.ndarray, lp: np.ndarray,
                hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d3: np.ndarray, xs: np.ndarray,
-               kind: int, mc: np.ndarray, yh: np.ndarray, uh: np.ndarray, sh: np.ndarray,
+               model: ModelParams, yh: np.ndarray, uh: np.ndarray, sh: np.ndarray,
                ep: np.ndarray, W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
                phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, lscr: tuple, ny: int,
                nu: int) -> int:
@@ -75,7 +75,7 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
     if cp[C_MODEL_FEEDBACK] == 0.0:  # measured feedback: the law on the estimate
         ydm[:, 0] += sh0
         ydm[:, 1] += sh1
-        return lk.law_step(lp, hm, t1, t2, d3, xs, kind, mc, yh, uh, sh, ep, yf, ydm, out,
+        return lk.law_step(lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, yf, ydm, out,
                            W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
     if rs[HAS_YHAT] == 0.0:
         # the model starts where the law's history does (at rest on the DMR), not at the
@@ -123,7 +123,7 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
             e0 = 0.0
             e1 = 0.0
             if rs[NHIST] > ny and rs[NHIST] > nu:
-                model_eval(kind, mc, hist[1:ny + 1], uhist[1:nu + 1], f1, f2)
+                model_eval(model, hist[1:ny + 1], uhist[1:nu + 1], f1, f2)
                 e0 = hist[0, 0] - (f1[0] + (f2[0, 0] * uhist[0, 0] + f2[0, 1] * uhist[0, 1])) \
                     - rs[DELTA_HAT]
                 e1 = hist[0, 1] - (f1[1] + (f2[1, 0] * uhist[0, 0] + f2[1, 1] * uhist[0, 1])) \
@@ -164,7 +164,7 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
             rnn_update_innovation(W1, W2, W3, rp, steps[0], err)
     ydm[:, 0] += rs[Z2]
     ydm[:, 1] += rs[Z2 + 1]
-    status = lk.law_step(lp, hm, t1, t2, d3, xs, kind, mc, yh, uh, sh, ep, yhat, ydm, out,
+    status = lk.law_step(lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, yhat, ydm, out,
                          W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
     if status != 0:
         return status

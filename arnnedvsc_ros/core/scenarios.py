@@ -4,9 +4,14 @@ A scenario changes only the simulated robot; the controller keeps its nominal mo
 from the ``dmr.*`` parameters. ``plant.scenario`` selects one:
 
 * ``nominal``: the DMR as the ``dmr.*`` parameters say (the plain :class:`DMRPlant`).
-* ``mismatch``: from the start, mass x ``mass_scale`` (1.5), inertia x ``inertia_scale``
-  (1.5), every friction constant (Coulomb, Stribeck drop, viscous; force and torque)
-  x ``friction_scale`` (2), armature resistance x ``resistance_scale`` (1.3).
+* ``mismatch``: from the start, each ``dmr.*`` constant of SCALED_CONSTANTS x its
+  ``<name>_scale`` (mass, inertia, resistance, inductance, back_emf, torque_constant,
+  gear_ratio, wheel_radius, wheel_separation, stick_band, stribeck_velocity, rotor_inertia;
+  a pair both sides) and every friction constant (Coulomb, Stribeck drop, viscous; force and
+  torque) x ``friction_scale``. Every scale defaults to 1 (no error), so a scenario names
+  the errors it rehearses, any subset of them. The encoders turn wheel angles into rates
+  with the model's wheel radius and separation, so a wheel-geometry error is an odometry
+  error, as on a real robot.
 * ``floor_change``: nominal until step k_f = round(``floor_time`` / h); from the period that
   starts at k_f h on, every friction constant x ``floor_friction_scale`` (a different floor).
 * ``noise``: measurement noise DeltaX on [v, w], Gaussian, std ``noise_std`` (added in
@@ -73,10 +78,19 @@ class Scenario:
     """The scenario and its sizes (the ``plant.scenario`` and ``scenario.*`` parameters)."""
 
     kind: str = "nominal"
-    mass_scale: float = 1.5
-    inertia_scale: float = 1.5
-    friction_scale: float = 2.0
-    resistance_scale: float = 1.3
+    mass_scale: float = 1.0
+    inertia_scale: float = 1.0
+    friction_scale: float = 1.0
+    resistance_scale: float = 1.0
+    inductance_scale: float = 1.0
+    back_emf_scale: float = 1.0
+    torque_constant_scale: float = 1.0
+    gear_ratio_scale: float = 1.0
+    wheel_radius_scale: float = 1.0
+    wheel_separation_scale: float = 1.0
+    stick_band_scale: float = 1.0
+    stribeck_velocity_scale: float = 1.0
+    rotor_inertia_scale: float = 1.0
     floor_time: float = 7.5
     floor_friction_scale: float = 2.0
     noise_std: tuple[float, float] = (0.005, 0.005)
@@ -123,15 +137,26 @@ def scale_friction(p: DMRParams, factor: float) -> DMRParams:
         torque_viscous=p.torque_viscous * f)
 
 
+# the dmr.* constants a mismatch scales one by one (scenario.<name>_scale; the friction
+# constants together by scenario.friction_scale)
+SCALED_CONSTANTS = ("mass", "inertia", "resistance", "inductance", "back_emf",
+                    "torque_constant", "gear_ratio", "wheel_radius", "wheel_separation",
+                    "stick_band", "stribeck_velocity", "rotor_inertia")
+
+
 def true_params(nominal: DMRParams, sc: Scenario) -> DMRParams:
-    """The true robot's constants at the start of a run of scenario ``sc``."""
+    """The true robot's constants at the start of a run of scenario ``sc``: under a mismatch
+    each constant times its scale (1 leaves it exactly as it is)."""
     if sc.kind != "mismatch":
         return nominal
-    p = replace(nominal, mass=nominal.mass * sc.mass_scale,
-                inertia=nominal.inertia * sc.inertia_scale,
-                resistance=(nominal.resistance[0] * sc.resistance_scale,
-                            nominal.resistance[1] * sc.resistance_scale))
-    return scale_friction(p, sc.friction_scale)
+    changes = {}
+    for name in SCALED_CONSTANTS:
+        f = getattr(sc, f"{name}_scale")
+        if f != 1.0:
+            x = getattr(nominal, name)
+            changes[name] = (x[0] * f, x[1] * f) if isinstance(x, tuple) else x * f
+    p = replace(nominal, **changes)
+    return scale_friction(p, sc.friction_scale) if sc.friction_scale != 1.0 else p
 
 
 class ScenarioDMRPlant(NoiseStream):
@@ -193,6 +218,7 @@ class ScenarioDMRPlant(NoiseStream):
         sp[sk.NOISE_STD:sk.NOISE_STD + 2] = self.noise_std
         p = true_params(nominal, sc)
         sp[[sk.R, sk.SEP]] = (p.wheel_radius, p.wheel_separation)
+        sp[[sk.R_M, sk.SEP_M]] = (nominal.wheel_radius, nominal.wheel_separation)
         sp[[sk.KL, sk.KR]] = p.force_gains()
         sp[sk.RES:sk.RES + 2] = p.resistance
         sp[sk.EMF:sk.EMF + 2] = (p.back_emf[0] * p.gear_ratio[0],

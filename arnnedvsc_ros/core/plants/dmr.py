@@ -13,6 +13,22 @@ the outer wheel of a positive (counter-clockwise) turn: wheel rates are
 ``left = (v + L w/2)/r`` and ``right = (v - L w/2)/r``, consistent with the back-EMF
 terms of (35)-(36). ``f_ext``, ``tau_ext`` are an optional external disturbance (not in the
 paper; a hook for scenarios).
+
+Rotor inertia (``dmr.rotor_inertia`` J_m, not in the paper: 0 there). A motor's rotor turns
+N times as fast as its wheel, phi_m = N phi, so its kinetic energy J_m N^2 phi^2 / 2 is that
+of a mass J_m N^2 / r^2 moving with the wheel's contact point: the gear multiplies the
+rotor's inertia by N^2 on the way to the wheel (a TurtleBot3-class N = 258.5 turns a 1e-7
+kg m^2 rotor into 6 kg at r = 0.033 m, against a 1 kg body). With m_l = J_l N_l^2 / r^2 and
+m_r alike, the wheel speeds v +- (L/2) w give the kinetic energy
+[M v^2 + I w^2 + m_l (v + L w/2)^2 + m_r (v - L w/2)^2] / 2, so M and I of (33)-(34) become
+the mass matrix (:meth:`DMRParams.mass_matrix`)
+
+    [[M + m_l + m_r,        (L/2)(m_l - m_r)],
+     [(L/2)(m_l - m_r),  I + (L/2)^2 (m_l + m_r)]]
+
+applied to [v', w']: the force gains, the friction and the disturbance act through its
+inverse. The motor torque N K_t i is the torque at the wheel before the rotors are
+accelerated; the gear's losses are in the friction.
 """
 
 from __future__ import annotations
@@ -61,6 +77,7 @@ class DMRParams:
     torque_viscous: float = 0.5
     stick_band: Pair = (0.25, 0.25)  # (v band, w band)
     stribeck_velocity: Pair = (0.1, 0.1)  # (x1 for v, x2 for w)
+    rotor_inertia: Pair = (0.0, 0.0)  # J_m of each motor at its shaft (module docstring)
 
     def __post_init__(self) -> None:
         for name in ("mass", "inertia", "wheel_separation", "wheel_radius"):
@@ -69,6 +86,8 @@ class DMRParams:
         for name in ("inductance", "resistance", "back_emf", "torque_constant", "gear_ratio"):
             if not all(x > 0.0 for x in getattr(self, name)):
                 raise ValueError(f"dmr.{name} must be > 0, got {getattr(self, name)}")
+        if not all(x >= 0.0 for x in self.rotor_inertia):
+            raise ValueError(f"dmr.rotor_inertia must be >= 0, got {self.rotor_inertia}")
         self.force_law()  # validates the friction constants
         self.torque_law()
 
@@ -110,25 +129,56 @@ class DMRParams:
         return (self.gear_ratio[0] * self.torque_constant[0] / r,
                 self.gear_ratio[1] * self.torque_constant[1] / r)
 
+    def emf_gains(self) -> Pair:
+        """Back-EMF per unit wheel speed K_b N / r of (left, right), (35)-(36)."""
+        return (self.back_emf[0] * self.gear_ratio[0] / self.wheel_radius,
+                self.back_emf[1] * self.gear_ratio[1] / self.wheel_radius)
+
+    def mass_matrix(self) -> np.ndarray:
+        """The body's mass matrix on [v', w'] with the reflected rotor inertias (module
+        docstring); diag(M, I) exactly when ``rotor_inertia`` is 0."""
+        r2 = self.wheel_radius * self.wheel_radius
+        ml = self.rotor_inertia[0] * self.gear_ratio[0] ** 2 / r2
+        mr = self.rotor_inertia[1] * self.gear_ratio[1] ** 2 / r2
+        half = 0.5 * self.wheel_separation
+        return np.array([[self.mass + ml + mr, half * (ml - mr)],
+                         [half * (ml - mr), self.inertia + half * half * (ml + mr)]])
+
+    def body_acceleration(self, force: float, torque: float) -> tuple[float, float]:
+        """[v', w'] under a net force and torque: the mass matrix solved (force / M,
+        torque / I without rotor inertia)."""
+        m = self.mass_matrix()
+        if m[0, 1] == 0.0:
+            return force / m[0, 0], torque / m[1, 1]
+        a = np.linalg.solve(m, [force, torque])
+        return float(a[0]), float(a[1])
+
 
 def linear_matrices(p: DMRParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, G) of the friction-free part of (33)-(36): x' = A x + B u + G [F; T],
 
-    where [F; T] is the net non-motor force and torque (disturbance minus friction).
+    where [F; T] is the net non-motor force and torque (disturbance minus friction); with
+    rotor inertia the body rows are the mass matrix's inverse times the forces.
     """
     kl, kr = p.force_gains()
     half = 0.5 * p.wheel_separation
-    el = p.back_emf[0] * p.gear_ratio[0] / p.wheel_radius
-    er = p.back_emf[1] * p.gear_ratio[1] / p.wheel_radius
+    el, er = p.emf_gains()
     Ll, Lr = p.inductance
-    A = np.array([
-        [0.0, 0.0, kl / p.mass, kr / p.mass],
-        [0.0, 0.0, half * kl / p.inertia, -half * kr / p.inertia],
-        [-el / Ll, -el * half / Ll, -p.resistance[0] / Ll, 0.0],
-        [-er / Lr, er * half / Lr, 0.0, -p.resistance[1] / Lr],
-    ])
+    m = p.mass_matrix()
+    if m[0, 1] == 0.0:
+        body = np.array([[kl / m[0, 0], kr / m[0, 0]],
+                         [half * kl / m[1, 1], -half * kr / m[1, 1]]])
+        gb = np.array([[1.0 / m[0, 0], 0.0], [0.0, 1.0 / m[1, 1]]])
+    else:
+        gb = np.linalg.inv(m)
+        body = gb @ np.array([[kl, kr], [half * kl, -half * kr]])
+    A = np.zeros((4, 4))
+    A[:2, 2:] = body
+    A[2:] = [[-el / Ll, -el * half / Ll, -p.resistance[0] / Ll, 0.0],
+             [-er / Lr, er * half / Lr, 0.0, -p.resistance[1] / Lr]]
     B = np.array([[0.0, 0.0], [0.0, 0.0], [1.0 / Ll, 0.0], [0.0, 1.0 / Lr]])
-    G = np.array([[1.0 / p.mass, 0.0], [0.0, 1.0 / p.inertia], [0.0, 0.0], [0.0, 0.0]])
+    G = np.zeros((4, 2))
+    G[:2] = gb
     return A, B, G
 
 
@@ -141,20 +191,27 @@ def dmr_derivative(p: DMRParams, state: Sequence[float], u: Sequence[float],
     band, see :class:`DMRPlant`; in slip the two are the same.)
     """
     v, w, il, ir = (float(s) for s in state)
-    kl, kr = p.force_gains()
-    half = 0.5 * p.wheel_separation
-    force = kl * il + kr * ir + disturbance[0]
-    torque = half * (kl * il - kr * ir) + disturbance[1]
+    force, torque = motor_force(p, il, ir)
+    force, torque = force + disturbance[0], torque + disturbance[1]
     f = karnopp_friction(v, force, p.force_law())
     t = karnopp_friction(w, torque, p.torque_law())
-    el = p.back_emf[0] * p.gear_ratio[0] / p.wheel_radius
-    er = p.back_emf[1] * p.gear_ratio[1] / p.wheel_radius
-    return np.array([
-        (force - f) / p.mass,
-        (torque - t) / p.inertia,
-        (-p.resistance[0] * il - el * (v + half * w) + float(u[0])) / p.inductance[0],
-        (-p.resistance[1] * ir - er * (v - half * w) + float(u[1])) / p.inductance[1],
-    ])
+    return np.array([*p.body_acceleration(force - f, torque - t),
+                     *current_derivative(p, v, w, il, ir, u)])
+
+
+def motor_force(p: DMRParams, il: float, ir: float) -> Pair:
+    """The motors' force and torque on the body (33)-(34): N K_t i / r per wheel."""
+    kl, kr = p.force_gains()
+    return kl * il + kr * ir, 0.5 * p.wheel_separation * (kl * il - kr * ir)
+
+
+def current_derivative(p: DMRParams, v: float, w: float, il: float, ir: float,
+                       u: Sequence[float]) -> Pair:
+    """d/dt [i_l, i_r] of (35)-(36): (u - R i - K_b N (v +- L w / 2) / r) / L_a."""
+    el, er = p.emf_gains()
+    half = 0.5 * p.wheel_separation
+    return ((-p.resistance[0] * il - el * (v + half * w) + float(u[0])) / p.inductance[0],
+            (-p.resistance[1] * ir - er * (v - half * w) + float(u[1])) / p.inductance[1])
 
 
 class NoiseStream:
@@ -200,9 +257,10 @@ def period_constants(params: DMRParams, h: float, substeps: int) -> np.ndarray:
     A, B, G = linear_matrices(params)
     aug = np.zeros((8, 8))
     aug[:4, :4], aug[:4, 4:6], aug[:4, 6:8] = A, B, G
+    m = params.mass_matrix()  # its diagonal stops a sticking axis (exact for equal motors)
     c = dk.period_constants(expm(aug * hs), params.force_law(), params.torque_law(),
                             params.force_gains(), 0.5 * params.wheel_separation,
-                            params.mass, params.inertia, hs, params.wheel_radius)
+                            float(m[0, 0]), float(m[1, 1]), hs, params.wheel_radius)
     c.flags.writeable = False
     return c
 
@@ -222,6 +280,9 @@ class DMRPlant(NoiseStream):
     RK4 in plain Python (~1 µs per sub-step against ~4) and exact where RK4 is not (the linear
     part, including the fast electrical poles). Against solve_ivp (rtol 1e-11) in slip it is
     second order in h_s: ~1e-8 after 0.5 s with 25 sub-steps.
+    The exact linear step is what makes it valid for any motor: a 1 mH, 8.6 ohm motor
+    (L/R = 0.12 ms, a twentieth of h) is as exact as the paper's 82 ms one
+    (test/test_plants_motors.py, against Radau).
 
     Kinematics (41) in the same sub-steps: each sub-step's distance ds = (v + v1) h_s / 2 and
     turn (trapezoid) are summed with the first two moments of ds over the heading offset, and

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .nominal_kernel import MODEL_EXAMPLE1, example1_model
+from .nominal_kernel import MODEL_EXAMPLE1, ModelParams, example1_model, model_params
 
 
 def _nominal(y: Sequence[float], u: Sequence[float]) -> tuple[float, float, float, float,
@@ -103,9 +103,9 @@ class Example1Nominal:
         example1_model(np.asarray(y_past, float), np.asarray(u_past, float), f1, f2)
         return f1, f2
 
-    def kernel_model(self) -> tuple[int, np.ndarray]:
-        """(kind, constants) of the compiled model (core/plants/nominal_kernel.py)."""
-        return MODEL_EXAMPLE1, np.zeros(1)
+    def kernel_model(self) -> ModelParams:
+        """The compiled model's record (core/plants/nominal_kernel.py; no constants)."""
+        return model_params(MODEL_EXAMPLE1)
 
 
 class NarmaPlant:

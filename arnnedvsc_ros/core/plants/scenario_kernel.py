@@ -24,7 +24,10 @@ NOMINAL, MISMATCH, FLOOR_CHANGE, NOISE, DISTURBANCE, SLIP, PAYLOAD, TIMING = ran
  COUNTS_N, NOISE_STD, LOSS, H, R, SEP, KL, KR, RES, EMF) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
                                                            10, 11, 13, 14, 15, 16, 17, 18,
                                                            19, 21)
-PARAMS_SIZE = 23
+# the geometry the robot measures with (the model's r and L: a wheel-radius mismatch is an
+# odometry error), beside the true R, SEP the physics uses
+R_M, SEP_M = 23, 24
+PARAMS_SIZE = 25
 # ss indices
 K, EXTRA, SLIPPING, PHI, COUNTS, HELD, PHASE = 0, 1, 3, 5, 7, 9, 11
 STATE_SIZE = 12
@@ -36,7 +39,7 @@ def scenario_measure(sp: np.ndarray, ss: np.ndarray, st: np.ndarray, z0: float, 
     """The measured Y into ``y``: encoder counts, slip odometry or the body rates, plus the
     noise (z0, z1) standard normals times the noise std."""
     k = ss[K]
-    r, sep = sp[R], sp[SEP]
+    r, sep = sp[R_M], sp[SEP_M]
     if sp[COUNTS_N] > 0.0:
         # counts of the rolling angles (floor, like an incremental encoder), rate = the
         # count difference over one period
