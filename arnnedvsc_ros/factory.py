@@ -125,6 +125,8 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
                           h=values["sample_time"])
         pi.compute_delay = delay  # the PI does not predict; the loop applies it that late
         return pi
+    if kind == "excitation":
+        return build_excitation(values)
     model = build_nominal(values)
     y0 = np.array(values["plant.initial_output"]) if is_narma(values) else None
     if kind == "dvsc":
@@ -152,6 +154,20 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
     from arnnedvsc_ros.core.robot_loop import RobotLoop
 
     return RobotLoop(law, cfg)
+
+
+def build_excitation(values: Mapping[str, Any]):
+    """The open-loop identification experiment (core/excitation.py)."""
+    from arnnedvsc_ros.core.excitation import Excitation, ExcitationConfig
+
+    if values["excitation.max_voltage"] > values["controller.voltage_limit"]:
+        raise params.ParameterError("excitation.max_voltage", values["excitation.max_voltage"],
+                                    "must be at most controller.voltage_limit = "
+                                    f"{values['controller.voltage_limit']:g} V")
+    return Excitation(ExcitationConfig(
+        max_voltage=values["excitation.max_voltage"], max_speed=values["excitation.max_speed"],
+        max_duration=values["excitation.max_duration"], chirp=values["excitation.chirp"],
+        h=values["sample_time"], wheel_separation=values["dmr.wheel_separation"]))
 
 
 def robot_law_options(values: Mapping[str, Any]) -> dict[str, float]:

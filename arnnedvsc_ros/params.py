@@ -251,8 +251,9 @@ SCHEMA: tuple[Param, ...] = (
     _p("reference.ramp_time", DOUBLE, 3.0, "s", "Smooth ramp from rest; 0 gives the paper's "
        "step.", (TRAJ,), lo=0.0, hi=3600.0),
     # --- the controller -----------------------------------------------------------------------
-    _p("controller.type", STR, "arnnedvsc", "", "Control law.", (CTRL,),
-       choices=("arnnedvsc", "dvsc", "pi"), read_only=True),
+    _p("controller.type", STR, "arnnedvsc", "", "Control law; excitation: the open-loop "
+       "identification experiment (excitation.*, docs/identification.md).", (CTRL,),
+       choices=("arnnedvsc", "dvsc", "pi", "excitation"), read_only=True),
     _p("controller.mode", STR, "causal", "", "causal: predict the unmeasured Y(k+1) (a real "
        "robot); paper: compute U(k-2) after Y(k-1) is known (NARMA simulations only).",
        (CTRL,), choices=("causal", "paper"), read_only=True),
@@ -400,6 +401,17 @@ SCHEMA: tuple[Param, ...] = (
     _p("pi.feedforward", STR, "back_emf", "", "Voltage feed-forward: the motors' back-EMF "
        "K_b N phi_ref at the reference wheel rates, or none.", (CTRL,),
        choices=("back_emf", "none")),
+    # --- the identification experiment (controller.type: excitation; core/excitation.py) -----
+    _p("excitation.max_voltage", DOUBLE, 12.0, "V", "Largest voltage of the sequence (its "
+       "levels are fractions of it); at most controller.voltage_limit.", (CTRL,), hi=1000.0,
+       **_POS, read_only=True),
+    _p("excitation.max_speed", DOUBLE, 3.0, "m/s", "Safety: a measured wheel rim speed "
+       "|v +- L w/2| above this ends the experiment at 0 V.", (CTRL,), hi=100.0, **_POS,
+       read_only=True),
+    _p("excitation.max_duration", DOUBLE, 60.0, "s", "The sequence fills this time; past it "
+       "the experiment ends at 0 V.", (CTRL,), hi=3600.0, **_POS, read_only=True),
+    _p("excitation.chirp", BOOL, True, "", "End the sequence with a chirp of both wheels "
+       "(0.4-8 Hz; false: 0 V instead).", (CTRL,), read_only=True),
     # --- plant scenarios (core/scenarios.py): the true plant only, never the nominal model --
     _p("plant.scenario", STR, "nominal", "", "Robustness scenario of the true plant: "
        "nominal; mismatch (scenario.*_scale from the start); floor_change (friction x "
@@ -510,7 +522,7 @@ def for_node(node: str) -> tuple[Param, ...]:
 # The controller's law-specific groups: a node declares a group only if its law uses it, so
 # ``pi.kp`` cannot be set, to no effect, on a controller that runs ARNNEDVSC.
 _LAW_GROUPS = {"pi.": ("pi",), "arnn.": ("arnnedvsc",), "dvsc.": ("dvsc", "arnnedvsc"),
-               "surface.": ("dvsc", "arnnedvsc")}
+               "surface.": ("dvsc", "arnnedvsc"), "excitation.": ("excitation",)}
 
 
 def declared_by(node: str, controller_type: str) -> tuple[Param, ...]:

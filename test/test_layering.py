@@ -6,7 +6,8 @@ import sys
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "arnnedvsc_ros"
-NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "params.py", "factory.py", "plots.py"]
+NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "identify", "params.py", "factory.py",
+          "plots.py"]
 
 
 def _imports(path: Path) -> set[str]:
@@ -51,7 +52,7 @@ LAYERS = [
     ["factory"],
     ["bag", "plots"],
     ["analysis", "sweep", "nodes"],
-    ["runner", "tune"],
+    ["runner", "tune", "identify"],
     ["commands"],
     ["cli"],
 ]

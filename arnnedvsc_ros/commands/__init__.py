@@ -17,4 +17,5 @@ COMMANDS: list[str] = [
     "analyze",
     "replay",
     "resim",
+    "identify",
 ]

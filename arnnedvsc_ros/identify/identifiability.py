@@ -1,0 +1,66 @@
+"""Which quantities the data determine, and the rule for those it does not.
+
+Rule (stated in docs/identification.md): a quantity whose 95 % interval (1.96 standard
+errors) is wider than ``RULE_WIDTH`` of its value is not seen by the data. If it is one
+every experiment must show (``Quantity.core``: the motor constants, the inertia, Coulomb and
+viscous friction) the experiment had too little excitation and the identification stops
+with a one-line error that names it; otherwise (the electrical time constant, the Stribeck
+drops, a rotor inertia) it keeps its starting value (the preset's, or ``--fix``) and is
+fitted no more. Pairs whose estimates correlate beyond ``SEPARATION`` are reported as
+constants the data can hardly separate.
+
+The structural ones, which no experiment of voltages and rates separates, are fixed before
+the fit and said in the report (:data:`STRUCTURAL`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from arnnedvsc_ros.identify.fit import FitResult
+
+RULE_WIDTH = 0.25
+SEPARATION = 0.95
+Z95 = 1.96
+
+STRUCTURAL = (
+    "R, K_t and L scale together with the unmeasured currents: only K_t N/R and L/R are "
+    "identified; dmr.resistance is kept (measure it across the motor terminals) and "
+    "K_t, L follow from it",
+    "K_b and N only as K_b N: dmr.gear_ratio is kept (the gearbox's ratio)",
+    "every force scales with the mass (M, I, friction, K_t/R): dmr.mass is kept (weigh the "
+    "robot)",
+    "the stick bands and Stribeck velocities are kept (their effect is below a 60 s "
+    "experiment's resolution)",
+)
+
+
+@dataclass
+class Verdict:
+    unseen_core: list[tuple[str, float, str]]   # (name, relative 95 % width, what shows it)
+    unseen_soft: list[tuple[str, float]]
+    pairs: list[tuple[str, str, float]]
+
+
+def relative_width(r: FitResult) -> np.ndarray:
+    """The 95 % half-width of each estimate over its magnitude (inf where 0)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = Z95 * r.std / np.abs(r.estimate)
+    return np.where(np.isfinite(w), w, np.inf)
+
+
+def judge(r: FitResult) -> Verdict:
+    w = relative_width(r)
+    core = [(q.name, float(x), q.what_shows_it) for q, x in zip(r.quantities, w, strict=True)
+            if q.core and x > RULE_WIDTH]
+    soft = [(q.name, float(x)) for q, x in zip(r.quantities, w, strict=True)
+            if not q.core and x > RULE_WIDTH]
+    pairs = []
+    n = len(r.quantities)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if abs(r.corr[i, j]) > SEPARATION:
+                pairs.append((r.quantities[i].name, r.quantities[j].name, float(r.corr[i, j])))
+    return Verdict(core, soft, pairs)
