@@ -20,7 +20,7 @@ NAME = "bench"
 HELP = "Measure controller step time, offline run time and (optionally) ROS timing."
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "dmr_circle.yaml"
-SECTIONS = ("core", "ros", "bag", "sweep")
+SECTIONS = ("core", "ros", "bag", "sweep", "identify")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -88,6 +88,9 @@ TARGETS = {
     "analyze_1h_wall_s": ("<=", 60.0),
     "analyze_1h_peak_rss_mb": ("<=", 2048.0),
     "sweep_speedup": (">=", 10.0),
+    "identify60_wall_s": ("<=", 60.0),
+    "identify_worst_error_pct": ("<=", 5.0),
+    "identify_validation_nrmse_pct": ("<=", 5.0),
 }
 
 
@@ -115,7 +118,9 @@ def run(args: argparse.Namespace) -> int:
     # The ROS and bag sections live with their code; each is optional.
     for section, module, func in (("ros", "arnnedvsc_ros.runner.bench", "ros_benchmark"),
                                   ("bag", "arnnedvsc_ros.bag.bench", "bag_benchmark"),
-                                  ("sweep", "arnnedvsc_ros.sweep.bench", "sweep_benchmark")):
+                                  ("sweep", "arnnedvsc_ros.sweep.bench", "sweep_benchmark"),
+                                  ("identify", "arnnedvsc_ros.identify.bench",
+                                   "identify_benchmark")):
         if section not in sections:
             continue
         try:

@@ -12,6 +12,11 @@ over the quantities (quantities.py, scaled by their starting values) and every x
 segments keep the cost nearly quadratic in the constants (a wrong breakaway shifts only one
 segment), the continuity terms tie the segments into one trajectory. sigma is the rate
 noise, estimated from the data; w_c counts a state mismatch as a whole segment of error.
+
+A weak prior, ``sum_i ((x_i - x_i0) / (PRIOR_WIDTH x_i0))^2``, keeps a quantity the data
+hardly see (the viscous force of a robot whose motors damp it 100 times more) near its
+starting value instead of letting it drift along a flat valley of the cost; for a quantity
+the data do see it weighs nothing. The intervals are the data's alone (prior rows left out).
 """
 
 from __future__ import annotations
@@ -29,6 +34,9 @@ from arnnedvsc_ros.core.plants.dmr import DMRParams
 from arnnedvsc_ros.identify.data import Experiment
 from arnnedvsc_ros.identify.quantities import Quantity, with_values
 from arnnedvsc_ros.identify.shooting import free_run, simulate_segments
+
+
+PRIOR_WIDTH = 1.0  # one standard deviation of the prior: the starting value itself
 
 
 @dataclass
@@ -143,7 +151,7 @@ def fit(experiments: list[Experiment], base: DMRParams, quantities: list[Quantit
                                         lay.mean_rate)
         r = ((rates[lay.rows] - meas) / sigma).ravel()
         cont = ((ends[link] - xs[link + 1]) / sscale * (phi_scale / sigma) * wc).ravel()
-        return np.concatenate([r, cont])
+        return np.concatenate([r, cont, z[:nq] / PRIOR_WIDTH])
 
     # the Jacobian's pattern: constants everywhere, a segment's state on its rows and links
     n_rows = 2 * len(lay.rows)
@@ -153,10 +161,11 @@ def fit(experiments: list[Experiment], base: DMRParams, quantities: list[Quantit
     z0 = np.concatenate([np.zeros(nq), (x0 / sscale).ravel()])
     res = least_squares(residuals, z0, jac_sparsity=pattern, method="trf",
                         tr_solver="lsmr", x_scale="jac", bounds=(lower, upper),
-                        diff_step=1e-5, max_nfev=max_nfev, xtol=1e-8, ftol=1e-8)
+                        diff_step=1e-5, max_nfev=max_nfev, xtol=1e-8, ftol=1e-8,
+                        tr_options={"atol": 1e-10, "btol": 1e-10})
     p, xs = unpack(res.x)
     est = start_x + scale * res.x[:nq]
-    std, corr = _covariance(res, nq, scale)
+    std, corr = _covariance(res, nq, scale, n_data=n_rows + 4 * len(link))
     rate_res = res.fun[:n_rows] * sigma
     return FitResult(quantities, est, std, corr, p, sigma,
                      float(np.sqrt(np.mean(rate_res ** 2))), int(res.nfev),
@@ -186,18 +195,22 @@ def jacobian_pattern(n_rows: int, seg_rows: np.ndarray, link: np.ndarray, nq: in
         rows.append(cont + a)
         cols.append(nq + 4 * (link + 1) + a)
     rr, cc = np.concatenate(rows), np.concatenate(cols)
-    shape = (n_rows + 4 * len(link), nq + 4 * nseg)
+    prior = n_rows + 4 * len(link) + np.arange(nq)  # the prior's rows: one quantity each
+    rr, cc = np.concatenate([rr, prior]), np.concatenate([cc, np.arange(nq)])
+    shape = (n_rows + 4 * len(link) + nq, nq + 4 * nseg)
     return sparse.csr_matrix((np.ones(len(rr), dtype=np.int8), (rr, cc)), shape=shape)
 
 
-def _covariance(res, nq: int, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _covariance(res, nq: int, scale: np.ndarray, n_data: int
+                ) -> tuple[np.ndarray, np.ndarray]:
     """Standard errors and correlations of the quantities: the constants' block of
-    s^2 (J^T J)^-1 (the segment states eliminated), s^2 the residuals' mean square."""
-    J = sparse.csr_matrix(res.jac)
+    s^2 (J^T J)^-1 over the data's rows (the segment states eliminated, the prior left out),
+    s^2 the data residuals' mean square."""
+    J = sparse.csr_matrix(res.jac)[:n_data]
     m, n = J.shape
     jtj = (J.T @ J).toarray()
     cov = np.linalg.pinv(jtj, rcond=1e-12)[:nq, :nq]
-    s2 = 2.0 * res.cost / max(m - n, 1)
+    s2 = float(np.sum(res.fun[:n_data] ** 2)) / max(m - n, 1)
     cov = cov * s2 * np.outer(scale, scale)
     std = np.sqrt(np.maximum(np.diag(cov), 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):

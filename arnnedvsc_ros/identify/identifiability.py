@@ -39,7 +39,7 @@ STRUCTURAL = (
 
 @dataclass
 class Verdict:
-    unseen_core: list[tuple[str, float, str]]   # (name, relative 95 % width, what shows it)
+    unseen_core: list[tuple[str, float, str]]  # (name, relative 95 % width, what shows it)
     unseen_soft: list[tuple[str, float]]
     pairs: list[tuple[str, str, float]]
 
@@ -53,8 +53,9 @@ def relative_width(r: FitResult) -> np.ndarray:
 
 def judge(r: FitResult) -> Verdict:
     w = relative_width(r)
-    core = [(q.name, float(x), q.what_shows_it) for q, x in zip(r.quantities, w, strict=True)
-            if q.core and x > RULE_WIDTH]
+    core = sorted(((q.name, float(x), q.what_shows_it) for q, x in
+                   zip(r.quantities, w, strict=True) if q.core and x > RULE_WIDTH),
+                  key=lambda c: -c[1])  # the least seen first
     soft = [(q.name, float(x)) for q, x in zip(r.quantities, w, strict=True)
             if not q.core and x > RULE_WIDTH]
     pairs = []

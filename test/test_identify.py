@@ -1,0 +1,205 @@
+"""Identification: a plant with known constants records an excitation; the fit must find them.
+
+The truth is drawn here (every free constant of the preset off by up to +-30 %), simulated by
+the plant behind the preset's encoders and noise, and recorded with the *preset's* values
+(what the robot owner believed): the fit starts from those and never sees the truth. The
+combinations are computed here from the written dmr.* values, not by the package.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.bag.simbag import write_trace
+from arnnedvsc_ros.cli import main
+from arnnedvsc_ros.core.excitation import Excitation, ExcitationConfig
+from arnnedvsc_ros.core.simulate import simulate
+
+CONFIG = Path(__file__).resolve().parents[1] / "config" / "excitation.yaml"
+PERTURBED = ("inertia", "force_viscous", "torque_viscous", "inductance", "back_emf",
+             "torque_constant", "resistance", "force_coulomb", "force_stribeck",
+             "torque_coulomb", "torque_stribeck")
+
+
+def preset(duration: float, **over) -> dict:
+    return params.load(CONFIG, {"sim.duration": duration, "excitation.max_duration": duration,
+                                **over})
+
+
+def truth_of(values: dict, seed: int) -> dict:
+    """The preset with every constant of PERTURBED scaled by a factor in [0.7, 1.3]."""
+    rng = np.random.default_rng(seed)
+    t = dict(values)
+    for name in PERTURBED:
+        v = values[f"dmr.{name}"]
+        t[f"dmr.{name}"] = [x * rng.uniform(0.7, 1.3) for x in v] if isinstance(v, list) \
+            else v * rng.uniform(0.7, 1.3)
+    for drop, coul in (("dmr.force_stribeck", "dmr.force_coulomb"),
+                       ("dmr.torque_stribeck", "dmr.torque_coulomb")):
+        t[drop] = [d if abs(d) < abs(c) else 0.9 * c for d, c in zip(t[drop], t[coul],
+                                                                       strict=True)]
+    t["plant.noise_std"] = [0.002, 0.005]
+    return params.validate(t)
+
+
+def record(path: Path, values: dict, truth: dict, controller=None) -> Path:
+    """Run ``values``' controller on the truth's plant; the bag carries ``values``."""
+    ctrl = controller or factory.build_controller(values)
+    tr = simulate(ctrl, factory.build_plant({**truth, "seed": values["seed"]}),
+                  factory.build_reference(values), factory.steps_of(values),
+                  values["sample_time"])
+    return write_trace(tr, values, path)
+
+
+def combinations(v: dict) -> dict[str, float]:
+    """What voltages and rates determine (docs/identification.md), from dmr.* values."""
+    out = {}
+    for i in (0, 1):
+        n, r = v["dmr.gear_ratio"][i], v["dmr.resistance"][i]
+        out[f"back_emf_gear[{i}]"] = v["dmr.back_emf"][i] * n
+        out[f"torque_gain[{i}]"] = v["dmr.torque_constant"][i] * n / r
+        out[f"electrical_time[{i}]"] = v["dmr.inductance"][i] / r
+    out["inertia"] = v["dmr.inertia"]
+    for name in ("force_coulomb", "force_stribeck", "torque_coulomb", "torque_stribeck"):
+        for i in (0, 1):
+            out[f"{name}[{i}]"] = abs(v[f"dmr.{name}"][i])
+    out["force_viscous"], out["torque_viscous"] = v["dmr.force_viscous"], v["dmr.torque_viscous"]
+    return out
+
+
+def written(path: Path) -> dict:
+    return yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
+
+
+# --- the experiment ---------------------------------------------------------------------------
+
+def cfg(**kw) -> ExcitationConfig:
+    base = {"max_voltage": 10.0, "max_speed": 2.0, "max_duration": 30.0, "chirp": True,
+            "h": 0.0025, "wheel_separation": 0.25}
+    return ExcitationConfig(**{**base, **kw})
+
+
+def test_the_sequence_stays_within_the_voltage_and_holds_every_kind_of_motion():
+    ex = Excitation(cfg())
+    u = ex.table
+    assert np.abs(u).max() <= 10.0 + 1e-12
+    assert np.abs(u).max() > 8.0  # it does use the range
+    both, opposite = u[:, 0] * u[:, 1] > 0, u[:, 0] * u[:, 1] < 0
+    one = (u[:, 0] == 0) != (u[:, 1] == 0)
+    for sel in (both, opposite):  # forward and backward, turns both ways
+        assert (u[sel, 0] > 1.0).any() and (u[sel, 0] < -1.0).any()
+    assert one.sum() * 0.0025 > 1.0  # a second of one wheel alone
+    # a slow ramp: many distinct levels of the same sign on both wheels
+    assert len(np.unique(np.round(u[both & (u[:, 0] > 0), 0], 2))) > 100
+    # the end: 0 V past max_duration, for good
+    for _ in range(len(u)):
+        ex.step(np.zeros(2), np.zeros((1, 2)))
+    assert ex.stop_reason is None
+    assert np.all(ex.step(np.zeros(2), np.zeros((1, 2))).u == 0.0)
+    assert "max_duration" in ex.stop_reason
+
+
+def test_a_wheel_faster_than_max_speed_ends_the_experiment_at_zero_volts():
+    ex = Excitation(cfg(max_speed=1.0))
+    for _ in range(2000):
+        ex.step(np.array([0.5, 0.0]), None)
+    # the left rim at v + L w / 2 = 0.5 + 0.125 * 4.5 > 1: stop, and stay stopped
+    assert np.any(ex.step(np.array([0.5, 0.0]), None).u != 0.0)
+    assert np.all(ex.step(np.array([0.5, 4.5]), None).u == 0.0)
+    assert "max_speed" in ex.stop_reason
+    for _ in range(2000):
+        assert np.all(ex.step(np.zeros(2), None).u == 0.0)
+
+
+def test_the_preset_runs_offline_like_any_other(tmp_path):
+    assert main(["sim", "--config", str(CONFIG), "--duration", "0.5", "--quiet",
+                 "--no-plots", "--out", str(tmp_path / "o"), "--bag",
+                 str(tmp_path / "bag")]) == 0
+    assert (tmp_path / "bag" / "metadata.yaml").exists()
+
+
+def test_max_voltage_above_the_controller_limit_is_refused(capsys):
+    with pytest.raises(params.ParameterError, match="excitation.max_voltage"):
+        factory.build_controller(preset(1.0, **{"excitation.max_voltage": 30.0}))
+
+
+# --- the fit ----------------------------------------------------------------------------------
+
+def test_identify_finds_the_true_constants_and_predicts_a_second_experiment(tmp_path):
+    values = preset(20.0)
+    truth = truth_of(values, seed=3)
+    fit_bag = record(tmp_path / "fit", values, truth)
+    val_values = preset(12.0, **{"excitation.max_voltage": 15.0, "seed": 7})
+    val_bag = record(tmp_path / "val", val_values, truth)
+    out = tmp_path / "robot.yaml"
+    # the owner measured R (multimeter) and knows N, M, r, L: the preset's values but R
+    r_fix = "dmr.resistance=[" + ", ".join(map(str, truth["dmr.resistance"])) + "]"
+    robot = Path(__file__).resolve().parents[1] / "config" / "dmr_robot.yaml"
+    assert main(["identify", str(fit_bag), "--out", str(out), "--validate", str(val_bag),
+                 "--fix", r_fix, "--merge", str(robot)]) == 0
+    report = json.loads((tmp_path / "robot_report" / "report.json").read_text())
+    got, want = combinations(written(out)), combinations(truth)
+    start = combinations(values)
+    identified = set(report["estimates"])
+    assert {"back_emf_gear[0]", "torque_gain[1]", "inertia", "force_coulomb[0]",
+            "torque_coulomb[1]"} <= identified
+    for name in identified:
+        assert got[name] == pytest.approx(want[name], rel=0.05), name
+        assert report["estimates"][name]["ci95"] > 0.0
+    # the truth was far from the start: the fit moved
+    assert max(abs(start[n] / want[n] - 1) for n in identified) > 0.15
+    for name in report["kept"]:  # a constant the data cannot see keeps the preset's value
+        assert got[name] == pytest.approx(start[name], rel=1e-9)
+    assert max(report["validation_nrmse"]["validation"]) <= 0.05
+    assert (tmp_path / "robot_report" / "validation.png").stat().st_size > 10_000
+    # the identified block merged into the robot preset: it loads, the law is the preset's
+    loaded = params.load(out)
+    assert loaded["controller.type"] == "arnnedvsc"
+    assert loaded["pose_loop.enabled"] is True
+    assert loaded["dmr.inertia"] == pytest.approx(want["inertia"], rel=0.05)
+
+
+def test_an_experiment_without_a_turn_cannot_see_the_inertia(tmp_path, capsys):
+    values = preset(6.0)
+    ex = factory.build_controller(values)
+    ex.table[:, 1] = ex.table[:, 0]  # both wheels alike: never a turn
+    bag = record(tmp_path / "straight", values, values, controller=ex)
+    assert main(["identify", str(bag), "--out", str(tmp_path / "r.yaml")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "too little excitation" in err and "inertia" in err
+
+
+def test_voltages_beyond_the_supply_are_a_saturated_experiment(tmp_path, capsys):
+    values = preset(3.0, **{"controller.voltage_limit": 30.0,
+                            "excitation.max_voltage": 30.0})
+    bag = record(tmp_path / "clipped", values, values)
+    assert main(["identify", str(bag), "--out", str(tmp_path / "r.yaml")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "saturated" in err and "plant.supply_voltage" in err
+
+
+def test_a_bag_without_voltages_is_refused_in_one_line(tmp_path, capsys):
+    from arnnedvsc_ros import topics
+    from arnnedvsc_ros.bag.simbag import JOINT_STATE, joint_state_encoder
+    from arnnedvsc_ros.bag.writer import BagWriter
+
+    n = 50
+    enc = joint_state_encoder(topics.JOINTS).encode(n, {
+        "header.stamp.sec": np.zeros(n, np.int32),
+        "header.stamp.nanosec": (np.arange(n) * 2_500_000).astype(np.uint32),
+        "position": np.zeros((n, 2)), "velocity": np.ones((n, 2))})
+    with BagWriter(tmp_path / "nov") as bag:
+        bag.add_topic("wheel_states", JOINT_STATE)
+        for k, msg in enumerate(enc):
+            bag.write("wheel_states", k * 2_500_000, msg)
+    assert main(["identify", str(tmp_path / "nov"), "--out", str(tmp_path / "r.yaml")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no voltages" in err
