@@ -124,8 +124,8 @@ def test_the_preset_runs_offline_like_any_other(tmp_path):
     assert (tmp_path / "bag" / "metadata.yaml").exists()
 
 
-def test_max_voltage_above_the_controller_limit_is_refused(capsys):
-    with pytest.raises(params.ParameterError, match="excitation.max_voltage"):
+def test_max_voltage_above_the_controller_limit_is_refused():
+    with pytest.raises(params.ParameterError, match=r"excitation\.max_voltage"):
         factory.build_controller(preset(1.0, **{"excitation.max_voltage": 30.0}))
 
 

@@ -35,7 +35,6 @@ from arnnedvsc_ros.identify.data import Experiment
 from arnnedvsc_ros.identify.quantities import Quantity, with_values
 from arnnedvsc_ros.identify.shooting import free_run, simulate_segments
 
-
 PRIOR_WIDTH = 1.0  # one standard deviation of the prior: the starting value itself
 
 
