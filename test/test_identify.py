@@ -132,10 +132,10 @@ def test_max_voltage_above_the_controller_limit_is_refused():
 # --- the fit ----------------------------------------------------------------------------------
 
 def test_identify_finds_the_true_constants_and_predicts_a_second_experiment(tmp_path):
-    values = preset(20.0)
+    values = preset(12.0)  # a short experiment: the bench times the 60 s one
     truth = truth_of(values, seed=3)
     fit_bag = record(tmp_path / "fit", values, truth)
-    val_values = preset(12.0, **{"excitation.max_voltage": 15.0, "seed": 7})
+    val_values = preset(8.0, **{"excitation.max_voltage": 15.0, "seed": 7})
     val_bag = record(tmp_path / "val", val_values, truth)
     out = tmp_path / "robot.yaml"
     # the owner measured R (multimeter) and knows N, M, r, L: the preset's values but R

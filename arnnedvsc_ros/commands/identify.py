@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "OUT without its suffix + _report)")
     p.add_argument("--segment-time", type=float, default=0.5,
                    help="seconds of each multiple-shooting segment")
-    p.add_argument("--substeps", type=int, default=10, help="plant sub-steps in the fit")
+    p.add_argument("--substeps", type=int, default=5, help="plant sub-steps in the fit")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
 
 

@@ -4,11 +4,13 @@ A robot whose constants differ from config/excitation.yaml's by up to +-30 % (se
 records the 60 s experiment with the preset's encoders and a little rate noise; a second,
 different experiment (15 V, 42 s) is held out. Figures: the wall and CPU seconds of reading
 the bag and identifying (the command's work without its plots), the worst error of an
-identified quantity against the truth, and the held-out NRMSE.
+identified quantity against the truth, the held-out NRMSE, and the machine's load (the fit
+is single-threaded: on an idle machine its wall time is its CPU time).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -78,4 +80,5 @@ def identify_benchmark(duration: float = 60.0, seed: int = 3) -> dict[str, float
                                                               strict=True)]
     return {f"identify{duration:g}_wall_s": wall, f"identify{duration:g}_cpu_s": cpu,
             "identify_worst_error_pct": 100.0 * max(errors),
-            "identify_validation_nrmse_pct": 100.0 * float(np.max(score))}
+            "identify_validation_nrmse_pct": 100.0 * float(np.max(score)),
+            "identify_load_1min": os.getloadavg()[0]}  # wall over CPU: the machine's load

@@ -36,6 +36,7 @@ from arnnedvsc_ros.identify.quantities import Quantity, with_values
 from arnnedvsc_ros.identify.shooting import free_run, simulate_segments
 
 PRIOR_WIDTH = 1.0  # one standard deviation of the prior: the starting value itself
+NULL_EIGEN = 1e-10  # of the largest eigenvalue: a direction the data do not see
 
 
 @dataclass
@@ -108,7 +109,7 @@ class FitResult:
 
 
 def fit(experiments: list[Experiment], base: DMRParams, quantities: list[Quantity],
-        segment_time: float = 0.5, substeps: int = 10, max_nfev: int = 60,
+        segment_time: float = 0.5, substeps: int = 5, max_nfev: int = 60,
         warm: FitResult | None = None) -> FitResult:
     """Estimate ``quantities`` (the rest of ``base`` fixed) from the experiments."""
     t0 = time.perf_counter()
@@ -204,16 +205,28 @@ def _covariance(res, nq: int, scale: np.ndarray, n_data: int
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Standard errors and correlations of the quantities: the constants' block of
     s^2 (J^T J)^-1 over the data's rows (the segment states eliminated, the prior left out),
-    s^2 the data residuals' mean square."""
+    s^2 the data residuals' mean square. A direction the data do not see at all (an
+    eigenvalue of the column-normalised J^T J below NULL_EIGEN of the largest) gives every
+    quantity that leans on it an infinite error, not the zero a pseudo-inverse would."""
     J = sparse.csr_matrix(res.jac)[:n_data]
     m, n = J.shape
     jtj = (J.T @ J).toarray()
-    cov = np.linalg.pinv(jtj, rcond=1e-12)[:nq, :nq]
+    d = np.sqrt(np.diag(jtj))
+    seen = d > 0.0
+    dn = np.where(seen, d, 1.0)
+    lam, vec = np.linalg.eigh(jtj / np.outer(dn, dn))
+    null = lam <= NULL_EIGEN * lam.max()
+    inv = np.where(null, 0.0, 1.0 / np.where(null, 1.0, lam))
+    cov_n = (vec * inv) @ vec.T
     s2 = float(np.sum(res.fun[:n_data] ** 2)) / max(m - n, 1)
-    cov = cov * s2 * np.outer(scale, scale)
+    cov = cov_n[:nq, :nq] / np.outer(dn[:nq], dn[:nq]) * s2 * np.outer(scale, scale)
     std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    blind = ~seen[:nq] | (np.abs(vec[:nq][:, null]) > 1e-3).any(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(std, std)
+        corr = np.clip(cov / np.outer(std, std), -1.0, 1.0)
+    std = np.where(blind, np.inf, std)
+    corr[blind, :] = 0.0
+    corr[:, blind] = 0.0
     return std, np.nan_to_num(corr)
 
 

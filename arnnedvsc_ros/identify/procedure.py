@@ -13,6 +13,7 @@ import numpy as np
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.identify.blas import one_thread
 from arnnedvsc_ros.identify.data import Experiment, IdentifyError
 from arnnedvsc_ros.identify.fit import FitResult, fit
 from arnnedvsc_ros.identify.identifiability import RULE_WIDTH, Verdict, judge
@@ -65,9 +66,15 @@ def split_fixes(fixes: dict[str, Any], start: dict[str, Any]) -> tuple[DMRParams
 
 
 def identify(experiments: list[Experiment], start: dict[str, Any], fixes: dict[str, Any],
-             segment_time: float = 0.5, substeps: int = 10, max_nfev: int = 60
+             segment_time: float = 0.5, substeps: int = 5, max_nfev: int = 60
              ) -> Identification:
     """Identify the constants from ``experiments``, starting from the ``dmr.*`` of ``start``."""
+    with one_thread():
+        return _identify(experiments, start, fixes, segment_time, substeps, max_nfev)
+
+
+def _identify(experiments: list[Experiment], start: dict[str, Any], fixes: dict[str, Any],
+              segment_time: float, substeps: int, max_nfev: int) -> Identification:
     base, kept_names, by_name = split_fixes(fixes, start)
     quantities = [q for q in all_quantities() if q.name not in kept_names
                   and q.name not in by_name]
