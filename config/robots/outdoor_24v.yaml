@@ -1,0 +1,106 @@
+# The robot preset's loop (config/dmr_robot.yaml: internal-model feedback, innovation learning,
+# velocity estimator for 4096-count encoders, pose loop) on a 15 kg, 24 V outdoor robot (a four-
+# wheeler class chassis driven as a differential pair). Only the robot's constants (dmr.*), its
+# supply and a reference it can follow differ from the preset; the model is the exact zero-
+# order-hold one (controller.nominal_form zoh), since L/R = 0.63 ms is a quarter of the sample
+# time (the Euler form's a0 = -3.0). The loop's gains are still the paper robot's (issue 17 item
+# 2: not yet derived from the constants).
+#   arnnedvsc sim --config config/robots/outdoor_24v.yaml --duration 20 --out out/outdoor_24v
+/**:
+  ros__parameters:
+    sample_time: 0.0025
+    seed: 0
+    dmr:
+      # M [kg]: an aluminium chassis, two motors, a 24 V battery and a computer
+      mass: 15.0
+      # I [kg m^2]: about M (0.2 m)^2
+      inertia: 0.6
+      # r [m]: 8-inch pneumatic wheels
+      wheel_radius: 0.1
+      # L [m]
+      wheel_separation: 0.4
+      # L_a [H]: 0.5 mH, L/R = 0.63 ms (a 24 V, 100 W brushed motor)
+      inductance: [0.0005, 0.0005]
+      # R [ohm]: stall current 30 A
+      resistance: [0.8, 0.8]
+      # K_b [V s/rad]: 340 rad/s (3300 rpm) no-load at 24 V
+      back_emf: [0.07, 0.07]
+      # K_t [N m/A] = K_b (SI)
+      torque_constant: [0.07, 0.07]
+      # N: no-load wheel rate 24 / (K_b N) = 17 rad/s, 1.7 m/s
+      gear_ratio: [20.0, 20.0]
+      # J_m [kg m^2]: reflects as N^2 J / r^2 = 0.8 kg per wheel
+      rotor_inertia: [2.0e-5, 2.0e-5]
+      # breakaway force [N]: 8 % of the weight, rolling on grass and gravel
+      force_coulomb: [12.0, -12.0]
+      # Stribeck drop [N]
+      force_stribeck: [3.0, -3.0]
+      # [N s/m]
+      force_viscous: 3.0
+      # breakaway torque [N m]: tyres scrubbing in a turn
+      torque_coulomb: [3.0, -3.0]
+      # [N m]
+      torque_stribeck: [0.8, -0.8]
+      # [N m s/rad]
+      torque_viscous: 0.5
+      # [m/s, rad/s]: below 1 % of the top speeds
+      stick_band: [0.01, 0.04]
+      # [m/s, rad/s]
+      stribeck_velocity: [0.05, 0.2]
+    plant:
+      model: dmr
+      initial_pose: [0.0, 0.0, 1.5707963267948966]
+      supply_voltage: 24.0
+      encoder_counts: 4096
+    reference:
+      shape: circle
+      radius: 1.5
+      omega: 0.5
+      ramp_time: 3.0
+    controller:
+      type: arnnedvsc
+      mode: causal
+      nominal_form: zoh
+      voltage_limit: 24.0
+    surface:
+      h1: [0.2, 0.2]
+      h2: [-0.01, -0.01]
+      t1: [1.0, 1.0]
+      t2: [-0.9, -0.9]
+    dvsc:
+      alpha: 0.001
+      mu: 0.003
+      beta: 0.005
+      c1: 1.1
+      c2: 0.98
+      c3: 400.0
+    arnn:
+      beta_tilde: 0.005
+      kappa: 0.5
+      gamma: [9.5802, 0.000239862, 0.0858761, 0.0005]
+      eta: [1.47852e-05, 0.0001, 0.0001, 0.15]
+      ns1: 1.0
+      ns2: 0.9
+    robot:
+      feedback: model
+      input_hold: 0.696608
+      surface_decay: 0.0744797
+      switching_scale: 0.0
+      friction_band: [0.944521, 0.944521]
+      filter_time_constant: 0.0179092
+      estimator_time_constant: 0.0148585
+      learning_law: innovation
+      input_scale: [4.88663, 2.4899, 240.0, 240.0]
+      learn_when_saturated: false
+      learn_in_stick_band: true
+      learning_filter_time_constant: 0.0132607
+      learning_noise_level: [0.000355667, 0.000355667]
+      model_correction_time_constant: 0.125
+      model_correction_slow_time_constant: 0.1
+    pose_loop:
+      enabled: true
+      k_x: 7.28711
+      k_y: 1.45445
+      k_theta: 1.11165
+    sim:
+      duration: 15.0

@@ -1,0 +1,105 @@
+# The robot preset's loop (config/dmr_robot.yaml: internal-model feedback, innovation learning,
+# velocity estimator for 4096-count encoders, pose loop) on the paper's DMR (Hwang & Hung 2019,
+# Table I). Only the robot's constants (dmr.*), its supply and a reference it can follow differ
+# from the preset; the model is the printed Euler form (42)-(44) in its exact form, valid here
+# because L/R = 82 ms is 33 sample times. The loop's gains are still the paper robot's (issue 17
+# item 2: not yet derived from the constants).
+#   arnnedvsc sim --config config/robots/paper_dmr.yaml --duration 20 --out out/paper_dmr
+/**:
+  ros__parameters:
+    sample_time: 0.0025
+    seed: 0
+    dmr:
+      # M [kg]: Table I's body
+      mass: 20.0
+      # I [kg m^2]: Table I (about M (L/2)^2 x 1.6, mass off the axle)
+      inertia: 0.5
+      # r [m]
+      wheel_radius: 0.08
+      # L [m]: the contact points
+      wheel_separation: 0.25
+      # L_a [H]: 82 mH, L/R = 82 ms, far slower than a small motor's
+      inductance: [0.082, 0.082]
+      # R [ohm]
+      resistance: [1.0, 1.0]
+      # K_b [V s/rad] = K_t in SI units (one motor constant)
+      back_emf: [0.03, 0.03]
+      # K_t [N m/A]
+      torque_constant: [0.03, 0.03]
+      # N: no-load wheel rate 24 V / (K_b N) = 26.7 rad/s, 2.1 m/s
+      gear_ratio: [30.0, 30.0]
+      # J_m [kg m^2]: not in the paper
+      rotor_inertia: [0.0, 0.0]
+      # breakaway force [N]: 2.2 % of the weight
+      force_coulomb: [4.53, -4.26]
+      # Stribeck drop [N]
+      force_stribeck: [2.07, -1.76]
+      # [N s/m]
+      force_viscous: 0.47
+      # breakaway torque [N m]
+      torque_coulomb: [4.66, -4.38]
+      # [N m]
+      torque_stribeck: [1.96, -1.78]
+      # [N m s/rad]
+      torque_viscous: 0.5
+      # [m/s, rad/s]: Table I
+      stick_band: [0.25, 0.25]
+      # [m/s, rad/s]
+      stribeck_velocity: [0.1, 0.1]
+    plant:
+      model: dmr
+      initial_pose: [0.0, 0.0, 1.5707963267948966]
+      supply_voltage: 24.0
+      encoder_counts: 4096
+    reference:
+      shape: circle
+      radius: 3.0
+      omega: 0.496
+      ramp_time: 3.0
+    controller:
+      type: arnnedvsc
+      mode: causal
+      nominal_form: exact
+      voltage_limit: 24.0
+    surface:
+      h1: [0.2, 0.2]
+      h2: [-0.01, -0.01]
+      t1: [1.0, 1.0]
+      t2: [-0.9, -0.9]
+    dvsc:
+      alpha: 0.001
+      mu: 0.003
+      beta: 0.005
+      c1: 1.1
+      c2: 0.98
+      c3: 400.0
+    arnn:
+      beta_tilde: 0.005
+      kappa: 0.5
+      gamma: [9.5802, 0.000239862, 0.0858761, 0.0005]
+      eta: [1.47852e-05, 0.0001, 0.0001, 0.15]
+      ns1: 1.0
+      ns2: 0.9
+    robot:
+      feedback: model
+      input_hold: 0.696608
+      surface_decay: 0.0744797
+      switching_scale: 0.0
+      friction_band: [0.944521, 0.944521]
+      filter_time_constant: 0.0179092
+      estimator_time_constant: 0.0148585
+      learning_law: innovation
+      input_scale: [4.88663, 2.4899, 240.0, 240.0]
+      learn_when_saturated: false
+      learn_in_stick_band: true
+      learning_filter_time_constant: 0.0132607
+      learning_noise_level: [0.000355667, 0.000355667]
+      model_correction_time_constant: 0.125
+      model_correction_slow_time_constant: 0.1
+    pose_loop:
+      enabled: true
+      k_x: 7.28711
+      k_y: 1.45445
+      k_theta: 1.11165
+    sim:
+      duration: 15.0
