@@ -6,8 +6,12 @@ so a preset means the same thing everywhere. No rclpy.
 
 from __future__ import annotations
 
+import contextlib
+import copy
 import math
-from collections.abc import Mapping
+import threading
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -196,39 +200,90 @@ def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:
     return math.floor((duration or values["sim.duration"]) / values["sample_time"] + 1e-9)
 
 
-def prime(obj: Any) -> None:
+COMPILE_NOTICE_S = 3.0  # a prime still busy after this is compiling (a warm cache loads in <1 s)
+
+
+def compile_notice(what: str) -> str:
+    """The one line a process logs while it compiles the kernels (a cold cache)."""
+    from arnnedvsc_ros.core.jit import cache_dir
+
+    return (f"compiling the numba kernels of the {what} into {cache_dir()} (the first start "
+            "after an install or a kernel change: ~40 s, longer on a busy machine; "
+            "`make venv` compiles them ahead)")
+
+
+def prime(obj: Any, say: Callable[[str], None] | None = None, what: str = "node") -> None:
     """Compile (or load from numba's cache) the kernels ``obj`` steps, on a copy of it: a node
     calls this before its loop starts, so that a cold cache costs start-up time rather than a
-    first step that takes seconds. ``obj`` is a controller, a plant or a reference."""
-    import copy
+    first step that takes seconds. ``obj`` is a controller, a plant or a reference. ``say``:
+    called once with :func:`compile_notice` if the prime is still busy after
+    ``COMPILE_NOTICE_S`` (it is compiling, not loading)."""
+    with _notice(say, what):
+        _prime(obj)
 
-    if hasattr(obj, "output"):  # a reference: stateless
-        obj.output(0.0)
-        obj.pose(0.0)
+
+def prime_run(values: Mapping[str, Any], say: Callable[[str], None] | None = None) -> None:
+    """Prime what the nodes of a run with ``values`` prime (their controller, plant and
+    reference), so that they then load the kernels from the cache: ``arnnedvsc run`` calls
+    this before it starts the nodes and their start-up clock."""
+    with _notice(say, "run"):
+        delay = params.compute_delay_of(values, ros=True)
+        _prime(build_controller({**values, "timing.compute_delay": delay}))
+        _prime(build_plant(values))
+        _prime(build_reference(values))
+
+
+@contextlib.contextmanager
+def _notice(say: Callable[[str], None] | None, what: str) -> Iterator[None]:
+    """``say(compile_notice(what))`` once, if the body is still busy after COMPILE_NOTICE_S."""
+    if say is None:
+        yield
         return
+    timer = threading.Timer(COMPILE_NOTICE_S, say, (compile_notice(what),))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
+def _prime(obj: Any) -> None:
     twin = copy.deepcopy(obj)
-    if hasattr(twin, "sample_offsets"):
+    if hasattr(twin, "output"):  # a reference: stateless
+        twin.output(0.0)
+        twin.pose(0.0)
+    elif hasattr(twin, "sample_offsets"):
         twin.step(np.zeros(2), np.zeros((twin.sample_offsets() + 1, 2)))
     else:
         twin.reset()
         twin.step(np.zeros(2))
 
 
-def warm_kernels() -> float:
+def warm_kernels(preset_dir: str | Path | None = None,
+                 say: Callable[[str], None] | None = None) -> float:
     """Compile, or load from numba's cache, every kernel a node and the fast driver call: a
-    few steps of each controller on the default DMR, stepped and as one driver run. Returns
-    the seconds it took (a cold cache compiles: tens of seconds; warm: well under one)."""
+    few steps of each controller on the default DMR, stepped and as one driver run, and what
+    the nodes of each preset in ``preset_dir`` prime (the robot preset's law differs from the
+    defaults in the types it passes). Returns the seconds it took (a cold cache compiles:
+    about a minute on 2 cores; warm: about one)."""
     import time
 
-    from arnnedvsc_ros import params
     from arnnedvsc_ros.core.fast import simulate_fast
 
     t0 = time.perf_counter()
-    for kind in ("arnnedvsc", "dvsc", "pi"):
-        values = params.defaults()
-        values["controller.type"] = kind
-        ctrl, plant = build_controller(values), build_plant(values)
-        ctrl.step(plant.reset(), np.zeros((ctrl.sample_offsets() + 1, 2)))
-        plant.step(np.zeros(2))
-        simulate_fast(ctrl, plant, build_reference(values), 4, values["sample_time"])
+    with _notice(say, "package"):
+        for kind in ("arnnedvsc", "dvsc", "pi"):
+            values = params.defaults()
+            values["controller.type"] = kind
+            ctrl, plant = build_controller(values), build_plant(values)
+            ctrl.step(plant.reset(), np.zeros((ctrl.sample_offsets() + 1, 2)))
+            plant.step(np.zeros(2))
+            simulate_fast(ctrl, plant, build_reference(values), 4, values["sample_time"])
+        for path in sorted(Path(preset_dir).glob("*.yaml")) if preset_dir else ():
+            try:
+                values = params.load(path, {})
+            except params.ParameterError:
+                continue  # not a node preset (a sweep's or a tune's file)
+            prime_run(values)
     return time.perf_counter() - t0

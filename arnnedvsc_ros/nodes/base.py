@@ -179,6 +179,33 @@ class LeanExecutor(SingleThreadedExecutor):
                 raise handler.exception()
 
 
+class RefusedError(Exception):
+    """This node must not start: the reason is one line; ``run_node`` logs it, exit 2."""
+
+
+def another_system_message(topic: str, domain: int, namespace: str) -> str:
+    """One line, the same from ``arnnedvsc run`` and from a node."""
+    return (f"another system already publishes on {topic} in ROS domain {domain}, namespace "
+            f"{namespace or '/'}: two systems there would answer each other's samples; give "
+            "this one its own namespace (arnnedvsc run --namespace NAME; ros2: -r __ns:=/NAME) "
+            "or its own ROS_DOMAIN_ID")
+
+
+def refuse_if_shared(node: Node, pub, also: str | None = None) -> None:
+    """Before this node's first output (call it there; it checks once): raise RefusedError if a
+    publisher other than ``pub`` is on ``pub``'s topic (a second plant, controller or
+    trajectory: another system in this domain and namespace) and, with ``also``, a second
+    one on that topic too (a plant restarted after a crash still sees its old self in the
+    graph for a while, but not a second controller)."""
+    if getattr(node, "_arnnedvsc_alone", False):
+        return
+    node._arnnedvsc_alone = True
+    if node.count_publishers(pub.topic_name) > 1 \
+            and (also is None or node.count_publishers(also) > 1):
+        raise RefusedError(another_system_message(pub.topic_name, node.context.get_domain_id(),
+                                             node.get_namespace()))
+
+
 def realtime_priority(node: Node, priority: int, mode: str = "realtime") -> None:
     """SCHED_FIFO at ``priority`` for every thread of the process (the executor's and the DDS
     threads), so the 2.5 ms loop is not queued behind ordinary work. Real time only: a
@@ -267,6 +294,10 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except RefusedError as exc:
+            rclpy.logging.get_logger("arnnedvsc").fatal(str(exc))
+            print(f"refused to start: {exc}", file=sys.stderr, flush=True)
+            return 2
         ran = True
     finally:
         for node in nodes:
@@ -305,19 +336,31 @@ def _plain(value):
     return value
 
 
-def end_with_plant(node: Node, linger_s: float = 0.3) -> None:
+def end_with_plant(node: Node, linger_s: float = 0.3,
+                   activity: Callable[[], int] | None = None, max_s: float = 10.0) -> None:
     """End this process ``linger_s`` after the plant announces that its run is over
-    (``plant/finished``, latched), so messages still in flight are handled first."""
-    state = {"timer": None}
+    (``plant/finished``, latched), so messages still in flight are handled first. With
+    ``activity`` (a count of the messages handled), only once it stopped changing for
+    ``linger_s``, at most ``max_s`` after the announcement: a reader that runs behind
+    (beside a CPU hog, seconds) takes what is still queued for it first."""
+    state: dict = {"timer": None, "n": None, "t0": 0.0}
     node.run_over = False
 
     def stop() -> None:
+        if activity is not None:
+            n = activity()
+            if n != state["n"] and time.monotonic() - state["t0"] < max_s:
+                state["n"] = n
+                return  # still taking messages: look again in linger_s
+        state["timer"].cancel()
         node.get_logger().info("the plant finished its run: ending")
         rclpy.try_shutdown(context=node.context)
 
     def on_finished(_msg: Header) -> None:
         node.run_over = True
         if state["timer"] is None:
+            state["n"] = activity() if activity is not None else None
+            state["t0"] = time.monotonic()
             state["timer"] = node.create_timer(linger_s, stop, clock=steady_clock())
 
     subscription(node, Header, wire.PLANT_FINISHED, on_finished, LATCHED_QOS)

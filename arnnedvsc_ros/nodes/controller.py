@@ -60,6 +60,7 @@ from arnnedvsc_ros.nodes.base import (
     publisher,
     realtime_priority,
     reference_qos,
+    refuse_if_shared,
     status,
     steady_clock,
     subscription,
@@ -96,7 +97,8 @@ class Controller(Node):
         self.lockstep = values["timing.mode"] == "lockstep"
         self.kind = values["controller.type"]
         self.law = factory.build_controller({**values, "timing.compute_delay": delay})
-        factory.prime(self.law)  # compile/load the kernels before the loop starts
+        # compile/load the kernels before the loop starts (a compile says so)
+        factory.prime(self.law, self.get_logger().info, "controller")
         self.offs = self.law.sample_offsets()
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
@@ -301,6 +303,7 @@ class Controller(Node):
         return ns, y
 
     def _on_state(self, msg: JointState) -> None:
+        refuse_if_shared(self, self.cmd_pub)  # before the first answer: a second controller?
         got = self._usable(msg)
         if not self.lockstep:
             # real time: answer the newest usable state; older ones still queued are stale

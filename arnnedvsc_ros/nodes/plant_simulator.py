@@ -56,6 +56,7 @@ from arnnedvsc_ros.nodes.base import (
     main_of,
     publisher,
     realtime_priority,
+    refuse_if_shared,
     status,
     steady_clock,
     subscription,
@@ -94,7 +95,8 @@ class PlantSimulator(Node):
         # sim.duration 0: run until stopped
         self.steps = factory.steps_of(values) if values["sim.duration"] > 0 else None
         self.plant = factory.build_plant(values)
-        factory.prime(self.plant)  # compile/load the kernels before the loop starts
+        # compile/load the kernels before the loop starts (a compile says so)
+        factory.prime(self.plant, self.get_logger().info, "plant")
         self.y = self.plant.reset()
         self.k = 0
         self.u = np.zeros(2)
@@ -193,6 +195,8 @@ class PlantSimulator(Node):
             self._ready_at = now
         if now - self._ready_at < self._start_delay:
             return
+        # a second plant and a second controller here: another system (before any sample)
+        refuse_if_shared(self, self.state_pub, self.cmd_sub.topic_name)
         self._gate.cancel()
         self.started = True
         self._wall_start = time.perf_counter()

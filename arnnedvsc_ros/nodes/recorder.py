@@ -159,7 +159,8 @@ class Recorder(Node):
         self.create_timer(values["recorder.discovery_period"], self._discover, clock=steady)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
-        end_with_plant(self, linger_s=1.0)  # the last messages are still on their way
+        # the last messages are still on their way: end once they stopped coming
+        end_with_plant(self, linger_s=1.0, activity=lambda: sum(self.received.values()))
         self.get_logger().info(f"recording to {self.bag.path} "
                                f"({'all topics' if values['recorder.all_topics'] else ''}"
                                f"{', '.join(self._pending)})")

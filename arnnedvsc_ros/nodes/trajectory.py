@@ -35,6 +35,7 @@ from arnnedvsc_ros.nodes.base import (
     publisher,
     realtime_priority,
     reference_qos,
+    refuse_if_shared,
     status,
     steady_clock,
     subscription,
@@ -63,7 +64,7 @@ class Trajectory(Node):
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"
         self.reference = factory.build_reference(values)
-        factory.prime(self.reference)
+        factory.prime(self.reference, self.get_logger().info, "trajectory")
         self.shape = values["reference.shape"]
         self.next_k = 0  # next sample index to publish
         self.epoch_ns: int | None = 0 if self.lockstep else None
@@ -110,6 +111,7 @@ class Trajectory(Node):
         self.path_pub.publish(path)
 
     def _on_epoch(self, msg: Header) -> None:
+        refuse_if_shared(self, self.ref_pub)  # before the first sample: a second trajectory?
         epoch = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
         if epoch != self.epoch_ns:
             # a new run of the plant: restart the time base from sample 0 (a plant that is

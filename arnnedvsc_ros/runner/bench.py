@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -86,6 +87,7 @@ def echo_benchmark(duration_s: float = 10.0, rate_hz: float = 400.0,
     finally:
         stop_all([proc])
         rclpy.try_shutdown(context=ctx)
+        shutil.rmtree(tmp, ignore_errors=True)  # the echo's log
     per = np.diff(np.array(ticks)) * 1e-9
     a = np.array(rtt)
     return {
@@ -110,9 +112,15 @@ def _rt_figures(prefix: str, m: dict) -> dict[str, float]:
     return out
 
 
+def competitor_domain() -> int:
+    """The ROS domain of the overload's competing system: the caller's ROS_DOMAIN_ID + 51,
+    within 1-100 (stated in the benchmark's output and its ``overload_domain`` figure)."""
+    return (int(os.environ.get("ROS_DOMAIN_ID", "0")) + 50) % 100 + 1
+
+
 class _Competitor:
     """The overload of issue 12 item 6: another ROS system (a lock-step run, flat out) in
-    another domain, beside the measured real-time run."""
+    another domain (:func:`competitor_domain`), beside the measured real-time run."""
 
     def __init__(self, config: Path) -> None:
         import signal
@@ -121,7 +129,7 @@ class _Competitor:
 
         self._signal = signal
         env = dict(os.environ)
-        env["ROS_DOMAIN_ID"] = str((int(env.get("ROS_DOMAIN_ID", "0")) + 50) % 100 + 1)
+        env["ROS_DOMAIN_ID"] = str(competitor_domain())
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config", str(config),
              "--mode", "lockstep", "--duration", "100000", "--quiet"], env=env,
@@ -147,8 +155,10 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
     ``rt_fifo_overload_*``); ``lockstep_*``; per node ``cpu_*_pct``, ``rss_*_mb`` (real time)
     and ``lockstep_rss_growth_*_pct`` (RSS growth over the lock-step run after its first
     tenth: a leak shows here). ``priority`` given: only that one real-time run, no overload.
-    Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes. ``progress``: a
-    line per run on stderr and the runs' own progress lines."""
+    Uses the caller's ROS_DOMAIN_ID, and for the overload's competitor
+    :func:`competitor_domain` (``overload_domain``); starts and stops its own processes and
+    removes its temporary folders. ``progress``: a line per run on stderr and the runs' own
+    progress lines."""
     from arnnedvsc_ros.nodes import rtsched
     from arnnedvsc_ros.runner.system import run_system
 
@@ -173,8 +183,10 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
 
     for prefix, prio, loaded in variants:
         if progress:
-            print(f"  ROS: a {duration_s:g} s real-time run ({prefix}) ...", file=sys.stderr,
-                  flush=True)
+            beside = (f", beside a lock-step system in ROS domain {competitor_domain()}"
+                      if loaded else "")
+            print(f"  ROS: a {duration_s:g} s real-time run ({prefix}{beside}) ...",
+                  file=sys.stderr, flush=True)
         competitor = _Competitor(config) if loaded else None
         try:
             rt = realtime(prio)
@@ -200,6 +212,8 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
         if key.startswith("rss_growth_"):
             out["lockstep_" + key.replace("_plant_simulator", "_plant")] = value
     out["one_process"] = float(one_process)
+    if overload and priority is None:
+        out["overload_domain"] = float(competitor_domain())
     return out
 
 

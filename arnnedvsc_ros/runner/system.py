@@ -42,6 +42,12 @@ TIMING_KEYS = ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_
 # is asked for its stacks (SIGUSR1, into its log) before it is stopped
 END_WAIT_S = 20.0
 STACKS_WAIT_S = 1.0
+# A node that ends (exit 0) when plant/finished reaches it may end before this monitor has
+# heard plant/finished too: beside a CPU hog the monitor's queue runs seconds behind. Such an
+# exit is only a failure if no plant/finished follows within this.
+END_GRACE_S = 10.0
+# after the run: the monitor takes what is still queued for it until nothing came for this
+QUIET_S = 0.5
 
 
 class RunError(RuntimeError):
@@ -122,6 +128,7 @@ class _Recorder:
         self.count = 0
         self.last_k = -1
         self.finished = False  # plant/finished was received
+        self.heard = 0  # messages handled (the end waits until they stop coming)
 
     def index(self, ns: int) -> int | None:
         if self.epoch_ns is None:
@@ -238,7 +245,7 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
     def draining(name, handle):
         def cb(msg) -> None:
             handle(msg)
-            drain(subs[name], handle)
+            rec.heard += 1 + drain(subs[name], handle)
         return cb
 
     subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
@@ -297,6 +304,7 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
     prio = values["timing.realtime_priority"]
     if not lockstep and not rtsched.permitted(prio):
         print(f"arnnedvsc run: warning: {rtsched.not_permitted_message(prio)}", file=sys.stderr)
+    _prime_kernels(values)  # before any node starts: the start-up clock is not the compile's
     h = values["sample_time"]
     steps = factory.steps_of(values)
     rec = _Recorder(steps, h)
@@ -338,10 +346,10 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
     ctx = rclpy.Context()
     codes: dict[str, int | None] = {}
     error: RunError | None = None
-    wall0 = time.monotonic()
     sampler = ProcSampler()
     try:
         rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+        _refuse_if_taken(namespace, ctx, stop)
         node = _monitor(rec, namespace, ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
@@ -355,12 +363,14 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
                 and all(p.poll() is None for p in procs):
             executor.spin_once(timeout_sec=0.05)
         procs.append(Process(next(s for s in specs if s.name == "plant_simulator"), tmp))
+        wall0 = time.monotonic()  # the plant's own start-up clock (the others' came first)
         # generous wall limits: start-up (discovery, imports), then the run itself
         # (real time: a loaded machine runs the plant slow, 0.7x was seen; it still tracks)
         rt_budget = steps * h * (3.0 if not lockstep else 20.0) + start_timeout + 10.0
         line = ProgressLine() if progress else None
-        t_fin = 0.0
         seen_k, seen_at = -2, time.monotonic()  # stall watch: the newest sample, and when
+        early: dict[str, float] = {}  # exit 0 seen before plant/finished was: when
+        quiet = _Quiet(rec)
         while True:
             # handle callbacks for ~50 ms, then look after the processes
             t_spin = time.monotonic() + 0.05
@@ -370,25 +380,22 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
                 error = RunError(f"interrupted by signal {stop['signal']}", 130)
                 break
             sampler.sample(procs)
-            # exit 0 is a node ending with the run (after plant/finished); anything else,
-            # or an end before the run is over, is a failure
-            dead = [p for p in procs if p.poll() is not None
-                    and (p.poll() != 0 or not rec.finished)]
+            now = time.monotonic()
+            over = rec.finished or rec.plant_diag.get("finished") == "1"
+            bad = ended_badly({p.spec.name: p.poll() for p in procs}, over, early, now)
+            dead = [p for p in procs if p.spec.name in bad]
             if dead:
                 p = dead[0]
                 time.sleep(0.3)  # let the others that fail the same way say so too
                 msgs = "\n".join(f"--- {q.spec.name} (exit {q.poll()}) ---\n"
                                  + _tail(q.output()) for q in procs if q.poll() is not None)
                 code = p.poll()
-                error = RunError(f"node {p.spec.name} exited with code {code}:\n{msgs}",
-                                 2 if code == 2 else 1)
+                what = (f"exited with code {code}" if code else "ended (exit 0) before the run "
+                        f"was over (no plant/finished within {END_GRACE_S:g} s)")
+                error = RunError(f"node {p.spec.name} {what}:\n{msgs}", 2 if code == 2 else 1)
                 break
-            if rec.finished or rec.plant_diag.get("finished") == "1":
-                # the last controller/state samples may still be on their way
-                t_fin = t_fin or time.monotonic()
-                if rec.last_k >= steps - 1 or time.monotonic() - t_fin > 1.0:
-                    break
-            now = time.monotonic()
+            if over and (rec.last_k >= steps - 1 or quiet.for_s() > QUIET_S):
+                break  # every sample is in, or what is still on its way stopped coming
             if now - wall0 > rt_budget:
                 error = RunError(f"the run did not finish within {rt_budget:.0f} s "
                                  f"(sim time {max(rec.last_k, 0) * h:.2f} s)")
@@ -407,11 +414,12 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
                 line.show(_progress_text(rec, steps, h))
         # final diagnostics of the plant arrive after 'finished'; then the nodes end by
         # themselves (the plant a second after its last sample, the others after it)
+        # (and the monitor takes what is still queued for it)
         end = time.monotonic() + END_WAIT_S
         while error is None and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
             sampler.sample(procs)
-            if time.monotonic() > end - END_WAIT_S + 0.3 \
+            if time.monotonic() > end - END_WAIT_S + 0.3 and quiet.for_s() > QUIET_S \
                     and all(p.poll() is not None for p in procs):
                 break
         if line is not None:
@@ -451,6 +459,80 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
     if out is not None:
         write_outputs(result, Path(out), preset)
     return result
+
+
+def _prime_kernels(values: dict[str, Any]) -> None:
+    """Compile (cold cache) or load the kernels the nodes will prime, in this process and
+    before the nodes and their start timeout start: a cold compile (~40 s, more beside other
+    work) is longer than the timeout, and three nodes compiling at once are slower still.
+    The nodes then load them from the cache. A compile says so in one line."""
+    def say(text: str) -> None:
+        print(f"arnnedvsc run: {text}", file=sys.stderr, flush=True)
+
+    t0 = time.monotonic()
+    try:
+        factory.prime_run(values, say)
+        if time.monotonic() - t0 > factory.COMPILE_NOTICE_S:
+            say(f"kernels ready after {time.monotonic() - t0:.0f} s; starting the nodes")
+    except KeyboardInterrupt:
+        raise RunError("interrupted while compiling the kernels (no node was started)",
+                       130) from None
+    except Exception:  # a set the nodes refuse: theirs to report
+        pass
+
+
+DISCOVERY_S = 1.0  # how long the monitor looks for another system before any node starts
+
+
+def _refuse_if_taken(namespace: str | None, ctx, stop: dict) -> None:
+    """RunError (exit 2, one line) if another system publishes on this run's topics in this
+    domain and namespace, seen within DISCOVERY_S, before any node of this run starts and
+    before the monitor subscribes to anything (the other system is undisturbed)."""
+    from rclpy.node import Node
+
+    from arnnedvsc_ros.nodes.base import another_system_message
+
+    ns = "/" + namespace.strip("/") if namespace else "/"
+    probe = Node("arnnedvsc_run_probe", namespace=ns, context=ctx,
+                 start_parameter_services=False)
+    try:
+        topics = [probe.resolve_topic_name(t) for t in (
+            wire.WHEEL_STATES, wire.MOTOR_VOLTAGES, wire.REFERENCE, wire.CONTROLLER_STATE)]
+        end = time.monotonic() + DISCOVERY_S
+        while time.monotonic() < end and stop["signal"] is None:
+            for t in topics:
+                if probe.count_publishers(t) > 0:
+                    raise RunError(another_system_message(t, ctx.get_domain_id(), ns), 2)
+            time.sleep(0.05)  # the graph is updated by the middleware's own threads
+    finally:
+        probe.destroy_node()
+
+
+def ended_badly(codes: dict[str, int | None], over: bool, early: dict[str, float],
+                now: float) -> list[str]:
+    """The nodes whose end is a failure. Exit 0 is a node ending with the run (after
+    plant/finished, which may reach this monitor later than it reached the node: ``over`` is
+    what the monitor knows); any other exit, or an exit 0 that no plant/finished follows
+    within END_GRACE_S, is a failure. ``early`` (updated): when each exit 0 was first seen
+    while the run was not over."""
+    for name, code in codes.items():
+        if code == 0 and not over:
+            early.setdefault(name, now)
+    return [n for n, c in codes.items() if c not in (None, 0)
+            or (not over and n in early and now - early[n] > END_GRACE_S)]
+
+
+class _Quiet:
+    """How long the monitor has heard nothing new (``_Recorder.heard`` unchanged)."""
+
+    def __init__(self, rec: _Recorder) -> None:
+        self.rec, self.n, self.at = rec, -1, time.monotonic()
+
+    def for_s(self) -> float:
+        now = time.monotonic()
+        if self.rec.heard != self.n:
+            self.n, self.at = self.rec.heard, now
+        return now - self.at
 
 
 STALL_S = 5.0  # no new sample for this long (wall time) once running: report the stall
@@ -553,8 +635,8 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
                     "pos_rms_after_ramp", "pos_max_after_ramp"):
             m[key] = mp.get(key, math.nan)
     m["pose_samples"] = int(with_pose.sum())
-    m["wall_s"] = _f(plant_diag, "sim_time") / _f(plant_diag, "realtime_factor") \
-        if plant_diag else math.nan
+    rtf = _f(plant_diag, "realtime_factor")  # 0 (or nan) from a plant that never ran
+    m["wall_s"] = _f(plant_diag, "sim_time") / rtf if rtf > 0 else math.nan
     for key in TIMING_KEYS:
         m[key] = _f(plant_diag, key)
     m["latency_max_ms"] = _f(plant_diag, "latency_max_ms")

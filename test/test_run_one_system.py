@@ -1,0 +1,69 @@
+"""One system per ROS domain and namespace: a second `arnnedvsc run` there refuses in one
+line before it starts anything, and the first runs on undisturbed (real runs over DDS)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import numpy as np
+from ros_helpers import CONFIG, REPO, needs_ros, ros_domain
+
+pytestmark = needs_ros
+
+
+def _run(env, tmp_path, name, duration):
+    return subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config",
+                             str(CONFIG), "--mode", "realtime", "--duration", str(duration),
+                             "--out", str(tmp_path / name), "--quiet"],
+                            env=env, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def _wait_for_a_plant(first, timeout: float = 90.0) -> None:
+    """Until the first run's plant is in the graph (its runner compiled, its nodes are up)."""
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("look", context=ctx, start_parameter_services=False)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and first.poll() is None \
+                and node.count_publishers("/wheel_states") == 0:
+            time.sleep(0.05)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert first.poll() is None, "the first run ended before its plant was seen"
+
+
+def test_a_second_run_in_the_same_domain_and_namespace_refuses_and_the_first_is_undisturbed(
+        tmp_path):
+    with ros_domain(tmp_path) as env:
+        first = _run(env, tmp_path, "first", 8)
+        try:
+            _wait_for_a_plant(first)
+            second = _run(env, tmp_path, "second", 4)
+            out2, err2 = second.communicate(timeout=120)
+            _, err1 = first.communicate(timeout=120)
+        finally:
+            if first.poll() is None:
+                first.kill()
+                first.wait()
+    assert second.returncode == 2, (out2, err2)
+    lines = [ln for ln in err2.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, err2
+    assert f"ROS domain {env['ROS_DOMAIN_ID']}" in lines[0] and "namespace /" in lines[0]
+    assert "--namespace" in lines[0] and "ROS_DOMAIN_ID" in lines[0]
+    assert not (tmp_path / "second").exists()  # refused before anything was run or written
+    assert first.returncode == 0, err1
+    m = json.loads((tmp_path / "first" / "metrics.json").read_text())
+    # undisturbed: one answer per sample (a second controller would double them) and on
+    # the path (0.001 m idle; a second system's plant drove it metres off)
+    assert m["plant_commands"] <= 1.02 * m["samples_expected"], m
+    assert math.isfinite(m["max_pos_err"]) and m["max_pos_err"] < 0.5, m
+    assert np.isfinite(m["rms_v"]), m
