@@ -54,3 +54,24 @@ def test_a_slow_prime_says_once_that_it_compiles_and_a_fast_one_says_nothing(mon
     factory.prime(_Slow(0.0), said.append, "plant")
     time.sleep(0.1)  # a notice that was not cancelled would come now
     assert said == []
+
+
+def test_metrics_of_a_plant_that_reports_real_time_factor_0_has_no_wall_time_and_no_error():
+    """Two systems in one domain once gave a monitor a plant whose diagnostics said
+    realtime_factor 0: metrics_of divided by it (ZeroDivisionError)."""
+    import math
+
+    from arnnedvsc_ros import params
+    from arnnedvsc_ros.nodes import wire
+    from arnnedvsc_ros.runner.system import _Recorder, metrics_of
+
+    values = params.defaults()
+    h = values["sample_time"]
+    rec = _Recorder(8, h)
+    rec.set_epoch(0)
+    row = [0.0] * len(wire.STATE_LABELS)
+    for k in range(8):
+        rec.add_state(round(k * h * 1e9), row)
+    trace = rec.trace(factory.build_reference(values))
+    m = metrics_of(trace, values, {"realtime_factor": "0", "sim_time": "0.02"})
+    assert math.isnan(m["wall_s"]) and m["samples_received"] == 8

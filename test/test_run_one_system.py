@@ -10,14 +10,15 @@ import sys
 import time
 
 import numpy as np
-from ros_helpers import CONFIG, REPO, needs_ros, ros_domain
+from ros_helpers import REPO, needs_ros, ros_domain
 
 pytestmark = needs_ros
+ROBOT = REPO / "config" / "dmr_robot.yaml"  # millimetres off its path when undisturbed
 
 
 def _run(env, tmp_path, name, duration):
     return subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config",
-                             str(CONFIG), "--mode", "realtime", "--duration", str(duration),
+                             str(ROBOT), "--mode", "realtime", "--duration", str(duration),
                              "--out", str(tmp_path / name), "--quiet"],
                             env=env, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
@@ -44,7 +45,7 @@ def _wait_for_a_plant(first, timeout: float = 90.0) -> None:
 def test_a_second_run_in_the_same_domain_and_namespace_refuses_and_the_first_is_undisturbed(
         tmp_path):
     with ros_domain(tmp_path) as env:
-        first = _run(env, tmp_path, "first", 8)
+        first = _run(env, tmp_path, "first", 20)  # longer than the second's start-up
         try:
             _wait_for_a_plant(first)
             second = _run(env, tmp_path, "second", 4)
@@ -55,7 +56,8 @@ def test_a_second_run_in_the_same_domain_and_namespace_refuses_and_the_first_is_
                 first.kill()
                 first.wait()
     assert second.returncode == 2, (out2, err2)
-    lines = [ln for ln in err2.strip().splitlines() if ln.strip()]
+    # (Fast DDS may add its own shared-memory port warnings on a busy machine)
+    lines = [ln for ln in err2.strip().splitlines() if "RTPS_TRANSPORT_SHM" not in ln]
     assert len(lines) == 1, err2
     assert f"ROS domain {env['ROS_DOMAIN_ID']}" in lines[0] and "namespace /" in lines[0]
     assert "--namespace" in lines[0] and "ROS_DOMAIN_ID" in lines[0]
@@ -63,7 +65,8 @@ def test_a_second_run_in_the_same_domain_and_namespace_refuses_and_the_first_is_
     assert first.returncode == 0, err1
     m = json.loads((tmp_path / "first" / "metrics.json").read_text())
     # undisturbed: one answer per sample (a second controller would double them) and on
-    # the path (0.001 m idle; a second system's plant drove it metres off)
+    # the path (a few mm, also beside CPU hogs; two systems in one domain ran 1.4-1.8 m RMS
+    # off it in issue 20)
     assert m["plant_commands"] <= 1.02 * m["samples_expected"], m
-    assert math.isfinite(m["max_pos_err"]) and m["max_pos_err"] < 0.5, m
+    assert math.isfinite(m["pos_rms_after_ramp"]) and m["pos_rms_after_ramp"] < 0.1, m
     assert np.isfinite(m["rms_v"]), m

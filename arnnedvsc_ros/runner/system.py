@@ -304,7 +304,6 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
     prio = values["timing.realtime_priority"]
     if not lockstep and not rtsched.permitted(prio):
         print(f"arnnedvsc run: warning: {rtsched.not_permitted_message(prio)}", file=sys.stderr)
-    _prime_kernels(values)  # before any node starts: the start-up clock is not the compile's
     h = values["sample_time"]
     steps = factory.steps_of(values)
     rec = _Recorder(steps, h)
@@ -349,7 +348,10 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
     sampler = ProcSampler()
     try:
         rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
-        _refuse_if_taken(namespace, ctx, stop)
+        probe = _graph_probe(namespace, ctx)  # discovers the graph while the kernels load
+        # before any node starts: the start-up clock is not the compile's
+        _prime_kernels(values, on_signal)
+        _refuse_if_taken(probe, ctx, stop)
         node = _monitor(rec, namespace, ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
@@ -461,7 +463,7 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
     return result
 
 
-def _prime_kernels(values: dict[str, Any]) -> None:
+def _prime_kernels(values: dict[str, Any], on_signal) -> None:
     """Compile (cold cache) or load the kernels the nodes will prime, in this process and
     before the nodes and their start timeout start: a cold compile (~40 s, more beside other
     work) is longer than the timeout, and three nodes compiling at once are slower still.
@@ -469,7 +471,12 @@ def _prime_kernels(values: dict[str, Any]) -> None:
     def say(text: str) -> None:
         print(f"arnnedvsc run: {text}", file=sys.stderr, flush=True)
 
+    def interrupt(_signum, _frame) -> None:
+        raise KeyboardInterrupt
+
     t0 = time.monotonic()
+    for s in (signal.SIGINT, signal.SIGTERM):  # a compile takes minutes: a signal ends it
+        signal.signal(s, interrupt)
     try:
         factory.prime_run(values, say)
         if time.monotonic() - t0 > factory.COMPILE_NOTICE_S:
@@ -479,30 +486,45 @@ def _prime_kernels(values: dict[str, Any]) -> None:
                        130) from None
     except Exception:  # a set the nodes refuse: theirs to report
         pass
+    finally:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, on_signal)
 
 
-DISCOVERY_S = 1.0  # how long the monitor looks for another system before any node starts
+# how long the runner looks for another system before any node starts (while the kernels load)
+DISCOVERY_S = 2.0
 
 
-def _refuse_if_taken(namespace: str | None, ctx, stop: dict) -> None:
-    """RunError (exit 2, one line) if another system publishes on this run's topics in this
-    domain and namespace, seen within DISCOVERY_S, before any node of this run starts and
-    before the monitor subscribes to anything (the other system is undisturbed)."""
+def _graph_probe(namespace: str | None, ctx):
+    """A node with no endpoints in the run's namespace: its participant discovers the graph
+    (the middleware's own threads do, no spin needed) for :func:`_refuse_if_taken`."""
     from rclpy.node import Node
-
-    from arnnedvsc_ros.nodes.base import another_system_message
 
     ns = "/" + namespace.strip("/") if namespace else "/"
     probe = Node("arnnedvsc_run_probe", namespace=ns, context=ctx,
                  start_parameter_services=False)
+    probe.discovering_since = time.monotonic()
+    return probe
+
+
+def _refuse_if_taken(probe, ctx, stop: dict) -> None:
+    """RunError (exit 2, one line) if another system publishes on this run's topics in this
+    domain and namespace, seen within DISCOVERY_S of the probe's start (and at least 0.5 s
+    from now), before any node of this run starts and before the monitor subscribes to
+    anything: the other system is undisturbed."""
+    from arnnedvsc_ros.nodes.base import another_system_message
+
     try:
         topics = [probe.resolve_topic_name(t) for t in (
             wire.WHEEL_STATES, wire.MOTOR_VOLTAGES, wire.REFERENCE, wire.CONTROLLER_STATE)]
-        end = time.monotonic() + DISCOVERY_S
-        while time.monotonic() < end and stop["signal"] is None:
+        end = max(probe.discovering_since + DISCOVERY_S, time.monotonic() + 0.5)
+        while stop["signal"] is None:
             for t in topics:
                 if probe.count_publishers(t) > 0:
-                    raise RunError(another_system_message(t, ctx.get_domain_id(), ns), 2)
+                    raise RunError(another_system_message(t, ctx.get_domain_id(),
+                                                          probe.get_namespace()), 2)
+            if time.monotonic() > end:
+                return
             time.sleep(0.05)  # the graph is updated by the middleware's own threads
     finally:
         probe.destroy_node()
