@@ -64,7 +64,7 @@ def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = 
             for line in story(metrics[only], runs[only].values):
                 echo(line)
         if plots:
-            plot(runs, out, plot_points)
+            plot(runs, out, plot_points, metrics)
         echo(f"wrote {out / 'metrics.json'}, {out / 'metrics.csv'}"
              + (" and plots" if plots else ""))
     return metrics, errors

@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from arnnedvsc_ros import params
+from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.analysis.diagnostics import plant_status
-from arnnedvsc_ros.core.events import SafetyEvent, safety_events
+from arnnedvsc_ros.core.events import SafetyEvent, parse_spans, safety_events
 from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
 
 # the rows of the comparison table, in this order (then any other numeric key)
@@ -44,14 +44,19 @@ def run_metrics(run) -> dict[str, Any]:
         for key in [k for k in timing if k.startswith(("late_", "period_", "latency_"))]:
             timing["receive_" + key] = timing.pop(key)
     m.update(timing)
+    diag = None
     if run.source == "ros":
         # the run's counts are the plant's own, recorded on /diagnostics (what `run` prints)
         ns = run.record.get("namespace", "/")
-        counts = plant_counts(plant_status(run.path, ns))
+        diag = plant_status(run.path, ns)
+        counts = plant_counts(diag)
         m.update({k: v for k, v in counts.items() if k != "steps"})
         m["plant_steps"] = counts["steps"]
         m.update(controller_counts(plant_status(run.path, ns, "controller")))
-    events = events_of(run, values)
+        for key in ("clock_lag_s", "clock_lag_max_s"):
+            if key in diag:
+                m[key] = _float(diag[key])
+    events = events_of(run, values, diag)
     m["safety_events"] = [e.as_dict() for e in events]
     m["source"] = run.source
     m["package_version"] = run.record.get("package_version", "")
@@ -71,13 +76,24 @@ def bag_label(path: Path) -> str:
     return p.parent.name if p.name.lower() in GENERIC and p.parent.name else p.name
 
 
-def events_of(run, values: Mapping[str, Any]) -> list[SafetyEvent]:
-    """The run's safety events (core/events.py), from what its bag says about each sample."""
+def _float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def events_of(run, values: Mapping[str, Any], diag: Mapping[str, str] | None = None
+              ) -> list[SafetyEvent]:
+    """The run's safety events (core/events.py), from what its bag says about each sample;
+    ``diag``: the plant's last /diagnostics status (its own 0 V stretches)."""
     if run.answered is None or not len(run.t):
         return []
     held = run.held if run.held is not None else np.zeros(len(run.t), bool)
     timeout = values["plant.command_timeout"] if run.source == "ros" else None
-    return safety_events(run.t, values["sample_time"], run.answered, held, run.u, timeout)
+    spans = parse_spans((diag or {}).get("command_timeout_spans"))
+    return safety_events(run.t, values["sample_time"], run.answered, held, run.u, timeout,
+                         spans)
 
 
 def unique_names(paths: Sequence[Path], labels: Sequence[str] | None = None) -> list[str]:
@@ -206,16 +222,22 @@ def surface_lines_of(run) -> dict[str, float]:
     return params.surface_lines(values)
 
 
-def plot(runs: Mapping[str, Any], out: Path, points: int = 20_000) -> list[Path]:
-    """Overlaid PNGs (path, outputs, voltages, surface, learning) of ``runs``."""
+def plot(runs: Mapping[str, Any], out: Path, points: int = 20_000,
+         metrics: Mapping[str, Mapping[str, Any]] | None = None) -> list[Path]:
+    """Overlaid PNGs (path, outputs, voltages, surface, learning) of ``runs``; the safety
+    events are those of ``metrics`` (by run name) where given."""
     from arnnedvsc_ros import factory
     from arnnedvsc_ros.plots import plot_runs
 
     first = next(iter(runs.values()))
     narma = first.values is not None and factory.is_narma(first.values)
     channels = ("y1", "y2") if narma else ("v [m/s]", "omega [rad/s]")
-    thin = {k: decimate(r, points, events_of(r, r.values or params.defaults()))
-            for k, r in runs.items()}
+    def events(name: str, r) -> list[SafetyEvent]:
+        if metrics is not None and name in metrics:
+            return [SafetyEvent(**e) for e in metrics[name].get("safety_events") or []]
+        return events_of(r, r.values or params.defaults())
+
+    thin = {k: decimate(r, points, events(k, r)) for k, r in runs.items()}
     supply = (first.values or params.defaults())["plant.supply_voltage"]
     return plot_runs(thin, out, s_lines=surface_lines_of(first), channel_names=channels,
                      supply=supply)
@@ -225,6 +247,43 @@ def _g(v: Any) -> str:
     return f"{v:.2g}" if isinstance(v, float) and math.isfinite(v) else str(v)
 
 
+def _num(m: Mapping[str, Any], key: str) -> float:
+    """A metric as a float, NaN when absent, null or not a number."""
+    v = m.get(key)
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else math.nan
+
+
+def plural(n: int, word: str) -> str:
+    """'1 safety event', '2 safety events'."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+STALL_MS = 50.0  # a period or a state -> command wait this long is a stall (the driver's
+# default command timeout: the robot coasts at 0 V past it)
+LAG_S = 0.05  # the sample clock this far behind wall time (real time) is worth saying
+
+
+def troubles(m: Mapping[str, Any]) -> list[str]:
+    """What went wrong in a run beside the tracking, from its metrics: stalls, clock lag,
+    lost samples and an incomplete recording. Empty for a clean run."""
+    out = []
+    stall = max(_num(m, "latency_max_ms"), _num(m, "period_max_ms"))
+    if stall > STALL_MS:
+        out.append(f"a {stall / 1e3:.2g} s stall (the longest tick period or state -> command "
+                   "wait: the machine or a node paused)")
+    lag = _num(m, "clock_lag_max_s")
+    if lag > LAG_S:
+        out.append(f"the sample clock fell {lag:.2g} s behind wall time (clock_lag_max_s)")
+    lost = _num(m, "unanswered_states")
+    if lost > 0:
+        steps = _num(m, "steps")
+        of = f" of {int(steps)}" if math.isfinite(steps) else ""
+        out.append(f"{int(lost)}{of} samples lost their answer (unanswered_states)")
+    for what in m.get("incomplete") or []:
+        out.append(f"incomplete bag: {what}")
+    return out
+
+
 def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list[str]:
     """Two lines: what a run shows (from its metrics and parameters) and where to read why."""
     v = values or {}
@@ -232,40 +291,65 @@ def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list
     pos = m.get("rms_pos")
     robot = v.get("pose_loop.enabled", False) or v.get("robot.feedback", "measured") != "measured"
     n_events = len(m.get("safety_events") or [])
+    dmr = not factory.is_narma(v) if "plant.model" in v else pos is not None
     parts = []
-    if isinstance(pos, float) and math.isfinite(pos):  # the DMR
+    if math.isfinite(_num(m, "rms_v")) and dmr and isinstance(pos, float) \
+            and math.isfinite(pos):  # the DMR with a pose
         parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
                      f"{_g(m.get('rms_omega'))} rad/s RMS")
+        ramp = float(v.get("reference.ramp_time", 0.0) or 0.0)
         if v.get("pose_loop.enabled", False):
-            after = m.get("pos_rms_after_ramp", pos)
-            parts.append(f"the pose loop keeps the path to {_g(after)} m RMS after the ramp")
+            after = _num(m, "pos_rms_after_ramp")
+            if math.isfinite(after):
+                parts.append(f"the pose loop keeps the path to {_g(after)} m RMS after the ramp")
+            else:
+                parts.append(f"the run ({_g(_num(m, 'duration_s'))} s) ends before the "
+                             f"{_g(ramp)} s ramp does: no after-ramp path figure (the path "
+                             f"is {_g(pos)} m RMS off over the run)")
         else:
             parts.append(f"the path stays {_g(pos)} m RMS off the desired one since the law "
                          "tracks [v, w], not the pose (the start-up lag is never corrected)")
         if ctrl == "arnnedvsc" and v.get("robot.learning_law", "paper") == "paper":
             parts.append("||W1..3|| decay and W4 does the learning")
+    elif dmr and math.isfinite(_num(m, "rms_v")):
+        parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
+                     f"{_g(m.get('rms_omega'))} rad/s RMS (no pose recorded: no path figure)")
     else:
         parts.append(f"{ctrl} tracks y1 to {_g(m.get('rms_v'))} and y2 to "
                      f"{_g(m.get('rms_omega'))} RMS")
-    parts.append(f"{n_events} safety events (listed above)" if n_events else "no safety event")
+    parts.extend(troubles(m))
+    parts.append(f"{plural(n_events, 'safety event')} (listed above)" if n_events
+                 else "no safety event")
     why = ("docs/design-notes.md (the robot-ready law, with measurements)" if robot else
            "docs/reproduction.md (why the offset, the overshoot and the flat weights)")
     return ["what it shows: " + "; ".join(parts) + ".",
             f"read more: {why}, docs/ros.md (timing and counts), docs/bags.md (analysis)."]
 
 
+# the plant's and the controller's counts printed beside the events (not events themselves)
+COUNT_KEYS = ("missed_deadlines", "late_periods", "dropped_commands",
+              "controller_dropped_states", "controller_dropped_references")
+
+
 def events_lines(name: str, m: Mapping[str, Any], limit: int = 5) -> list[str]:
-    """The safety events of a run (its metrics' ``safety_events``), one line each."""
-    from arnnedvsc_ros.core.events import SafetyEvent, summary_lines
+    """The safety events of a run (its metrics' ``safety_events``): a head with the count of
+    each kind listed, one line per event, then the plant's other counts (not events) and a
+    word where the plant counted more 0 V timeouts than it listed."""
+    from arnnedvsc_ros.core.events import KINDS, SafetyEvent, summary_lines
 
     events = [SafetyEvent(**e) for e in m.get("safety_events") or []]
+    kinds = {k: sum(e.kind == k for e in events) for k in KINDS}
     head = f"{name}: safety events: " + (str(len(events)) if events else "none")
-    extra = []
-    for key in ("command_timeouts", "missed_deadlines", "dropped_commands", "late_periods",
-                "controller_dropped_states", "controller_dropped_references"):
-        v = m.get(key)
-        if isinstance(v, int | float) and math.isfinite(v) and v:
-            extra.append(f"{key} {_fmt(v)}")
+    if events:
+        head += " (" + ", ".join(f"{k} {n}" for k, n in kinds.items() if n) + ")"
+    lines = [head] + ["  " + line for line in summary_lines(events, limit)]
+    counted = _num(m, "command_timeouts")
+    if math.isfinite(counted) and int(counted) != kinds["command_timeout"]:
+        lines.append(f"  the plant counted {plural(int(counted), '0 V timeout')}; "
+                     f"{kinds['command_timeout']} listed (its diagnostics list the first 100 "
+                     "and a bag or run from before this version lists none)")
+    extra = [f"{key} {_fmt(v)}" for key in COUNT_KEYS
+             if isinstance(v := m.get(key), int | float) and math.isfinite(v) and v]
     if extra:
-        head += " (counts: " + ", ".join(extra) + ")"
-    return [head] + ["  " + line for line in summary_lines(events, limit)]
+        lines.append(f"{name}: counts (not safety events): " + ", ".join(extra))
+    return lines

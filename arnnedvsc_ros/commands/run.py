@@ -13,6 +13,22 @@ NAME = "run"
 HELP = ("Start plant_simulator, trajectory and controller as ROS 2 processes (no ros2 launch "
         "needed), show progress, print a summary; --out writes metrics.json and trace.npz.")
 
+# what a lock-step run has no figure for: its plant steps when answered, not on a clock
+WALL_CLOCK_KEYS = ("late_fraction", "period_p99_ms", "clock_lag_s", "clock_lag_max_s")
+
+
+def summary_value(m: dict, key: str) -> str:
+    """A summary figure as text; where it is NaN, why there is none."""
+    v = m.get(key)
+    if isinstance(v, float) and math.isfinite(v):
+        return f"{v:.6g}"
+    if v is None or isinstance(v, float):
+        if m.get("mode") == "lockstep" and key in WALL_CLOCK_KEYS:
+            return "n/a (lock-step: no wall-clock period)"
+        return "n/a (not reported by the plant)"
+    return str(v)
+
+
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "dmr_robot.yaml"
 
 
@@ -86,9 +102,7 @@ def run(args: argparse.Namespace) -> int:
     for key in ("late_periods", *TIMING_KEYS, "latency_max_ms", "missed_deadlines",
                 "unanswered_states", "command_timeouts", "dropped_commands", "compute_p50_us",
                 "compute_delay"):
-        v = m.get(key)
-        print(f"{key:<19}  {v:.6g}" if isinstance(v, float) and math.isfinite(v)
-              else f"{key:<19}  {v}")
+        print(f"{key:<19}  {summary_value(m, key)}")
     for line in events_lines(m["label"], m) + story(m, result.values):
         print(line)
     if args.out:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from arnnedvsc_ros import factory, params
@@ -64,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
 
     trace = run_values(values, None, None if line is None else progress)
     if line is not None:
+        progress(len(trace.t), len(trace.t))  # off a terminal the last line says it all ran
         line.end()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -108,5 +110,7 @@ def format_metrics(m: dict) -> str:
     rows = [f"{'metric':<{width}}  value", f"{'-' * width}  ----------"]
     for k in keys:
         v = m.get(k)
-        rows.append(f"{k:<{width}}  {v:.6g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+        if isinstance(v, float):
+            v = f"{v:.6g}" if math.isfinite(v) else "n/a (too short a run, or no pose)"
+        rows.append(f"{k:<{width}}  {v}")
     return "\n".join(rows)

@@ -8,8 +8,10 @@ held or zeroed). An event is a run of consecutive flagged samples:
 * ``held``: the controller had no usable input and repeated its last voltage;
 * ``zeroed``: the same past ``controller.input_timeout``: it sent 0 V;
 * ``command_timeout``: the motor driver applied 0 V because no command came for
-  ``plant.command_timeout`` (derived: an unanswered stretch longer than the timeout; the
-  plant's own count is its ``command_timeouts`` diagnostic).
+  ``plant.command_timeout``. The plant lists the samples of each (its ``command_timeout_spans``
+  diagnostic); the timeout runs on wall time, so a stalled plant times out on a sample the
+  controller did answer. Without that list (an offline run, an older bag) it is derived: an
+  unanswered stretch longer than the timeout.
 """
 
 from __future__ import annotations
@@ -49,18 +51,43 @@ def _of(kind: str, t: np.ndarray, flags: np.ndarray, h: float) -> list[SafetyEve
     return [SafetyEvent(kind, float(t[a]), (b - a) * h, b - a) for a, b in stretches(flags)]
 
 
+def format_spans(spans: list[list[int]], k_now: int) -> str:
+    """``first:end`` sample pairs, space-separated (an open span ends at ``k_now``)."""
+    return " ".join(f"{a}:{b if b >= 0 else k_now}" for a, b in spans)
+
+
+def parse_spans(text: str | None) -> list[tuple[int, int]] | None:
+    """The pairs of :func:`format_spans`; None if ``text`` is absent or unreadable."""
+    if text is None:
+        return None
+    try:
+        pairs = [tuple(int(x) for x in item.split(":")) for item in text.split()]
+    except ValueError:
+        return None
+    if any(len(p) != 2 for p in pairs):
+        return None
+    return [(a, max(b, a + 1)) for a, b in pairs]
+
+
 def safety_events(t: np.ndarray, h: float, answered: np.ndarray, held: np.ndarray,
-                  u: np.ndarray, command_timeout: float | None = None) -> list[SafetyEvent]:
+                  u: np.ndarray, command_timeout: float | None = None,
+                  timeout_spans: list[tuple[int, int]] | None = None) -> list[SafetyEvent]:
     """Every safety event of a run on the sample grid ``t`` (period ``h``), in time order.
 
     ``answered``: the controller's answer to sample k exists; ``held``: that answer was a
-    held or zeroed one; ``u``: the answers (N x 2, a zeroed answer is 0 V)."""
+    held or zeroed one; ``u``: the answers (N x 2, a zeroed answer is 0 V).
+    ``timeout_spans``: the plant's own [first, end) samples of each 0 V stretch (sample k
+    at t = k h: ``t`` counts from the plant's epoch); without them, with
+    ``command_timeout``, they are derived from the unanswered ones."""
     answered = np.asarray(answered, bool)
     held = np.asarray(held, bool) & answered
     zero = held & np.all(np.asarray(u) == 0.0, axis=1)
     events = (_of("unanswered", t, ~answered, h) + _of("held", t, held & ~zero, h)
               + _of("zeroed", t, zero, h))
-    if command_timeout is not None:
+    if timeout_spans is not None:
+        events += [SafetyEvent("command_timeout", a * h, (b - a) * h, b - a)
+                   for a, b in timeout_spans]
+    elif command_timeout is not None:
         n = int(np.floor(command_timeout / h + 1e-9))
         for a, b in stretches(~answered):
             if b - a > n:

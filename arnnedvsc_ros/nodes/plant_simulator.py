@@ -46,6 +46,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 
 from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.core.events import format_spans
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
@@ -69,6 +70,7 @@ RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long 
 START_DELAY_S = 0.25  # real time: the epoch lies this far ahead, so the trajectory has
 # received it and the references for the first samples are there
 CLOCK_EVERY = wire.REFERENCE_BURST  # lock-step: /clock every this many samples
+TIMEOUT_SPANS = 100  # 0 V stretches whose samples /diagnostics lists (the count has them all)
 STATS_WINDOW = 4000  # periodic diagnostics: percentiles over the newest samples only
 FINISH_LINGER_S = 1.0  # after the last sample: time for the last messages, then exit 0
 # /diagnostics warns "falling behind" when, over the last second, more than this fraction
@@ -114,6 +116,9 @@ class PlantSimulator(Node):
         self.started = self.finished = False
         self._last_cmd_ns: int | None = None
         self._timed_out = False
+        # [first, end) sample of each 0 V stretch (the first TIMEOUT_SPANS): the timeout is
+        # wall time, so a stalled plant's can fall on an answered sample; the event lists say when
+        self.timeout_spans: list[list[int]] = []
         # statistics for /diagnostics
         self.dropped = self.clipped = self.timeouts = self.resends = 0
         self.lost_commands = 0  # what the middleware reports lost (a flood, a slow tick)
@@ -263,6 +268,8 @@ class PlantSimulator(Node):
             if not self._timed_out:
                 self._timed_out = True
                 self.timeouts += 1
+                if len(self.timeout_spans) < TIMEOUT_SPANS:
+                    self.timeout_spans.append([self.k, -1])
                 self.get_logger().warning(
                     f"no motor command for {self._timeout_ns * 1e-6:.0f} ms: applying 0 V")
             return np.zeros(2)
@@ -344,6 +351,8 @@ class PlantSimulator(Node):
         if self._last_cmd_ns is None or self._timed_out:
             self.get_logger().info("motor commands " + ("resumed" if self._timed_out
                                                          else "received"))
+        if self._timed_out and self.timeout_spans and self.timeout_spans[-1][1] < 0:
+            self.timeout_spans[-1][1] = self.k
         self._last_cmd_ns, self._timed_out = now, False
         answers_newest = False
         if answers is None or answers == self._pub_stamp:
@@ -415,6 +424,7 @@ class PlantSimulator(Node):
             "late_replies": self.late_replies,
             "clipped_commands": self.clipped,
             "command_timeouts": self.timeouts,
+            "command_timeout_spans": format_spans(self.timeout_spans, self.k),
             "resends": self.resends,
             "compute_delay": self.compute_delay,
             "u_l": float(self.u_applied[0]),

@@ -32,16 +32,21 @@ def rss_mb(pid: int) -> float:
 class ProcSampler:
     """Per process: CPU time and RSS every ``period_s`` while it lives. ``metrics`` gives
     ``cpu_<name>_pct`` (% of one core over the run), ``rss_<name>_mb`` (the last sample) and
-    ``rss_growth_<name>_pct`` (last against the sample a tenth into the run: what a leak
-    adds, after start-up's own growth)."""
+    ``rss_growth_<name>_pct``: steady-state growth, from the first sample taken once the run
+    is ``STEADY_FROM`` of the way through (imports, JIT and DDS buffers done) to the last
+    sample taken while it still ran. ``sample(..., progress=)`` says how far the run is
+    (0..1); samples without it (start-up, teardown) count for CPU and size, never for growth.
+    The plant starts last, so a base taken by wall time alone could be a bare interpreter's
+    11 MB against 260 MB running (the 1792 % once seen in ``make bench``)."""
 
     def __init__(self, period_s: float = 1.0) -> None:
         self.period_s = period_s
         self.t0 = time.monotonic()
         self._last = -math.inf
-        self.samples: dict[str, list[tuple[float, float, float]]] = {}  # t, cpu s, rss MB
+        # t, cpu s, rss MB, how far the run was (nan: not running)
+        self.samples: dict[str, list[tuple[float, float, float, float]]] = {}
 
-    def sample(self, procs, force: bool = False) -> None:
+    def sample(self, procs, force: bool = False, progress: float | None = None) -> None:
         now = time.monotonic()
         if not force and now - self._last < self.period_s:
             return
@@ -50,14 +55,29 @@ class ProcSampler:
             if p.poll() is None:
                 cpu, rss = cpu_seconds(p.pid), rss_mb(p.pid)
                 if math.isfinite(cpu) and math.isfinite(rss):
-                    self.samples.setdefault(p.spec.name, []).append((now - self.t0, cpu, rss))
+                    done = math.nan if progress is None else float(progress)
+                    self.samples.setdefault(p.spec.name, []).append(
+                        (now - self.t0, cpu, rss, done))
 
     def metrics(self) -> dict[str, float]:
         out: dict[str, float] = {}
         for name, rows in self.samples.items():
-            t, cpu, rss = rows[-1]
+            t, cpu, rss, _ = rows[-1]
             out[f"cpu_{name}_pct"] = 100.0 * cpu / max(t, 1e-9)
             out[f"rss_{name}_mb"] = rss
-            base = next((r for r in rows if r[0] >= 0.1 * t), rows[0])[2]
-            out[f"rss_growth_{name}_pct"] = 100.0 * (rss - base) / base if base else math.nan
+            out[f"rss_growth_{name}_pct"] = steady_growth_pct(rows)
         return out
+
+
+STEADY_FROM = 0.2  # the part of the run after which a node is taken to be warmed up
+
+
+def steady_growth_pct(rows: list[tuple[float, float, float, float]]) -> float:
+    """RSS growth [%] from the first sample at ``STEADY_FROM`` of the run or later to the
+    last sample while the run went on; nan with fewer than two such samples (a run too
+    short to say)."""
+    steady = [r for r in rows if math.isfinite(r[3]) and STEADY_FROM <= r[3] < 1.0]
+    if len(steady) < 2 or steady[0][2] <= 0:
+        return math.nan
+    base, last = steady[0][2], steady[-1][2]
+    return 100.0 * (last - base) / base

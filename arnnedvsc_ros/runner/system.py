@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.events import safety_events
+from arnnedvsc_ros.core.events import parse_spans, safety_events
 from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
 from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
@@ -369,7 +369,8 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
             if stop["signal"] is not None:
                 error = RunError(f"interrupted by signal {stop['signal']}", 130)
                 break
-            sampler.sample(procs)
+            sampler.sample(procs, progress=max(rec.last_k + 1, 0) / steps
+                           if rec.epoch_ns is not None and not rec.finished else None)
             # exit 0 is a node ending with the run (after plant/finished); anything else,
             # or an end before the run is over, is a failure
             dead = [p for p in procs if p.poll() is not None
@@ -568,7 +569,8 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     m["samples_used"] = int(sel.sum())
     m["samples_without_wheel_state"] = int((~np.isfinite(trace["wheel_rates"]).all(axis=1)).sum())
     events = safety_events(trace["t"], values["sample_time"], ok, trace["held"], trace["u"],
-                           values["plant.command_timeout"])
+                           values["plant.command_timeout"],
+                           parse_spans(plant_diag.get("command_timeout_spans")))
     m["safety_events"] = [e.as_dict() for e in events]
     m["unanswered_states"] = int((~ok).sum())
     m["samples_received"] = int(ok.sum())
