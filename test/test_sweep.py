@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import textwrap
 
 import pytest
@@ -77,8 +76,28 @@ def test_cli_sweep_writes_table_and_plots_and_resumes(spec, tmp_path, capsys):
 
     out = tmp_path / "sw"
     assert main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 0
-    s = json.loads(capsys.readouterr().out)
-    assert s["total"] == 12 and s["ran"] == 12
+    printed = capsys.readouterr().out
+    # a readable ending: the counts, a scenario x controller table of medians, the files
+    assert printed.startswith("runs: 12 (12 ran, 0 from an earlier sweep, 0 failed)"), printed
+    assert "{" not in printed  # no JSON dump
+    rows = load_results(out)
+    scenarios = {r["scenario"] for r in rows.values()}
+    controllers = sorted({r["controller"] for r in rows.values()})
+    lines = printed.splitlines()
+    head = next(i for i, line in enumerate(lines) if line.split()[:1] == ["scenario"])
+    assert sorted(lines[head].split()[1:]) == controllers
+    body = lines[head + 2:head + 2 + len(scenarios)]
+    table = {line.split()[0]: line.split()[1:] for line in body}
+    assert set(table) == scenarios
+    # each cell is the median over the seeds, computed here from results.jsonl
+    metric = lines[head - 1].split()[1]
+    col = lines[head].split()[1:]
+    for sc, cells in table.items():
+        for c, cell in zip(col, cells, strict=True):
+            vals = sorted(r["metrics"][metric] for r in rows.values()
+                          if r["scenario"] == sc and r["controller"] == c)
+            assert float(cell) == pytest.approx(vals[len(vals) // 2], rel=1e-3)
+    s = run_sweep(spec, out, workers=1, progress=False)
     csv = (out / "results.csv").read_text().splitlines()
     assert len(csv) == 13 and csv[0].startswith("scenario,controller,set,seed,status")
     assert "drawn:reference.radius" in csv[0] and "chattering_steady" in csv[0]

@@ -89,11 +89,12 @@ def check_bag_dir(path: str | Path) -> None:
     if bagged(p):
         return
     hint = ""
-    if (p / "metrics.json").exists():
-        hint = ("; it holds metrics.json (the output folder of sim/run/analyze): record a bag "
-                "with `sim --bag DIR` or `run --bag DIR`")
-    else:
-        inner = sorted(q.name for q in p.iterdir() if q.is_dir() and bagged(q))
-        if inner:
-            hint = f"; bag directories inside it: {', '.join(inner)}"
+    inner = sorted(q for q in p.iterdir() if q.is_dir() and bagged(q))
+    if inner:
+        hint = f"; the bag directory in it: {', '.join(str(q) for q in inner)}"
+    elif (p / "metrics.json").exists():
+        hint = "; it holds metrics.json (the output folder of sim/run/analyze)"
+        if (p / "parameters.yaml").exists():
+            hint += (f"; to record its run as a bag: `arnnedvsc sim --config "
+                     f"{p / 'parameters.yaml'} --out {p} --bag {p / 'bag'}`")
     raise BagError(f"{path}: not a bag: it has no metadata.yaml and no .mcap file" + hint)

@@ -28,9 +28,31 @@ def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.commands.guards import check_out_dir
 
     check_out_dir(args.out)  # before any bag is read
+    check_not_in_bag(args.out, args.bags)
     _, errors = analyze(args.bags, args.out, namespace=args.namespace,
                         plots=not args.no_plots, progress=not args.quiet,
                         plot_points=args.plot_points, labels=args.label)
     for err in errors:
         print(f"arnnedvsc analyze: {err}", file=sys.stderr)
     return 1 if errors else 0
+
+
+def check_not_in_bag(out: str, bags: list[str]) -> None:
+    """``--out`` must not be (or lie in) a bag directory: the PNGs and tables would mix with
+    the recording (and a later reindex or copy would carry them)."""
+    from pathlib import Path
+
+    from arnnedvsc_ros.params import ParameterError
+
+    o = Path(out).resolve()
+    for b in bags:
+        bag = Path(b).resolve()
+        if bag.is_file():
+            bag = bag.parent
+        if o == bag or bag in o.parents:
+            raise ParameterError("--out", out, f"lies in the bag directory {b}; write the "
+                                 f"analysis beside it, e.g. --out {Path(b).parent / 'analysis'}")
+    for d in (o, *o.parents):  # another bag (not one of those analysed)
+        if d.is_dir() and ((d / "metadata.yaml").is_file() or any(d.glob("*.mcap"))):
+            raise ParameterError("--out", out, f"lies in the bag directory {d}; write the "
+                                 f"analysis beside it, e.g. --out {d.parent / 'analysis'}")

@@ -72,9 +72,12 @@ def _print_info(directory: str, show_qos: bool, verify: bool = True) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.analysis.batch import check_bag_dir
     from arnnedvsc_ros.bag.errors import BagError
 
     try:
+        # not a bag at all (an output folder): say so, rather than suggest a reindex
+        check_bag_dir(args.directory)
         if args.bag_command == "info":
             _print_info(args.directory, args.qos, verify=not args.no_verify)
         else:

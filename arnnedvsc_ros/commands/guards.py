@@ -31,10 +31,14 @@ def with_duration(overrides: Mapping[str, Any], duration: float | None) -> dict[
     """``--duration`` as the ``sim.duration`` override, so the schema checks it like any value."""
     out = dict(overrides)
     if duration is not None:
+        p = params.BY_NAME["sim.duration"]
         try:
-            out["sim.duration"] = params.BY_NAME["sim.duration"].check(duration)
-        except ParameterError as exc:
-            raise ParameterError("--duration", duration, exc.rule) from None
+            out["sim.duration"] = p.check(duration)
+        except ParameterError:
+            # the schema's 0 (run until stopped) is for ros2 launch; a command needs a length
+            raise ParameterError("--duration", duration, f"must lie in (0, {p.hi:g}] s (a "
+                                 "command's run has an end; 0 'until stopped' is for ros2 "
+                                 "launch)") from None
     return out
 
 

@@ -46,10 +46,35 @@ def run(args: argparse.Namespace) -> int:
         Path(args.write_docs).write_text(DOC_HEAD + params.markdown_table())
         print(f"wrote {args.write_docs}")
     elif args.check:
-        params.load(args.check)
+        check_preset(args.check)
         print(f"{args.check}: valid")
     elif args.defaults:
         print(params.to_preset(params.defaults()), end="")
     else:
         print(params.markdown_table(), end="")
     return 0
+
+
+# top-level keys a sweep or tune spec has and a preset (node sections) has not
+SPEC_KEYS = {"controllers": "sweep", "space": "tune", "objective": "tune"}
+
+
+def check_preset(path: str) -> None:
+    """``params.load`` of ``path``, its errors blamed on --check; a sweep or tune spec is
+    named as such, with the command that reads it."""
+    try:
+        params.load(path)
+    except params.ParameterError as exc:
+        if exc.name != "--config":
+            raise
+        rule = exc.rule
+        try:
+            doc = params.load_yaml(Path(path).read_text())
+        except Exception:  # unreadable: the rule already says so
+            doc = None
+        if isinstance(doc, dict) and "base" in doc:
+            kind = next((k for key, k in SPEC_KEYS.items() if key in doc), "sweep")
+            base = Path(path).parent / str(doc["base"])
+            rule = (f"is a {kind} spec, not a preset (run it with `arnnedvsc {kind} {path} "
+                    f"--out DIR`; its base preset `{base}` is what --check takes)")
+        raise params.ParameterError("--check", path, rule) from None

@@ -160,9 +160,11 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: list[str] | None = Non
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.analysis.batch import check_bag_dir
     from arnnedvsc_ros.bag.errors import BagError
 
     try:
+        check_bag_dir(args.bag)  # not a bag (an output folder): say so, not "reindex"
         n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
                    clock=args.clock, clock_hz=args.clock_hz, delay=args.delay,
                    wait_for=args.wait_for_subscribers, progress=not args.quiet)
