@@ -217,3 +217,63 @@ def test_two_namespaces_need_a_choice(tmp_path: Path, capsys) -> None:
                  "--no-plots", "--namespace", "b"]) == 0
     m = json.loads((tmp_path / "an" / "metrics.json").read_text())["two"]
     assert m["rms_v"] == pytest.approx(0.1)
+
+
+def test_a_bag_cut_short_analyses_what_it_holds(tmp_path: Path, capsys) -> None:
+    """A recording truncated mid-file (a killed recorder), repaired by `bag reindex`: the
+    analysis says where the samples end, lists each topic's extent, and its metrics, pose
+    included, are those of a run as long as what is left (a shorter sim: a second run)."""
+    bag = tmp_path / "cut"
+    assert main(["sim", "--config", str(CONFIG), "--duration", "2", "--out",
+                 str(tmp_path / "sim"), "--no-plots", "--quiet", "--bag", str(bag)]) == 0
+    mcap = next(bag.glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: int(len(data) * 0.55)])
+    assert main(["bag", "reindex", str(bag), "--no-backup"]) == 0
+    capsys.readouterr()
+    # what is left, by a second reader: the last sample stamps and each topic's count
+    stamps: dict[str, list[int]] = {}
+    with mcap.open("rb") as fh:
+        for _, channel, _, msg in make_reader(fh, decoder_factories=[DecoderFactory()]
+                                              ).iter_decoded_messages():
+            st = getattr(getattr(msg, "header", None), "stamp", None)
+            if st is not None:
+                stamps.setdefault(channel.topic, []).append(st.sec * 10**9 + st.nanosec)
+    first = min(stamps["/wheel_states"])
+    # the last sample with both a state and a reference (each topic is cut on its own)
+    k_last = round((min(max(stamps["/wheel_states"]), max(stamps["/reference"])) - first)
+                   / 1e9 / H)
+    assert 0 < k_last < 799  # cut: fewer than the 800 samples of the run
+    assert main(["analyze", str(bag), "--out", str(tmp_path / "an"), "--quiet",
+                 "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    assert f"the samples end at t = {k_last * H:.3f} s of the 2 s run" in printed
+    for topic in ("/wheel_states", "/odom", "/controller/state"):
+        n = len(stamps[topic])
+        assert f"{topic}: t = 0.000 .. " in printed and f", {n} messages" in printed
+    assert "incomplete bag" in printed.split("what it shows:")[1]
+    m = json.loads((tmp_path / "an" / "metrics.json").read_text())["cut"]
+    assert m["steps"] == k_last + 1 and m["pose_samples"] == k_last + 1
+    # the same closed loop run for exactly that long gives the same numbers
+    assert main(["sim", "--config", str(CONFIG), "--duration", str((k_last + 1) * H),
+                 "--out", str(tmp_path / "short"), "--no-plots", "--quiet"]) == 0
+    short = json.loads((tmp_path / "short" / "metrics.json").read_text())
+    assert short["steps"] == k_last + 1
+    for key in ("rms_v", "rms_omega", "rms_pos", "max_pos_err", "final_pos_err"):
+        assert math.isfinite(m[key]) and m[key] == pytest.approx(short[key], rel=1e-9), key
+
+
+def test_pose_metrics_use_the_samples_that_have_a_pose() -> None:
+    from arnnedvsc_ros.core.metrics import pose_where_known
+
+    n = 400
+    t = np.arange(n) * H
+    pose_d = np.column_stack([t, np.zeros(n), np.zeros(n)])
+    pose = pose_d + np.column_stack([np.zeros(n), np.full(n, 0.02), np.zeros(n)])
+    pose[:100, 1] = pose_d[:100, 1] + 0.01
+    pose[300:] = np.nan  # odometry ended at sample 300
+    z = np.zeros((n, 2))
+    m = pose_where_known(t, z, z, z, pose, pose_d)
+    assert m["pose_samples"] == 300
+    assert m["rms_pos"] == pytest.approx(math.sqrt((100 * 0.01**2 + 200 * 0.02**2) / 300))
+    assert m["max_pos_err"] == pytest.approx(0.02) and m["final_pos_err"] == pytest.approx(0.02)

@@ -48,6 +48,11 @@ def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = 
                  "and its plots are skipped")
         for note in run.notes:
             echo(f"{name}: {note}")
+        if run.incomplete:  # a cut-short bag: what it holds, topic by topic
+            for what in run.incomplete:
+                echo(f"{name}: incomplete: {what}")
+            for topic, (first, last, n) in sorted(run.extents.items()):
+                echo(f"{name}:   {topic}: t = {first:.3f} .. {last:.3f} s, {n} messages")
     out = Path(out)
     if metrics:
         out.mkdir(parents=True, exist_ok=True)
@@ -59,7 +64,7 @@ def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = 
         for name, m in metrics.items():
             for line in events_lines(name, m):
                 echo(line)
-        if len(metrics) == 1 and not next(iter(runs.values())).missing:
+        if len(metrics) == 1:
             only = next(iter(runs))
             for line in story(metrics[only], runs[only].values):
                 echo(line)

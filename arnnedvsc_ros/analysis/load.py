@@ -111,6 +111,9 @@ class Run:
     missing: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     sources: dict[str, str] = field(default_factory=dict)
+    # topic -> (first, last stamp [s on t's time base], messages); what a cut bag still has
+    extents: dict[str, tuple[float, float, int]] = field(default_factory=dict)
+    incomplete: list[str] = field(default_factory=list)  # how the recording falls short
 
     @property
     def controller(self) -> str:
@@ -486,7 +489,50 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
             pass
     if math.isnan(run.wall_s) and len(ws_log) > 1:
         run.wall_s = float(ws_log[-1] - ws_log[0]) / 1e9
+    read_back = {WHEEL_STATES: ws, CONTROLLER_STATE: cs, REFERENCE: ref, ODOM: odom,
+                 MOTOR_VOLTAGES: mv}
+    run.extents = extents({found[b]: d for b, d in read_back.items() if d is not None}, t0)
+    run.incomplete = shortfalls(run, values, found.get(WHEEL_STATES) or found.get(
+        CONTROLLER_STATE, ""), [found[b] for b in (ODOM, REFERENCE) if b in found])
     return run
+
+
+def extents(data: dict[str, dict[str, np.ndarray]], t0: int) -> dict[str, tuple[float, float,
+                                                                             int]]:
+    """Topic -> (first, last stamp, count) of what was read: header stamps where the
+    messages have them (the samples' time base, seconds from ``t0``), else receive times."""
+    out = {}
+    for topic, d in data.items():
+        st = d.get("header.stamp")
+        st = st if st is not None and st.size else d.get("log_time")
+        if st is None or not st.size:
+            continue
+        out[topic] = ((int(st.min()) - t0) / 1e9, (int(st.max()) - t0) / 1e9, int(st.size))
+    return out
+
+
+def shortfalls(run: Run, values: dict[str, Any] | None, samples: str,
+               others: list[str]) -> list[str]:
+    """How the recording falls short of the run: the samples end before the planned
+    duration, or a topic the metrics need ends well before the samples do."""
+    out = []
+    if not len(run.t):
+        return out
+    h = (values or params.defaults())["sample_time"]
+    end = float(run.t[-1])
+    planned = values.get("sim.duration", 0.0) if values is not None else 0.0
+    if planned and end < planned - 1.5 * h:
+        out.append(f"the samples end at t = {end:.3f} s of the {planned:g} s run (the "
+                   "recording was cut short: the metrics cover what is there)")
+    for topic in others:
+        if topic not in run.extents:
+            continue
+        first, last, n = run.extents[topic]
+        period = (last - first) / max(n - 1, 1)
+        if end - last > max(3 * period, 10 * h):
+            out.append(f"{topic} ends at t = {last:.3f} s, {end - last:.3f} s before the "
+                       f"samples ({samples}); figures from it cover t <= {last:.3f} s")
+    return out
 
 
 def _timing(grid: np.ndarray, log: np.ndarray, cs_stamps: np.ndarray | None,

@@ -15,7 +15,12 @@ import numpy as np
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.analysis.diagnostics import plant_status
 from arnnedvsc_ros.core.events import SafetyEvent, parse_spans, safety_events
-from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
+from arnnedvsc_ros.core.metrics import (
+    controller_counts,
+    plant_counts,
+    pose_where_known,
+    tracking_metrics,
+)
 
 # the rows of the comparison table, in this order (then any other numeric key)
 TABLE_KEYS = (
@@ -36,6 +41,9 @@ def run_metrics(run) -> dict[str, Any]:
         run.t, run.y, run.yd, run.u, run.pose, run.pose_d, run.saturated, run.sigma,
         voltage_limit=values["controller.voltage_limit"],
         steady_from=values["reference.ramp_time"])
+    # the pose on the samples that have one: odometry may end before the samples do
+    m.update(pose_where_known(run.t, run.y, run.yd, run.u, run.pose, run.pose_d,
+                              steady_from=values["reference.ramp_time"]))
     m["wall_s"] = run.wall_s
     m["controller"] = run.controller
     timing = dict(run.timing)
@@ -62,6 +70,8 @@ def run_metrics(run) -> dict[str, Any]:
     m["package_version"] = run.record.get("package_version", "")
     m["inputs"] = dict(run.sources)
     m["missing"] = list(run.missing)
+    m["incomplete"] = list(getattr(run, "incomplete", []))
+    m["topic_extents"] = {k: list(v) for k, v in getattr(run, "extents", {}).items()}
     m["notes"] = list(run.notes)
     return m
 

@@ -71,6 +71,29 @@ def learning_fraction(sigma: np.ndarray | None) -> float:
     return float(np.mean(s > 0.0)) if s.size else 0.0
 
 
+POSE_KEYS = ("rms_pos", "max_pos_err", "final_pos_err", "rms_heading", "pos_rms_after_ramp",
+             "pos_max_after_ramp")
+
+
+def pose_where_known(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray,
+                     pose: np.ndarray | None, pose_d: np.ndarray | None,
+                     steady_from: float | None = None) -> dict[str, float | int]:
+    """:data:`POSE_KEYS` of :func:`tracking_metrics` on the samples with a finite true and
+    desired pose only (a recording whose odometry stops early, or is sparser than the
+    samples), plus ``pose_samples``, how many those were; NaN where there are none."""
+    out: dict[str, float | int] = dict.fromkeys(POSE_KEYS, math.nan)
+    out["pose_samples"] = 0
+    if pose is None or pose_d is None:
+        return out
+    ok = np.isfinite(pose).all(axis=1) & np.isfinite(pose_d).all(axis=1)
+    out["pose_samples"] = int(ok.sum())
+    if ok.any():
+        m = tracking_metrics(t[ok], y[ok], yd[ok], u[ok], pose[ok], pose_d[ok],
+                             steady_from=steady_from)
+        out.update({k: m.get(k, math.nan) for k in POSE_KEYS})
+    return out
+
+
 def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray,
                      pose: np.ndarray | None = None, pose_d: np.ndarray | None = None,
                      saturated: np.ndarray | None = None, sigma: np.ndarray | None = None,

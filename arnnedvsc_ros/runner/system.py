@@ -24,7 +24,12 @@ import numpy as np
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.events import parse_spans, safety_events
-from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
+from arnnedvsc_ros.core.metrics import (
+    controller_counts,
+    plant_counts,
+    pose_where_known,
+    tracking_metrics,
+)
 from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.progress import ProgressLine
@@ -545,15 +550,8 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     m: dict[str, Any] = tracking_metrics(trace["t"][sel], y[sel], yd[sel], u[sel], None, None,
                                          trace["saturated"][sel], trace["sigma"][sel],
                                          steady_from=values["reference.ramp_time"])
-    with_pose = sel & np.isfinite(pose).all(axis=1)
-    if with_pose.any():
-        mp = tracking_metrics(trace["t"][with_pose], y[with_pose], yd[with_pose],
-                              u[with_pose], pose[with_pose], trace["pose_d"][with_pose],
-                              steady_from=values["reference.ramp_time"])
-        for key in ("rms_pos", "max_pos_err", "final_pos_err", "rms_heading",
-                    "pos_rms_after_ramp", "pos_max_after_ramp"):
-            m[key] = mp.get(key, math.nan)
-    m["pose_samples"] = int(with_pose.sum())
+    m.update(pose_where_known(trace["t"][sel], y[sel], yd[sel], u[sel], pose[sel],
+                              trace["pose_d"][sel], steady_from=values["reference.ramp_time"]))
     m["wall_s"] = _f(plant_diag, "sim_time") / _f(plant_diag, "realtime_factor") \
         if plant_diag else math.nan
     for key in TIMING_KEYS:
