@@ -2,8 +2,11 @@
 
 A run is anything with the array attributes of :class:`arnnedvsc_ros.core.simulate.Trace`
 (t, y, yd, u, s_norm, sigma, w_norms, pose, pose_d); missing ones are skipped. A run may
-also carry ``events`` (:class:`arnnedvsc_ros.core.events.SafetyEvent`), marked on the
-time plots.
+also carry ``events`` (:class:`arnnedvsc_ros.core.events.SafetyEvent`), shaded on the time
+plots, and ``y_true`` (the robot's true motion) and ``y_est`` (the controller's estimate):
+with them the output and error panels draw those two and the measured Y (quantised by the
+encoders) only faint, or not at all with ``measured=False``. Legends sit beside the axes,
+never on the curves.
 """
 
 from __future__ import annotations
@@ -54,35 +57,70 @@ def remove_plots(out_dir: str | Path) -> list[Path]:
     return removed
 
 
+LEVEL_STYLES = (":", "--", "-.")
+
+
 def draw_levels(ax, t_end: float, levels: Mapping[str, float]) -> None:
-    """Dotted horizontal lines (S*, n_s1, n_s2) with labels staggered so close ones stay legible."""
+    """Horizontal lines (S*, n_s1, n_s2), each its own style, named in the legend with its
+    value (labels on the axes overlapped where two levels are close on the log scale)."""
     for i, (name, value) in enumerate(levels.items()):
-        ax.axhline(value, ls=":", lw=1, color="gray")
-        ax.annotate(name, (t_end * (1.0 - 0.1 * i), value), fontsize=8, ha="right", va="bottom")
+        ax.axhline(value, ls=LEVEL_STYLES[i % len(LEVEL_STYLES)], lw=1, color="gray",
+                   label=f"{name} = {value:.3g}")
 
 
-SHORT_S = 0.01  # a stretch shorter than this (4 samples) is a tick on the time axis, not a span
+MIN_SPAN = 0.002  # of the time axis: the narrowest span drawn (a lost sample stays visible)
 
 
 def mark_events(ax, runs: Mapping[str, object]) -> None:
-    """Mark each safety event of each run: a shaded span from its start to its end, or for a
-    short one (a lost sample or two) a tick at the bottom of the axes, so hundreds of them on
-    a loaded machine stay a rug instead of hiding the curves. One legend entry per kind."""
+    """Shade each safety event of each run from its start to its end (at least
+    ``MIN_SPAN`` of the axis wide, so a one-sample loss is seen). One legend entry per kind."""
     seen: set[str] = set()
-    ticks: dict[str, list[float]] = {}
+    t_end = max((float(r.t[-1]) for r in runs.values() if len(getattr(r, "t", ()))),
+                default=0.0)
+    width = MIN_SPAN * t_end
     for r in runs.values():
         for e in getattr(r, "events", None) or []:
-            if e.duration_s < SHORT_S:
-                ticks.setdefault(e.kind, []).append(e.t)
-                continue
             c = EVENT_COLOURS.get(e.kind, "#999999")
             label = None if e.kind in seen else e.kind.replace("_", " ")
             seen.add(e.kind)
-            ax.axvspan(e.t, e.t + e.duration_s, color=c, alpha=0.3, lw=0, label=label)
-    for kind, ts in ticks.items():
-        label = None if kind in seen else kind.replace("_", " ")
-        ax.plot(ts, np.zeros(len(ts)), "|", ms=8, mew=1.0, clip_on=False, label=label,
-                color=EVENT_COLOURS.get(kind, "#999999"), transform=ax.get_xaxis_transform())
+            ax.axvspan(e.t, e.t + max(e.duration_s, width), color=c, alpha=0.3, lw=0,
+                       label=label)
+
+
+def outside_legend(ax, **kw) -> None:
+    """The legend to the right of the axes (it never covers a curve)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  fontsize=kw.pop("fontsize", 8), **kw)
+
+
+def fit_to(ax, curves: list[np.ndarray]) -> None:
+    """Y limits around ``curves`` (the true motion and the estimate), 8 % margin: the faint
+    measured Y may be clipped, the motion is what the scale is for."""
+    vals = np.concatenate([np.asarray(c, float).ravel() for c in curves]) if curves else []
+    vals = vals[np.isfinite(vals)] if len(vals) else vals
+    if len(vals):
+        lo, hi = float(vals.min()), float(vals.max())
+        pad = 0.08 * (hi - lo) or 0.05 * max(abs(hi), 1e-9)
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+def signals(r, i: int, measured: bool = True) -> list[tuple[np.ndarray, str, dict]]:
+    """The curves of channel ``i`` of run ``r``: (values, what, style). With the true motion:
+    true solid, the controller's estimate dashed, the measured faint (if ``measured``);
+    without: the measured Y solid."""
+    out = []
+    if _has(r, "y_true"):
+        out.append((r.y_true[:, i], "true", {"lw": 1.2, "zorder": 3}))
+        if _has(r, "y_est"):
+            out.append((r.y_est[:, i], "estimate", {"lw": 0.8, "ls": "--", "alpha": 0.8,
+                                                     "zorder": 2}))
+        if measured:
+            # under the others, faint: encoder steps toggle every sample and make a band
+            out.append((r.y[:, i], "measured", {"lw": 0.4, "alpha": 0.1, "zorder": 1}))
+    else:
+        out.append((r.y[:, i], "", {"lw": 1.0}))
+    return out
 
 
 def path_error(r) -> np.ndarray | None:
@@ -94,10 +132,12 @@ def path_error(r) -> np.ndarray | None:
 
 def plot_runs(runs: Mapping[str, object], out_dir: str | Path, *, s_lines: Mapping[str, float]
               | None = None, channel_names: tuple[str, str] = ("v [m/s]", "omega [rad/s]"),
-              dpi: int = 110, supply: float | None = None) -> list[Path]:
+              dpi: int = 110, supply: float | None = None, measured: bool = True
+              ) -> list[Path]:
     """Write path, outputs, errors, voltages, surface and learning PNGs; return the paths.
 
-    ``supply``: the motor driver's limit [V], drawn as +/- lines on the voltage panels."""
+    ``supply``: the motor driver's limit [V], drawn as +/- lines on the voltage panels;
+    ``measured``: also draw the measured Y (faint) where the true motion is known."""
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -122,26 +162,34 @@ def plot_runs(runs: Mapping[str, object], out_dir: str | Path, *, s_lines: Mappi
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.12), ncol=2,
+                  borderaxespad=0.0)
         ax.set_title("x-y path")
         save(fig, "path.png")
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.5), sharex=True)
     for i, ax in enumerate(axes):
-        ax.plot(first.t, first.yd[:, i], "k--", lw=1, label="reference")
+        ax.plot(first.t, first.yd[:, i], "k:", lw=1.2, label="reference")
+        fit = [first.yd[:, i]]
         for label, r in runs.items():
-            ax.plot(r.t, r.y[:, i], lw=1, label=label, color=col[label])
+            for values, what, style in signals(r, i, measured):
+                ax.plot(r.t, values, color=col[label], label=f"{label} {what}".strip(),
+                        **style)
+                if what != "measured":
+                    fit.append(values)
+        if any(_has(r, "y_true") for r in runs.values()):
+            fit_to(ax, fit)
         mark_events(ax, runs)
         ax.set_ylabel(channel_names[i])
-        ax.legend(loc="best", fontsize=8)
+        outside_legend(ax)
     axes[-1].set_xlabel("t [s]")
     save(fig, "outputs.png")
 
-    _errors(plt, runs, col, channel_names, save)
+    _errors(plt, runs, col, channel_names, save, measured)
     _voltages(plt, runs, col, supply, save)
 
     if _has(first, "s_norm"):
-        fig, ax = plt.subplots(figsize=(8, 3.5))
+        fig, ax = plt.subplots(figsize=(9.5, 3.5))
         for label, r in runs.items():
             if _has(r, "s_norm"):
                 ax.semilogy(r.t, np.maximum(r.s_norm, 1e-9), lw=0.8, label=label,
@@ -149,7 +197,7 @@ def plot_runs(runs: Mapping[str, object], out_dir: str | Path, *, s_lines: Mappi
         draw_levels(ax, first.t[-1], s_lines or {})
         ax.set_ylabel("||S||")
         ax.set_xlabel("t [s]")
-        ax.legend(loc="best", fontsize=8)
+        outside_legend(ax)
         save(fig, "surface.png")
 
     learners = {k: r for k, r in runs.items() if _has(r, "w_norms") and np.any(r.w_norms)}
@@ -158,20 +206,30 @@ def plot_runs(runs: Mapping[str, object], out_dir: str | Path, *, s_lines: Mappi
     return written
 
 
-def _errors(plt, runs, col, channel_names: Sequence[str], save) -> None:
-    """E = Y_d - Y per channel on its own scale, and the path error: what a full-scale output
-    plot cannot show (a 0.006 m/s error on a 0.5 m/s signal)."""
+def _errors(plt, runs, col, channel_names: Sequence[str], save, measured: bool = True
+            ) -> None:
+    """E = Y_d - Y per channel on its own scale (of the true motion and the estimate where
+    known, the measured faint), and the path error: what a full-scale output plot cannot
+    show (a 0.006 m/s error on a 0.5 m/s signal)."""
     perr = {k: path_error(r) for k, r in runs.items()}
     rows = 3 if any(p is not None for p in perr.values()) else 2
-    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.2 * rows + 0.6), sharex=True)
+    fig, axes = plt.subplots(rows, 1, figsize=(9.5, 2.2 * rows + 0.6), sharex=True)
     for i in range(2):
         ax = axes[i]
+        fit = [np.zeros(1)]
         for label, r in runs.items():
-            ax.plot(r.t, r.yd[:, i] - r.y[:, i], lw=0.8, label=label, color=col[label])
+            for values, what, style in signals(r, i, measured):
+                e = r.yd[:, i] - values
+                ax.plot(r.t, e, color=col[label], label=f"{label} {what}".strip(),
+                        **{**style, "lw": style["lw"] * 0.8})
+                if what != "measured":
+                    fit.append(e)
+        if any(_has(r, "y_true") for r in runs.values()):
+            fit_to(ax, fit)
         ax.axhline(0.0, color="k", lw=0.6)
         mark_events(ax, runs)
         ax.set_ylabel(f"e {channel_names[i]}")
-        ax.legend(loc="best", fontsize=8)
+        outside_legend(ax)
     if rows == 3:
         ax = axes[2]
         for label, p in perr.items():
@@ -180,14 +238,14 @@ def _errors(plt, runs, col, channel_names: Sequence[str], save) -> None:
         mark_events(ax, runs)
         ax.set_ylabel("path error [m]")
         ax.set_ylim(bottom=0.0)
-        ax.legend(loc="best", fontsize=8)
+        outside_legend(ax)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title("tracking errors (Y_d - Y) and distance to the desired position")
     save(fig, "errors.png")
 
 
 def _voltages(plt, runs, col, supply: float | None, save) -> None:
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.5), sharex=True)
     for i, ax in enumerate(axes):
         for label, r in runs.items():
             ax.plot(r.t, r.u[:, i], lw=0.8, label=label, color=col[label])
@@ -198,14 +256,14 @@ def _voltages(plt, runs, col, supply: float | None, save) -> None:
             ax.set_ylim(-1.15 * supply, 1.15 * supply)
         mark_events(ax, runs)
         ax.set_ylabel(f"u_{'lr'[i]} [V]")
-        ax.legend(loc="upper right", fontsize=8)
+        outside_legend(ax)
     axes[-1].set_xlabel("t [s]")
     save(fig, "voltages.png")
 
 
 def _learning(plt, learners, col, save) -> None:
     """sigma on [0, 1]; the weight norms on a log axis (they span decades, W3 stays ~0)."""
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 6), sharex=True)
     top = max(float(np.nanmax(r.w_norms)) for r in learners.values())
     for label, r in learners.items():
         axes[0].plot(r.t, r.sigma, lw=0.8, label=label, color=col[label])
@@ -224,5 +282,5 @@ def _learning(plt, learners, col, save) -> None:
     axes[1].set_ylabel("weight norms (log)")
     axes[1].set_xlabel("t [s]")
     for ax in axes:
-        ax.legend(loc="best", fontsize=7, ncol=2)
+        outside_legend(ax, fontsize=7)
     save(fig, "learning.png")

@@ -114,12 +114,17 @@ def figures(monkeypatch):
 
     def spy(fig, path, *a, **kw):
         axes = []
+        fig.canvas.draw()  # the layout as saved: where each legend and axes ends up
         for ax in fig.axes:
             _, labels = ax.get_legend_handles_labels()
+            leg = ax.get_legend()
+            box = ax.get_window_extent()
+            outside = None if leg is None else not leg.get_window_extent().overlaps(box)
             axes.append({"yscale": ax.get_yscale(), "ylim": ax.get_ylim(),
                          "ylabel": ax.get_ylabel(), "labels": labels,
                          "colours": [ln.get_color() for ln in ax.get_lines()],
-                         "spans": len(ax.patches)})
+                         "alphas": {ln.get_label(): ln.get_alpha() for ln in ax.get_lines()},
+                         "spans": len(ax.patches), "legend_outside": outside})
         seen[Path(path).name] = axes
         return original(fig, path, *a, **kw)
 
@@ -155,6 +160,36 @@ def test_plots_show_errors_supply_events_and_log_weights(tmp_path, figures):
     sig, w = figures["learning.png"]
     assert sig["ylim"][0] <= 0.0 and 1.0 <= sig["ylim"][1] <= 1.1  # sigma's [0, 1], fixed
     assert w["yscale"] == "log"
+
+
+def test_plots_show_the_true_motion_and_the_estimate_and_shade_events(tmp_path, figures):
+    """With ground truth: true motion and the controller's estimate carry the scale, the
+    quantised measurement is faint (or absent on request); every event is a shaded span,
+    a lost sample too; no legend lies on an axes."""
+    from arnnedvsc_ros.core.events import SafetyEvent
+
+    run = _Run(400, 0.004, [SafetyEvent("unanswered", 0.5, H, 1)])
+    step = 0.2  # encoder quantisation of w: the measured Y jumps between levels
+    run.y_true = run.y.copy()
+    run.y_est = run.y + 0.001
+    run.y = run.y_true + np.where(np.arange(400) % 2, step, -step)[:, None]
+    plot_runs({"robot": run}, tmp_path, supply=24.0, s_lines={"S*": 0.01, "n_s1": 1.0,
+                                                               "n_s2": 0.9})
+    for name in ("outputs.png", "errors.png"):
+        for ax in figures[name][:2]:
+            assert {"robot true", "robot estimate", "robot measured"} <= set(ax["labels"])
+            assert ax["alphas"]["robot measured"] <= 0.2  # faint
+            lo, hi = ax["ylim"]
+            assert hi - lo < 2 * step  # the scale is the motion's, not the encoder's band
+            assert ax["spans"] >= 1  # the one lost sample is a shaded span, not a tick
+    for name, axes in figures.items():
+        for ax in axes:
+            assert ax["legend_outside"] in (None, True), (name, ax["ylabel"])
+    surface = figures["surface.png"][0]["labels"]
+    assert {"S* = 0.01", "n_s1 = 1", "n_s2 = 0.9"} <= set(surface)  # named in the legend
+    figures.clear()
+    plot_runs({"robot": run}, tmp_path, measured=False)
+    assert all("robot measured" not in ax["labels"] for ax in figures["outputs.png"])
 
 
 def test_sim_lists_what_it_wrote_and_removes_stale_plots(tmp_path, capsys):

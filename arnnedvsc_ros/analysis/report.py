@@ -211,6 +211,8 @@ class _Decimated:
     pose: np.ndarray | None
     pose_d: np.ndarray | None
     events: list | None = None
+    y_true: np.ndarray | None = None  # the robot's true motion, where the run has it
+    y_est: np.ndarray | None = None  # the controller's estimate of Y, where it has one
 
 
 def decimate(run, points: int = 20_000, events: list | None = None) -> _Decimated:
@@ -221,7 +223,8 @@ def decimate(run, points: int = 20_000, events: list | None = None) -> _Decimate
 
     return _Decimated(t=d(run.t), y=d(run.y), yd=d(run.yd), u=d(run.u), s_norm=d(run.s_norm),
                       sigma=d(run.sigma), w_norms=d(run.w_norms), pose=d(run.pose),
-                      pose_d=d(run.pose_d), events=events)
+                      pose_d=d(run.pose_d), events=events,
+                      y_true=d(getattr(run, "y_true", None)), y_est=d(getattr(run, "y_est", None)))
 
 
 def surface_lines_of(run) -> dict[str, float]:

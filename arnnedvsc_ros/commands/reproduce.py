@@ -71,6 +71,7 @@ def figure(trace, values: dict, caption: str, path: Path) -> None:
         draw_levels(a, trace.t[-1], surface_lines(values))
         a.set_ylabel("||S||")
         a.set_title("(d)")
+        a.legend(fontsize=8)
     else:
         a.plot(trace.pose_d[:, 0], trace.pose_d[:, 1], "k--", lw=1, label="(x_d, y_d)")
         a.plot(trace.pose[:, 0], trace.pose[:, 1], lw=1.2, label="(x, y)")

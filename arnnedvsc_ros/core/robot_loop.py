@@ -181,6 +181,14 @@ class RobotLoop:
         return tuple(self._rs[rk.POSE_D:rk.POSE_D + 3].tolist())
 
     @property
+    def estimate(self) -> np.ndarray:
+        """Yf(k), the velocity estimator's [v, w] (the law's input under measured feedback);
+        NaN before the first sample."""
+        if self._rs[rk.HAS_YF] == 0.0:
+            return np.full(2, np.nan)
+        return self._rs[rk.YF:rk.YF + 2].copy()
+
+    @property
     def model_error(self) -> np.ndarray:
         """eps(k) = Yf(k) - Yhat_f(k)."""
         return self._rs[rk.MODEL_ERROR:rk.MODEL_ERROR + 2].copy()

@@ -39,6 +39,10 @@ class Trace:
     pose: np.ndarray      # (steps, 3) true pose at k (NaN for NARMA plants)
     pose_d: np.ndarray    # (steps, 3) desired pose at k
     wall_s: float = 0.0
+    # the robot's true motion where the plant keeps it (``true_y``: Y before the encoders),
+    # and the controller's own estimate of Y where it has one (the robot loop's Yf)
+    y_true: np.ndarray | None = None
+    y_est: np.ndarray | None = None
 
 
 class Controller(Protocol):
@@ -84,6 +88,7 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     pending = deque([np.zeros(n)] * getattr(controller, "compute_delay", 0))
     start = time.perf_counter()
     y = plant.reset()
+    y_est = np.full((steps, n), math.nan) if hasattr(controller, "estimate") else None
     for k in range(steps):
         if has_pose:
             pose[k] = plant.pose
@@ -92,6 +97,8 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (
             out.u, out.u_eq, out.u_sw, out.s)
         s_norm[k], xi[k], sigma[k] = out.s_norm, out.xi, out.sigma
+        if y_est is not None:
+            y_est[k] = controller.estimate
         learning[k], saturated[k], w_norms[k] = out.learning, out.saturated, out.w_norms
         if pending:
             pending.append(out.u)
@@ -101,6 +108,9 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         if progress is not None and k % tick == 0:
             progress(k, steps)
     wall = time.perf_counter() - start
+    true_y = getattr(plant, "true_y", None)
+    y_true = np.asarray(true_y, float)[:steps] if true_y is not None \
+        and len(true_y) >= steps else None
     return Trace(t=np.arange(steps) * h, s_norm=s_norm, xi=xi, sigma=sigma, learning=learning,
                  w_norms=w_norms, saturated=saturated, pose=pose, pose_d=pose_d, wall_s=wall,
-                 **cols)
+                 y_true=y_true, y_est=y_est, **cols)
