@@ -22,9 +22,11 @@ DOC_HEAD = """# Parameters
 
 Every parameter of every node and of the offline commands, generated from
 `arnnedvsc_ros/params.py` by `arnnedvsc params --write-docs docs/parameters.md` (a test keeps
-the two equal). A preset file (`config/*.yaml`) is a `ros__parameters` file under `/**`, so
-one file configures every node and `arnnedvsc sim`; each node declares only the names it
-uses. Ranges: `(` `)` strict, `[` `]` inclusive. "live": may change while the node runs
+the two equal). The symbols in the descriptions (H1, T2, xi, gamma, n_s1, ...) are those of
+[equations.md](equations.md). A preset file (`config/*.yaml`) is a `ros__parameters`
+file under `/**`, so one file configures every node and `arnnedvsc sim`; each node declares
+only the names it uses. Ranges: `(` `)` strict, `[` `]` inclusive. "live": may change while
+the node runs
 (`ros2 param set`); the controller validates a change against the whole law and rejects it
 with the reason.
 

@@ -21,11 +21,31 @@ from typing import Any
 import numpy as np
 
 NAME = "robustness"
-HELP = ("Run the robustness sweep (robot ARNNEDVSC, paper ARNNEDVSC, DVSC, PI and two "
-        "ablations) and write docs/robustness.md.")
-
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "config" / "sweep_full.yaml"
+COMPARED = ("robot", "paper", "dvsc", "pi")  # the spec's controllers that are not ablations
+WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+
+
+def ablations(spec: Path = SPEC) -> list[str]:
+    """The spec's controllers beside the four compared ones: the ablations of the robot."""
+    from arnnedvsc_ros.params import load_yaml
+
+    try:
+        doc = load_yaml(spec.read_text())
+        return [str(c) for c in doc.get("controllers", {}) if c not in COMPARED]
+    except Exception:  # no spec here (an installed package without config/): say less
+        return []
+
+
+def _help() -> str:
+    n = len(ablations())
+    count = WORDS[n] if n < len(WORDS) else str(n)
+    return (f"Run the robustness sweep (robot ARNNEDVSC, paper ARNNEDVSC, DVSC, PI and {count} "
+            f"ablations of the robot, from {SPEC.name}) and write docs/robustness.md.")
+
+
+HELP = _help()
 FAIL_V, FAIL_W = 0.05, 0.05  # steady-state true RMS error above which a run "fails to track"
 ROBOT = "robot"
 KNOWN = "known_model"  # robot_no_learning with the true robot's constants as its model
@@ -467,6 +487,9 @@ def write_report(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any],
         "for the estimate of the uncertainty, from the robot controller's runs of the "
         "model-error scenarios rerun with the estimate recorded); `results.csv` beside the "
         "plots has each run.",
+        "",
+        "The laws and the model are those of [equations.md](equations.md); where the robot "
+        "preset goes beyond them, [design-notes.md](design-notes.md) says why.",
         "",
         "## Setup",
         "",

@@ -145,8 +145,9 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
     (``timing.realtime_priority`` 20, if this process may use SCHED_FIFO); with ``overload``
     the same two beside a competing lock-step system (``rt_overload_*``,
     ``rt_fifo_overload_*``); ``lockstep_*``; per node ``cpu_*_pct``, ``rss_*_mb`` (real time)
-    and ``lockstep_rss_growth_*_pct`` (RSS growth over the lock-step run after its first
-    tenth: a leak shows here). ``priority`` given: only that one real-time run, no overload.
+    and ``lockstep_rss_growth_*_pct`` (steady-state RSS growth over the lock-step run, from
+    20 % of it: ``procstat.steady_growth_pct``; a leak shows here). ``priority`` given: only
+    that one real-time run, no overload.
     Uses the caller's ROS_DOMAIN_ID; starts and stops its own processes. ``progress``: a
     line per run on stderr and the runs' own progress lines."""
     from arnnedvsc_ros.nodes import rtsched
