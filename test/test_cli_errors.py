@@ -191,7 +191,8 @@ def test_analyze_says_what_a_folder_lacks(tmp_path):
     sim_out = tmp_path / "sim_out"
     done = arnnedvsc(tmp_path, *SIM, "--duration", "0.05", "--no-plots", "--out", str(sim_out))
     assert done.returncode == 0, done.stderr
-    for folder, extra in ((REPO / "config", None), (empty, None), (sim_out, "sim --bag")):
+    hint = "`arnnedvsc sim --config"  # the command that records its run as a bag
+    for folder, extra in ((REPO / "config", None), (empty, None), (sim_out, hint)):
         line = refused(arnnedvsc(tmp_path, "analyze", str(folder), "--out", "a"),
                        str(folder), "not a bag", "metadata.yaml", ".mcap")
         assert "reindex" not in line  # nothing to reindex: don't send them there

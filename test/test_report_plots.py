@@ -88,6 +88,21 @@ def test_progress_uses_carriage_returns_only_on_a_terminal():
     assert term.getvalue().count("\r") == 3 and "\n" not in term.getvalue()
 
 
+def test_progress_off_a_terminal_prints_news_only_and_its_last_state():
+    log = io.StringIO()
+    line = ProgressLine(log, every_s=0.0, tty=False)
+    for text in ("waiting", "waiting", "t = 1", "t = 1", "t = 2"):
+        line.show(text)
+    line.end()
+    assert log.getvalue().splitlines() == ["waiting", "t = 1", "t = 2"]  # no copies
+    short = io.StringIO()
+    line = ProgressLine(short, every_s=3600.0, tty=False)
+    for k in (0, 3000, 6000):  # a run shorter than the interval
+        line.show(f"step {k}/6000")
+    line.end()
+    assert short.getvalue().splitlines() == ["step 0/6000", "step 6000/6000"]
+
+
 # --- plots --------------------------------------------------------------------------------------
 
 class _Run:

@@ -89,26 +89,32 @@ def _children(pid: int) -> dict[int, str]:
     return out
 
 
+def _freeze(run: subprocess.Popen, tmp_path: Path, module: str, seconds: float) -> None:
+    """SIGSTOP the run's node process ``module`` for ``seconds``, 2 s after the plant
+    started (well inside a 5 s run, past the start-up)."""
+    deadline = time.monotonic() + 120
+    plant_log = None
+    while time.monotonic() < deadline and run.poll() is None:
+        logs = list(tmp_path.glob("arnnedvsc_run_*/plant_simulator.log"))
+        if logs and "started" in logs[0].read_text(errors="replace"):
+            plant_log = logs[0]
+            break
+        time.sleep(0.05)
+    assert plant_log is not None, "the plant did not start"
+    time.sleep(2.0)
+    node = [p for p, cmd in _children(run.pid).items() if module in cmd]
+    assert len(node) == 1, _children(run.pid)
+    os.kill(node[0], signal.SIGSTOP)
+    time.sleep(seconds)
+    os.kill(node[0], signal.SIGCONT)
+
+
 def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, procs):
     """The controller is stopped (SIGSTOP) for 0.6 s mid-run: the plant applies 0 V after its
     50 ms command timeout; the summary and the analysis both list it, at the same time."""
 
     def freeze_controller(run: subprocess.Popen) -> None:
-        deadline = time.monotonic() + 120
-        plant_log = None
-        while time.monotonic() < deadline and run.poll() is None:
-            logs = list(tmp_path.glob("arnnedvsc_run_*/plant_simulator.log"))
-            if logs and "started" in logs[0].read_text(errors="replace"):
-                plant_log = logs[0]
-                break
-            time.sleep(0.05)
-        assert plant_log is not None, "the plant did not start"
-        time.sleep(2.0)  # well inside the 5 s run, past the start-up ramp
-        ctrl = [p for p, cmd in _children(run.pid).items() if "nodes.controller" in cmd]
-        assert len(ctrl) == 1, _children(run.pid)
-        os.kill(ctrl[0], signal.SIGSTOP)
-        time.sleep(0.6)
-        os.kill(ctrl[0], signal.SIGCONT)
+        _freeze(run, tmp_path, "nodes.controller", 0.6)
 
     summary, analysis, printed, an_printed = _run_and_analyze(tmp_path, procs, "5",
                                                               freeze_controller)
@@ -116,21 +122,45 @@ def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, pro
     assert summary["command_timeouts"] == analysis["command_timeouts"]
     assert summary["safety_events"] == analysis["safety_events"]
     events = summary["safety_events"]
+    # every 0 V timeout the plant counted is listed, at the samples the plant gave
+    zeros = [e for e in events if e["kind"] == "command_timeout"]
+    assert len(zeros) == summary["command_timeouts"], events
     # the stop: an unanswered stretch past the start-up, with 0 V from one command timeout
-    # (50 ms) into it to its end (a loaded machine adds short stretches, and its plant then
-    # runs slow, so 0.4 s of wall time can be fewer samples)
+    # (50 ms of wall time: fewer samples when a loaded machine runs the plant slow) into it
+    # to about its end (the first command after SIGCONT may answer an older state)
     pairs = [(g, z) for g in events if g["kind"] == "unanswered" and g["t"] > 1.0
-             for z in events if z["kind"] == "command_timeout"
-             and z["t"] == pytest.approx(g["t"] + 0.05, abs=0.0026)]
+             and g["duration_s"] > 0.15 for z in zeros
+             if g["t"] < z["t"] <= g["t"] + 0.05 + 0.0026]
     assert pairs, events
     gap, zero = max(pairs, key=lambda p: p[0]["duration_s"])
-    assert gap["duration_s"] > 0.15, gap
     assert zero["t"] + zero["duration_s"] == pytest.approx(gap["t"] + gap["duration_s"],
-                                                           abs=1e-9)
+                                                           abs=0.02)
     # both say so on the terminal, with the time (the longest 0 V stretches are listed)
     t0 = zero["t"]
     assert f"command_timeout at t = {t0:.3f} s" in printed
     assert f"command_timeout at t = {t0:.3f} s" in an_printed
+    assert f"command_timeout {len(zeros)}" in printed.split("safety events:")[1].splitlines()[0]
+
+
+def test_a_stalled_plant_lists_its_timeout_and_names_the_stall(tmp_path, procs):
+    """The plant itself is stopped for 0.4 s: on waking, no command came for 50 ms of wall
+    time, so it applies 0 V on a sample the controller did answer. The count and the list
+    agree (the issue: "command_timeouts 1" counted, none listed), and what-it-shows names
+    the stall."""
+
+    def freeze_plant(run: subprocess.Popen) -> None:
+        _freeze(run, tmp_path, "nodes.plant_simulator", 0.4)
+
+    summary, analysis, printed, an_printed = _run_and_analyze(tmp_path, procs, "5",
+                                                              freeze_plant)
+    assert summary["command_timeouts"] >= 1
+    for m in (summary, analysis):
+        zeros = [e for e in m["safety_events"] if e["kind"] == "command_timeout"]
+        assert len(zeros) == m["command_timeouts"], m["safety_events"]
+    assert summary["safety_events"] == analysis["safety_events"]
+    for text in (printed, an_printed):
+        shows = text.split("what it shows:")[1].splitlines()[0]
+        assert " s stall" in shows and "safety event" in shows, shows
 
 
 @pytest.mark.parametrize("keep", [False, True])

@@ -125,7 +125,8 @@ def _fmt(v: Any) -> str:
     if isinstance(v, int):
         return str(v)
     if isinstance(v, float):
-        return "nan" if math.isnan(v) else f"{v:.6g}"
+        # no figure (a run too short for it, a topic not recorded): say so, not "nan"
+        return "n/a" if math.isnan(v) else f"{v:.6g}"
     return str(v)
 
 
