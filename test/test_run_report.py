@@ -126,15 +126,17 @@ def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, pro
     zeros = [e for e in events if e["kind"] == "command_timeout"]
     assert len(zeros) == summary["command_timeouts"], events
     # the stop: an unanswered stretch past the start-up, with 0 V from one command timeout
-    # (50 ms of wall time: fewer samples when a loaded machine runs the plant slow) into it
-    # to about its end (the first command after SIGCONT may answer an older state)
+    # (50 ms of wall time: fewer samples when a loaded machine runs the plant slow) into it,
+    # ending inside it: after SIGCONT the controller's first commands answer older states,
+    # which ends the 0 V (the driver takes them) a few samples before an answer to the
+    # newest state closes the unanswered stretch (25 ms seen)
     pairs = [(g, z) for g in events if g["kind"] == "unanswered" and g["t"] > 1.0
              and g["duration_s"] > 0.15 for z in zeros
              if g["t"] < z["t"] <= g["t"] + 0.05 + 0.0026]
     assert pairs, events
     gap, zero = max(pairs, key=lambda p: p[0]["duration_s"])
-    assert zero["t"] + zero["duration_s"] == pytest.approx(gap["t"] + gap["duration_s"],
-                                                           abs=0.02)
+    gap_end, zero_end = gap["t"] + gap["duration_s"], zero["t"] + zero["duration_s"]
+    assert gap_end - 0.1 <= zero_end <= gap_end + 0.0026, (gap, zero)
     # both say so on the terminal, with the time (the longest 0 V stretches are listed)
     t0 = zero["t"]
     assert f"command_timeout at t = {t0:.3f} s" in printed
