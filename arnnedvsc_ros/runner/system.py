@@ -23,8 +23,13 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.events import safety_events
-from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
+from arnnedvsc_ros.core.events import parse_spans, safety_events
+from arnnedvsc_ros.core.metrics import (
+    controller_counts,
+    plant_counts,
+    pose_where_known,
+    tracking_metrics,
+)
 from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.progress import ProgressLine
@@ -381,7 +386,8 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
             if stop["signal"] is not None:
                 error = RunError(f"interrupted by signal {stop['signal']}", 130)
                 break
-            sampler.sample(procs)
+            sampler.sample(procs, progress=max(rec.last_k + 1, 0) / steps
+                           if rec.epoch_ns is not None and not rec.finished else None)
             now = time.monotonic()
             over = rec.finished or rec.plant_diag.get("finished") == "1"
             bad = ended_badly({p.spec.name: p.poll() for p in procs}, over, early, now)
@@ -648,15 +654,8 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     m: dict[str, Any] = tracking_metrics(trace["t"][sel], y[sel], yd[sel], u[sel], None, None,
                                          trace["saturated"][sel], trace["sigma"][sel],
                                          steady_from=values["reference.ramp_time"])
-    with_pose = sel & np.isfinite(pose).all(axis=1)
-    if with_pose.any():
-        mp = tracking_metrics(trace["t"][with_pose], y[with_pose], yd[with_pose],
-                              u[with_pose], pose[with_pose], trace["pose_d"][with_pose],
-                              steady_from=values["reference.ramp_time"])
-        for key in ("rms_pos", "max_pos_err", "final_pos_err", "rms_heading",
-                    "pos_rms_after_ramp", "pos_max_after_ramp"):
-            m[key] = mp.get(key, math.nan)
-    m["pose_samples"] = int(with_pose.sum())
+    m.update(pose_where_known(trace["t"][sel], y[sel], yd[sel], u[sel], pose[sel],
+                              trace["pose_d"][sel], steady_from=values["reference.ramp_time"]))
     rtf = _f(plant_diag, "realtime_factor")  # 0 (or nan) from a plant that never ran
     m["wall_s"] = _f(plant_diag, "sim_time") / rtf if rtf > 0 else math.nan
     for key in TIMING_KEYS:
@@ -672,7 +671,8 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
     m["samples_used"] = int(sel.sum())
     m["samples_without_wheel_state"] = int((~np.isfinite(trace["wheel_rates"]).all(axis=1)).sum())
     events = safety_events(trace["t"], values["sample_time"], ok, trace["held"], trace["u"],
-                           values["plant.command_timeout"])
+                           values["plant.command_timeout"],
+                           parse_spans(plant_diag.get("command_timeout_spans")))
     m["safety_events"] = [e.as_dict() for e in events]
     m["unanswered_states"] = int((~ok).sum())
     m["samples_received"] = int(ok.sum())
