@@ -20,7 +20,8 @@ pytestmark = needs_ros
 
 class Stranger:
     """Publishes a rogue ``plant/finished`` (latched, as the plant's), ``plant/epoch`` every
-    0.1 s and, if asked, ``motor_voltages`` [12, -12] at 100 Hz, until stopped."""
+    0.1 s and, if asked, ``motor_voltages`` [12, -12] at 100 Hz once the controller answers,
+    until stopped."""
 
     def __init__(self, namespace: str, voltages: bool) -> None:
         self.ns, self.voltages = namespace, voltages
@@ -39,8 +40,16 @@ class Stranger:
             node = probe.node
             fin = publisher(node, Header, PLANT_FINISHED, LATCHED_QOS)
             epoch = publisher(node, Header, EPOCH, LATCHED_QOS)
-            cmd = publisher(node, Float64MultiArray, MOTOR_VOLTAGES, 10) if self.voltages \
-                else None
+            # motor commands once the controller has answered (before its first answer it
+            # refuses to run beside a second publisher on motor_voltages, and rightly so)
+            running: list = []
+            if self.voltages:
+                from sensor_msgs.msg import JointState
+
+                from arnnedvsc_ros.nodes.wire import CONTROLLER_STATE
+
+                node.create_subscription(JointState, CONTROLLER_STATE, running.append, 10)
+            cmd = None
             fin.publish(Header(frame_id="finished"))
             self.sent["finished"] += 1
             k = 0
@@ -50,6 +59,8 @@ class Stranger:
                     h.stamp.sec = 1000 + k
                     epoch.publish(h)
                     self.sent["epoch"] += 1
+                if cmd is None and running:
+                    cmd = publisher(node, Float64MultiArray, MOTOR_VOLTAGES, 10)
                 if cmd is not None:
                     cmd.publish(Float64MultiArray(data=[12.0, -12.0]))
                     self.sent["voltages"] += 1
@@ -104,7 +115,7 @@ def test_a_strangers_motor_commands_are_counted_and_the_run_still_ends(tmp_path)
     m = res.metrics
     assert m["steps"] == round(3.0 / 0.0025) and np.isfinite(m["rms_v"])
     assert 0 < m["shared_commands"] <= m["plant_commands"], res.plant_diag
-    assert res.plant_diag["command_publishers"] == "2"
+    assert int(res.plant_diag["command_publishers"]) >= 1  # the graph at the very end
     assert f"/{ns}/test_probe" in res.plant_diag["foreign_command_publishers"]
     assert m["controller_foreign_finished"] >= 1
     assert (tmp_path / "out" / "metrics.json").exists()
