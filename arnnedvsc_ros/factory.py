@@ -232,3 +232,25 @@ def warm_kernels() -> float:
         plant.step(np.zeros(2))
         simulate_fast(ctrl, plant, build_reference(values), 4, values["sample_time"])
     return time.perf_counter() - t0
+
+
+def divergence_of(trace: Any, values: Mapping[str, Any]):
+    """The run's first diverged sample (core/divergence.py), or None: a non-finite measured
+    or true output, command, surface or pose, a speed beyond 5 x the no-load speed at the
+    supply (the DMR) or a command beyond ``controller.voltage_limit``. ``trace`` is a
+    :class:`~arnnedvsc_ros.core.simulate.Trace`."""
+    from arnnedvsc_ros.core.divergence import first_divergence
+
+    signals = {"y": trace.y, "u": trace.u, "s": trace.s}
+    if trace.y_true is not None:
+        signals["y_true"] = trace.y_true
+    speed, labels = None, None
+    if not is_narma(values):
+        labels = {"y": ("v", "w"), "y_true": ("true v", "true w"), "u": ("u_l", "u_r"),
+                  "pose": ("x", "y", "theta")}
+        signals["pose"] = trace.pose
+        # the offline plant applies what the law commands: up to the larger of the two
+        volts = "plant.supply_voltage"
+        wheel = params.plausible_wheel_rate(values, volts) * values["dmr.wheel_radius"]
+        speed = (wheel, 2.0 * wheel / values["dmr.wheel_separation"])
+    return first_divergence(trace.t, signals, speed, values["controller.voltage_limit"], labels)

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+import numpy as np
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.metrics import tracking_metrics
@@ -39,7 +42,8 @@ def run_values(values: dict, duration: float | None = None, progress=None) -> Tr
 
 def metrics_of(trace: Trace, values: dict) -> dict:
     m = tracking_metrics(trace.t, trace.y, trace.yd, trace.u, trace.pose, trace.pose_d,
-                         trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"])
+                         trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"],
+                         y_true=trace.y_true)
     m["wall_s"] = trace.wall_s
     return m
 
@@ -62,16 +66,25 @@ def run(args: argparse.Namespace) -> int:
     def progress(k: int, steps: int) -> None:
         line.show(f"  step {k}/{steps} ({100 * k // max(steps, 1)} %)")
 
-    trace = run_values(values, None, None if line is None else progress)
+    with np.errstate(all="ignore"):  # a diverging run is reported below, in one line
+        trace = run_values(values, None, None if line is None else progress)
     if line is not None:
         line.end()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    m = metrics_of(trace, values)
+    with np.errstate(all="ignore"):
+        m = metrics_of(trace, values)
     m["controller"] = values["controller.type"]
+    div = factory.divergence_of(trace, values)
+    m.update(diverged_fields(div))
     written = [out / "metrics.json", out / "parameters.yaml"]
     write_json(m, written[0])  # NaN as null, like run's and analyze's metrics.json
     written[1].write_text(params.to_preset(values))
+    if div is not None:
+        remove_plots(out)  # no stale figures of an earlier run beside this one's metrics
+        print(f"arnnedvsc sim: {div.line()} (no plots; {written[0]} says where)",
+              file=sys.stderr)
+        return 1
     if args.no_plots:
         removed = remove_plots(out)  # a rerun into the same folder: no stale figures
         if removed:
@@ -94,6 +107,14 @@ def run(args: argparse.Namespace) -> int:
     print("\n".join(story(m, values)))
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+
+def diverged_fields(div) -> dict:
+    """metrics.json's record of a divergence (core/divergence.py): ``diverged`` (bool) and,
+    when it did, ``diverged_at_s`` and ``diverged_what``."""
+    if div is None:
+        return {"diverged": False}
+    return {"diverged": True, "diverged_at_s": div.t, "diverged_what": div.what}
 
 
 def run_label(out: str | Path) -> str:

@@ -86,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
     summary["written"] = [str(p) for p in written]
     print(json.dumps(summary, indent=2))
     if not has_best:
-        print("arnnedvsc tune: no trial completed, so there is no best.yaml", file=sys.stderr)
+        from arnnedvsc_ros.tune.outputs import no_best_reason
+
+        print(f"arnnedvsc tune: {no_best_reason(study)}", file=sys.stderr)
         return 3
     return 0

@@ -159,4 +159,4 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
                  w_norms=outs[:, o + lk.W_NORMS:o + lk.W_NORMS + 4] if arnn
                  else np.zeros((steps, 4)),
                  saturated=outs[:, o + lk.SATURATED] != 0.0, pose=pose, pose_d=pose_d,
-                 wall_s=wall)
+                 wall_s=wall, y_true=true_y[:steps].copy())

@@ -28,9 +28,10 @@ PLANT_TIMING = ("period_p50_ms", "period_p99_ms", "period_max_ms", "latency_p50_
 
 
 # the controller's counters (its last periodic /diagnostics status: up to a second old at the
-# end of a run), under controller_* names: answers held or zeroed, bad messages dropped
+# end of a run), under controller_* names: answers held or zeroed, bad messages dropped, the
+# law's resets after a non-finite state and whether it kept diverging (law_failing 1)
 CONTROLLER_COUNTS = ("held", "zeroed", "errors", "dropped_states", "dropped_references",
-                     "old_states")
+                     "old_states", "law_resets", "repeat_resets", "law_failing")
 
 
 def controller_counts(diag: Mapping[str, str]) -> dict[str, float | int]:
@@ -74,8 +75,8 @@ def learning_fraction(sigma: np.ndarray | None) -> float:
 def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray,
                      pose: np.ndarray | None = None, pose_d: np.ndarray | None = None,
                      saturated: np.ndarray | None = None, sigma: np.ndarray | None = None,
-                     voltage_limit: float | None = None, steady_from: float | None = None
-                     ) -> dict[str, float]:
+                     voltage_limit: float | None = None, steady_from: float | None = None,
+                     y_true: np.ndarray | None = None) -> dict[str, float]:
     """The metrics ``arnnedvsc sim`` writes.
 
     E = Y_d - Y per channel (channel 0 is v, 1 is w for the DMR): RMS, IAE = int |e| dt,
@@ -89,6 +90,11 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
     ``rms_omega_steady``, and the position error after the ramp ``pos_rms_after_ramp``,
     ``pos_max_after_ramp`` (NaN when no sample is that late or there is no pose).
     ``du_max`` is the largest |U(k) - U(k-1)| after the first 0.1 s.
+
+    ``y_true`` (the plant's true output, where known: no noise, body rates rather than
+    encoder rates) adds the same errors on the true motion, E_true = Y_d - Y_true:
+    ``rms_v_true``, ``rms_omega_true``, ``max_abs_v_err_true``, ``max_abs_omega_err_true`` and,
+    with ``steady_from``, ``rms_v_true_steady`` and ``rms_omega_true_steady``.
     """
     e = yd - y
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
@@ -127,8 +133,19 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
     out["saturation_fraction"] = float(np.mean(saturated)) if saturated is not None \
         and len(saturated) else 0.0
     out["learning_fraction"] = learning_fraction(sigma)
+    e_true = None
+    if y_true is not None:
+        e_true = yd - np.asarray(y_true, float)[:len(t)]
+        out["rms_v_true"] = _rms(e_true[:, 0])
+        out["rms_omega_true"] = _rms(e_true[:, 1])
+        out["max_abs_v_err_true"] = float(np.max(np.abs(e_true[:, 0]))) if len(t) else math.nan
+        out["max_abs_omega_err_true"] = float(np.max(np.abs(e_true[:, 1]))) if len(t) \
+            else math.nan
     if steady_from is not None:
         late = t >= steady_from - 1e-12
+        if e_true is not None:
+            out["rms_v_true_steady"] = _rms(e_true[late, 0])
+            out["rms_omega_true_steady"] = _rms(e_true[late, 1])
         ul = u[late]
         out["chattering_steady"] = float(np.mean(np.abs(np.diff(ul, axis=0)))) \
             if len(ul) > 1 else math.nan

@@ -39,6 +39,7 @@ class Trace:
     pose: np.ndarray      # (steps, 3) true pose at k (NaN for NARMA plants)
     pose_d: np.ndarray    # (steps, 3) desired pose at k
     wall_s: float = 0.0
+    y_true: np.ndarray | None = None  # (steps, n) true output at k (no noise, no encoders)
 
 
 class Controller(Protocol):
@@ -84,9 +85,14 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     pending = deque([np.zeros(n)] * getattr(controller, "compute_delay", 0))
     start = time.perf_counter()
     y = plant.reset()
+    # a plain DMR measures its true rates plus noise: record the truth beside it
+    true_rates = not hasattr(plant, "true_y") and hasattr(plant, "v") and hasattr(plant, "w")
+    y_true = np.zeros((steps, n))
     for k in range(steps):
         if has_pose:
             pose[k] = plant.pose
+        if true_rates:
+            y_true[k] = plant.v, plant.w
         out = controller.step(y, yd_table[k:k + offs + 1])
         cols["y"][k], cols["yd"][k] = y, yd_table[k]
         cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (
@@ -101,6 +107,10 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         if progress is not None and k % tick == 0:
             progress(k, steps)
     wall = time.perf_counter() - start
+    if hasattr(plant, "true_y"):
+        y_true = np.array(plant.true_y[:steps], float).reshape(steps, n)
+    elif not true_rates:
+        y_true = cols["y"].copy()  # a plant without noise (NARMA): it measures the truth
     return Trace(t=np.arange(steps) * h, s_norm=s_norm, xi=xi, sigma=sigma, learning=learning,
                  w_norms=w_norms, saturated=saturated, pose=pose, pose_d=pose_d, wall_s=wall,
-                 **cols)
+                 y_true=y_true, **cols)

@@ -11,7 +11,9 @@ Safety: malformed, non-finite or physically implausible messages (a speed beyond
 fit the current run (see ``_state_misfit`` / ``_reference_fits``), which never resets
 anything: a new run is told by the plant's epoch (``plant/epoch``) alone. If the law's state
 goes non-finite anyway, the law is reset, logged and counted (``law_resets``), and the next
-sample is computed from rest. Messages the middleware reports lost are counted
+sample is computed from rest. A law that goes non-finite again within RECOVERY_S of computed
+samples after its reset is not recovering: /diagnostics says ERROR (``law_failing`` 1) until it
+has run RECOVERY_S clean. Messages the middleware reports lost are counted
 (``lost_states``, ``lost_references``). Without a usable
 reference the last voltage is held for ``controller.input_timeout``, then 0 V; without
 states for that long (real time) 0 V is published; an exception of the law (e.g. a singular
@@ -81,6 +83,8 @@ REFERENCE_AHEAD_NS = 2_000_000_000
 # lock-step has one state in flight. Measured with 10,000 forged states: counted + lost =
 # 10,070 (the surplus: the plant's own states the flood pushed out).
 INPUT_DEPTH = 1000
+# a law reset again within this much of computed samples after its last one is not recovering
+RECOVERY_S = 1.0
 
 
 class Controller(Node):
@@ -124,6 +128,9 @@ class Controller(Node):
         self.misstamped_states = self.misstamped_refs = 0
         self.lost_states = self.lost_refs = 0
         self.law_resets = self.runs = 0
+        self.repeat_resets = 0  # resets within RECOVERY_S of computed samples of the last one
+        self.law_failing = False
+        self._since_reset: int | None = None  # samples computed since the last reset
         self._epoch: int | None = None  # the plant's current run, from plant/epoch
         self._misfit_logged: set[str] = set()
         self._reset_logged_ns = 0
@@ -198,6 +205,7 @@ class Controller(Node):
         if self._epoch is not None:
             self.runs += 1
             self.law.reset()
+            self._since_reset, self.law_failing = None, False  # a new run starts clean
             self._last_stamp, self._last_answer, self._pending = -1, None, None
             self._caught_up_ns = -1
             keep = ns > self._epoch  # real time: a later epoch; lock-step: 0 again
@@ -408,6 +416,10 @@ class Controller(Node):
         if bad is not None:
             self._reset_law(bad)
             return None
+        if self._since_reset is not None:
+            self._since_reset += 1
+            if self._since_reset >= RECOVERY_S / self.h:
+                self.law_failing = False
         return out
 
     def _reset_law(self, why: str) -> None:
@@ -416,11 +428,21 @@ class Controller(Node):
         self.errors += 1
         self.law_resets += 1
         self.law.reset()
+        after = self._since_reset
+        again = after is not None and after < RECOVERY_S / self.h
+        news = again and not self.law_failing  # said at once, whatever the throttle
+        if again:
+            self.repeat_resets += 1
+            self.law_failing = True
+        self._since_reset = 0
         now = time.monotonic_ns()
-        if now - self._reset_logged_ns > 1_000_000_000:
+        if news or now - self._reset_logged_ns > 1_000_000_000:
             self._reset_logged_ns = now
-            self.get_logger().error(f"control law failed ({why}): law reset, 0 V for this "
-                                    f"sample, resuming (law_resets {self.law_resets})")
+            self.get_logger().error(
+                f"control law failed ({why}): law reset, 0 V for this sample, resuming "
+                f"(law_resets {self.law_resets})" + (
+                    f"; non-finite again {after} samples after its last reset: not "
+                    "recovering" if again else ""))
 
     def _hold(self, ns: int, now: int, why: str) -> None:
         """Real time, no usable input: the last voltage for input_timeout, then 0 V."""
@@ -493,7 +515,8 @@ class Controller(Node):
             "misstamped_states": self.misstamped_states,
             "misstamped_references": self.misstamped_refs,
             "lost_states": self.lost_states, "lost_references": self.lost_refs,
-            "law_resets": self.law_resets, "runs": self.runs,
+            "law_resets": self.law_resets, "repeat_resets": self.repeat_resets,
+            "law_failing": int(self.law_failing), "runs": self.runs,
             "waiting_for_reference": int(self._pending is not None),
             "compute_p50_us": float(np.percentile(cu, 50)) if cu.size else math.nan,
             "compute_p99_us": float(np.percentile(cu, 99)) if cu.size else math.nan,
@@ -507,6 +530,11 @@ class Controller(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         msg = self.kind if not self.law_resets else \
             f"{self.kind}: law reset {self.law_resets}x after a non-finite state"
+        if self.law_failing:
+            level = DiagnosticStatus.ERROR
+            msg = (f"{self.kind}: the law keeps diverging: non-finite again within "
+                   f"{RECOVERY_S:g} s of its reset ({self.repeat_resets}x; law reset "
+                   f"{self.law_resets}x)")
         arr.status = [status(self, msg, vals, level)]
         self.diag_pub.publish(arr)
 

@@ -57,34 +57,22 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         ref = factory.build_reference(values)
         steps = factory.steps_of(values)
         run = simulate_fast if task.get("fast", True) and supports(ctrl, plant) else simulate
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"):  # a diverged run is reported by its status
             tr = run(ctrl, plant, ref, steps, values["sample_time"])
-        ramp = values["reference.ramp_time"]
-        m = tracking_metrics(tr.t, tr.y, tr.yd, tr.u, tr.pose, tr.pose_d, tr.saturated,
-                             tr.sigma, steady_from=ramp)
-        # the same errors on the true output (no noise, body not encoder velocity)
-        true_y = np.asarray(getattr(plant, "true_y", tr.y), dtype=float)[:steps]
-        e = tr.yd - true_y
-        late = tr.t >= ramp - 1e-12
-        m["rms_v_true"] = _rms(e[:, 0])
-        m["rms_omega_true"] = _rms(e[:, 1])
-        m["rms_v_true_steady"] = _rms(e[late, 0])
-        m["rms_omega_true_steady"] = _rms(e[late, 1])
-        m["max_abs_omega_err_true"] = float(np.max(np.abs(e[:, 1]))) if len(e) else math.nan
-        rec["status"] = "ok" if np.isfinite(tr.u).all() and np.isfinite(tr.y).all() \
-            else "diverged"
+            # the errors on the measured and on the true output (no noise, body rates)
+            m = tracking_metrics(tr.t, tr.y, tr.yd, tr.u, tr.pose, tr.pose_d, tr.saturated,
+                                 tr.sigma, steady_from=values["reference.ramp_time"],
+                                 y_true=tr.y_true)
+        div = factory.divergence_of(tr, values)
+        rec["status"] = "ok" if div is None else "diverged"
         rec["metrics"] = {k: _clean(v) for k, v in m.items()}
-        rec["error"] = ""
+        rec["error"] = "" if div is None else div.line()
     except (ArithmeticError, ValueError, FloatingPointError) as exc:
         rec["status"] = "error"
         rec["error"] = f"{type(exc).__name__}: {exc}"
         rec["metrics"] = {}
     rec["wall_s"] = time.perf_counter() - t0
     return rec
-
-
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
 
 
 def _clean(v: Any) -> Any:

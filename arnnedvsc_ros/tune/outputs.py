@@ -20,13 +20,38 @@ from arnnedvsc_ros.tune.study import counts
 BEST, TRIALS = "best.yaml", "trials.csv"
 
 
-def best_trial(study: Any) -> Any | None:
-    """The finished trial with the lowest score (None if none completed)."""
+def failed_trial(t: Any) -> bool:
+    """Whether every run of a finished trial failed (diverged, an error, a broken
+    constraint): its score is the failure score and says nothing about its values."""
+    runs = t.user_attrs.get("runs", 0)
+    return runs > 0 and t.user_attrs.get("failed_runs", 0) >= runs
+
+
+def complete_trials(study: Any) -> list[Any]:
     from optuna.trial import TrialState
 
-    done = [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    return [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
             if t.value is not None and math.isfinite(t.value)]
+
+
+def best_trial(study: Any) -> Any | None:
+    """The complete trial with the lowest score of those with at least one run that did not
+    fail (None if there is none: no best.yaml)."""
+    done = [t for t in complete_trials(study) if not failed_trial(t)]
     return min(done, key=lambda t: (t.value, t.number)) if done else None
+
+
+def no_best_reason(study: Any) -> str:
+    """Why there is no best trial, in a line: none completed, or every one failed (with the
+    first failure of the first trial)."""
+    done = complete_trials(study)
+    if not done:
+        return "no trial completed, so there is no best.yaml"
+    runs = sum(t.user_attrs.get("runs", 0) for t in done)
+    first = next((t.user_attrs["failures"][0] for t in done if t.user_attrs.get("failures")),
+                 "")
+    return (f"every trial failed ({len(done)} complete trials, all {runs} of their runs "
+            f"failed" + (f"; e.g. {first}" if first else "") + "), so there is no best.yaml")
 
 
 def best_values(spec: TuneSpec, trial: Any) -> dict[str, Any]:
