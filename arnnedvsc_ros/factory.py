@@ -235,11 +235,12 @@ def warm_kernels() -> float:
 
 
 def divergence_of(trace: Any, values: Mapping[str, Any]):
-    """The run's first diverged sample (core/divergence.py), or None: a non-finite measured
-    or true output, command, surface or pose, a speed beyond 5 x the no-load speed at the
-    supply (the DMR) or a command beyond ``controller.voltage_limit``. ``trace`` is a
+    """Where the run diverged, or None: the loop's own stop (``trace.divergence``) or, if
+    earlier, the first sample of a non-finite measured or true output, command, surface or
+    pose, a speed beyond 5 x the no-load speed at the supply (the DMR) or a command beyond
+    ``controller.voltage_limit`` (core/divergence.py). ``trace`` is a
     :class:`~arnnedvsc_ros.core.simulate.Trace`."""
-    from arnnedvsc_ros.core.divergence import first_divergence
+    from arnnedvsc_ros.core.divergence import earliest, first_divergence
 
     signals = {"y": trace.y, "u": trace.u, "s": trace.s}
     if trace.y_true is not None:
@@ -249,8 +250,10 @@ def divergence_of(trace: Any, values: Mapping[str, Any]):
         labels = {"y": ("v", "w"), "y_true": ("true v", "true w"), "u": ("u_l", "u_r"),
                   "pose": ("x", "y", "theta")}
         signals["pose"] = trace.pose
-        # the offline plant applies what the law commands: up to the larger of the two
-        volts = "plant.supply_voltage"
-        wheel = params.plausible_wheel_rate(values, volts) * values["dmr.wheel_radius"]
+        # the robot's own bound: its motors at its supply (the offline plant applies what the
+        # law commands, but a speed no motor at the supply reaches is a runaway of the loop)
+        wheel = params.plausible_wheel_rate(values, "plant.supply_voltage") \
+            * values["dmr.wheel_radius"]
         speed = (wheel, 2.0 * wheel / values["dmr.wheel_separation"])
-    return first_divergence(trace.t, signals, speed, values["controller.voltage_limit"], labels)
+    return earliest(trace.divergence, first_divergence(
+        trace.t, signals, speed, values["controller.voltage_limit"], labels))

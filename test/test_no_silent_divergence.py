@@ -10,7 +10,6 @@ second, whatever the law's nominal model is.
 from __future__ import annotations
 
 import json
-import math
 import time
 
 import numpy as np
@@ -20,7 +19,7 @@ from ros_helpers import REPO, needs_ros
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.cli import main
-from arnnedvsc_ros.core.divergence import first_divergence
+from arnnedvsc_ros.core.divergence import divergence_line, first_divergence
 from arnnedvsc_ros.sweep.execute import run_one
 
 UNSTABLE = {"controller.type": "pi", "pi.kp": 1000.0, "controller.voltage_limit": 1e6,
@@ -36,16 +35,16 @@ def test_the_first_bad_sample_is_found_whatever_signal_it_is_in():
     u[12, 1] = np.nan
     y[9, 1] = 2.5  # w beyond 2 rad/s three samples before the NaN
     d = first_divergence(t, {"y": y, "u": u}, (1.0, 2.0), 24.0, {"y": ("v", "w")})
-    assert (d.k, d.t) == (9, pytest.approx(0.09))
+    assert (d.step, d.t) == (9, pytest.approx(0.09))
     assert "|w| = 2.5 rad/s" in d.what
-    assert d.line().startswith("diverged at t = 0.09 s: ")
+    assert divergence_line(d).startswith("diverged at t = 0.09 s: ")
     y[9, 1] = 0.0
     d = first_divergence(t, {"y": y, "u": u}, (1.0, 2.0), 24.0)
-    assert d.k == 12 and "u[1] = nan" in d.what
+    assert d.step == 12 and "u[1] = nan" in d.what
     u[4, 0] = -30.0  # a command beyond the law's own limit
-    assert first_divergence(t, {"y": y, "u": u}, (1.0, 2.0), 24.0).k == 4
+    assert first_divergence(t, {"y": y, "u": u}, (1.0, 2.0), 24.0).step == 4
     # without bounds only finiteness counts
-    assert first_divergence(t, {"y": y * 0 + 1e12, "u": u}).k == 12
+    assert first_divergence(t, {"y": y * 0 + 1e12, "u": u}).step == 12
 
 
 def test_the_bound_is_five_times_the_no_load_speed_at_the_supply():
@@ -58,7 +57,7 @@ def test_the_bound_is_five_times_the_no_load_speed_at_the_supply():
     assert factory.divergence_of(trace, values) is None
     trace.y_true[1, 0] = 1.001 * v_max
     d = factory.divergence_of(trace, values)
-    assert d.k == 1 and f"{v_max:.4g} m/s" in d.what and "true v" in d.what
+    assert d.step == 1 and f"{v_max:.4g} m/s" in d.what and "true v" in d.what
 
 
 # --- sim and the fast path ---------------------------------------------------------------------
@@ -81,8 +80,6 @@ def test_sim_and_the_fast_path_end_a_diverged_run_at_the_same_sample(tmp_path, c
     rec = run_one({"values": values, "key": "k"})
     assert rec["status"] == "diverged"
     assert rec["error"] == f"diverged at t = {m['diverged_at_s']:.4g} s: {m['diverged_what']}"
-    # without the guard the run would have looked finite: a runaway, not a NaN
-    assert math.isfinite(rec["metrics"]["rms_v_true"])
 
 
 def test_a_stable_paper_preset_is_not_flagged(tmp_path):

@@ -51,6 +51,7 @@ def metrics_of(trace: Trace, values: dict) -> dict:
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.analysis.report import write_json
     from arnnedvsc_ros.commands import guards
+    from arnnedvsc_ros.core.divergence import divergence_line
     from arnnedvsc_ros.plots import remove_plots
 
     # every check before the loop runs: a bad value or path never costs a simulation
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     written[1].write_text(params.to_preset(values))
     if div is not None:
         remove_plots(out)  # no stale figures of an earlier run beside this one's metrics
-        print(f"arnnedvsc sim: {div.line()} (no plots; {written[0]} says where)",
+        print(f"arnnedvsc sim: {divergence_line(div)} (no plots; {written[0]} says where)",
               file=sys.stderr)
         return 1
     if args.no_plots:

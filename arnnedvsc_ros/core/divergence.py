@@ -1,6 +1,8 @@
 """Whether a run diverged, and where: the one check ``sim``, the sweep and the tuner share.
 
-A run has diverged at the first sample k where
+The loops themselves stop a run whose controller output goes non-finite or whose plant state
+runs away beyond what 10 kV could drive (``Trace.divergence``, core/simulate.py). This adds
+the robot's own bounds, on the trace. A run has diverged at the first sample k where
 
 - any of the measured output Y(k), the true output, the command U(k), the surface S(k) or the
   true pose is not finite, or
@@ -17,22 +19,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
+from arnnedvsc_ros.core.simulate import Divergence
 
-@dataclass(frozen=True)
-class Divergence:
-    """The first diverged sample: its index, time and what was out of bounds (a phrase)."""
 
-    k: int
-    t: float
-    what: str
+def divergence_line(d: Divergence) -> str:
+    """'diverged at t = 0.41 s: |v| = 3.1e+05 m/s beyond the plausible 1.25 m/s'."""
+    return f"diverged at t = {d.t:.4g} s: {d.what}"
 
-    def line(self) -> str:
-        """'diverged at t = 0.41 s: v = 3.1e+05 m/s beyond the plausible 1.25 m/s'."""
-        return f"diverged at t = {self.t:.4g} s: {self.what}"
+
+def earliest(*found: Divergence | None) -> Divergence | None:
+    """The earliest of the divergences found (by time), or None."""
+    return min((d for d in found if d is not None), key=lambda d: d.t, default=None)
 
 
 def _first(mask: np.ndarray) -> int:

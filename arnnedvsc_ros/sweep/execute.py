@@ -42,6 +42,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     step-by-step ``simulate`` otherwise or when the task says ``"fast": False`` (the same
     numbers either way; the benchmark times both)."""
     from arnnedvsc_ros import factory
+    from arnnedvsc_ros.core.divergence import divergence_line
     from arnnedvsc_ros.core.fast import simulate_fast, supports
     from arnnedvsc_ros.core.metrics import tracking_metrics
     from arnnedvsc_ros.core.simulate import simulate
@@ -66,7 +67,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         div = factory.divergence_of(tr, values)
         rec["status"] = "ok" if div is None else "diverged"
         rec["metrics"] = {k: _clean(v) for k, v in m.items()}
-        rec["error"] = "" if div is None else div.line()
+        rec["error"] = "" if div is None else divergence_line(div)
     except (ArithmeticError, ValueError, FloatingPointError) as exc:
         rec["status"] = "error"
         rec["error"] = f"{type(exc).__name__}: {exc}"
