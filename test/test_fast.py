@@ -26,7 +26,7 @@ EVENTS = {"scenario.floor_time": 0.25, "scenario.payload_time": 0.25,
           "scenario.disturbance_start": 0.1, "scenario.disturbance_length": 0.2,
           "reference.ramp_time": 0.2}
 FIELDS = ("y", "yd", "u", "u_eq", "u_sw", "s", "s_norm", "xi", "sigma", "w_norms", "pose",
-          "pose_d")
+          "pose_d", "y_true")
 
 
 def _build(config: str, controller: str, scenario: str):

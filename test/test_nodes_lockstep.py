@@ -45,6 +45,15 @@ def test_lockstep_equals_offline(tmp_path, config, compute_delay):
     every = round(1.0 / (values["plant.odom_rate"] * values["sample_time"]))
     assert finite[::every].all() and finite[-1], f"{finite.sum()} odom samples"
     assert np.max(np.abs(off.pose[finite] - tr["pose"][finite])) <= 1e-9
+    # odom's twist is the plant's true [v, w]: the offline truth at the same samples, and the
+    # run's *_true metrics are the RMS of the reference minus it over those samples
+    assert np.max(np.abs(off.y_true[finite] - tr["y_true"][finite])) <= 1e-9
+    e_true = off.yd[finite] - off.y_true[finite]
+    m_true = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert m_true["truth_samples"] == finite.sum()
+    assert m_true["rms_v_true"] == pytest.approx(np.sqrt(np.mean(e_true[:, 0] ** 2)), abs=1e-9)
+    assert m_true["rms_omega_true"] == pytest.approx(np.sqrt(np.mean(e_true[:, 1] ** 2)),
+                                                     abs=1e-9)
     # the same metric keys as `arnnedvsc sim`, plus the timing
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
     missing = set(metrics_of(off, values)) - set(m)

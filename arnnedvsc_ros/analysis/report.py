@@ -225,6 +225,10 @@ def _g(v: Any) -> str:
     return f"{v:.2g}" if isinstance(v, float) and math.isfinite(v) else str(v)
 
 
+def _finite(x: Any) -> bool:
+    return isinstance(x, int | float) and math.isfinite(x)
+
+
 def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list[str]:
     """Two lines: what a run shows (from its metrics and parameters) and where to read why."""
     v = values or {}
@@ -234,8 +238,12 @@ def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list
     n_events = len(m.get("safety_events") or [])
     parts = []
     if isinstance(pos, float) and math.isfinite(pos):  # the DMR
-        parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
-                     f"{_g(m.get('rms_omega'))} rad/s RMS")
+        parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v_true'))} m/s and w to "
+                     f"{_g(m.get('rms_omega_true'))} rad/s RMS on the true motion (measured: "
+                     f"{_g(m.get('rms_v'))} m/s, {_g(m.get('rms_omega'))} rad/s)"
+                     if _finite(m.get("rms_v_true")) else
+                     f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
+                     f"{_g(m.get('rms_omega'))} rad/s RMS as measured (no ground truth)")
         if v.get("pose_loop.enabled", False):
             after = m.get("pos_rms_after_ramp", pos)
             parts.append(f"the pose loop keeps the path to {_g(after)} m RMS after the ramp")

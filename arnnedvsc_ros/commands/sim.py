@@ -124,8 +124,9 @@ def run_label(out: str | Path) -> str:
 
 
 def format_metrics(m: dict) -> str:
-    keys = ("rms_v", "rms_omega", "rms_pos", "max_pos_err", "chattering", "peak_voltage",
-            "saturation_fraction", "learning_fraction", "steps", "wall_s")
+    keys = ("rms_v_true", "rms_omega_true", "rms_v", "rms_omega", "rms_pos", "max_pos_err",
+            "chattering", "peak_voltage", "saturation_fraction", "learning_fraction", "steps",
+            "wall_s")
     width = max(len(k) for k in keys)
     rows = [f"{'metric':<{width}}  value", f"{'-' * width}  ----------"]
     for k in keys:

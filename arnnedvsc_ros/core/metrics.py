@@ -61,6 +61,11 @@ def plant_counts(diag: Mapping[str, str]) -> dict[str, float | int]:
     return out
 
 
+# the errors on the true motion that ``tracking_metrics`` adds when it is given the truth
+TRUE_KEYS = ("rms_v_true", "rms_omega_true", "max_abs_v_err_true", "max_abs_omega_err_true",
+             "rms_v_true_steady", "rms_omega_true_steady")
+
+
 def learning_fraction(sigma: np.ndarray | None) -> float:
     """Share of the samples the law computed (finite sigma) on which it learned (sigma > 0).
 

@@ -24,7 +24,12 @@ import numpy as np
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.events import safety_events
-from arnnedvsc_ros.core.metrics import controller_counts, plant_counts, tracking_metrics
+from arnnedvsc_ros.core.metrics import (
+    TRUE_KEYS,
+    controller_counts,
+    plant_counts,
+    tracking_metrics,
+)
 from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.progress import ProgressLine
@@ -109,6 +114,7 @@ class _Recorder:
         n = steps
         self.state = np.full((n, len(wire.STATE_LABELS)), math.nan)
         self.pose = np.full((n, 3), math.nan)
+        self.true_y = np.full((n, 2), math.nan)  # the plant's true [v, w] (odom's twist)
         # the plant's wheel rates of every sample (wheel_states): Y for the metrics even where
         # the controller's answer was lost, as the analysis of a bag takes it
         self.wheels = np.full((n, 2), math.nan)
@@ -116,7 +122,7 @@ class _Recorder:
         self.have = np.zeros(n, bool)
         self.epoch_ns: int | None = None
         self.pending_state: list[tuple[int, list[float]]] = []
-        self.pending_odom: list[tuple[int, tuple[float, float, float]]] = []
+        self.pending_odom: list[tuple[int, tuple[float, ...]]] = []
         self.plant_diag: dict[str, str] = {}
         self.ctrl_diag: dict[str, str] = {}
         self.count = 0
@@ -163,8 +169,13 @@ class _Recorder:
     def add_wheels(self, ns: int, rates: tuple[float, float]) -> None:
         self._put(self.wheels, self.pending_wheels, ns, rates)
 
-    def add_odom(self, ns: int, pose: tuple[float, float, float]) -> None:
-        self._put(self.pose, self.pending_odom, ns, pose)
+    def add_odom(self, ns: int, odom: tuple[float, ...]) -> None:
+        """odom: the true pose (x, y, theta) and its twist, the true (v, w)."""
+        if self.epoch_ns is None:
+            self.pending_odom.append((ns, odom))
+            return
+        self._put(self.pose, self.pending_odom, ns, odom[:3])
+        self._put(self.true_y, self.pending_odom, ns, odom[3:5])
 
     def trace(self, reference) -> dict[str, np.ndarray]:
         col = self.state
@@ -185,7 +196,7 @@ class _Recorder:
             "w_norms": col[:, [ix["w1"], ix["w2"], ix["w3"], ix["w4"]]],
             "saturated": col[:, ix["saturated"]] > 0.5, "pose": self.pose, "pose_d": pose_d,
             "compute_us": col[:, ix["compute_us"]], "held": col[:, ix["held"]] > 0.5,
-            "received": self.have.copy(), "wheel_rates": self.wheels,
+            "received": self.have.copy(), "wheel_rates": self.wheels, "y_true": self.true_y,
         }
 
 
@@ -215,10 +226,11 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
                            (msg.velocity[0], msg.velocity[1]))
 
     def on_odom(msg: Odometry) -> None:
-        p = msg.pose.pose
+        p, tw = msg.pose.pose, msg.twist.twist
         rec.add_odom(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
                      (p.position.x, p.position.y,
-                      wire.quaternion_yaw(p.orientation.z, p.orientation.w)))
+                      wire.quaternion_yaw(p.orientation.z, p.orientation.w),
+                      tw.linear.x, tw.angular.z))
 
     def on_epoch(msg: Header) -> None:
         rec.set_epoch(msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
@@ -553,6 +565,13 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
                     "pos_rms_after_ramp", "pos_max_after_ramp"):
             m[key] = mp.get(key, math.nan)
     m["pose_samples"] = int(with_pose.sum())
+    # the error on the true motion: the plant's ground truth (odom's twist) where it was sent
+    truth = sel & np.isfinite(trace["y_true"]).all(axis=1)
+    mt = tracking_metrics(trace["t"][truth], y[truth], yd[truth], u[truth],
+                          steady_from=values["reference.ramp_time"],
+                          y_true=trace["y_true"][truth]) if truth.any() else {}
+    m.update({key: mt.get(key, math.nan) for key in TRUE_KEYS})
+    m["truth_samples"] = int(truth.sum())
     m["wall_s"] = _f(plant_diag, "sim_time") / _f(plant_diag, "realtime_factor") \
         if plant_diag else math.nan
     for key in TIMING_KEYS:

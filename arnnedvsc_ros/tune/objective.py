@@ -32,7 +32,8 @@ from arnnedvsc_ros.params import ParameterError
 # What a run record's metrics hold (sweep.execute.run_one), plus what the fast path adds.
 METRICS = (
     "rms_v", "rms_omega", "rms_v_steady", "rms_omega_steady", "rms_v_true", "rms_omega_true",
-    "rms_v_true_steady", "rms_omega_true_steady", "max_abs_omega_err_true", "iae_v",
+    "rms_v_true_steady", "rms_omega_true_steady", "max_abs_v_err_true",
+    "max_abs_omega_err_true", "iae_v",
     "iae_omega", "ise_v", "ise_omega", "itae_v", "itae_omega", "chattering",
     "chattering_steady", "peak_voltage", "control_energy", "saturation_fraction",
     "learning_fraction", "rms_pos", "max_pos_err", "final_pos_err", "rms_heading",
