@@ -121,8 +121,11 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
     kind = controller or values["controller.type"]
     delay = params.compute_delay_of(values)  # a node passes its resolved value
     if kind == "pi":
+        # the robot preset's pose loop and velocity estimator, where the preset has them
+        pose = robot_pose_gains(values) if not is_narma(values) else None
         pi = PIController(pi_gains(values), None if is_narma(values) else dmr_params(values),
-                          h=values["sample_time"])
+                          h=values["sample_time"], pose=pose,
+                          estimator_time_constant=values["robot.estimator_time_constant"])
         pi.compute_delay = delay  # the PI does not predict; the loop applies it that late
         return pi
     model = build_nominal(values)
@@ -167,11 +170,9 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
     if values["robot.feedback"] == "measured" and values["robot.estimator_time_constant"] == 0.0 \
             and not values["pose_loop.enabled"]:
         return None
-    from arnnedvsc_ros.core.pose_loop import KanayamaGains
     from arnnedvsc_ros.core.robot_loop import RobotLoopConfig
 
-    pose = KanayamaGains(values["pose_loop.k_x"], values["pose_loop.k_y"],
-                         values["pose_loop.k_theta"]) if values["pose_loop.enabled"] else None
+    pose = robot_pose_gains(values)
     return RobotLoopConfig(h=values["sample_time"], feedback=values["robot.feedback"],
                            filter_time_constant=values["robot.filter_time_constant"],
                            estimator_time_constant=values["robot.estimator_time_constant"],
@@ -186,6 +187,16 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
                            model_correction_slow_time_constant=values[
                                "robot.model_correction_slow_time_constant"],
                            pose=pose)
+
+
+def robot_pose_gains(values: Mapping[str, Any]):
+    """Kanayama's gains of ``pose_loop.*``, or None when the pose loop is off."""
+    from arnnedvsc_ros.core.pose_loop import KanayamaGains
+
+    if not values["pose_loop.enabled"]:
+        return None
+    return KanayamaGains(values["pose_loop.k_x"], values["pose_loop.k_y"],
+                         values["pose_loop.k_theta"])
 
 
 def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:

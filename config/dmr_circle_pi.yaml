@@ -1,5 +1,8 @@
-# The PI baseline (core/baseline.py) on the DMR tracking the 6 m circle at 0.496 rad/s.
-# One file for every node (and for `arnnedvsc sim`): each takes the names it declares.
+# The PI baseline (core/baseline.py) on the DMR tracking the 6 m circle at 0.496 rad/s:
+# wheel-velocity PI loops behind a [v, w] mapping, no pose loop, the measured rates fed back
+# (config/dmr_robot.yaml with --controller pi gives the PI the robot preset's pose loop and
+# velocity estimator). One file for every node (and for `arnnedvsc sim`): each takes the
+# names it declares; the surface/dvsc/arnn values are the paper's, for --controller arnnedvsc.
 /**:
   ros__parameters:
     sample_time: 0.0025
@@ -14,7 +17,7 @@
       omega: 0.496
       ramp_time: 3.0          # the paper steps (0.0); a real robot ramps up from rest
     controller:
-      type: arnnedvsc
+      type: pi
       mode: causal
       nominal_form: exact
       voltage_limit: 24.0

@@ -129,3 +129,67 @@ def test_sim_command_accepts_pi(tmp_path):
                "--controller", "pi", "--duration", "1.0", "--out", str(tmp_path),
                "--no-plots", "--quiet"])
     assert rc == 0 and (tmp_path / "metrics.json").exists()
+
+
+def test_the_pi_with_the_robot_loops_is_the_bare_pi_on_their_signals():
+    """The fair baseline: a PI with the pose loop and the estimator gives, sample by sample,
+    what the bare PI gives on the estimate (a first-order low-pass written out here) and on
+    the reference rates plus Kanayama's correction (odometry and the law written out here),
+    so it is those loops and nothing else."""
+    import math
+
+    from arnnedvsc_ros.core.pose_loop import KanayamaGains
+
+    h, tau, (kx, ky, kth) = 0.0025, 0.015, (7.0, 1.5, 1.1)
+    p = DMRParams()
+    looped = PIController(PIGains(u_max=24.0), p, h, pose=KanayamaGains(kx, ky, kth),
+                          estimator_time_constant=tau)
+    bare = PIController(PIGains(u_max=24.0), p, h)
+    rng = np.random.default_rng(4)
+    a = 1.0 - math.exp(-h / tau)
+    yf = None
+    x = y_ = th = xd = yd_ = thd = 0.0
+    prev = None
+    for k in range(300):
+        y = np.array([0.8, 0.3]) * min(1.0, k / 100) + 0.02 * rng.standard_normal(2)
+        yd = np.array([[1.0, 0.25], [1.0, 0.25]]) * min(1.0, k / 80)
+        # odometry of the period [k-1, k] that just ended: its measured rate is y(k) (an
+        # encoder's rate is the period's mean), the reference's the trapezoid
+        if prev is not None:
+            for (v, w), which in ((y, "x"), (0.5 * (prev + yd[0]), "d")):
+                if which == "x":
+                    mid = th + 0.5 * w * h
+                    x, y_, th = x + v * h * math.cos(mid), y_ + v * h * math.sin(mid), th + w * h
+                else:
+                    mid = thd + 0.5 * w * h
+                    xd, yd_, thd = (xd + v * h * math.cos(mid), yd_ + v * h * math.sin(mid),
+                                    thd + w * h)
+        prev = yd[0].copy()
+        ex = math.cos(th) * (xd - x) + math.sin(th) * (yd_ - y_)
+        ey = -math.sin(th) * (xd - x) + math.cos(th) * (yd_ - y_)
+        eth = math.remainder(thd - th, 2 * math.pi)
+        corr = np.array([yd[0, 0] * math.cos(eth) + kx * ex - yd[0, 0],
+                         yd[0, 1] + yd[0, 0] * (ky * ey + kth * math.sin(eth)) - yd[0, 1]])
+        yf = y.copy() if yf is None else yf + a * (y - yf)
+        got = looped.step(y, yd).u
+        want = bare.step(yf, yd + corr).u
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9, err_msg=f"k = {k}")
+    assert abs(ex) + abs(ey) > 1e-3  # the pose loop had an error to correct
+
+
+def test_dmr_circle_pi_runs_the_pi_and_the_robot_preset_gives_it_its_loops(tmp_path):
+    import json
+
+    from arnnedvsc_ros.cli import main
+
+    cfg = factory.__file__.replace("arnnedvsc_ros/factory.py", "config/")
+    assert params.load(cfg + "dmr_circle_pi.yaml")["controller.type"] == "pi"
+    rc = main(["sim", "--config", cfg + "dmr_circle_pi.yaml", "--duration", "0.5", "--out",
+               str(tmp_path), "--no-plots", "--quiet"])
+    assert rc == 0
+    assert json.loads((tmp_path / "metrics.json").read_text())["controller"] == "pi"
+    c = factory.build_controller(params.load(cfg + "dmr_robot.yaml", {"controller.type": "pi"}))
+    assert isinstance(c, PIController) and c._pp[13] == 1.0 and c._pp[17] < 1.0
+    bare = factory.build_controller(params.load(cfg + "dmr_circle.yaml",
+                                                {"controller.type": "pi"}))
+    assert bare._pp[13] == 0.0 and bare._pp[17] == 1.0  # the paper presets: the bare PI

@@ -31,6 +31,12 @@ them, so the achievable decay rate is ~3.8 1/s). Result: slowest poles -3.8 and 
 For the NARMA examples (no wheels) the mapping is the identity and there is no
 feed-forward: a decoupled PI on each output.
 
+A fair comparison with the robot preset: with ``pose`` (``pose_loop.*``) and
+``estimator_time_constant`` (``robot.estimator_time_constant``) the PI gets the very pose
+loop and velocity estimator the robot loop puts around ARNNEDVSC (core/pi_kernel.py): it
+tracks the reference rates plus Kanayama's correction, on the measured rates through the
+first-order estimator. Both are off in the paper presets, where the PI is the one above.
+
 Same interface as :class:`~arnnedvsc_ros.core.dvsc.DVSC`: ``step(y, yd) -> ControlOutput``,
 ``sample_offsets()``, ``reset()``, and a ``gains`` attribute that may be replaced live.
 Pure numpy.
@@ -47,6 +53,7 @@ from scipy.linalg import expm
 from arnnedvsc_ros.core import pi_kernel as pk
 from arnnedvsc_ros.core.dvsc import ControlOutput, output_of
 from arnnedvsc_ros.core.law_kernel import out_size
+from arnnedvsc_ros.core.pose_loop import KanayamaGains
 
 ANTI_WINDUP = ("back_calculation", "conditional", "none")
 FEEDFORWARD = ("back_emf", "none")
@@ -93,12 +100,19 @@ class PIController:
 
     n = 2
 
-    def __init__(self, gains: PIGains, params=None, h: float = 0.0025) -> None:
+    def __init__(self, gains: PIGains, params=None, h: float = 0.0025,
+                 pose: KanayamaGains | None = None, estimator_time_constant: float = 0.0
+                 ) -> None:
         if not h > 0.0:
             raise ValueError(f"PIController: h must be > 0, got {h}")
         self.h = float(h)
         self._pp = np.zeros(pk.PI_SIZE)
         self._pp[pk.H] = self.h
+        if pose is not None:
+            self._pp[pk.POSE] = 1.0
+            self._pp[pk.K:pk.K + 3] = (pose.k_x, pose.k_y, pose.k_theta)
+        self._pp[pk.A_E] = 1.0 - math.exp(-self.h / estimator_time_constant) \
+            if estimator_time_constant > 0.0 else 1.0
         self._out = np.zeros(out_size(2))
         self.gains = gains
         self.params = params
@@ -148,8 +162,8 @@ class PIController:
         self._pp[pk.EMF:pk.EMF + 2] = self.emf
 
     def reset(self) -> None:
-        """Integrators to zero."""
-        self.z = np.zeros(2)
+        """Integrators to zero; the estimator and the pose loop start again."""
+        self.z = np.zeros(pk.Z_SIZE)
         self.k = 0
 
     def sample_offsets(self) -> int:
