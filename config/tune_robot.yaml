@@ -46,7 +46,7 @@ space:
   robot.surface_decay: {low: 0.0, high: 1.0}
   robot.friction_band[*]: {low: 0.02, high: 1.0, log: true}
   robot.estimator_time_constant: {low: 0.001, high: 0.1, log: true}
-  robot.learning_filter_time_constant: {low: 0.03, high: 3.0, log: true}
+  robot.learning_filter_time_constant: {low: 0.005, high: 3.0, log: true}  # holds the preset's 0.0133
   robot.input_scale[0]: {low: 0.3, high: 10.0, log: true}
   robot.input_scale[1]: {low: 0.1, high: 5.0, log: true}
   arnn.gamma[0]: {low: 0.01, high: 10.0, log: true}

@@ -25,6 +25,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run the trials' runs on a Dask distributed scheduler")
     p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe",
                    help="Optuna sampler (seeded by the spec's seed; default tpe)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="the study's seed (default: the spec's seed): with one worker the "
+                        "same spec, seed and --trials give the same trials; see "
+                        "docs/tuning.md for several workers")
     p.add_argument("--resume", action="store_true",
                    help="require an existing study in DIR and continue it")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -69,13 +73,14 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     try:
         spec, study, c = run_tune(args.spec, out, args.trials, args.workers, args.scheduler,
-                                  args.sampler, args.resume, progress=not args.quiet)
+                                  args.sampler, args.resume, progress=not args.quiet,
+                                  seed=args.seed)
     except TuneError as exc:
         print(f"arnnedvsc tune: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         # what finished is kept: write it out, then stop (running again goes on)
-        spec = load_tune_spec(args.spec)
+        spec = load_tune_spec(args.spec, args.seed)
         written, _ = write_outputs(spec, open_study(spec, out, args.sampler), out, False)
         print(f"arnnedvsc tune: interrupted; wrote {', '.join(map(str, written))}; run the "
               "same command again to go on", file=sys.stderr)
@@ -84,6 +89,13 @@ def run(args: argparse.Namespace) -> int:
     summary = {k: c[k] for k in ("finished", "complete", "pruned", "invalid", "errors",
                                  "failed_runs", "best", "best_number", "wall_s")}
     summary["written"] = [str(p) for p in written]
+    from arnnedvsc_ros.tune.outputs import base_trial, versus_base
+
+    base = base_trial(spec, study)
+    summary["seed"] = spec.seed
+    summary["base_number"] = None if base is None else base.number
+    summary["base_score"] = None if base is None or base.value is None else base.value
+    summary["versus_base"] = versus_base(spec, study)
     print(json.dumps(summary, indent=2))
     if not has_best:
         from arnnedvsc_ros.tune.outputs import no_best_reason

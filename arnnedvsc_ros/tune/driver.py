@@ -36,11 +36,12 @@ def _check_counts(trials: Any, workers: Any) -> None:
 
 def run_tune(spec_path: str | Path, out: str | Path, trials: int, workers: int | None = None,
              scheduler: str | None = None, sampler: str = "tpe", resume: bool = False,
-             progress: bool = True) -> tuple[TuneSpec, Any, dict[str, Any]]:
+             progress: bool = True, seed: int | None = None
+             ) -> tuple[TuneSpec, Any, dict[str, Any]]:
     """Run (or resume) the study until it holds ``trials`` finished trials; return the spec,
-    the study and the final counts."""
+    the study and the final counts. ``seed`` replaces the spec's ``seed``."""
     _check_counts(trials, workers)
-    spec = load_tune_spec(spec_path)
+    spec = load_tune_spec(spec_path, seed)
     make_sampler(sampler, spec.seed)  # a missing optuna or cmaes is refused before DIR is made
     out = Path(out)
     if resume and not (out / "study.db").exists():
@@ -78,7 +79,7 @@ def run_tune(spec_path: str | Path, out: str | Path, trials: int, workers: int |
 
 def _processes(study: Any, spec: TuneSpec, trials: int, out: Path, sampler: str, n: int,
                bar: Progress) -> None:
-    procs = [wk.spawn(out, spec.path, trials, sampler, i) for i in range(n)]
+    procs = [wk.spawn(out, spec.path, trials, sampler, i, spec.seed) for i in range(n)]
     try:
         while any(p.poll() is None for p in procs):
             time.sleep(0.5)

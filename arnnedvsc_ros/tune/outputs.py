@@ -54,6 +54,36 @@ def no_best_reason(study: Any) -> str:
             f"failed" + (f"; e.g. {first}" if first else "") + "), so there is no best.yaml")
 
 
+def base_trial(spec: TuneSpec, study: Any) -> Any | None:
+    """The first finished trial at the base preset's own point (trial 0, or its redo)."""
+    from arnnedvsc_ros.tune.space import base_point
+
+    point = base_point(spec.space, spec.base_values)
+    return next((t for t in study.get_trials(deepcopy=False)
+                 if t.state.name in ("COMPLETE", "PRUNED") and t.params == point), None)
+
+
+def versus_base(spec: TuneSpec, study: Any) -> str:
+    """One line: the best trial's score next to the base preset's, on the same runs, and
+    whether the best is better at all."""
+    best, base = best_trial(study), base_trial(spec, study)
+    if base is None:
+        return "the base preset's trial has not finished: no comparison"
+    runs = base.user_attrs.get("runs", "?")
+    if base.state.name != "COMPLETE":
+        return (f"the base preset (trial #{base.number}) was pruned after scenario "
+                f"{base.user_attrs.get('pruned_after', '?')}: no score on all the runs")
+    if best is None:
+        return f"the base preset (trial #{base.number}) scored {base.value:.6g} on its {runs} runs"
+    if best.number == base.number or not best.value < base.value:
+        return (f"the best is the base preset itself: no trial scored below its "
+                f"{base.value:.6g} (trial #{base.number}, {runs} runs); best.yaml is the base")
+    gain = 100.0 * (1.0 - best.value / base.value) if base.value > 0 else math.nan
+    return (f"best trial #{best.number} scored {best.value:.6g} against the base preset's "
+            f"{base.value:.6g} (trial #{base.number}) on the same {runs} runs: "
+            f"{gain:.3g} % lower")
+
+
 def best_values(spec: TuneSpec, trial: Any) -> dict[str, Any]:
     """The preset best.yaml holds: the base, the spec's ``set`` and the trial's values."""
     return spec.preset(overrides_of(spec.space, trial.params, spec.base_values))
@@ -74,6 +104,7 @@ def write_best(spec: TuneSpec, study: Any, out: Path) -> Path | None:
         f"# spec: {spec.path} (sha256 {spec.digest[:16]})",
         f"# date: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%dT%H:%M:%SZ')}",
         f"# tuned: {tuned}",
+        f"# {versus_base(spec, study)}",
         "# Check it: arnnedvsc sim --config best.yaml --out out/check (docs/tuning.md).",
     ]
     path = out / BEST

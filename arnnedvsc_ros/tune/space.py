@@ -167,21 +167,34 @@ def overrides_of(dims: list[Dim], sampled: Mapping[str, Any], base: Mapping[str,
 
 
 def base_point(dims: list[Dim], base: Mapping[str, Any]) -> dict[str, Any]:
-    """The base preset's own values as a point of the space (the first trial of a study, so
-    a tune never ends worse than its base). A dimension whose base value is outside its
-    range, or a tied array whose elements differ, is left out (the sampler draws it)."""
+    """The base preset's own values as a point of the space: the first trial of a study, so
+    that a tune never ends worse than its base on its own runs. A base value the space cannot
+    hold (outside its range, not among its choices, off an integer step, or a tied array
+    whose elements differ) is refused with a ParameterError naming it: the tune would
+    otherwise start from a point that is not the base."""
     point: dict[str, Any] = {}
     for d in dims:
         value = base[d.name]
         if d.tied:
             if len(set(value)) != 1:
-                continue
+                raise _err(d.key, value, f"the base preset's {d.name} has different elements "
+                           f"{value}: tie them only where they are equal, or tune "
+                           f"{d.name}[0], [1], ... one by one")
             value = value[0]
         elif d.index is not None:
             value = value[d.index]
         if d.kind == "choice":
-            if value in d.choices:
-                point[d.key] = value
-        elif d.low <= value <= d.high:
-            point[d.key] = int(value) if d.kind == "int" else float(value)
+            if value not in d.choices:
+                raise _err(d.key, list(d.choices), f"the base preset's value {value!r} is not "
+                           "among the choices; add it (trial 0 is the base preset)")
+            point[d.key] = value
+            continue
+        if not d.low <= value <= d.high:
+            raise _err(d.key, f"[{d.low:g}, {d.high:g}]", f"the base preset's value {value:g} "
+                       "lies outside the range; widen it to include the base (trial 0 is the "
+                       "base preset)")
+        if d.kind == "int" and d.step and (int(value) - int(d.low)) % d.step:
+            raise _err(d.key, f"step {d.step}", f"the base preset's value {value} is off the "
+                       f"range's steps from {d.low:g}")
+        point[d.key] = int(value) if d.kind == "int" else float(value)
     return point

@@ -29,7 +29,7 @@ from arnnedvsc_ros import params
 from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
 from arnnedvsc_ros.sweep.spec import expand, seeds_of, twin_task
 from arnnedvsc_ros.tune.objective import Objective, parse_objective
-from arnnedvsc_ros.tune.space import Dim, parse_space
+from arnnedvsc_ros.tune.space import Dim, base_point, parse_space
 
 SWEEP_KEYS = ("base", "set", "scenarios", "seeds", "random")
 KEYS = (*SWEEP_KEYS, "space", "objective", "prune", "seed")
@@ -111,8 +111,9 @@ def _prune(doc: Any) -> dict[str, float] | None:
     return out
 
 
-def load_tune_spec(path: str | Path) -> TuneSpec:
-    """Read and check a spec completely: a bad one is refused here, before any trial."""
+def load_tune_spec(path: str | Path, seed: int | None = None) -> TuneSpec:
+    """Read and check a spec completely: a bad one is refused here, before any trial.
+    ``seed`` (``--seed``) replaces the spec's ``seed``."""
     path = Path(path)
     doc = read_yaml_mapping(path, "SPEC", "tune spec", "a mapping")
     unknown = sorted(set(doc) - set(KEYS))
@@ -131,9 +132,10 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
     sweep["controllers"] = {base_values["controller.type"]: {}}
     space = parse_space(doc.get("space"))
     _refuse_clashes(space, sweep)
-    seed = doc.get("seed", 0)
+    seed = doc.get("seed", 0) if seed is None else seed
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ParameterError("seed", seed, "the sampler's seed: an integer >= 0")
+    base_point(space, base_values)  # trial 0 is the base preset exactly, or no tune
     names = set(base_preset) | set(common) | {d.name for d in space}
     spec = TuneSpec(path, hashlib.sha256(path.read_bytes()).hexdigest(), sweep, space,
                     parse_objective(doc.get("objective")), _prune(doc.get("prune")), seed,

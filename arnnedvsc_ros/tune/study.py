@@ -80,21 +80,76 @@ def _storage(out: Path) -> Any:
     return storage
 
 
-def make_sampler(kind: str, seed: int) -> Any:
+# The trials the sampler draws at random before it models the scores (TPE's default start-up):
+# each one's point is a function of (seed, trial number) alone, so they are the same for any
+# number of workers and in any order of asks
+STARTUP_TRIALS = 10
+
+
+def make_sampler(kind: str, seed: int, study_seed: int | None = None) -> Any:
+    """The ``kind`` sampler seeded with ``seed`` (its modelling phase), behind the start-up
+    of :data:`STARTUP_TRIALS` points drawn from ``study_seed`` (default ``seed``) and the
+    trial number."""
     optuna = import_optuna()
     if kind == "tpe":
-        return optuna.samplers.TPESampler(seed=seed, constant_liar=True)
-    if kind == "cmaes":
+        inner = optuna.samplers.TPESampler(seed=seed, constant_liar=True,
+                                           n_startup_trials=STARTUP_TRIALS)
+    elif kind == "cmaes":
         try:
             import cmaes  # noqa: F401
         except ImportError:
             raise TuneError(f"--sampler cmaes needs the cmaes package: pip install "
                             f"'{CMAES}'") from None
         # categorical dimensions (CMA-ES cannot) are drawn by a seeded TPE
-        return optuna.samplers.CmaEsSampler(
+        inner = optuna.samplers.CmaEsSampler(
             seed=seed, warn_independent_sampling=False,
             independent_sampler=optuna.samplers.TPESampler(seed=seed))
-    raise TuneError(f"--sampler {kind!r}: tpe|cmaes")
+    else:
+        raise TuneError(f"--sampler {kind!r}: tpe|cmaes")
+    return _seeded_startup(inner, seed if study_seed is None else study_seed)
+
+
+def trial_seed(study_seed: int, number: int, key: str) -> int:
+    """The seed of one start-up trial's draw of one dimension."""
+    import zlib
+
+    return int(np.random.SeedSequence([study_seed, number, zlib.crc32(key.encode())])
+               .generate_state(1)[0])
+
+
+def _seeded_startup(inner: Any, study_seed: int) -> Any:
+    """``inner`` with its first STARTUP_TRIALS trials (by number) drawn uniformly (as
+    Optuna's RandomSampler draws) from :func:`trial_seed`, not from a shared stream."""
+    optuna = import_optuna()
+
+    class SeededStartup(optuna.samplers.BaseSampler):
+        def infer_relative_search_space(self, study: Any, trial: Any) -> dict:
+            if trial.number < STARTUP_TRIALS:
+                return {}
+            return inner.infer_relative_search_space(study, trial)
+
+        def sample_relative(self, study: Any, trial: Any, space: dict) -> dict:
+            if trial.number < STARTUP_TRIALS:
+                return {}
+            return inner.sample_relative(study, trial, space)
+
+        def sample_independent(self, study: Any, trial: Any, name: str, dist: Any) -> Any:
+            if trial.number < STARTUP_TRIALS:
+                one = optuna.samplers.RandomSampler(seed=trial_seed(study_seed, trial.number,
+                                                                    name))
+                return one.sample_independent(study, trial, name, dist)
+            return inner.sample_independent(study, trial, name, dist)
+
+        def before_trial(self, study: Any, trial: Any) -> None:
+            inner.before_trial(study, trial)
+
+        def after_trial(self, study: Any, trial: Any, state: Any, values: Any) -> None:
+            inner.after_trial(study, trial, state, values)
+
+        def reseed_rng(self) -> None:
+            inner.reseed_rng()
+
+    return SeededStartup()
 
 
 def make_pruner(spec: TuneSpec) -> Any:
@@ -123,15 +178,20 @@ def open_study(spec: TuneSpec, out: Path, sampler: str = "tpe", worker: int = 0)
         n = len(optuna.load_study(study_name=STUDY_NAME, storage=storage).trials)
     study = optuna.create_study(storage=storage, study_name=STUDY_NAME, direction="minimize",
                                 load_if_exists=True, pruner=make_pruner(spec),
-                                sampler=make_sampler(sampler, sampler_seed(spec.seed, n, worker)))
+                                sampler=make_sampler(sampler, sampler_seed(spec.seed, n, worker),
+                                                     spec.seed))
     held = study.user_attrs.get("spec_digest")
     if held is None:
         study.set_user_attr("spec_digest", spec.digest)
         study.set_user_attr("spec_path", str(spec.path))
         study.set_user_attr("space", [d.key for d in spec.space])
+        study.set_user_attr("seed", spec.seed)
     elif held != spec.digest:
         raise TuneError(f"{out} holds a study of another spec ({study.user_attrs.get('spec_path')}"
                         f", sha256 {held[:12]}); give a new --out")
+    elif study.user_attrs.get("seed", spec.seed) != spec.seed:
+        raise TuneError(f"{out} holds a study of --seed {study.user_attrs['seed']}, not "
+                        f"{spec.seed}; give a new --out or the same seed")
     return study
 
 

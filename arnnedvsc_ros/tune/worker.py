@@ -13,11 +13,12 @@ from arnnedvsc_ros.tune.workers import die_with_parent
 
 
 def main(argv: list[str]) -> int:
-    """``OUT SPEC N SAMPLER INDEX PPID``: run trials of the study in OUT until it holds N."""
-    out, spec_path, n_trials, sampler, index, ppid = argv
+    """``OUT SPEC N SAMPLER INDEX PPID SEED``: run trials of the study in OUT until it holds
+    N."""
+    out, spec_path, n_trials, sampler, index, ppid, seed = argv
     die_with_parent(int(ppid))
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    spec = load_tune_spec(spec_path)
+    spec = load_tune_spec(spec_path, int(seed))
     study = open_study(spec, Path(out), sampler, worker=int(index) + 1)
     worker_loop(study, spec, int(n_trials), Path(out), evaluate_runs)
     return 0

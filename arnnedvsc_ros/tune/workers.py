@@ -1,6 +1,7 @@
 """Where a tune's trials run: local worker processes, or Dask for the runs.
 
-* **Local processes.** ``python -m arnnedvsc_ros.tune.worker OUT SPEC N SAMPLER INDEX PPID``:
+* **Local processes.** ``python -m arnnedvsc_ros.tune.worker OUT SPEC N SAMPLER INDEX PPID
+  SEED``:
   each worker opens the shared SQLite study and runs :func:`study.worker_loop`. A worker
   dies with its parent (``PR_SET_PDEATHSIG``), ignores Ctrl-C (the parent stops it), and a
   trial it leaves RUNNING is requeued by the parent.
@@ -22,14 +23,15 @@ from typing import Any
 from arnnedvsc_ros.tune.evaluate import evaluate_runs
 
 
-def spawn(out: Path, spec_path: Path, n_trials: int, sampler: str, index: int
+def spawn(out: Path, spec_path: Path, n_trials: int, sampler: str, index: int, seed: int
           ) -> subprocess.Popen:
-    """Start local worker ``index``; its output goes to ``out/worker-<index>.log``."""
+    """Start local worker ``index`` (the study's ``seed``); its output goes to
+    ``out/worker-<index>.log``."""
     log = open(Path(out) / f"worker-{index}.log", "wb")  # the child holds its own copy
     try:
         return subprocess.Popen(
             [sys.executable, "-m", "arnnedvsc_ros.tune.worker", str(out), str(spec_path),
-             str(n_trials), sampler, str(index), str(os.getpid())],
+             str(n_trials), sampler, str(index), str(os.getpid()), str(seed)],
             stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
     finally:
         log.close()
