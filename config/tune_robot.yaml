@@ -5,6 +5,11 @@
 # learning-off twins (objective.ablation).
 #   arnnedvsc tune config/tune_robot.yaml --trials 300 --out out/tune_robot
 # Trial 0 is the preset itself, so best.yaml never scores worse than it (docs/tuning.md).
+# Sizes follow the robot ({of|per: NAME, times: x}, docs/tuning.md): the circle is drawn
+# around the base preset's own, the payload, pushes and traction are per kg (kg m^2) of the
+# robot, omega's weight is its half track, the voltage walls a share of its supply. On the
+# paper's DMR (20 kg, 24 V, L = 0.25 m, a 3 m circle at 0.496 rad/s) they are the sizes of
+# issue 8; for another robot change `base:` only.
 base: dmr_robot.yaml
 set:
   sim.duration: 15.0
@@ -27,19 +32,21 @@ scenarios:
     scenario.floor_time: {uniform: [5.0, 10.0]}
   payload:
     <<: *exact
-    scenario.payload_mass: 10.0
+    scenario.payload_mass: {of: dmr.mass, times: 0.5}          # 10 kg on 20 kg
     scenario.payload_time: {uniform: [0.5, 12.0]}
   disturbance:
     <<: *exact
     scenario.disturbance_start: {uniform: [5.0, 9.0]}
-  slip: *exact
+    scenario.disturbance_force: {of: dmr.mass, times: 0.75}    # 15 N: 0.75 m/s^2
+    scenario.disturbance_torque: {of: dmr.inertia, times: 6.0} # 3 N m: 6 rad/s^2
+  slip: {<<: *exact, scenario.traction_force: {of: dmr.mass, times: 1.5}}  # 30 N
   timing: {<<: *exact, scenario.extra_delay: 1, scenario.command_loss: 0.05}
   nominal_encoders: {plant.scenario: nominal, plant.encoder_counts: 4096}
   friction_1.5_encoders: {<<: *friction, plant.encoder_counts: 4096}
 seeds: 2
 random:
-  reference.radius: {uniform: [2.5, 3.25]}
-  reference.omega: {uniform: [0.42, 0.50]}
+  reference.radius: {uniform: [0.833333, 1.083333], of: reference.radius}  # 2.5-3.25 m
+  reference.omega: {uniform: [0.846774, 1.008065], of: reference.omega}    # 0.42-0.50
 space:
   robot.filter_time_constant: {low: 0.01, high: 0.5, log: true}
   robot.input_hold: {low: 0.0, high: 1.0}
@@ -66,13 +73,13 @@ objective:
   # V/step, du_max and saturation well outside theirs (2 V, 1 %).
   weights:
     rms_v_true: 1.0
-    rms_omega_true: 0.125
-    pos_rms_after_ramp: 1.0
-    chattering: 0.1
+    rms_omega_true: {of: dmr.wheel_separation, times: 0.5}     # L/2 = 0.125 m
+    pos_rms_after_ramp: {per: reference.radius, times: 3.0}    # 1 per m on 3 m
+    chattering: {per: plant.supply_voltage, times: 2.4}        # 0.1 per V/step at 24 V
     saturation_fraction: 1.0
   constraints:
-    chattering: {max: 0.05}
-    du_max: {max: 5.0}
+    chattering: {max: {of: plant.supply_voltage, times: 0.0020833333}}  # 0.05 V/step
+    du_max: {max: {of: plant.supply_voltage, times: 0.2083333333}}      # 5 V
     saturation_fraction: {max: 0.2}
   failure_score: 10.0
   # issue 8: the network, not the feedback, must carry the model error. Each model-error run

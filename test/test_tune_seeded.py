@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+import pytest
 import yaml
 from ros_helpers import REPO
 from test_tune import _spec
@@ -79,3 +81,50 @@ def test_trial_0_is_the_base_and_the_same_seed_gives_the_same_trials_for_1_and_2
     rc = main(["tune", str(spec), "--trials", "4", "--seed", "6", "--out",
                str(tmp_path / "a"), "--quiet", "--no-plots"])
     assert rc == 1 and "--seed 5" in capsys.readouterr().err
+
+
+def test_the_robot_spec_sizes_follow_the_base_robot(tmp_path):
+    """config/tune_robot.yaml on another robot (only `base:` changed): the payload, the
+    pushes, the traction, the circle, omega's weight and the voltage walls scale with that
+    robot's constants; on the paper's DMR they are issue 8's sizes."""
+    from arnnedvsc_ros import params
+    from arnnedvsc_ros.tune import load_tune_spec
+
+    paper = load_tune_spec(REPO / "config" / "tune_robot.yaml")
+    doc = yaml.safe_load((REPO / "config" / "dmr_robot.yaml").read_text())
+    p = doc["/**"]["ros__parameters"]
+    p["dmr"] = {"mass": 4.0, "inertia": 0.05, "wheel_separation": 0.2}
+    p["plant"]["supply_voltage"] = p["controller"]["voltage_limit"] = 12.0
+    p["reference"].update(radius=1.0, omega=0.4)
+    (tmp_path / "small.yaml").write_text(yaml.safe_dump(doc))
+    spec_doc = yaml.safe_load((REPO / "config" / "tune_robot.yaml").read_text())
+    spec_doc["base"] = str(tmp_path / "small.yaml")
+    (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec_doc))
+    small = load_tune_spec(tmp_path / "spec.yaml")
+
+    def scenario(spec, name):
+        return dict(spec.groups({}))[name]
+
+    for spec, mass, inertia, half, supply, radius in ((paper, 20.0, 0.5, 0.125, 24.0, 3.0),
+                                                      (small, 4.0, 0.05, 0.1, 12.0, 1.0)):
+        assert scenario(spec, "payload")[0]["values"]["scenario.payload_mass"] == \
+            pytest.approx(0.5 * mass)
+        v = scenario(spec, "disturbance")[0]["values"]
+        assert v["scenario.disturbance_force"] == pytest.approx(0.75 * mass)
+        assert v["scenario.disturbance_torque"] == pytest.approx(6.0 * inertia)
+        assert scenario(spec, "slip")[0]["values"]["scenario.traction_force"] == \
+            pytest.approx(1.5 * mass)
+        radii = [t["values"]["reference.radius"] for _, ts in spec.groups({}) for t in ts]
+        assert min(radii) >= 0.8333 * radius and max(radii) <= 1.0834 * radius
+        assert spec.objective.weights["rms_omega_true"] == pytest.approx(half)
+        assert spec.objective.constraints["chattering"][1] == pytest.approx(supply / 480)
+    # the same seed draws the same multiple of each robot's radius
+    a = [t["values"]["reference.radius"] for t in scenario(paper, "nominal")]
+    b = [t["values"]["reference.radius"] for t in scenario(small, "nominal")]
+    assert np.allclose(np.array(b) * 3.0, a, rtol=1e-12)
+    # a relative size naming no parameter is refused in one line
+    bad = dict(spec_doc, scenarios={"payload": {"scenario.payload_mass":
+                                                {"of": "dmr.mas", "times": 0.5}}})
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(bad))
+    with pytest.raises(params.ParameterError, match=r"scenario\.payload_mass\.of"):
+        load_tune_spec(tmp_path / "bad.yaml")

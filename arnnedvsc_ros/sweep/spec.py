@@ -23,6 +23,14 @@ name): the same seed draws the same value for every controller and scenario (pai
 comparisons), in any process, in any order. The run's ``seed`` parameter is the seed too
 (RNN initial weights, noise stream).
 
+Sizes that follow the robot: ``{of: NAME, times: x}`` is x times the run's value of the
+parameter NAME (``{of: dmr.mass, times: 0.5}``: a payload of half the robot's mass),
+``{per: NAME, times: x}`` is x divided by it, and a distribution with ``of: NAME`` draws a
+multiple of it (``{uniform: [0.8, 1.1], of: reference.radius}``: 0.8-1.1 x the preset's
+radius). NAME's value is the run's own before any draw or relative value (for a parameter
+that is itself drawn, the value below the draw: the base's or ``set``'s), element by element
+for an array.
+
 Precedence, lowest first: base preset, ``set``, ``random``, the scenario's, the
 controller's, the parameter set's. Each run's key is a hash of its full validated
 parameter set, so a changed spec reruns exactly the runs it changed.
@@ -87,11 +95,51 @@ def run_key(values: Mapping[str, Any]) -> str:
 
 
 def is_random(value: Any) -> bool:
-    return isinstance(value, Mapping) and len(value) == 1 and next(iter(value)) in DISTRIBUTIONS
+    """A distribution ``{uniform: [a, b]}`` (etc.), optionally relative (``of: NAME``)."""
+    if not isinstance(value, Mapping):
+        return False
+    keys = set(value) - {"of"}
+    return len(keys) == 1 and next(iter(keys)) in DISTRIBUTIONS
 
 
-def draw(name: str, spec: Mapping[str, Any], seed: int) -> Any:
-    """The value of a random parameter for ``seed`` (deterministic in (seed, name))."""
+def is_relative(value: Any) -> bool:
+    """``{of: NAME, times: x}`` or ``{per: NAME, times: x}``: a size that follows NAME."""
+    return isinstance(value, Mapping) and set(value) in ({"of", "times"}, {"per", "times"})
+
+
+def _reference(where: str, spec: Mapping[str, Any], key: str, plain: Mapping[str, Any]) -> Any:
+    """The value of the parameter ``spec[key]`` names, from ``plain`` (else its default)."""
+    name = spec[key]
+    p = params.BY_NAME.get(str(name))
+    if p is None:
+        raise ParameterError(f"{where}.{key}", name, "unknown parameter (see docs/parameters.md)")
+    ref = plain.get(p.name, p.default)
+    if isinstance(ref, bool) or not isinstance(ref, int | float | list):
+        raise ParameterError(f"{where}.{key}", name, "names a parameter without a number")
+    return ref
+
+
+def relative(where: str, spec: Mapping[str, Any], plain: Mapping[str, Any]) -> Any:
+    """The number (or array) a relative value ``{of|per: NAME, times: x}`` stands for."""
+    x = spec["times"]
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise ParameterError(f"{where}.times", x, "a number")
+    key = "of" if "of" in spec else "per"
+    ref = np.asarray(_reference(where, spec, key, plain), dtype=float)
+    if key == "per" and np.any(ref == 0.0):
+        raise ParameterError(f"{where}.per", spec[key], "is 0: nothing to divide by")
+    out = x * ref if key == "of" else x / ref
+    return out.tolist() if np.ndim(out) else float(out)
+
+
+def draw(name: str, spec: Mapping[str, Any], seed: int, plain: Mapping[str, Any] | None = None
+         ) -> Any:
+    """The value of a random parameter for ``seed`` (deterministic in (seed, name)); with
+    ``of: NAME``, that many times NAME's value in ``plain``."""
+    scale = None
+    if "of" in spec:
+        scale = np.asarray(_reference(f"random.{name}", spec, "of", plain or {}), dtype=float)
+        spec = {k: v for k, v in spec.items() if k != "of"}
     (dist, args), = spec.items()
     rng = np.random.default_rng([int(seed), zlib.crc32(name.encode())])
     if dist == "choice":
@@ -104,6 +152,8 @@ def draw(name: str, spec: Mapping[str, Any], seed: int) -> Any:
         out = rng.normal(a, b)
     else:
         out = np.exp(rng.uniform(np.log(a), np.log(b)))
+    if scale is not None:
+        out = out * scale
     return out.tolist() if np.ndim(out) else float(out)
 
 
@@ -215,8 +265,14 @@ def expand(doc: Mapping[str, Any]) -> list[RunSpec]:
             merged["controller.type"] = ct
         merged.update(ct_over)
         merged.update(ps_over)
-        drawn = {n: draw(n, v, seed) for n, v in merged.items() if is_random(v)}
+        # what a relative size refers to: the run's values below any draw or relative value
+        plain: dict[str, Any] = {}
+        for layer in (base, common, {"seed": seed}, sc_over, ct_over, ps_over):
+            plain.update({n: v for n, v in layer.items()
+                          if not (is_random(v) or is_relative(v))})
+        drawn = {n: draw(n, v, seed, plain) for n, v in merged.items() if is_random(v)}
         merged.update(drawn)
+        merged.update({n: relative(n, v, plain) for n, v in merged.items() if is_relative(v)})
         try:
             values = params.validate(merged)
         except ParameterError as exc:

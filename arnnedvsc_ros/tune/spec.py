@@ -27,7 +27,7 @@ from typing import Any
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
-from arnnedvsc_ros.sweep.spec import expand, seeds_of, twin_task
+from arnnedvsc_ros.sweep.spec import expand, is_random, is_relative, relative, seeds_of, twin_task
 from arnnedvsc_ros.tune.objective import Objective, parse_objective
 from arnnedvsc_ros.tune.space import Dim, base_point, parse_space
 
@@ -128,7 +128,9 @@ def load_tune_spec(path: str | Path, seed: int | None = None) -> TuneSpec:
     if not isinstance(common, Mapping):
         raise ParameterError("set", common, "must be a mapping of parameter: value")
     base_preset = params.read_preset(sweep["base"])
-    base_values = params.validate({**base_preset, **common})
+    fixed = {n: relative(f"set.{n}", v, base_preset) if is_relative(v) else v
+             for n, v in common.items() if not is_random(v)}
+    base_values = params.validate({**base_preset, **fixed})
     sweep["controllers"] = {base_values["controller.type"]: {}}
     space = parse_space(doc.get("space"))
     _refuse_clashes(space, sweep)
@@ -138,7 +140,8 @@ def load_tune_spec(path: str | Path, seed: int | None = None) -> TuneSpec:
     base_point(space, base_values)  # trial 0 is the base preset exactly, or no tune
     names = set(base_preset) | set(common) | {d.name for d in space}
     spec = TuneSpec(path, hashlib.sha256(path.read_bytes()).hexdigest(), sweep, space,
-                    parse_objective(doc.get("objective")), _prune(doc.get("prune")), seed,
+                    parse_objective(_follow_robot(doc.get("objective"), base_values)),
+                    _prune(doc.get("prune")), seed,
                     base_values, base_preset, sorted(names))
     groups = spec.groups({})  # every run of the base set must be valid: scenarios, draws, seeds
     ab = spec.objective.ablation
@@ -154,6 +157,25 @@ def load_tune_spec(path: str | Path, seed: int | None = None) -> TuneSpec:
                                      "unknown parameter")
         spec.ablated_tasks(groups[0][1])
     return spec
+
+
+def _follow_robot(doc: Any, values: Mapping[str, Any]) -> Any:
+    """The objective with each relative weight or bound (``{of|per: NAME, times: x}``, see
+    sweep/spec.py) as the number it stands for on the base robot."""
+    if not isinstance(doc, Mapping):
+        return doc
+    out = dict(doc)
+    weights = doc.get("weights")
+    if isinstance(weights, Mapping):
+        out["weights"] = {m: relative(f"objective.weights.{m}", w, values)
+                          if is_relative(w) else w for m, w in weights.items()}
+    cons = doc.get("constraints")
+    if isinstance(cons, Mapping):
+        out["constraints"] = {
+            m: {k: relative(f"objective.constraints.{m}.{k}", b, values) if is_relative(b)
+                else b for k, b in c.items()} if isinstance(c, Mapping) else c
+            for m, c in cons.items()}
+    return out
 
 
 def _refuse_clashes(space: list[Dim], sweep: Mapping[str, Any]) -> None:
