@@ -55,6 +55,8 @@ def test_the_bound_is_five_times_the_no_load_speed_at_the_supply():
 
     trace = run_values(values)
     assert factory.divergence_of(trace, values) is None
+    assert trace.y_true is None  # no noise: Y is the truth; give it a truth that runs away
+    trace.y_true = trace.y.copy()
     trace.y_true[1, 0] = 1.001 * v_max
     d = factory.divergence_of(trace, values)
     assert d.step == 1 and f"{v_max:.4g} m/s" in d.what and "true v" in d.what

@@ -47,8 +47,9 @@ def test_lockstep_equals_offline(tmp_path, config, compute_delay):
     assert np.max(np.abs(off.pose[finite] - tr["pose"][finite])) <= 1e-9
     # odom's twist is the plant's true [v, w]: the offline truth at the same samples, and the
     # run's *_true metrics are the RMS of the reference minus it over those samples
-    assert np.max(np.abs(off.y_true[finite] - tr["y_true"][finite])) <= 1e-9
-    e_true = off.yd[finite] - off.y_true[finite]
+    truth = off.y if off.y_true is None else off.y_true  # None: Y is the truth offline
+    assert np.max(np.abs(truth[finite] - tr["y_true"][finite])) <= 1e-9
+    e_true = off.yd[finite] - truth[finite]
     m_true = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert m_true["truth_samples"] == finite.sum()
     assert m_true["rms_v_true"] == pytest.approx(np.sqrt(np.mean(e_true[:, 0] ** 2)), abs=1e-9)

@@ -76,11 +76,14 @@ def _print_info(directory: str, show_qos: bool, verify: bool = True) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from arnnedvsc_ros.analysis.batch import check_bag_dir
     from arnnedvsc_ros.bag.errors import BagError
     from arnnedvsc_ros.bag.folder import allow_outside
 
     allow_outside(args.allow_outside)
     try:
+        # not a bag at all (an output folder): say so, rather than suggest a reindex
+        check_bag_dir(args.directory)
         if args.bag_command == "info":
             _print_info(args.directory, args.qos, verify=not args.no_verify)
         else:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -43,7 +44,7 @@ def run_values(values: dict, duration: float | None = None, progress=None) -> Tr
 def metrics_of(trace: Trace, values: dict) -> dict:
     m = tracking_metrics(trace.t, trace.y, trace.yd, trace.u, trace.pose, trace.pose_d,
                          trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"],
-                         y_true=trace.y_true)
+                         y_true=trace.y if trace.y_true is None else trace.y_true)
     m["wall_s"] = trace.wall_s
     return m
 
@@ -70,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     with np.errstate(all="ignore"):  # a diverging run is reported below, in one line
         trace = run_values(values, None, None if line is None else progress)
     if line is not None:
+        progress(len(trace.t), len(trace.t))  # off a terminal the last line says it all ran
         line.end()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -131,5 +133,7 @@ def format_metrics(m: dict) -> str:
     rows = [f"{'metric':<{width}}  value", f"{'-' * width}  ----------"]
     for k in keys:
         v = m.get(k)
-        rows.append(f"{k:<{width}}  {v:.6g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+        if isinstance(v, float):
+            v = f"{v:.6g}" if math.isfinite(v) else "n/a (too short a run, or no pose)"
+        rows.append(f"{k:<{width}}  {v}")
     return "\n".join(rows)

@@ -65,7 +65,11 @@ class Trace:
     wall_s: float = 0.0
     # None, or where the run was stopped as diverged (the rows after divergence.step are NaN)
     divergence: Divergence | None = None
-    y_true: np.ndarray | None = None  # (steps, n) true output at k (no noise, no encoders)
+    # the robot's true motion (no noise, no encoders: the plant's ``true_y`` or a noisy plain
+    # DMR's own rates; None where Y is the truth, ``measures_truth``), and the controller's
+    # own estimate of Y where it has one (the robot loop's Yf)
+    y_true: np.ndarray | None = None
+    y_est: np.ndarray | None = None
 
 
 class Controller(Protocol):
@@ -117,6 +121,7 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     # a plain DMR measures its true rates plus noise: record the truth beside it
     true_rates = not hasattr(plant, "true_y") and hasattr(plant, "v") and hasattr(plant, "w")
     y_true = np.full((steps, n), math.nan)
+    y_est = np.full((steps, n), math.nan) if hasattr(controller, "estimate") else None
     out_buffer = getattr(controller, "out_buffer", None)
     plant_check = getattr(plant, "divergence", None)
     divergence = None
@@ -130,6 +135,8 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (
             out.u, out.u_eq, out.u_sw, out.s)
         s_norm[k], xi[k], sigma[k] = out.s_norm, out.xi, out.sigma
+        if y_est is not None:
+            y_est[k] = controller.estimate
         learning[k], saturated[k], w_norms[k] = out.learning, out.saturated, out.w_norms
         what = (output_divergence(out_buffer(), n) if out_buffer is not None
                 else output_divergence(np.asarray(out.u, float), n))
@@ -151,14 +158,20 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     if hasattr(plant, "true_y"):
         rows = np.array(plant.true_y[:steps], float).reshape(-1, n)
         y_true[:len(rows)] = rows
-    elif not true_rates:
-        y_true = cols["y"].copy()  # a plant without noise (NARMA): it measures the truth
+    elif measures_truth(plant):
+        y_true = None  # Y is the true output itself
     if divergence is not None:
         nan_after(divergence.step + 1, *(a for name, a in cols.items() if name != "yd"), s_norm,
-                  xi, sigma, w_norms, pose, y_true)
+                  xi, sigma, w_norms, pose, *(a for a in (y_true, y_est) if a is not None))
     return Trace(t=np.arange(steps) * h, s_norm=s_norm, xi=xi, sigma=sigma, learning=learning,
                  w_norms=w_norms, saturated=saturated, pose=pose, pose_d=pose_d, wall_s=wall,
-                 divergence=divergence, y_true=y_true, **cols)
+                 divergence=divergence, y_true=y_true, y_est=y_est, **cols)
+
+
+def measures_truth(plant: Plant) -> bool:
+    """Whether ``plant``'s measured Y is its true output (no recorded ``true_y``, no noise:
+    a plain DMR without noise, the NARMA examples); then ``Trace.y_true`` is None."""
+    return not hasattr(plant, "true_y") and not any(getattr(plant, "noise_std", (0.0,)))
 
 
 def nan_after(k: int, *arrays: np.ndarray) -> None:

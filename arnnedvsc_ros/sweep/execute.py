@@ -63,7 +63,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
             # the errors on the measured and on the true output (no noise, body rates)
             m = tracking_metrics(tr.t, tr.y, tr.yd, tr.u, tr.pose, tr.pose_d, tr.saturated,
                                  tr.sigma, steady_from=values["reference.ramp_time"],
-                                 y_true=tr.y_true)
+                                 y_true=tr.y if tr.y_true is None else tr.y_true)
         div = factory.divergence_of(tr, values)
         rec["status"] = "ok" if div is None else "diverged"
         rec["metrics"] = {k: _clean(v) for k, v in m.items()}
