@@ -104,7 +104,7 @@ class RobotLoop:
             raise ValueError(f"robot.feedback must be measured|model, not {cfg.feedback!r}")
         if cfg.feedback == "model" and law.preview < 1:
             raise ValueError("robot.feedback model needs the causal mode (a one-step prediction)")
-        if law.n != 2 or law.kernel_args()[6] < 0:
+        if law.n != 2 or not law.model_compiled:
             raise ValueError("the robot loop needs a compiled nominal model with n = 2")
         self.law, self.cfg = law, cfg
         self.compute_delay = law.compute_delay
@@ -150,7 +150,7 @@ class RobotLoop:
     def reset(self) -> None:
         self.law.reset()
         p, m = self.law.preview, self.law.model
-        lst = self.law.kernel_args()[18]
+        lst = self.law.kernel_args()[17]
         self._rs = np.zeros(rk.STATE_SIZE)
         self._comps = np.zeros((p + 1, 2))
         self._steps = np.zeros((p + 1, lst.shape[0]))
@@ -179,6 +179,14 @@ class RobotLoop:
     @property
     def pose_d(self) -> tuple[float, float, float]:
         return tuple(self._rs[rk.POSE_D:rk.POSE_D + 3].tolist())
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """Yf(k), the velocity estimator's [v, w] (the law's input under measured feedback);
+        NaN before the first sample."""
+        if self._rs[rk.HAS_YF] == 0.0:
+            return np.full(2, np.nan)
+        return self._rs[rk.YF:rk.YF + 2].copy()
 
     @property
     def model_error(self) -> np.ndarray:
