@@ -318,9 +318,11 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     skipped: list[str] = []  # what read_arrays could not read: said in the notes, not fatal
     bar.show("")
 
+    got: dict[str, dict[str, np.ndarray]] = {}  # topic -> what was read (for its extent)
+
     def read(base: str, fields: list[str]) -> dict[str, np.ndarray]:
         bar.show(f"reading {found[base]}")
-        data = read_arrays(path, found[base], fields, problems=skipped)
+        data = got[found[base]] = read_arrays(path, found[base], fields, problems=skipped)
         bar.advance(counts[found[base]], f"read {found[base]}")
         if on_progress is not None:
             on_progress(base)
@@ -489,22 +491,19 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
             pass
     if math.isnan(run.wall_s) and len(ws_log) > 1:
         run.wall_s = float(ws_log[-1] - ws_log[0]) / 1e9
-    read_back = {WHEEL_STATES: ws, CONTROLLER_STATE: cs, REFERENCE: ref, ODOM: odom,
-                 MOTOR_VOLTAGES: mv}
-    run.extents = extents({found[b]: d for b, d in read_back.items() if d is not None}, t0)
+    # on the samples' time base: the topics with header stamps (receive times are not)
+    run.extents = extents({k: d for k, d in got.items() if "header.stamp" in d}, t0)
     run.incomplete = shortfalls(run, values, found.get(WHEEL_STATES) or found.get(
-        CONTROLLER_STATE, ""), [found[b] for b in (ODOM, REFERENCE) if b in found])
+        CONTROLLER_STATE, ""), [t for t in got if t != found.get(EPOCH)])
     return run
 
 
 def extents(data: dict[str, dict[str, np.ndarray]], t0: int) -> dict[str, tuple[float, float,
                                                                              int]]:
-    """Topic -> (first, last stamp, count) of what was read: header stamps where the
-    messages have them (the samples' time base, seconds from ``t0``), else receive times."""
+    """Topic -> (first, last header stamp [s from ``t0``], count) of what was read."""
     out = {}
     for topic, d in data.items():
         st = d.get("header.stamp")
-        st = st if st is not None and st.size else d.get("log_time")
         if st is None or not st.size:
             continue
         out[topic] = ((int(st.min()) - t0) / 1e9, (int(st.max()) - t0) / 1e9, int(st.size))

@@ -71,6 +71,11 @@ def run_metrics(run) -> dict[str, Any]:
     m["inputs"] = dict(run.sources)
     m["missing"] = list(run.missing)
     m["incomplete"] = list(getattr(run, "incomplete", []))
+    ps = m.get("plant_steps")
+    if isinstance(ps, int) and ps < m.get("steps", 0):
+        # a cut bag: its newest /diagnostics came before its last samples
+        m["incomplete"].append(f"the plant's counts are its last status in the bag, at sample "
+                               f"{ps} of the {m['steps']} recorded")
     m["topic_extents"] = {k: list(v) for k, v in getattr(run, "extents", {}).items()}
     m["notes"] = list(run.notes)
     return m
