@@ -298,3 +298,28 @@ def test_event_lines_show_the_worst_kinds_and_the_longest_first():
     assert lines[2] == "... and 1 more command_timeout"
     assert lines[3].startswith("unanswered at t = 0.000 s") and lines[-1] == \
         "... and 6 more unanswered"
+
+
+def test_what_it_shows_names_what_went_wrong_and_counts_in_the_singular():
+    from arnnedvsc_ros import params
+    from arnnedvsc_ros.analysis.report import story
+
+    values = params.load(REPO / "config" / "dmr_robot.yaml")
+    event = {"kind": "command_timeout", "t": 1.0, "duration_s": 0.01, "samples": 4}
+    m = {"controller": "arnnedvsc", "rms_v": 0.01, "rms_omega": 0.1, "rms_pos": 0.002,
+         "pos_rms_after_ramp": float("nan"), "duration_s": 1.0, "latency_max_ms": 2480.0,
+         "period_max_ms": 3.0, "clock_lag_max_s": 2.49, "unanswered_states": 12,
+         "steps": 400, "incomplete": ["the samples end at t = 1.000 s of the 15 s run"],
+         "safety_events": [event], "mode": "realtime"}
+    shows = story(m, values)[0]
+    assert "a 2.5 s stall" in shows and "2.5 s behind wall time" in shows
+    assert "12 of 400 samples lost their answer" in shows
+    assert "incomplete bag: the samples end at t = 1.000 s" in shows
+    assert "ends before the 3 s ramp does" in shows and " nan" not in shows
+    assert "1 safety event (" in shows and "1 safety events" not in shows
+    clean = dict(m, latency_max_ms=1.0, clock_lag_max_s=0.0, unanswered_states=0,
+                 incomplete=[], safety_events=[], pos_rms_after_ramp=0.001)
+    shows = story(clean, values)[0]
+    assert "stall" not in shows and "behind" not in shows and "no safety event" in shows
+    waited = story(dict(m, mode="lockstep"), values)[0]
+    assert "no effect on the control" in waited and "a 2.5 s stall" not in waited

@@ -287,7 +287,10 @@ def troubles(m: Mapping[str, Any]) -> list[str]:
     lost samples and an incomplete recording. Empty for a clean run."""
     out = []
     stall = max(_num(m, "latency_max_ms"), _num(m, "period_max_ms"))
-    if stall > STALL_MS:
+    if stall > STALL_MS and m.get("mode") == "lockstep":
+        out.append(f"the simulated clock waited up to {stall / 1e3:.2g} s for an answer (a "
+                   "stall of the machine or a node; lock-step: no effect on the control)")
+    elif stall > STALL_MS:
         out.append(f"a {stall / 1e3:.2g} s stall (the longest tick period or state -> command "
                    "wait: the machine or a node paused)")
     lag = _num(m, "clock_lag_max_s")
