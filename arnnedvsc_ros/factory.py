@@ -125,8 +125,11 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
     kind = controller or values["controller.type"]
     delay = params.compute_delay_of(values)  # a node passes its resolved value
     if kind == "pi":
+        # the robot preset's pose loop and velocity estimator, where the preset has them
+        pose = robot_pose_gains(values) if not is_narma(values) else None
         pi = PIController(pi_gains(values), None if is_narma(values) else dmr_params(values),
-                          h=values["sample_time"])
+                          h=values["sample_time"], pose=pose,
+                          estimator_time_constant=values["robot.estimator_time_constant"])
         pi.compute_delay = delay  # the PI does not predict; the loop applies it that late
         return pi
     if kind == "excitation":
@@ -187,11 +190,9 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
     if values["robot.feedback"] == "measured" and values["robot.estimator_time_constant"] == 0.0 \
             and not values["pose_loop.enabled"]:
         return None
-    from arnnedvsc_ros.core.pose_loop import KanayamaGains
     from arnnedvsc_ros.core.robot_loop import RobotLoopConfig
 
-    pose = KanayamaGains(values["pose_loop.k_x"], values["pose_loop.k_y"],
-                         values["pose_loop.k_theta"]) if values["pose_loop.enabled"] else None
+    pose = robot_pose_gains(values)
     return RobotLoopConfig(h=values["sample_time"], feedback=values["robot.feedback"],
                            filter_time_constant=values["robot.filter_time_constant"],
                            estimator_time_constant=values["robot.estimator_time_constant"],
@@ -206,6 +207,16 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
                            model_correction_slow_time_constant=values[
                                "robot.model_correction_slow_time_constant"],
                            pose=pose)
+
+
+def robot_pose_gains(values: Mapping[str, Any]):
+    """Kanayama's gains of ``pose_loop.*``, or None when the pose loop is off."""
+    from arnnedvsc_ros.core.pose_loop import KanayamaGains
+
+    if not values["pose_loop.enabled"]:
+        return None
+    return KanayamaGains(values["pose_loop.k_x"], values["pose_loop.k_y"],
+                         values["pose_loop.k_theta"])
 
 
 def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:
@@ -303,3 +314,28 @@ def warm_kernels(preset_dir: str | Path | None = None,
                 continue  # not a node preset (a sweep's or a tune's file)
             prime_run(values)
     return time.perf_counter() - t0
+
+
+def divergence_of(trace: Any, values: Mapping[str, Any]):
+    """Where the run diverged, or None: the loop's own stop (``trace.divergence``) or, if
+    earlier, the first sample of a non-finite measured or true output, command, surface or
+    pose, a speed beyond 5 x the no-load speed at the supply (the DMR) or a command beyond
+    ``controller.voltage_limit`` (core/divergence.py). ``trace`` is a
+    :class:`~arnnedvsc_ros.core.simulate.Trace`."""
+    from arnnedvsc_ros.core.divergence import earliest, first_divergence
+
+    signals = {"y": trace.y, "u": trace.u, "s": trace.s}
+    if trace.y_true is not None:
+        signals["y_true"] = trace.y_true
+    speed, labels = None, None
+    if not is_narma(values):
+        labels = {"y": ("v", "w"), "y_true": ("true v", "true w"), "u": ("u_l", "u_r"),
+                  "pose": ("x", "y", "theta")}
+        signals["pose"] = trace.pose
+        # the robot's own bound: its motors at its supply (the offline plant applies what the
+        # law commands, but a speed no motor at the supply reaches is a runaway of the loop)
+        wheel = params.plausible_wheel_rate(values, "plant.supply_voltage") \
+            * values["dmr.wheel_radius"]
+        speed = (wheel, 2.0 * wheel / values["dmr.wheel_separation"])
+    return earliest(trace.divergence, first_divergence(
+        trace.t, signals, speed, values["controller.voltage_limit"], labels))
