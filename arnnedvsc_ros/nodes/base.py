@@ -386,13 +386,14 @@ def publisher(node: Node, msg_type, topic: str, qos):
 
 
 def subscription(node: Node, msg_type, topic: str, callback, qos,
-                 message_lost: Callable[[int], None] | None = None):
+                 message_lost: Callable[[int], None] | None = None, raw: bool = False):
     """``message_lost(n)``: the middleware reports n more messages of this topic lost (one
-    more waitable: only for the inputs whose counters must add up)."""
+    more waitable: only for the inputs whose counters must add up). ``raw``: the callback
+    gets the serialized bytes."""
     from rclpy.event_handler import SubscriptionEventCallbacks
 
     lost = None if message_lost is None else (lambda info: message_lost(info.total_count_change))
-    return node.create_subscription(msg_type, topic, callback, qos,
+    return node.create_subscription(msg_type, topic, callback, qos, raw=raw,
                                     event_callbacks=SubscriptionEventCallbacks(
                                         message_lost=lost, use_default_callbacks=False))
 

@@ -44,6 +44,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
@@ -66,6 +67,7 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
+from arnnedvsc_ros.nodes.cdr import odometry_rates
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
 REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
@@ -143,9 +145,10 @@ class Controller(Node):
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
                                           _deeper(STATE_QOS), message_lost=self._lost_states))
+        # raw: the stamp and two rates read in place (nodes/cdr.py), not a whole Odometry
         self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
                                     _deeper(reference_qos(wire.REFERENCE_DEPTH)),
-                                    message_lost=self._lost_refs)
+                                    message_lost=self._lost_refs, raw=True)
         subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
         if self.lockstep:
             hot(self.ref_sub)  # the plant may be waiting for a state that waits for these
@@ -180,7 +183,7 @@ class Controller(Node):
             self.law.model = factory.build_nominal(values)
 
     # --- inputs ---------------------------------------------------------------------------------
-    def _on_reference(self, msg: Odometry) -> None:
+    def _on_reference(self, msg: bytes) -> None:
         self._add_reference(msg)
         # samples come in bursts: take the rest of the burst now, not one wake-up each
         drain(self.ref_sub, self._add_reference)
@@ -222,13 +225,16 @@ class Controller(Node):
             base = time.time_ns()  # real time: the ROS clock is system time
         return base <= 0 or ns <= base + REFERENCE_AHEAD_NS
 
-    def _add_reference(self, msg: Odometry) -> None:
-        tw = msg.twist.twist
-        v, w = tw.linear.x, tw.angular.z
+    def _add_reference(self, raw: bytes) -> None:
+        got = odometry_rates(raw)
+        if got is None:  # not little-endian CDR: the ordinary decoding
+            msg = deserialize_message(raw, Odometry)
+            got = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                   msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+        ns, v, w = got
         if not (abs(v) <= self._v_max and abs(w) <= self._w_max):  # NaN fails this too
             self.dropped_refs += 1
             return
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         keys = self._ref_keys
         if not self._reference_fits(ns) or (keys and ns < keys[0]):
             self.misstamped_refs += 1  # not this run's, or older than the whole buffer
