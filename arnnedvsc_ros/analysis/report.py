@@ -298,6 +298,10 @@ def troubles(m: Mapping[str, Any]) -> list[str]:
     return out
 
 
+def _finite(x: Any) -> bool:
+    return isinstance(x, int | float) and math.isfinite(x)
+
+
 def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list[str]:
     """Two lines: what a run shows (from its metrics and parameters) and where to read why."""
     v = values or {}
@@ -309,8 +313,12 @@ def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list
     parts = []
     if math.isfinite(_num(m, "rms_v")) and dmr and isinstance(pos, float) \
             and math.isfinite(pos):  # the DMR with a pose
-        parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
-                     f"{_g(m.get('rms_omega'))} rad/s RMS")
+        parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v_true'))} m/s and w to "
+                     f"{_g(m.get('rms_omega_true'))} rad/s RMS on the true motion (measured: "
+                     f"{_g(m.get('rms_v'))} m/s, {_g(m.get('rms_omega'))} rad/s)"
+                     if _finite(m.get("rms_v_true")) else
+                     f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
+                     f"{_g(m.get('rms_omega'))} rad/s RMS as measured (no ground truth)")
         ramp = float(v.get("reference.ramp_time", 0.0) or 0.0)
         if v.get("pose_loop.enabled", False):
             after = _num(m, "pos_rms_after_ramp")

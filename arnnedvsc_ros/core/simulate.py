@@ -67,7 +67,7 @@ class Trace:
     divergence: Divergence | None = None
     # the robot's true motion where the plant keeps it (``true_y``: Y before the encoders),
     # and the controller's own estimate of Y where it has one (the robot loop's Yf)
-    y_true: np.ndarray | None = None
+    y_true: np.ndarray | None = None  # (steps, n) true output at k (no noise, no encoders)
     y_est: np.ndarray | None = None
 
 
@@ -118,12 +118,17 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     start = time.perf_counter()
     y = plant.reset()
     y_est = np.full((steps, n), math.nan) if hasattr(controller, "estimate") else None
+    # a plain DMR measures its true rates plus noise: record the truth beside it
+    true_rates = not hasattr(plant, "true_y") and hasattr(plant, "v") and hasattr(plant, "w")
+    y_true = np.full((steps, n), math.nan)
     out_buffer = getattr(controller, "out_buffer", None)
     plant_check = getattr(plant, "divergence", None)
     divergence = None
     for k in range(steps):
         if has_pose:
             pose[k] = plant.pose
+        if true_rates:
+            y_true[k] = plant.v, plant.w
         out = controller.step(y, yd_table[k:k + offs + 1])
         cols["y"][k], cols["yd"][k] = y, yd_table[k]
         cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (
@@ -149,12 +154,11 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         if progress is not None and k % tick == 0:
             progress(k, steps)
     wall = time.perf_counter() - start
-    true_y = getattr(plant, "true_y", None)
-    y_true = None
-    if true_y is not None and len(true_y):
-        y_true = np.full((steps, n), math.nan)
-        rows = np.asarray(true_y, float)[:steps]
+    if hasattr(plant, "true_y"):
+        rows = np.array(plant.true_y[:steps], float).reshape(-1, n)
         y_true[:len(rows)] = rows
+    elif not true_rates:
+        y_true = cols["y"].copy()  # a plant without noise (NARMA): it measures the truth
     if divergence is not None:
         nan_after(divergence.step + 1, *(a for name, a in cols.items() if name != "yd"), s_norm,
                   xi, sigma, w_norms, pose, *(a for a in (y_true, y_est) if a is not None))
