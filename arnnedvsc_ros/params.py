@@ -23,9 +23,14 @@ import yaml
 
 # Which processes use a parameter. "sim" is the offline simulator (it reads all).
 PLANT, TRAJ, CTRL, REC = "plant_simulator", "trajectory", "controller", "recorder"
-ALL_NODES = frozenset({PLANT, TRAJ, CTRL, REC})
+# the real robot's nodes (docs/real-robot.md); the robot controller also uses CTRL's
+# parameters and the fake robot PLANT's (``USES``)
+ROBOT, ODOMETRY, FAKE, WATCHDOG = "robot_controller", "odometry", "fake_robot", "command_watchdog"
+ALL_NODES = frozenset({PLANT, TRAJ, CTRL, REC, ROBOT, ODOMETRY, FAKE, WATCHDOG})
+USES = {ROBOT: frozenset({CTRL, ROBOT}), FAKE: frozenset({PLANT, FAKE})}
 
 DOUBLE, INT, STR, BOOL, DOUBLES = "double", "integer", "string", "bool", "double_array"
+STRS = "string_array"
 
 
 class ParameterError(ValueError):
@@ -134,6 +139,13 @@ def _coerce(p: Param, value: Any) -> Any:
             if not isinstance(value, str):
                 raise TypeError
             return value
+        if p.type == STRS:
+            if isinstance(value, str | bytes) or not isinstance(value, Iterable):
+                raise TypeError
+            items = list(value)
+            if not items or not all(isinstance(x, str) and x for x in items):
+                raise TypeError
+            return items
         if p.type == DOUBLES:
             if isinstance(value, str | bytes) or not isinstance(value, Iterable):
                 raise TypeError
@@ -452,6 +464,96 @@ SCHEMA: tuple[Param, ...] = (
     _p("scenario.uncertainty_scale", DOUBLE, 1.0, "", "uncertainty (NARMA): true plant = "
        "nominal + this x (the paper's Delta f, Omega); 0 = the nominal model, 1 = the "
        "paper's.", (PLANT,), read_only=True, lo=0.0, hi=100.0),
+    # --- the real robot (docs/real-robot.md): wheels, cmd_vel, odometry, hardware, watchdog ----
+    _p("left_wheel_names", STRS, ["left_wheel_joint"], "", "Joint names of the robot's left "
+       "wheels (REP-103: the robot's own left, seen from behind), as in diff_drive_controller; "
+       "several: their mean. The simulator and the fake robot publish the first one.",
+       (PLANT, CTRL, ROBOT, ODOMETRY, FAKE), read_only=True),
+    _p("right_wheel_names", STRS, ["right_wheel_joint"], "", "Joint names of the robot's "
+       "right wheels (REP-103).", (PLANT, CTRL, ROBOT, ODOMETRY, FAKE), read_only=True),
+    _p("reference.source", STR, "trajectory", "", "The robot controller's reference: "
+       "trajectory (the paper's path, reference.shape, from the node's start) or cmd_vel "
+       "(velocity commands, e.g. Nav2 or a teleop, through the linear.x/angular.z limits).",
+       (ROBOT,), choices=("trajectory", "cmd_vel"), read_only=True),
+    _p("cmd_vel.stamped", BOOL, True, "", "cmd_vel is geometry_msgs/TwistStamped "
+       "(diff_drive_controller's Jazzy input); false: geometry_msgs/Twist (Nav2's Jazzy "
+       "default, enable_stamped_cmd_vel false), taken as stamped now.", (ROBOT,),
+       read_only=True),
+    _p("cmd_vel_timeout", DOUBLE, 0.5, "s", "A command older than this (by its stamp; a "
+       "zero stamp is the time it arrived) brakes to 0 within the deceleration limits; a "
+       "message already this old when it arrives is ignored. 0: no timeout.", (ROBOT,),
+       lo=0.0, hi=60.0),
+    *(_p(f"{axis}.{kind}", DOUBLE, 0.0, unit, f"{what} of the commanded {name} "
+         f"(diff_drive_controller's {axis}.{kind}; symmetric in both directions). 0: no "
+         "limit.", (ROBOT,), lo=0.0, hi=1e4)
+      for axis, name, u in (("linear.x", "speed v", "m"), ("angular.z", "turn rate w", "rad"))
+      for kind, what, unit in (("max_velocity", "Largest magnitude", f"{u}/s"),
+                               ("max_acceleration", "Largest rise of the magnitude",
+                                f"{u}/s^2"),
+                               ("max_deceleration", "Largest fall of the magnitude (braking)",
+                                f"{u}/s^2"),
+                               ("max_jerk", "Largest change of the acceleration",
+                                f"{u}/s^3"))),
+    _p("cmd_vel.stop_speed", DOUBLE, 0.01, "m/s", "With the limited command at 0, the "
+       "robot is at rest below this wheel speed (|v| + L/2 |w|): 0 is commanded and the law "
+       "restarts from rest at the next command.", (ROBOT,), lo=0.0, hi=10.0),
+    _p("hardware.state_topic", STR, "/joint_states", "", "sensor_msgs/JointState of the "
+       "wheels (joint_state_broadcaster's).", (ROBOT, ODOMETRY, FAKE), read_only=True),
+    _p("hardware.feedback", STR, "velocity", "", "Which JointState field gives the wheel "
+       "rates: velocity, or position (differenced over the states' own stamps).",
+       (ROBOT, ODOMETRY), choices=("velocity", "position"), read_only=True),
+    _p("hardware.command_topic", STR, "/wheel_controller/commands", "", "std_msgs/"
+       "Float64MultiArray for a forward_command_controller (/<controller>/commands), one value "
+       "per joint of hardware.command_joints.", (ROBOT, FAKE, WATCHDOG), read_only=True),
+    _p("hardware.command_joints", STRS, ["left_wheel_joint", "right_wheel_joint"], "",
+       "The forward_command_controller's joints, in its order; each must be one of "
+       "left_wheel_names or right_wheel_names.", (ROBOT, FAKE), read_only=True),
+    _p("hardware.command_scale", DOUBLE, 1.0, "1/V", "Command value per volt of the law: "
+       "1 for a voltage interface, 1/supply for a duty cycle in [-1, 1].", (ROBOT, FAKE),
+       lo=1e-6, hi=1e3, read_only=True),
+    _p("hardware.command_limit", DOUBLE, 0.0, "", "Clip each command value to +-this "
+       "(a duty cycle: 1). 0: none beyond controller.voltage_limit.", (ROBOT,), lo=0.0,
+       hi=1e6, read_only=True),
+    _p("odometry.odom_frame_id", STR, "odom", "", "Odometry's frame (header.frame_id).",
+       (ODOMETRY,), read_only=True),
+    _p("odometry.base_frame_id", STR, "base_link", "", "The robot's frame (child_frame_id).",
+       (ODOMETRY,), read_only=True),
+    _p("odometry.tf_frame_prefix_enable", BOOL, True, "", "Prefix both frame ids with "
+       "odometry.tf_frame_prefix (empty: the node's namespace) and '/'.", (ODOMETRY,),
+       read_only=True),
+    _p("odometry.tf_frame_prefix", STR, "", "", "The frame prefix; empty: the namespace.",
+       (ODOMETRY,), read_only=True),
+    _p("odometry.pose_covariance_diagonal", DOUBLES, [0.0] * 6, "", "Diagonal of the pose "
+       "covariance (x, y, z, roll, pitch, yaw).", (ODOMETRY,), length=6, lo=0.0, hi=1e9,
+       read_only=True),
+    _p("odometry.twist_covariance_diagonal", DOUBLES, [0.0] * 6, "", "Diagonal of the twist "
+       "covariance.", (ODOMETRY,), length=6, lo=0.0, hi=1e9, read_only=True),
+    _p("odometry.publish_rate", DOUBLE, 50.0, "Hz", "Rate of odom and of the TF.",
+       (ODOMETRY,), lo=0.1, hi=1000.0, read_only=True),
+    _p("odometry.enable_odom_tf", BOOL, True, "", "Also publish TF odom -> base_link on /tf "
+       "(needs tf2_msgs: a ROS install, or the ros-jazzy-tf2-msgs wheel).", (ODOMETRY,),
+       read_only=True),
+    _p("odometry.open_loop", BOOL, False, "", "Integrate the commanded velocity "
+       "(the robot controller's limited cmd_vel, robot_controller/limited_cmd_vel) instead "
+       "of the wheels.", (ODOMETRY,), read_only=True),
+    _p("odometry.wheel_separation_multiplier", DOUBLE, 1.0, "", "Correction of "
+       "dmr.wheel_separation for odometry.", (ODOMETRY,), lo=0.5, hi=2.0, read_only=True),
+    _p("odometry.left_wheel_radius_multiplier", DOUBLE, 1.0, "", "Correction of "
+       "dmr.wheel_radius for the left wheels.", (ODOMETRY,), lo=0.5, hi=2.0, read_only=True),
+    _p("odometry.right_wheel_radius_multiplier", DOUBLE, 1.0, "", "Correction of "
+       "dmr.wheel_radius for the right wheels.", (ODOMETRY,), lo=0.5, hi=2.0, read_only=True),
+    _p("fake_robot.state_rate", DOUBLE, 100.0, "Hz", "Rate of its /joint_states.", (FAKE,),
+       lo=1.0, hi=1000.0, read_only=True),
+    _p("fake_robot.jitter", DOUBLE, 0.1, "", "Each state period is 1/state_rate times a "
+       "uniform factor in [1 - jitter, 1 + jitter].", (FAKE,), lo=0.0, hi=0.5,
+       read_only=True),
+    _p("fake_robot.loss", DOUBLE, 0.0, "", "Probability that a joint state is not published "
+       "(a lost sample).", (FAKE,), lo=0.0, hi=0.9, read_only=True),
+    _p("watchdog.timeout", DOUBLE, 0.05, "s", "No command from the controller for this long: "
+       "the watchdog publishes 0 on hardware.command_topic and holds it (republishes every "
+       "timeout/2) until commands return.", (WATCHDOG,), lo=0.005, hi=10.0),
+    _p("watchdog.joints", INT, 2, "", "Values in the watchdog's zero command (the "
+       "forward_command_controller's joints).", (WATCHDOG,), lo=1, hi=64, read_only=True),
     # --- the offline run ----------------------------------------------------------------------
     _p("sim.duration", DOUBLE, 15.0, "s", "Length of an offline or launched run "
        "(NARMA examples: steps x sample_time); 0: the ROS nodes run until stopped.",
@@ -460,7 +562,8 @@ SCHEMA: tuple[Param, ...] = (
     _p("recorder.output", STR, "", "", "Bag directory to create (must not exist); empty: "
        "arnnedvsc_<date>-<time> in the working directory.", (REC,), read_only=True),
     _p("recorder.topics", STR, "wheel_states,motor_voltages,reference,reference_path,odom,"
-       "controller/state,plant/epoch,/diagnostics,/clock,/parameter_events,/rosout", "",
+       "ground_truth/odom,controller/state,plant/epoch,/diagnostics,/clock,"
+       "/parameter_events,/rosout", "",
        "Comma-separated topics to record; relative names follow the namespace.", (REC,),
        read_only=True),
     _p("recorder.all_topics", BOOL, False, "", "Also record every other topic that appears "
@@ -504,7 +607,8 @@ def compute_delay_of(values: Mapping[str, Any], ros: bool = False) -> int:
 
 def for_node(node: str) -> tuple[Param, ...]:
     """The parameters a node may use (the docs' nodes column; the recorder asks for these)."""
-    return tuple(p for p in SCHEMA if node in p.nodes)
+    uses = USES.get(node, frozenset({node}))
+    return tuple(p for p in SCHEMA if uses & p.nodes)
 
 
 # The controller's law-specific groups: a node declares a group only if its law uses it, so
@@ -516,7 +620,7 @@ _LAW_GROUPS = {"pi.": ("pi",), "arnn.": ("arnnedvsc",), "dvsc.": ("dvsc", "arnne
 def declared_by(node: str, controller_type: str) -> tuple[Param, ...]:
     """The parameters ``node`` declares: those it uses with this ``controller.type``."""
     def used(p: Param) -> bool:
-        if node != CTRL:
+        if CTRL not in USES.get(node, frozenset({node})):
             return True
         group = next((g for g in _LAW_GROUPS if p.name.startswith(g)), None)
         return group is None or controller_type in _LAW_GROUPS[group]
@@ -656,6 +760,16 @@ def _check_rules(v: Mapping[str, Any]) -> None:
         raise ParameterError("controller.mode", "paper", "paper mode needs a NARMA plant "
                              "(plant.model example1|example2); a physical plant runs causal",
                              {"plant.model": "dmr"})
+    wheels = set(v["left_wheel_names"]) | set(v["right_wheel_names"])
+    if set(v["left_wheel_names"]) & set(v["right_wheel_names"]):
+        raise ParameterError("right_wheel_names", v["right_wheel_names"], "a joint cannot be "
+                             "on both sides", {"left_wheel_names": v["left_wheel_names"]})
+    stray = [j for j in v["hardware.command_joints"] if j not in wheels]
+    if stray:
+        raise ParameterError("hardware.command_joints", v["hardware.command_joints"],
+                             f"{', '.join(stray)} is not one of left_wheel_names or "
+                             "right_wheel_names", {"left_wheel_names": v["left_wheel_names"],
+                                                   "right_wheel_names": v["right_wheel_names"]})
     steps = v["sim.duration"] / v["sample_time"]
     if v["sim.duration"] > 0 and steps > MAX_STEPS:
         raise ParameterError("sim.duration", v["sim.duration"],

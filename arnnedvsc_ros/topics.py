@@ -18,7 +18,14 @@ WHEEL_STATES = "wheel_states"
 MOTOR_VOLTAGES = "motor_voltages"
 REFERENCE = "reference"
 REFERENCE_PATH = "reference_path"
-ODOM = "odom"
+ODOM = "odom"  # wheel odometry (nav_msgs/Odometry, REP-105), as diff_drive_controller's
+# the simulator's true pose; before the wire version "rep103" it was published on ODOM
+GROUND_TRUTH = "ground_truth/odom"
+# the robot's velocity command (geometry_msgs/TwistStamped, or Twist when set)
+CMD_VEL = "cmd_vel"
+# ros2_control's joint_state_broadcaster and forward_command_controller (global names there)
+JOINT_STATES = "joint_states"
+TF = "/tf"
 CONTROLLER_STATE = "controller/state"
 EPOCH = "plant/epoch"
 # latched, once: the plant's run is over (stamp = its epoch); every node then ends
@@ -29,7 +36,13 @@ SAMPLE_CLOCK = "plant/sample_clock"
 DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
 
-JOINTS = ("wheel_left_joint", "wheel_right_joint")
+# The wire's wheel order (REP-103: the robot's left, then its right) and its version, stored
+# in every bag's arnnedvsc record (``WIRE_KEY``). A bag without it is from before: its
+# wheel_states and motor_voltages are in the paper's order (``PAPER_JOINTS``, the paper's
+# "left" wheel first, which is the robot's right) and its ``odom`` is the true pose.
+WIRE_KEY, WIRE_VERSION = "wire", "rep103"
+PAPER_JOINTS = ("wheel_left_joint", "wheel_right_joint")  # the names those bags carry
+JOINTS = ("left_wheel_joint", "right_wheel_joint")  # left_wheel_names/right_wheel_names
 ODOM_FRAME, BASE_FRAME = "odom", "base_link"
 
 # controller/state: sensor_msgs/JointState with name = these labels, position = the values.
@@ -48,18 +61,33 @@ ANSWER_PREFIX = "answers="
 
 def wheel_rates(y: np.ndarray, wheel_radius: float, wheel_separation: float
                 ) -> tuple[float, float]:
-    """[v, w] -> (left, right) wheel rates [rad/s] in the paper's convention (dmr.py): the
-    left wheel is the outer one of a positive turn, left = (v + L w/2)/r."""
+    """[v, w] -> (left, right) wheel rates [rad/s], REP-103: the robot's right wheel is the
+    outer one of a positive (counter-clockwise) turn, left = (v - L w/2)/r."""
     v, w = float(y[0]), float(y[1])
     half = 0.5 * wheel_separation
-    return (v + half * w) / wheel_radius, (v - half * w) / wheel_radius
+    return (v - half * w) / wheel_radius, (v + half * w) / wheel_radius
 
 
 def body_rates(left: float, right: float, wheel_radius: float, wheel_separation: float
                ) -> np.ndarray:
-    """(left, right) wheel rates -> [v, w]: v = r (l + r)/2, w = r (l - r)/L."""
+    """(left, right) wheel rates (REP-103) -> [v, w]: v = r (l + r)/2, w = r (r - l)/L."""
     return np.array([wheel_radius * (left + right) * 0.5,
-                     wheel_radius * (left - right) / wheel_separation])
+                     wheel_radius * (right - left) / wheel_separation])
+
+
+def paper_order(pair):
+    """The one conversion between the wire and core/: core/ (the paper, dmr.py) numbers the
+    wheels so that its "left" wheel (index 0, the outer one of a positive turn) is the
+    robot's right; the wire (REP-103) puts the robot's left first. Swapping the two is its
+    own inverse, so this turns a wire pair into core's order and a core pair into the wire's.
+    Works on a pair, a sequence or an (n, 2) array (the last axis)."""
+    if isinstance(pair, np.ndarray):
+        return pair[..., ::-1].copy()
+    a, b = pair
+    return type(pair)((b, a)) if isinstance(pair, tuple | list) else (b, a)
+
+
+wire_order = paper_order  # the same swap, named for the direction it is used in
 
 
 def sample_stamp_ns(epoch_ns: int, k: int, h: float) -> int:

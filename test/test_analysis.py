@@ -78,7 +78,8 @@ def test_offline_bag_reads_with_the_mcap_ros2_decoder(tmp_path: Path, capsys) ->
 
 def _known_bag(path: Path, e: np.ndarray, *, ns: str = "", v0: float = 0.5, w0: float = 0.2,
                topics: tuple[str, ...] = ("wheel_states", "reference", "motor_voltages"),
-               second_ns: str | None = None, odd_every: int = 0) -> None:
+               second_ns: str | None = None, odd_every: int = 0,
+               paper_wire: bool = False) -> None:
     """A ros2-bag-record-like bag (no arnnedvsc metadata): Y constant, Y_d = Y + e(t).
 
     ``odd_every`` k > 0: after every k-th state, one more wheel_states message with three
@@ -88,13 +89,18 @@ def _known_bag(path: Path, e: np.ndarray, *, ns: str = "", v0: float = 0.5, w0: 
     sec, nsec = simbag._ns(stamps)
     y = np.tile([v0, w0], (n, 1))
     yd = y + e
-    rates = np.column_stack([(y[:, 0] + 0.5 * SEP * y[:, 1]) / R,
-                             (y[:, 0] - 0.5 * SEP * y[:, 1]) / R])
+    # REP-103: the robot's left wheel first, the inner one of a positive turn; a bag of
+    # the old wire (paper_wire) has the paper's order and joint names
+    rates = np.column_stack([(y[:, 0] - 0.5 * SEP * y[:, 1]) / R,
+                             (y[:, 0] + 0.5 * SEP * y[:, 1]) / R])
+    names = wire.JOINTS
+    if paper_wire:
+        rates, names = rates[:, ::-1], wire.PAPER_JOINTS
     with BagWriter(path) as bag:
         for space in [ns] + ([second_ns] if second_ns is not None else []):
             streams = {
                 "wheel_states": (simbag.JOINT_STATE, simbag.joint_state_encoder(
-                    wire.JOINTS).encode(n, {"header.stamp.sec": sec,
+                    names).encode(n, {"header.stamp.sec": sec,
                                             "header.stamp.nanosec": nsec,
                                             "position": np.zeros((n, 2)), "velocity": rates})),
                 "reference": (simbag.ODOMETRY, simbag.encode_odometry(
@@ -135,10 +141,24 @@ def test_constant_error_gives_rms_e_and_iae_e_t(tmp_path: Path, capsys) -> None:
     assert m["control_energy"] == pytest.approx(18.0 * T, rel=1e-9)  # 3^2 + 3^2 V^2
     assert m["chattering"] == 0.0 and m["peak_voltage"] == 3.0
     # a ros2 bag record bag: no odom, no controller/state, no parameters -- said, not fatal
-    assert set(m["missing"]) == {"/robot1/controller/state", "/robot1/odom"}
+    assert set(m["missing"]) == {"/robot1/controller/state", "/robot1/ground_truth/odom"}
     assert m["rms_pos"] is None and m["source"].startswith("ros2 bag")
     assert any("defaults" in note for note in m["notes"])
-    assert "/robot1/odom not in the bag" in printed
+    assert "/robot1/ground_truth/odom not in the bag" in printed
+
+
+def test_a_bag_of_the_old_paper_wire_analyses_as_its_rep103_twin(tmp_path: Path) -> None:
+    """A ros2 bag record bag from before the REP-103 wire (the paper's wheel order under the
+    old joint names) gives the metrics of the same run on the new wire; read as REP-103,
+    its turn rate would come out mirrored (the check that the conversion is applied)."""
+    from arnnedvsc_ros.analysis.load import load_run
+
+    e = np.tile([0.01, -0.02], (800, 1))
+    _known_bag(tmp_path / "new", e, ns="", v0=0.5, w0=0.3)
+    _known_bag(tmp_path / "old", e, ns="", v0=0.5, w0=0.3, paper_wire=True)
+    new, old = load_run(tmp_path / "new"), load_run(tmp_path / "old")
+    assert np.allclose(new.y, [0.5, 0.3]) and np.allclose(old.y, new.y)
+    assert np.allclose(old.u, new.u[:, ::-1])  # the same volts, named by the other wheel
 
 
 def test_a_field_that_changes_length_skips_those_messages(tmp_path: Path, capsys) -> None:
@@ -217,3 +237,12 @@ def test_two_namespaces_need_a_choice(tmp_path: Path, capsys) -> None:
                  "--no-plots", "--namespace", "b"]) == 0
     m = json.loads((tmp_path / "an" / "metrics.json").read_text())["two"]
     assert m["rms_v"] == pytest.approx(0.1)
+
+
+def test_the_wire_of_a_bag_is_told_by_its_record_then_by_its_joint_names() -> None:
+    from arnnedvsc_ros.analysis.wire_version import is_paper_wire
+
+    assert not is_paper_wire({"wire": "rep103", "parameters": "x"}, wire.PAPER_JOINTS)
+    assert is_paper_wire({"parameters": "x"}, wire.JOINTS)  # ours, from before the version
+    assert is_paper_wire({}, list(wire.PAPER_JOINTS))  # ros2 bag record, old names
+    assert not is_paper_wire({}, ["left_wheel_joint", "right_wheel_joint"])

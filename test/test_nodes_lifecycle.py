@@ -109,7 +109,7 @@ def test_lockstep_run_ends_by_itself_and_its_bag_is_complete_from_sample_0(tmp_p
     clock = [m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in got["clock"]]
     assert clock[0] == 0 and set(range(0, steps * H_NS, 10 * H_NS)) <= set(clock)
     assert clock[-1] == steps * H_NS
-    odom = np.array([_stamp(m) for m in got["odom"]])
+    odom = np.array([_stamp(m) for m in got["ground_truth/odom"]])
     assert odom[0] == 0 and set(grid[::8]) <= set(odom)
     assert got["plant/epoch"], "no epoch recorded"
 

@@ -9,8 +9,12 @@ Where each quantity comes from, first choice first (``Run.sources`` says which w
   to the grid by stamp), else ``controller/state`` (``yd_v``, ``yd_omega``; no pose);
 * U: ``controller/state`` (``u_l``, ``u_r`` of the answer to each state), else
   ``motor_voltages`` (the last command received before the next state: zero-order hold);
-* true pose: ``odom``; S, sigma, xi, learning, weight norms, saturation, compute time:
-  ``controller/state``; time origin: ``plant/epoch`` (else the first sample).
+* true pose: ``ground_truth/odom`` (a bag from before the REP-103 wire: ``odom``; else the
+  wheel odometry on ``odom``, noted); S, sigma, xi, learning, weight norms, saturation,
+  compute time: ``controller/state``; time origin: ``plant/epoch`` (else the first sample).
+
+Wheel pairs (wheel_states, U) are read in REP-103 order; a bag recorded before that wire
+(``analysis.wire_version``) is converted, so both analyse alike.
 
 Topics are found by their base name in any namespace (``/robot1/wheel_states``); a bag
 with several namespaces needs ``namespace=``. Without Y, Y_d or U nothing can be computed
@@ -30,6 +34,7 @@ import numpy as np
 import yaml
 
 from arnnedvsc_ros import params
+from arnnedvsc_ros.analysis import wire_version
 from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.reader import bag_info, open_bag
@@ -38,17 +43,20 @@ from arnnedvsc_ros.progress import ProgressLine
 from arnnedvsc_ros.topics import (
     CONTROLLER_STATE,
     EPOCH,
+    GROUND_TRUTH,
     MOTOR_VOLTAGES,
     ODOM,
     REFERENCE,
     STATE_LABELS,
     WHEEL_STATES,
+    body_rates,
 )
 
-BASES = (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, MOTOR_VOLTAGES, EPOCH)
+BASES = (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, GROUND_TRUTH, MOTOR_VOLTAGES, EPOCH)
 EXPECTED_TYPES = {
     WHEEL_STATES: "sensor_msgs/msg/JointState", CONTROLLER_STATE: "sensor_msgs/msg/JointState",
     REFERENCE: "nav_msgs/msg/Odometry", ODOM: "nav_msgs/msg/Odometry",
+    GROUND_TRUTH: "nav_msgs/msg/Odometry",
     MOTOR_VOLTAGES: "std_msgs/msg/Float64MultiArray", EPOCH: "std_msgs/msg/Header",
 }
 ODOM_FIELDS = ["header.stamp", "pose.pose.position.x", "pose.pose.position.y",
@@ -308,7 +316,8 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     geom_values = values or defaults
 
     have_state = CONTROLLER_STATE in found
-    wanted = [b for b in (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, EPOCH) if b in found]
+    wanted = [b for b in (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, GROUND_TRUTH, EPOCH)
+              if b in found]
     if not have_state and MOTOR_VOLTAGES in found:
         wanted.append(MOTOR_VOLTAGES)
     bar = Progress(sum(counts[found[b]] for b in wanted), path.name, progress)
@@ -324,12 +333,17 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         return data
 
     ws = read(WHEEL_STATES, ["header.stamp", "velocity"]) if WHEEL_STATES in found else None
+    wheel_names = _labels(path, found[WHEEL_STATES], info.files) if ws is not None else []
+    paper = wire_version.is_paper_wire(record, wheel_names)
     cs = labels = None
     if have_state:
         labels = _labels(path, found[CONTROLLER_STATE], info.files)
         cs = read(CONTROLLER_STATE, ["header.stamp", "position"])
     ref = read(REFERENCE, ODOM_FIELDS) if REFERENCE in found else None
-    odom = read(ODOM, ODOM_FIELDS) if ODOM in found else None
+    truth = GROUND_TRUTH if GROUND_TRUTH in found else ODOM if ODOM in found else None
+    odom = read(truth, ODOM_FIELDS) if truth is not None else None
+    if truth == ODOM and not paper:
+        notes.append(f"no {GROUND_TRUTH}: the pose is the wheel odometry of {found[ODOM]}")
     epoch = read(EPOCH, ["stamp"]) if EPOCH in found else None
     mv = read(MOTOR_VOLTAGES, ["data"]) if MOTOR_VOLTAGES in wanted else None
     bar.end()
@@ -337,8 +351,8 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
 
     # what degrades the analysis when absent (motor_voltages only matters without
     # controller/state, and then its absence is an error below; plant/epoch is optional)
-    missing = [f"{ns}/{b}" for b in (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM)
-               if b not in found]
+    missing = [f"{ns}/{b}" for b in (WHEEL_STATES, CONTROLLER_STATE, REFERENCE)
+               if b not in found] + ([] if truth else [f"{ns}/{GROUND_TRUTH}"])
     sources: dict[str, str] = {}
 
     col: dict[str, int] = {}
@@ -364,8 +378,8 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         if values is None:
             notes.append(f"no recorded parameters: wheel radius {r} m and separation {sep} m "
                          "(schema defaults) assumed to turn wheel rates into [v, w]")
-        y = np.column_stack([r * (vel[:, 0] + vel[:, 1]) * 0.5,
-                             r * (vel[:, 0] - vel[:, 1]) / sep])
+        il, ir = (1, 0) if paper else wire_version.wheel_columns(wheel_names, geom_values)
+        y = body_rates(vel[:, il], vel[:, ir], r, sep).T
         sources["y"] = f"{found[WHEEL_STATES]} velocity"
     elif cs_col("y_v") is not None:
         grid, ws_log = cs_stamps, cs_log
@@ -404,7 +418,8 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     if cs_col("u_l") is not None:
         u = np.full((len(grid), 2), math.nan)
         ok = cs_idx >= 0
-        u[ok] = np.column_stack([cs_col("u_l"), cs_col("u_r")])[cs_idx[ok]]
+        u[ok] = wire_version.to_wire(np.column_stack([cs_col("u_l"), cs_col("u_r")]),
+                                     paper)[cs_idx[ok]]
         unanswered = int(np.sum(~ok))
         sources["u"] = f"{found[CONTROLLER_STATE]} u_l, u_r"
     elif mv is not None and mv["data"].ndim == 2 and mv["data"].shape[1] >= 2:
@@ -412,7 +427,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         i = np.searchsorted(mv["log_time"], nxt, side="left") - 1
         u = np.full((len(grid), 2), math.nan)
         ok = i >= 0
-        u[ok] = mv["data"][i[ok], :2]
+        u[ok] = wire_version.to_wire(mv["data"][:, :2], paper)[i[ok]]
         sources["u"] = f"{found[MOTOR_VOLTAGES]} (zero-order hold by receive time)"
     else:
         raise BagError(f"{path}: cannot analyse: no command U; needs {ns}/{MOTOR_VOLTAGES} "

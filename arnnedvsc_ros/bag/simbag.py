@@ -10,7 +10,7 @@ topic                       type                            content at sample k
 ``/wheel_states``           sensor_msgs/msg/JointState      wheel angle (integrated), rate (DMR)
 ``/motor_voltages``         std_msgs/msg/Float64MultiArray  [u_l, u_r], label ``answers=<ns>``
 ``/reference``              nav_msgs/msg/Odometry           desired pose, twist [v_d, w_d]
-``/odom``                   nav_msgs/msg/Odometry           true pose, twist = measured [v, w]
+``/ground_truth/odom``      nav_msgs/msg/Odometry           true pose, twist = measured [v, w]
 ``/controller/state``       sensor_msgs/msg/JointState      ``topics.STATE_LABELS``
 ``/reference_path``         nav_msgs/msg/Path               once, transient-local
 ==========================  ==============================  ===================================
@@ -59,7 +59,8 @@ def provenance(values: Mapping[str, Any], source: str, **extra: Any) -> dict[str
     """What every bag of a run carries: the full parameter set (a preset YAML, loadable by
     every node and by ``arnnedvsc sim --config``), the package version and where it came from."""
     out = {"parameters": params.to_preset(dict(values)), "package_version": package_version(),
-           "source": source, "controller": str(values.get("controller.type", ""))}
+           "source": source, "controller": str(values.get("controller.type", "")),
+           topics.WIRE_KEY: topics.WIRE_VERSION}
     out.update({k: str(v) for k, v in extra.items()})
     return out
 
@@ -224,9 +225,10 @@ def state_rows(trace) -> np.ndarray:
         "s1": trace.s[:, 0], "s2": trace.s[:, 1], "s_norm": trace.s_norm,
         "sigma": trace.sigma, "xi": trace.xi, "learning": trace.learning.astype(float),
         "w1": trace.w_norms[:, 0], "w2": trace.w_norms[:, 1], "w3": trace.w_norms[:, 2],
-        "w4": trace.w_norms[:, 3], "u_l": trace.u[:, 0], "u_r": trace.u[:, 1],
-        "u_eq_l": trace.u_eq[:, 0], "u_eq_r": trace.u_eq[:, 1],
-        "u_sw_l": trace.u_sw[:, 0], "u_sw_r": trace.u_sw[:, 1],
+        # the wheels in REP-103 order, as the controller publishes them
+        "w4": trace.w_norms[:, 3], "u_l": trace.u[:, 1], "u_r": trace.u[:, 0],
+        "u_eq_l": trace.u_eq[:, 1], "u_eq_r": trace.u_eq[:, 0],
+        "u_sw_l": trace.u_sw[:, 1], "u_sw_r": trace.u_sw[:, 0],
         "saturated": trace.saturated.astype(float), "compute_us": nan,
         "y_v": trace.y[:, 0], "y_omega": trace.y[:, 1],
         "yd_v": trace.yd[:, 0], "yd_omega": trace.yd[:, 1], "held": np.zeros(n),
@@ -250,19 +252,20 @@ def write_trace(trace, values: Mapping[str, Any], path: str | Path, *,
         r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
         rates = np.array([topics.wheel_rates(y, r, sep) for y in trace.y])
         angles = np.vstack([np.zeros((1, 2)), np.cumsum(rates[:-1] * h, axis=0)])
-        streams.append(("wheel_states", joint_state_encoder(topics.JOINTS).encode(n, {
+        names = (values["left_wheel_names"][0], values["right_wheel_names"][0])
+        streams.append(("wheel_states", joint_state_encoder(names).encode(n, {
             "header.stamp.sec": sec, "header.stamp.nanosec": nsec,
             "position": angles, "velocity": rates})))
-    streams.append(("motor_voltages", encode_answers(stamps, trace.u)))
+    streams.append(("motor_voltages", encode_answers(stamps, topics.wire_order(trace.u))))
     streams.append(("reference", encode_odometry(stamps, trace.pose_d, trace.yd)))
     if dmr:
-        streams.append(("odom", encode_odometry(stamps, trace.pose, trace.y)))
+        streams.append((topics.GROUND_TRUTH, encode_odometry(stamps, trace.pose, trace.y)))
     streams.append(("controller/state", joint_state_encoder(
         topics.STATE_LABELS, velocity=False).encode(n, {
             "header.stamp.sec": sec, "header.stamp.nanosec": nsec,
             "position": state_rows(trace)})))
     types = {"wheel_states": JOINT_STATE, "motor_voltages": FLOAT_ARRAY, "reference": ODOMETRY,
-             "odom": ODOMETRY, "controller/state": JOINT_STATE}
+             topics.GROUND_TRUTH: ODOMETRY, "controller/state": JOINT_STATE}
     record = provenance(values, "sim", wall_s=f"{trace.wall_s!r}", steps=n)
     with BagWriter(path, compression=compression, split_size=split_size) as bag:
         store_provenance(bag, record)

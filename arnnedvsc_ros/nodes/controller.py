@@ -1,7 +1,8 @@
 """controller: ARNNEDVSC (or DVSC) on the wheel states and the reference, once per sample.
 
 Each ``wheel_states`` message is one sample k: [v, w] is recovered from the wheel rates
-(``wire.body_rates``), Y_d(k..k+p+1) is looked up among the buffered ``reference`` samples
+(``wire.body_rates``; REP-103, the joints named by ``left_wheel_names`` and
+``right_wheel_names``), Y_d(k..k+p+1) is looked up among the buffered ``reference`` samples
 (exactly by stamp when they lie on the plant's grid, else interpolated), the law steps, and
 ``motor_voltages`` answers with the state's stamp in its layout label. Internals go to
 ``controller/state`` (JointState, name = ``wire.STATE_LABELS``).
@@ -99,6 +100,7 @@ class Controller(Node):
         factory.prime(self.law)  # compile/load the kernels before the loop starts
         self.offs = self.law.sample_offsets()
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        self._joints = (values["left_wheel_names"][0], values["right_wheel_names"][0])
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
         self._v_max, self._w_max = params.plausible_body_rates(values)
         self._wheel_max = params.plausible_wheel_rate(values)
@@ -249,8 +251,9 @@ class Controller(Node):
         vel = msg.velocity
         if len(vel) < 2:
             return None
-        if len(msg.name) == len(vel) and wire.JOINTS[0] in msg.name and wire.JOINTS[1] in msg.name:
-            left, right = vel[msg.name.index(wire.JOINTS[0])], vel[msg.name.index(wire.JOINTS[1])]
+        jl, jr = self._joints
+        if len(msg.name) == len(vel) and jl in msg.name and jr in msg.name:
+            left, right = vel[msg.name.index(jl)], vel[msg.name.index(jr)]
         elif len(vel) == 2 and not msg.name:
             left, right = vel[0], vel[1]
         else:
@@ -437,13 +440,14 @@ class Controller(Node):
 
     def _answer(self, ns: int, u, out, y, yd, compute_us: float,
                 held: bool = False) -> None:
-        # the command first: the plant waits for it; the rest is for recorders
-        u0, u1 = float(u[0]), float(u[1])
+        # the command first: the plant waits for it; the rest is for recorders. On the wire
+        # (command and controller/state) in REP-103 order; the law's u is in core's
+        u0, u1 = wire.wire_order((float(u[0]), float(u[1])))  # the robot's left, right
         cmd = self._cmd
         self._cmd_dim.label = wire.answer_label(ns)
         cmd.data = [u0, u1]
         self.cmd_pub.publish(cmd)
-        self.u = np.array([u0, u1])
+        self.u = np.array([float(u[0]), float(u[1])])
         self._last_stamp, self._last_answer = ns, cmd
         st = self._st
         st.header.stamp.sec, st.header.stamp.nanosec = wire.split_ns(ns)
@@ -452,8 +456,8 @@ class Controller(Node):
             s = out.s
             w = out.w_norms
             vals = [s[0], s[1], out.s_norm, out.sigma, out.xi, float(out.learning),
-                    w[0], w[1], w[2], w[3], u[0], u[1], out.u_eq[0], out.u_eq[1],
-                    out.u_sw[0], out.u_sw[1], float(out.saturated)]
+                    w[0], w[1], w[2], w[3], u0, u1, *wire.wire_order(list(out.u_eq)),
+                    *wire.wire_order(list(out.u_sw)), float(out.saturated)]
         else:
             vals = [nan] * 10 + [u0, u1] + [nan] * 4 + [0.0]
         vals += [compute_us,
@@ -497,7 +501,7 @@ class Controller(Node):
             "waiting_for_reference": int(self._pending is not None),
             "compute_p50_us": float(np.percentile(cu, 50)) if cu.size else math.nan,
             "compute_p99_us": float(np.percentile(cu, 99)) if cu.size else math.nan,
-            "u_l": float(self.u[0]), "u_r": float(self.u[1]),
+            "u_l": float(self.u[1]), "u_r": float(self.u[0]),  # REP-103 order
             "rejected_parameter_changes": self.live.rejected,
             "accepted_parameter_changes": self.live.accepted,
         }

@@ -1,7 +1,9 @@
 """plant_simulator: the simulated DMR and its motor driver.
 
-Publishes ``wheel_states`` (JointState: wheel angle, measured rate, torque) and ``odom``;
-applies the newest ``motor_voltages`` with zero-order hold, clipped to the supply; after
+Publishes ``wheel_states`` (JointState: wheel angle, measured rate, torque; REP-103 order,
+named by ``left_wheel_names``/``right_wheel_names``) and ``ground_truth/odom``; applies the
+newest ``motor_voltages`` (REP-103 order, converted to core's by ``wire.paper_order``) with
+zero-order hold, clipped to the supply; after
 ``plant.command_timeout`` without a valid command it applies 0 V (and says so once).
 
 Timing (``timing.mode``):
@@ -23,8 +25,9 @@ Timing (``timing.mode``):
   ``core/simulate.py``. /clock is published every ``CLOCK_EVERY`` samples (what the
   trajectory needs to stay ahead), and at the end.
 
-``odom`` (the true pose) is published every ``round(1 / (plant.odom_rate h))``-th sample;
-the state always goes out first in a period, odom and /clock after it.
+``ground_truth/odom`` (the true pose) is published every
+``round(1 / (plant.odom_rate h))``-th sample; the state always goes out first in a
+period, the true pose and /clock after it.
 
 Before the first step it waits (``plant.wait_for_peers``) until a controller and a
 trajectory are connected, so no sample is published into the void.
@@ -134,7 +137,7 @@ class PlantSimulator(Node):
         # publishers only after the parameters are known to be valid
         # deep writers (readers stay shallow): a recorder that lags for a moment loses nothing
         self.state_pub = publisher(self, JointState, wire.WHEEL_STATES, RECORD_QOS)
-        self.odom_pub = publisher(self, Odometry, wire.ODOM, RECORD_QOS)
+        self.odom_pub = publisher(self, Odometry, wire.GROUND_TRUTH, RECORD_QOS)
         self.epoch_pub = publisher(self, Header, wire.EPOCH, LATCHED_QOS)
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.clock_pub = (publisher(self, Clock, wire.CLOCK, RECORD_QOS)
@@ -155,7 +158,7 @@ class PlantSimulator(Node):
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self._loop = None
         self._state_msg = JointState()
-        self._state_msg.name = list(wire.JOINTS)
+        self._state_msg.name = [values["left_wheel_names"][0], values["right_wheel_names"][0]]
         self.get_logger().info(
             f"DMR plant, {values['timing.mode']}, h = {self.h * 1e3:g} ms, "
             + (f"{self.steps} steps, " if self.steps else "until stopped, ")
@@ -287,9 +290,10 @@ class PlantSimulator(Node):
         p = self.plant
         msg = self._state_msg  # reused: the names stay, the rest is overwritten
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        msg.position = list(p.wheel_angles)  # the encoder's counts with plant.encoder_counts
+        # the encoder's counts with plant.encoder_counts
+        msg.position = wire.wire_order(list(p.wheel_angles))
         msg.velocity = [left, right]
-        msg.effort = [p.torque_l, p.torque_r]
+        msg.effort = wire.wire_order([p.torque_l, p.torque_r])
         self._pub_stamp, self._answered = stamp_ns, False
         self._pub_ns = time.monotonic_ns()
         self.state_pub.publish(msg)
@@ -335,7 +339,7 @@ class PlantSimulator(Node):
         if self.lockstep and answers is not None and answers != self._pub_stamp:
             self.late_replies += 1  # the answer to a re-sent or old sample: already applied
             return
-        u = np.array([data[0], data[1]])
+        u = np.array(wire.paper_order((data[0], data[1])))
         clipped = np.clip(u, -self._supply, self._supply)
         if np.any(clipped != u):
             self.clipped += 1
@@ -417,8 +421,9 @@ class PlantSimulator(Node):
             "command_timeouts": self.timeouts,
             "resends": self.resends,
             "compute_delay": self.compute_delay,
-            "u_l": float(self.u_applied[0]),
-            "u_r": float(self.u_applied[1]),
+            # REP-103 order, as on the wire
+            "u_l": float(self.u_applied[1]),
+            "u_r": float(self.u_applied[0]),
             "timed_out": int(self._timed_out),
             "rejected_parameter_changes": self.live.rejected,
             "accepted_parameter_changes": self.live.accepted,

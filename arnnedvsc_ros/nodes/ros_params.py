@@ -42,11 +42,13 @@ _PTYPE = {
     params.STR: ParameterType.PARAMETER_STRING,
     params.BOOL: ParameterType.PARAMETER_BOOL,
     params.DOUBLES: ParameterType.PARAMETER_DOUBLE_ARRAY,
+    params.STRS: ParameterType.PARAMETER_STRING_ARRAY,
 }
 _RCLPY_TYPE = {
     params.DOUBLE: Parameter.Type.DOUBLE,
     params.INT: Parameter.Type.INTEGER,
     params.DOUBLES: Parameter.Type.DOUBLE_ARRAY,
+    params.STRS: Parameter.Type.STRING_ARRAY,
 }
 
 

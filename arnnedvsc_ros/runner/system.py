@@ -2,8 +2,8 @@
 
 The monitor is an rclpy node in the runner's own process. It subscribes to
 ``controller/state`` (Y, Y_d, U and the law's internals of every sample, stamped with the
-sample's time), ``odom`` (the true pose), ``plant/epoch`` and ``/diagnostics`` (the plant's
-timing), and fills per-step arrays indexed by k = (stamp - epoch) / h.
+sample's time), ``ground_truth/odom`` (the true pose), ``plant/epoch`` and ``/diagnostics``
+(the plant's timing), and fills per-step arrays indexed by k = (stamp - epoch) / h.
 """
 
 from __future__ import annotations
@@ -243,7 +243,8 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
 
     subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
                                  draining("state", on_state), RECORD_QOS)
-    subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
+    subs["odom"] = subscription(node, Odometry, wire.GROUND_TRUTH, draining("odom", on_odom),
+                                RECORD_QOS)
     # deep like a recorder's queue: a monitor that falls behind for a moment loses no sample
     subs["wheels"] = subscription(node, JointState, wire.WHEEL_STATES,
                                   draining("wheels", on_wheels), RECORD_QOS)
@@ -505,8 +506,7 @@ def _as_analysed(trace: dict[str, np.ndarray], values: dict[str, Any], reference
                  ) -> tuple[np.ndarray, ...]:
     """(Y, Y_d, U, pose) per sample as docs/bags.md's analysis takes them from a bag."""
     r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
-    wl, wr = trace["wheel_rates"][:, 0], trace["wheel_rates"][:, 1]
-    y = np.column_stack([r * (wl + wr) * 0.5, r * (wl - wr) / sep])
+    y = wire.body_rates(trace["wheel_rates"][:, 0], trace["wheel_rates"][:, 1], r, sep).T
     y = np.where(np.isfinite(y), y, trace["y"])  # no wheel_states heard: the controller's Y
     yd = trace["yd"].copy()
     gap = ~np.isfinite(yd).all(axis=1)
