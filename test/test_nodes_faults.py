@@ -598,7 +598,7 @@ def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_pat
         left, right = topics.wheel_rates(meas[k], *geom)
         y = np.array(topics.body_rates(float(left), float(right), *geom))
         u = law.step(y, np.array(ref[k:k + offs + 1])).u
-        want[topics.answer_label(stamp[k])] = u
+        want[topics.answer_label(stamp[k])] = topics.wire_order(u)  # REP-103 on the wire
     for k in newest:
         lb = topics.answer_label(stamp[k])
         np.testing.assert_allclose(answers[lb], want[lb], rtol=0, atol=1e-9)

@@ -66,6 +66,7 @@ from arnnedvsc_ros.nodes.base import (
 )
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 from arnnedvsc_ros.nodes.stats import Samples
+from arnnedvsc_ros.nodes.truth import truth_odometry
 from arnnedvsc_ros.params import ParameterError
 
 RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long (lost sample)
@@ -307,15 +308,7 @@ class PlantSimulator(Node):
                 self.sample_clock_pub.publish(Clock(clock=_time(stamp_ns)))
 
     def _odom(self, stamp: Time) -> Odometry:
-        p = self.plant
-        o = Odometry()
-        o.header.stamp = stamp
-        o.header.frame_id, o.child_frame_id = wire.ODOM_FRAME, wire.BASE_FRAME
-        o.pose.pose.position.x, o.pose.pose.position.y = p.x, p.y
-        q = wire.yaw_quaternion(p.theta)
-        o.pose.pose.orientation.z, o.pose.pose.orientation.w = q[2], q[3]
-        o.twist.twist.linear.x, o.twist.twist.angular.z = p.v, p.w
-        return o
+        return truth_odometry(self.plant, stamp)
 
     def _resend(self) -> None:
         """Lock-step: a state or its answer may be lost at start-up (discovery); send again."""

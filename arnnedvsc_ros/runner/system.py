@@ -178,8 +178,11 @@ class _Recorder:
             if self.steps else np.zeros((0, 3))
         return {
             "t": t, "y": pair("y_v", "y_omega"), "yd": pair("yd_v", "yd_omega"),
-            "u": pair("u_l", "u_r"), "u_eq": pair("u_eq_l", "u_eq_r"),
-            "u_sw": pair("u_sw_l", "u_sw_r"), "s": pair("s1", "s2"),
+            # the wheel pairs back in core's order (controller/state has REP-103's), as the
+            # offline trace has them
+            "u": wire.paper_order(pair("u_l", "u_r")),
+            "u_eq": wire.paper_order(pair("u_eq_l", "u_eq_r")),
+            "u_sw": wire.paper_order(pair("u_sw_l", "u_sw_r")), "s": pair("s1", "s2"),
             "s_norm": col[:, ix["s_norm"]], "xi": col[:, ix["xi"]],
             "sigma": col[:, ix["sigma"]], "learning": col[:, ix["learning"]] > 0.5,
             "w_norms": col[:, [ix["w1"], ix["w2"], ix["w3"], ix["w4"]]],
