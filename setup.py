@@ -54,6 +54,10 @@ setup(
             "trajectory = arnnedvsc_ros.nodes.trajectory:main",
             "controller = arnnedvsc_ros.nodes.controller:main",
             "recorder = arnnedvsc_ros.nodes.recorder:main",
+            "robot_controller = arnnedvsc_ros.nodes.robot_controller:main",
+            "odometry = arnnedvsc_ros.nodes.odometry:main",
+            "command_watchdog = arnnedvsc_ros.nodes.command_watchdog:main",
+            "fake_robot = arnnedvsc_ros.nodes.fake_robot:main",
         ],
     },
 )

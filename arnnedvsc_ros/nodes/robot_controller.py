@@ -1,0 +1,266 @@
+"""robot_controller: the law on a real robot (hardware mode, docs/real-robot.md).
+
+Reads ``hardware.state_topic`` (sensor_msgs/JointState, joint_state_broadcaster's; wheel
+rates from velocities or positions, ``hardware.feedback``), takes its reference from
+``cmd_vel`` (TwistStamped, or Twist with ``cmd_vel.stamped`` false; ``reference.source``
+cmd_vel) or the paper's path (``reference.source`` trajectory, from the first state on), and
+publishes std_msgs/Float64MultiArray on ``hardware.command_topic`` for a
+forward_command_controller (one value per ``hardware.command_joints``, volts times
+``hardware.command_scale``). It runs until stopped and waits for no epoch.
+
+Timing: the law steps on a steady timer every ``sample_time`` (set it to the hardware's
+period, 1-10 ms) from the newest joint state (its rates held between states), not once per
+message: a joint_state_broadcaster publishes at 50-100 Hz with jitter, and a late or lost
+state is then one more held sample, not a lost step. A late tick takes the steps it missed
+(``caught_up``), so the law's sample grid stays on wall time.
+
+Watchdog: no fresh joint state for ``controller.input_timeout`` -> 0 is published and held
+(every step) and the law restarts from rest when states return: the forward controller
+would hold the last command forever. At rest with a zero cmd_vel (the limited rates 0 and
+the robot below ``cmd_vel.stop_speed``) it also commands 0 and the law restarts from rest at
+the next command, so the pose loop tracks the pose integrated from the limited command from
+the robot's pose when that command began.
+
+Also publishes ``limited_cmd_vel`` (TwistStamped: the reference the law tracks, its stamp
+the step's time) and /diagnostics once a second.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.core.cmd_vel import CmdVelReference
+from arnnedvsc_ros.core.speed_limiter import AxisLimits
+from arnnedvsc_ros.nodes import wire
+from arnnedvsc_ros.nodes.base import (
+    COMMAND_QOS,
+    hot,
+    main_of,
+    publisher,
+    realtime_priority,
+    status,
+    steady_clock,
+    subscription,
+    validate_run_set,
+)
+from arnnedvsc_ros.nodes.joints import CommandMap, WheelFeedback
+from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
+
+# best effort reads both a reliable and a best-effort joint_state_broadcaster
+STATE_IN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                          reliability=ReliabilityPolicy.BEST_EFFORT)
+LIMITED_CMD_VEL = "limited_cmd_vel"
+MAX_CATCH_UP = 8  # steps one tick takes at most after a stall (then the grid moves on)
+WATCHDOG_LABEL = "robot_controller"  # the layout label of its commands (the watchdog's differ)
+
+
+def axis_limits(values: dict, axis: str) -> AxisLimits:
+    return AxisLimits(values[f"{axis}.max_velocity"], values[f"{axis}.max_acceleration"],
+                      values[f"{axis}.max_deceleration"], values[f"{axis}.max_jerk"])
+
+
+class RobotController(Node):
+    def __init__(self) -> None:
+        super().__init__("robot_controller")
+        validate_run_set(self)
+        values = declare(self, params.ROBOT)
+        require_dmr(values, "robot controller")
+        self.h = values["sample_time"]
+        delay = params.compute_delay_of({**values, "timing.mode": "realtime"}, ros=True)
+        self.law = factory.build_controller({**values, "timing.compute_delay": delay})
+        factory.prime(self.law)
+        self.offs = self.law.sample_offsets()
+        self.source = values["reference.source"]
+        self.path = factory.build_reference(values) if self.source == "trajectory" else None
+        self.ref = CmdVelReference(axis_limits(values, "linear.x"),
+                                   axis_limits(values, "angular.z"), values["cmd_vel_timeout"])
+        self.feedback = WheelFeedback(values["left_wheel_names"], values["right_wheel_names"],
+                                      values["hardware.feedback"])
+        self.cmd_map = CommandMap(values)
+        self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        self._wheel_max = params.plausible_wheel_rate(values)
+        self._timeout_ns = seconds_ns(values["controller.input_timeout"])
+        self._stop_speed = values["cmd_vel.stop_speed"]
+        self.live = LiveParameters(self, values, self._apply_params)
+        self.y: np.ndarray | None = None
+        self._state_rx: int | None = None  # steady ns of the newest usable state
+        self._t0: int | None = None  # steady ns of the first tick: sample k is due at t0 + k h
+        self._k = 0
+        self._k0: int | None = None  # trajectory: the step the path started at
+        self._h_ns = round(self.h * 1e9)
+        self.caught_up = 0
+        self._running = False  # the law is stepping (not at rest, not stale)
+        self.u = np.zeros(2)
+        self.steps = self.zeroed = self.idle = self.restarts = self.bad_states = 0
+        self.states = self.late_ticks = self.errors = 0
+        self.stale_logged = False
+        self._cmd = Float64MultiArray()
+        self._cmd.layout.dim = [MultiArrayDimension(label=WATCHDOG_LABEL,
+                                                    size=len(self.cmd_map.joints), stride=1)]
+        self.cmd_pub = publisher(self, Float64MultiArray, values["hardware.command_topic"],
+                                 COMMAND_QOS)
+        self.limited_pub = publisher(self, TwistStamped, LIMITED_CMD_VEL, 10)
+        self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
+        hot(subscription(self, JointState, values["hardware.state_topic"], self._on_state,
+                         STATE_IN_QOS))
+        if self.source == "cmd_vel":
+            stamped = values["cmd_vel.stamped"]
+            subscription(self, TwistStamped if stamped else Twist, wire.CMD_VEL,
+                         self._on_stamped if stamped else self._on_twist, 10)
+        steady = steady_clock()
+        hot(self.create_timer(self.h, self._tick, clock=steady))
+        self.create_timer(1.0, self._diagnostics, clock=steady)
+        realtime_priority(self, values["timing.realtime_priority"])
+        self.get_logger().info(
+            f"{values['controller.type']} on {values['hardware.state_topic']} "
+            f"({values['hardware.feedback']}) -> {values['hardware.command_topic']} "
+            f"{self.cmd_map.joints}, reference {self.source}, h = {self.h * 1e3:g} ms")
+
+    def _apply_params(self, values: dict, changed: set[str]) -> None:
+        self.ref.limiter.limits = (axis_limits(values, "linear.x"),
+                                   axis_limits(values, "angular.z"))
+        self.ref.timeout_ns = int(values["cmd_vel_timeout"] * 1e9)
+        self._timeout_ns = seconds_ns(values["controller.input_timeout"])
+        self._stop_speed = values["cmd_vel.stop_speed"]
+
+    # --- inputs ---------------------------------------------------------------------------------
+    def _on_state(self, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if stamp == 0:
+            stamp = time.time_ns()
+        lr = self.feedback.rates(msg.name, msg.position, msg.velocity, stamp)
+        if lr is None or not (abs(lr[0]) <= self._wheel_max and abs(lr[1]) <= self._wheel_max):
+            self.bad_states += 1
+            return
+        self.y = wire.body_rates(lr[0], lr[1], *self._geom)
+        self._state_rx = time.monotonic_ns()
+        self.states += 1
+
+    def _on_stamped(self, msg: TwistStamped) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.ref.command(msg.twist.linear.x, msg.twist.angular.z, stamp,
+                         self.get_clock().now().nanoseconds)
+
+    def _on_twist(self, msg: Twist) -> None:
+        self.ref.command(msg.linear.x, msg.angular.z, 0, self.get_clock().now().nanoseconds)
+
+    # --- the step -------------------------------------------------------------------------------
+    def _publish(self, u: np.ndarray) -> None:
+        self.u = u
+        self._cmd.data = self.cmd_map.values(u)
+        self.cmd_pub.publish(self._cmd)
+
+    def _stop(self, restart: bool) -> None:
+        """0 out, held; the law restarts from rest at the next step it takes."""
+        if self._running and restart:
+            self.law.reset()
+            self.restarts += 1
+            self._k0 = None  # the path too starts again, from rest
+        self._running = False
+        self._publish(np.zeros(2))
+
+    def _reference_rows(self, k: int) -> np.ndarray:
+        """Y_d(k..k+p+1) of step k (the trajectory from the first step on; cmd_vel's limiter
+        advances one step per call)."""
+        if self.path is not None:
+            if self._k0 is None:
+                self._k0 = k  # the path starts at the first step the law takes
+            t = (k - self._k0) * self.h
+            return np.array([self.path.output(t + i * self.h) for i in range(self.offs + 1)])
+        return np.array(self.ref.rows(self.get_clock().now().nanoseconds, self.h, self.offs))
+
+    def _tick(self) -> None:
+        """The steps due on the sample grid (wall time / h since the first): one, or after a
+        late tick the missed ones too, each from the newest state; the last one's command is
+        published. So the law's sample grid stays on wall time under jitter."""
+        now = time.monotonic_ns()
+        if self._t0 is None:
+            self._t0 = now
+        due = (now - self._t0) // self._h_ns
+        n = min(due - self._k, MAX_CATCH_UP) if due > self._k else 0
+        self._k = max(self._k, due)
+        if n == 0:
+            return
+        if n > 1:
+            self.late_ticks += 1
+            self.caught_up += n - 1
+        if self._state_rx is None or now - self._state_rx > self._timeout_ns:
+            if self._state_rx is not None and not self.stale_logged:
+                self.stale_logged = True
+                self.get_logger().warning(f"no joint state for {self._timeout_ns * 1e-6:.0f} "
+                                          "ms: 0 commanded and held")
+            self.zeroed += 1
+            self._stop(restart=True)
+            return
+        self.stale_logged = False
+        u = None
+        for i in range(n):
+            u = self._step(self._k - n + 1 + i)
+            if u is None:
+                return
+        self._publish(u)
+
+    def _step(self, k: int) -> np.ndarray | None:
+        """One step of the law at sample k; None if it stopped instead (at rest, or 0
+        published after a failure)."""
+        yd = self._reference_rows(k)
+        y = self.y
+        if self.path is None:
+            self._publish_limited(yd[0])
+            half = 0.5 * self._geom[1]
+            if self.ref.at_rest() and abs(y[0]) + half * abs(y[1]) < self._stop_speed:
+                self.idle += 1
+                self._stop(restart=True)
+                return None
+        try:
+            out = self.law.step(y, yd)
+            ok = bool(np.all(np.isfinite(out.u)))
+        except Exception as exc:  # a singular input gain: 0 for this step, law from rest
+            self.get_logger().error(f"control law failed ({type(exc).__name__}: {exc})",
+                                    throttle_duration_sec=1.0)
+            ok = False
+        if not ok:
+            self.errors += 1
+            self.law.reset()
+            self._publish(np.zeros(2))
+            return None
+        self._running = True
+        self.steps += 1
+        return np.asarray(out.u, dtype=float)
+
+    def _publish_limited(self, row: np.ndarray) -> None:
+        m = TwistStamped()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.header.frame_id = "base_link"
+        m.twist.linear.x, m.twist.angular.z = float(row[0]), float(row[1])
+        self.limited_pub.publish(m)
+
+    def _diagnostics(self) -> None:
+        ul, ur = wire.wire_order((float(self.u[0]), float(self.u[1])))
+        vals = {"steps": self.steps, "states": self.states, "bad_states": self.bad_states,
+                "zeroed": self.zeroed, "idle": self.idle, "restarts": self.restarts,
+                "late_ticks": self.late_ticks, "caught_up": self.caught_up, "errors": self.errors,
+                "cmd_vel_accepted": self.ref.accepted,
+                "cmd_vel_ignored_stale": self.ref.ignored_stale,
+                "cmd_vel_ignored_bad": self.ref.ignored_bad, "cmd_vel_timeouts": self.ref.timeouts,
+                "u_l": ul, "u_r": ur}
+        level = DiagnosticStatus.WARN if self.stale_logged or self.errors else DiagnosticStatus.OK
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status(self, "running", vals, level)]
+        self.diag_pub.publish(arr)
+
+
+main = main_of(RobotController)
+
+if __name__ == "__main__":
+    main()
