@@ -17,11 +17,13 @@
         max_velocity: 1.0
         max_acceleration: 0.5
         max_deceleration: 1.0
+        max_jerk: 5.0             # an acceleration step would be a voltage step
     angular:
       z:
         max_velocity: 1.5
         max_acceleration: 0.5
         max_deceleration: 1.0
+        max_jerk: 5.0
     controller:
       input_timeout: 0.1          # no joint state for this long: 0, held
     hardware:

@@ -48,10 +48,19 @@ def test_jerk_limit_bounds_the_change_of_acceleration_and_braking_time_bound_hol
     lim = AxisLimits(max_acceleration=1.0, max_deceleration=1.0, max_jerk=5.0)
     v = run(lim, [1.0] * 300 + [0.0] * 300)
     a = np.diff(np.r_[0.0, 0.0, v]) / DT
-    landing = np.r_[False, v[1:] != v[:-1]] & (np.isin(v, (0.0, 1.0)))
     jerk = np.abs(np.diff(a)) / DT
-    assert np.all(jerk[~landing] <= 5.0 + 1e-6)
+    # the ramp up and down at j exactly; the discrete ease-in into the target (the bound
+    # sqrt(2 j |gap|) taken per step) up to 20 % more, and 2 j in its very last step
+    land = [int(np.argmax(v >= 1.0)), 300 + int(np.argmax(v[300:] <= 0.0))]
+    easing = np.zeros(len(jerk), bool)
+    for k in land:
+        easing[k - 20:k + 1] = True
+    assert np.all(jerk[~easing] <= 5.0 + 1e-6)
+    assert np.sort(jerk[easing])[-3] <= 1.2 * 5.0 and jerk.max() <= 2 * 5.0
     assert np.abs(a).max() <= 1.0 + 1e-9
+    # the acceleration eases out: what is left at the landing (and drops to 0 there) is a
+    # small part of the limit, not all of it (1 m/s^2 without the ease-in)
+    assert max(abs(a[k]) for k in land) <= 0.2 and max(abs(a[k + 1]) for k in land) <= 0.2
     stop = np.argmax(v[300:] == 0.0) * DT
     assert 0 < stop <= lim.braking_time(1.0) + DT  # 1/1 + 1/5 = 1.2 s
 

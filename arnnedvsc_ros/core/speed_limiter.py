@@ -8,11 +8,12 @@ One step from the last two outputs v0 = v(k-1), v1 = v(k-2) towards the target r
     a   = clip(a, a0 - j_max dt, a0 + j_max dt)           (max_jerk)
     a   = clip(a, -a_lim, a_lim),  a_lim = max_acceleration while |v| grows
                                          = max_deceleration while it falls (braking)
+    a   = sign(a) min(|a|, sqrt(2 j_max |r' - v0|))       (towards r': ease in at the jerk)
     v   = v0 + a dt, never past r' (no overshoot of the target)
 
-A limit of 0 is no limit. The output never passes the target, so braking to 0 ends at 0
-(with a jerk limit the deceleration then drops to 0 at once: the ramp would otherwise
-overshoot). Pure Python: no ROS here.
+A limit of 0 is no limit. The output never passes the target, so braking to 0 ends at 0;
+with a jerk limit the acceleration eases to 0 on the way in (what is left of it at the
+landing is at most sqrt(2 j |r - v0|) of the last step's gap, about j dt). Pure Python.
 """
 
 from __future__ import annotations
@@ -52,6 +53,12 @@ def limit_step(target: float, v0: float, v1: float, dt: float, lim: AxisLimits) 
     if lim.max_jerk > 0.0:
         a0 = (v0 - v1) / dt
         a = a0 + _clip(a - a0, lim.max_jerk * dt)
+        # ease into the target: an acceleration that can still fall to 0 at the jerk limit
+        # before the target is reached, |a| <= sqrt(2 j |r - v0|) (else the landing on the
+        # target would drop it to 0 at once: a voltage step)
+        gap = r - v0
+        if a * gap > 0.0:
+            a = math.copysign(min(abs(a), math.sqrt(2.0 * lim.max_jerk * abs(gap))), a)
     growing = (v0 == 0.0 and a != 0.0) or (v0 * a > 0.0)
     a = _clip(a, lim.max_acceleration if growing else lim.max_deceleration)
     v = v0 + a * dt
