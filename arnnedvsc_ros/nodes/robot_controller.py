@@ -101,7 +101,7 @@ class RobotController(Node):
         self._running = False  # the law is stepping (not at rest, not stale)
         self.u = np.zeros(2)
         self.steps = self.zeroed = self.idle = self.restarts = self.bad_states = 0
-        self.states = self.late_ticks = self.errors = 0
+        self.states = self.late_ticks = self.errors = self.stale_stops = 0
         self.stale_logged = False
         self._cmd = Float64MultiArray()
         self._cmd.layout.dim = [MultiArrayDimension(label=WATCHDOG_LABEL,
@@ -180,8 +180,8 @@ class RobotController(Node):
 
     def _tick(self) -> None:
         """The steps due on the sample grid (wall time / h since the first): one, or after a
-        late tick the missed ones too, each from the newest state; the last one's command is
-        published. So the law's sample grid stays on wall time under jitter."""
+        late tick the missed ones too, each from the newest state, each command published.
+        So the law's sample grid stays on wall time under jitter."""
         now = time.monotonic_ns()
         if self._t0 is None:
             self._t0 = now
@@ -196,18 +196,20 @@ class RobotController(Node):
         if self._state_rx is None or now - self._state_rx > self._timeout_ns:
             if self._state_rx is not None and not self.stale_logged:
                 self.stale_logged = True
+                self.stale_stops += 1
                 self.get_logger().warning(f"no joint state for {self._timeout_ns * 1e-6:.0f} "
                                           "ms: 0 commanded and held")
             self.zeroed += 1
             self._stop(restart=True)
             return
         self.stale_logged = False
-        u = None
         for i in range(n):
             u = self._step(self._k - n + 1 + i)
             if u is None:
                 return
-        self._publish(u)
+            # every step's command (the caught-up ones too): the forward controller takes the
+            # newest, and a reader sees the command change step by step, not in one jump
+            self._publish(u)
 
     def _step(self, k: int) -> np.ndarray | None:
         """One step of the law at sample k; None if it stopped instead (at rest, or 0
@@ -247,7 +249,8 @@ class RobotController(Node):
     def _diagnostics(self) -> None:
         ul, ur = wire.wire_order((float(self.u[0]), float(self.u[1])))
         vals = {"steps": self.steps, "states": self.states, "bad_states": self.bad_states,
-                "zeroed": self.zeroed, "idle": self.idle, "restarts": self.restarts,
+                "zeroed": self.zeroed, "stale_stops": self.stale_stops, "idle": self.idle,
+                "restarts": self.restarts,
                 "late_ticks": self.late_ticks, "caught_up": self.caught_up, "errors": self.errors,
                 "cmd_vel_accepted": self.ref.accepted,
                 "cmd_vel_ignored_stale": self.ref.ignored_stale,
