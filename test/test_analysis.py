@@ -268,7 +268,7 @@ def test_a_bag_cut_short_analyses_what_it_holds(tmp_path: Path, capsys) -> None:
                  "--no-plots"]) == 0
     printed = capsys.readouterr().out
     assert f"the samples end at t = {k_last * H:.3f} s of the 2 s run" in printed
-    for topic in ("/wheel_states", "/odom", "/controller/state"):
+    for topic in ("/wheel_states", "/ground_truth/odom", "/controller/state"):
         n = len(stamps[topic])
         assert f"{topic}: t = 0.000 .. " in printed and f", {n} messages" in printed
     assert "incomplete bag" in printed.split("what it shows:")[1]

@@ -104,6 +104,7 @@ class Run:
     stamps: np.ndarray
     pose: np.ndarray | None = None
     pose_d: np.ndarray | None = None
+    y_true: np.ndarray | None = None  # the simulator's true [v, w] (its ground truth's twist)
     s_norm: np.ndarray | None = None
     sigma: np.ndarray | None = None
     xi: np.ndarray | None = None
@@ -451,6 +452,12 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
             odom["header.stamp"], odom["pose.pose.position.x"], odom["pose.pose.position.y"],
             odom["pose.pose.orientation.z"], odom["pose.pose.orientation.w"])
         pose = _on_grid(grid, os_, np.column_stack([ox, oy, np.unwrap(_yaw(oz, ow))]))
+    # the true rates: the simulator's ground truth, never a robot's wheel odometry
+    y_true = None
+    if odom is not None and (truth == GROUND_TRUTH or paper):
+        ts, tv, tw = _first_per_stamp(odom["header.stamp"], odom["twist.twist.linear.x"],
+                                      odom["twist.twist.angular.z"])
+        y_true = _on_grid(grid, ts, np.column_stack([tv, tw]))
 
     # rows with a state and a reference
     valid = np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1)
@@ -471,6 +478,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
                        "(are the reference stamps on the plant's time base?)")
     run = Run(name=name or path.name, path=path, t=(grid_v - t0) / 1e9, y=y[valid],
               yd=yd[valid], u=u[valid], stamps=grid_v, pose=keep(pose), pose_d=keep(pose_d),
+              y_true=keep(y_true),
               values=values, record=record, missing=missing, notes=notes, sources=sources)
 
     if cs_pos is not None and cs_idx is not None:

@@ -20,6 +20,7 @@ from arnnedvsc_ros.core.metrics import (
     plant_counts,
     pose_where_known,
     tracking_metrics,
+    truth_where_known,
 )
 
 # the rows of the comparison table, in this order (then any other numeric key)
@@ -44,6 +45,10 @@ def run_metrics(run) -> dict[str, Any]:
     # the pose on the samples that have one: odometry may end before the samples do
     m.update(pose_where_known(run.t, run.y, run.yd, run.u, run.pose, run.pose_d,
                               steady_from=values["reference.ramp_time"]))
+    # the true motion where the bag has the simulator's ground truth (its twist)
+    m.update(truth_where_known(run.t, run.y, run.yd, run.u, run.y_true,
+                               steady_from=values["reference.ramp_time"]))
+    m["diverged"] = run.record.get("diverged") == "true"  # an offline run stopped as diverged
     m["wall_s"] = run.wall_s
     m["controller"] = run.controller
     timing = dict(run.timing)

@@ -10,7 +10,7 @@ topic                       type                            content at sample k
 ``/wheel_states``           sensor_msgs/msg/JointState      wheel angle (integrated), rate (DMR)
 ``/motor_voltages``         std_msgs/msg/Float64MultiArray  [u_l, u_r], label ``answers=<ns>``
 ``/reference``              nav_msgs/msg/Odometry           desired pose, twist [v_d, w_d]
-``/ground_truth/odom``      nav_msgs/msg/Odometry           true pose, twist = measured [v, w]
+``/ground_truth/odom``      nav_msgs/msg/Odometry           true pose, twist = true [v, w]
 ``/controller/state``       sensor_msgs/msg/JointState      ``topics.STATE_LABELS``
 ``/reference_path``         nav_msgs/msg/Path               once, transient-local
 ==========================  ==============================  ===================================
@@ -259,14 +259,18 @@ def write_trace(trace, values: Mapping[str, Any], path: str | Path, *,
     streams.append(("motor_voltages", encode_answers(stamps, topics.wire_order(trace.u))))
     streams.append(("reference", encode_odometry(stamps, trace.pose_d, trace.yd)))
     if dmr:
-        streams.append((topics.GROUND_TRUTH, encode_odometry(stamps, trace.pose, trace.y)))
+        true_y = getattr(trace, "y_true", None)  # the true rates, where the run kept them
+        twist = trace.y if true_y is None else np.where(np.isfinite(true_y), true_y, trace.y)
+        streams.append((topics.GROUND_TRUTH, encode_odometry(stamps, trace.pose, twist)))
     streams.append(("controller/state", joint_state_encoder(
         topics.STATE_LABELS, velocity=False).encode(n, {
             "header.stamp.sec": sec, "header.stamp.nanosec": nsec,
             "position": state_rows(trace)})))
     types = {"wheel_states": JOINT_STATE, "motor_voltages": FLOAT_ARRAY, "reference": ODOMETRY,
              topics.GROUND_TRUTH: ODOMETRY, "controller/state": JOINT_STATE}
-    record = provenance(values, "sim", wall_s=f"{trace.wall_s!r}", steps=n)
+    div = getattr(trace, "divergence", None)
+    record = provenance(values, "sim", wall_s=f"{trace.wall_s!r}", steps=n,
+                        diverged="true" if div is not None else "false")
     with BagWriter(path, compression=compression, split_size=split_size) as bag:
         store_provenance(bag, record)
         poses = reference_path(values)

@@ -100,6 +100,25 @@ def pose_where_known(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
     return out
 
 
+def truth_where_known(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray,
+                      y_true: np.ndarray | None, steady_from: float | None = None
+                      ) -> dict[str, float | int]:
+    """:data:`TRUE_KEYS` of :func:`tracking_metrics` on the samples whose true output is
+    known (a run's ground truth may be sparser than its samples, or absent), plus
+    ``truth_samples``, how many those were; NaN where there are none."""
+    out: dict[str, float | int] = dict.fromkeys(TRUE_KEYS, math.nan)
+    out["truth_samples"] = 0
+    if y_true is None:
+        return out
+    ok = np.isfinite(y_true).all(axis=1)
+    out["truth_samples"] = int(ok.sum())
+    if ok.any():
+        m = tracking_metrics(t[ok], y[ok], yd[ok], u[ok], steady_from=steady_from,
+                             y_true=y_true[ok])
+        out.update({k: m.get(k, math.nan) for k in TRUE_KEYS})
+    return out
+
+
 def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray,
                      pose: np.ndarray | None = None, pose_d: np.ndarray | None = None,
                      saturated: np.ndarray | None = None, sigma: np.ndarray | None = None,

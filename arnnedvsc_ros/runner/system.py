@@ -25,11 +25,11 @@ import numpy as np
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.events import parse_spans, safety_events
 from arnnedvsc_ros.core.metrics import (
-    TRUE_KEYS,
     controller_counts,
     plant_counts,
     pose_where_known,
     tracking_metrics,
+    truth_where_known,
 )
 from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
@@ -667,13 +667,9 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
                                          steady_from=values["reference.ramp_time"])
     m.update(pose_where_known(trace["t"][sel], y[sel], yd[sel], u[sel], pose[sel],
                               trace["pose_d"][sel], steady_from=values["reference.ramp_time"]))
-    # the error on the true motion: the plant's ground truth (odom's twist) where it was sent
-    truth = sel & np.isfinite(trace["y_true"]).all(axis=1)
-    mt = tracking_metrics(trace["t"][truth], y[truth], yd[truth], u[truth],
-                          steady_from=values["reference.ramp_time"],
-                          y_true=trace["y_true"][truth]) if truth.any() else {}
-    m.update({key: mt.get(key, math.nan) for key in TRUE_KEYS})
-    m["truth_samples"] = int(truth.sum())
+    # the error on the true motion: the plant's ground truth (its twist) where it was sent
+    m.update(truth_where_known(trace["t"][sel], y[sel], yd[sel], u[sel], trace["y_true"][sel],
+                               steady_from=values["reference.ramp_time"]))
     rtf = _f(plant_diag, "realtime_factor")  # 0 (or nan) from a plant that never ran
     m["wall_s"] = _f(plant_diag, "sim_time") / rtf if rtf > 0 else math.nan
     for key in TIMING_KEYS:
