@@ -139,7 +139,7 @@ def steady_voltages(values: Mapping[str, Any], v: float, w: float,
     """(u_l, u_r, the larger wheel force) the TRUE robot of ``values`` needs to hold the rates
     (v, w) in steady state: slip friction (40) plus ``extra`` [N, N m] against the motion,
     currents from (33)-(34) with zero acceleration, voltages from (35)-(36) with di/dt = 0."""
-    from arnnedvsc_ros.core.plants.dmr import DMRParams
+    from arnnedvsc_ros.core.plants.dmr import DMRParams, steady_state
     from arnnedvsc_ros.core.scenarios import Scenario, scale_friction, true_params
 
     sc = Scenario.from_values(values)
@@ -148,14 +148,8 @@ def steady_voltages(values: Mapping[str, Any], v: float, w: float,
         p = scale_friction(p, sc.floor_friction_scale)
     force = p.force_law().slip(v) + extra[0]
     torque = p.torque_law().slip(w) + extra[1]
+    ul, ur, il, ir = steady_state(p, v, w, force, torque)
     kl, kr = p.force_gains()
-    half = 0.5 * p.wheel_separation
-    il = (force + torque / half) / (2.0 * kl)
-    ir = (force - torque / half) / (2.0 * kr)
-    el = p.back_emf[0] * p.gear_ratio[0] / p.wheel_radius
-    er = p.back_emf[1] * p.gear_ratio[1] / p.wheel_radius
-    ul = p.resistance[0] * il + el * (v + half * w)
-    ur = p.resistance[1] * ir + er * (v - half * w)
     return ul, ur, max(abs(kl * il), abs(kr * ir))
 
 

@@ -205,6 +205,20 @@ def motor_force(p: DMRParams, il: float, ir: float) -> Pair:
     return kl * il + kr * ir, 0.5 * p.wheel_separation * (kl * il - kr * ir)
 
 
+def steady_state(p: DMRParams, v: float, w: float, force: float, torque: float
+                 ) -> tuple[float, float, float, float]:
+    """(u_l, u_r, i_l, i_r) that hold (v, w) against a net resisting ``force`` and ``torque``:
+    (33)-(34) with zero acceleration give the currents, (35)-(36) with di/dt = 0 the
+    voltages, u = R i + K_b N (v +- L w / 2) / r."""
+    kl, kr = p.force_gains()
+    half = 0.5 * p.wheel_separation
+    il = (force + torque / half) / (2.0 * kl)
+    ir = (force - torque / half) / (2.0 * kr)
+    el, er = p.emf_gains()
+    return (p.resistance[0] * il + el * (v + half * w), p.resistance[1] * ir + er * (v - half * w),
+            il, ir)
+
+
 def current_derivative(p: DMRParams, v: float, w: float, il: float, ir: float,
                        u: Sequence[float]) -> Pair:
     """d/dt [i_l, i_r] of (35)-(36): (u - R i - K_b N (v +- L w / 2) / r) / L_a."""
@@ -248,7 +262,7 @@ class NoiseStream:
 
 
 @functools.lru_cache(maxsize=64)
-def period_constants(params: DMRParams, h: float, substeps: int) -> np.ndarray:
+def period_constants(params: DMRParams, h: float, substeps: int) -> dk.PlantParams:
     """The constants of ``dmr_kernel.dmr_period`` for a period h of ``substeps`` sub-steps:
     the zero-order-hold matrices expm of the augmented linear system over one sub-step.
 
@@ -261,7 +275,6 @@ def period_constants(params: DMRParams, h: float, substeps: int) -> np.ndarray:
     c = dk.period_constants(expm(aug * hs), params.force_law(), params.torque_law(),
                             params.force_gains(), 0.5 * params.wheel_separation,
                             float(m[0, 0]), float(m[1, 1]), hs, params.wheel_radius)
-    c.flags.writeable = False
     return c
 
 

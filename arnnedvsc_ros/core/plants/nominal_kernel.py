@@ -30,6 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from arnnedvsc_ros.core.jit import njit
+from arnnedvsc_ros.core.plants.dmr_kernel import slip_of
 
 MODEL_EULER = 0
 MODEL_EXAMPLE1 = 1
@@ -78,12 +79,9 @@ def model_params(kind: int, f2: np.ndarray | None = None, force=None, torque=Non
 def slip_law(x: float, k: np.ndarray) -> float:
     """``scale * nominal_friction(x, law)`` (40) with the constants ``k`` of
     ``dmr_nominal.slip_constants`` (a straight line through 0 inside a friction band)."""
-    if x >= k[6]:
-        if x > 0.0:
-            return k[0] + k[1] * math.exp(-x * k[5]) + k[4] * x
-    elif x <= -k[6]:
-        if x < 0.0:
-            return k[2] + k[3] * math.exp(x * k[5]) + k[4] * x
+    if x >= k[6] or x <= -k[6]:
+        if x != 0.0:
+            return slip_of(x, k[0], k[1], k[2], k[3], k[4], k[5])
     else:  # inside the band (only when band > 0)
         return (k[7] if x > 0.0 else k[8]) * x
     return 0.0
