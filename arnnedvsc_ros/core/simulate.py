@@ -65,6 +65,10 @@ class Trace:
     wall_s: float = 0.0
     # None, or where the run was stopped as diverged (the rows after divergence.step are NaN)
     divergence: Divergence | None = None
+    # the robot's true motion where the plant keeps it (``true_y``: Y before the encoders),
+    # and the controller's own estimate of Y where it has one (the robot loop's Yf)
+    y_true: np.ndarray | None = None
+    y_est: np.ndarray | None = None
 
 
 class Controller(Protocol):
@@ -113,6 +117,7 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     pending = deque([np.zeros(n)] * getattr(controller, "compute_delay", 0))
     start = time.perf_counter()
     y = plant.reset()
+    y_est = np.full((steps, n), math.nan) if hasattr(controller, "estimate") else None
     out_buffer = getattr(controller, "out_buffer", None)
     plant_check = getattr(plant, "divergence", None)
     divergence = None
@@ -124,6 +129,8 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (
             out.u, out.u_eq, out.u_sw, out.s)
         s_norm[k], xi[k], sigma[k] = out.s_norm, out.xi, out.sigma
+        if y_est is not None:
+            y_est[k] = controller.estimate
         learning[k], saturated[k], w_norms[k] = out.learning, out.saturated, out.w_norms
         what = (output_divergence(out_buffer(), n) if out_buffer is not None
                 else output_divergence(np.asarray(out.u, float), n))
@@ -142,12 +149,18 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         if progress is not None and k % tick == 0:
             progress(k, steps)
     wall = time.perf_counter() - start
+    true_y = getattr(plant, "true_y", None)
+    y_true = None
+    if true_y is not None and len(true_y):
+        y_true = np.full((steps, n), math.nan)
+        rows = np.asarray(true_y, float)[:steps]
+        y_true[:len(rows)] = rows
     if divergence is not None:
         nan_after(divergence.step + 1, *(a for name, a in cols.items() if name != "yd"), s_norm,
-                  xi, sigma, w_norms, pose)
+                  xi, sigma, w_norms, pose, *(a for a in (y_true, y_est) if a is not None))
     return Trace(t=np.arange(steps) * h, s_norm=s_norm, xi=xi, sigma=sigma, learning=learning,
                  w_norms=w_norms, saturated=saturated, pose=pose, pose_d=pose_d, wall_s=wall,
-                 divergence=divergence, **cols)
+                 divergence=divergence, y_true=y_true, y_est=y_est, **cols)
 
 
 def nan_after(k: int, *arrays: np.ndarray) -> None:
