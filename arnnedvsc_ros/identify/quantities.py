@@ -89,8 +89,8 @@ def all_quantities() -> list[Quantity]:
     """Every quantity the fit can estimate (magnitudes: negative-side friction is > 0 here)."""
     q = _motor(0) + _motor(1)
     q.append(_scalar("inertia", "kg m^2", True, "opposite wheel steps (a turn)"))
-    if "rotor_inertia" in DMRParams.__dataclass_fields__:
-        q.append(_scalar("rotor_inertia", "kg m^2", False, "steps of both wheels"))
+    # dmr.rotor_inertia (a pair, >= 0) is not fitted yet: unbounded, the fit drives it
+    # negative against the fixed mass; it keeps the preset's value
     for axis, unit, shows in (("force", "N", "slow ramps of both wheels"),
                               ("torque", "N m", "a slow turn in place")):
         for i, side in ((0, "forward" if axis == "force" else "counter-clockwise"),

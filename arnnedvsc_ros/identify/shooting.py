@@ -18,7 +18,7 @@ from arnnedvsc_ros.core.plants.dmr import DMRParams, period_constants
 
 
 @njit
-def shoot(c: np.ndarray, substeps: int, h: float, u: np.ndarray, starts: np.ndarray,
+def shoot(c: dk.PlantParams, substeps: int, h: float, u: np.ndarray, starts: np.ndarray,
           stops: np.ndarray, x0: np.ndarray, mean_rate: bool, rates: np.ndarray,
           ends: np.ndarray, states: np.ndarray) -> None:
     """Segment j runs from sample ``starts[j]`` (state ``x0[j]``) to ``stops[j]``; ``u[k]``
@@ -27,7 +27,7 @@ def shoot(c: np.ndarray, substeps: int, h: float, u: np.ndarray, starts: np.ndar
     each segment's end state into ``ends``."""
     st = np.zeros(dk.STATE_SIZE)
     nseg = x0.shape[0]
-    half, r = c[52], c[56]
+    half, r = c.half, c.r
     for j in range(nseg):
         st[:] = 0.0
         st[dk.V], st[dk.W], st[dk.IL], st[dk.IR] = x0[j, 0], x0[j, 1], x0[j, 2], x0[j, 3]
