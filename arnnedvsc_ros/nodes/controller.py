@@ -1,7 +1,8 @@
 """controller: ARNNEDVSC (or DVSC) on the wheel states and the reference, once per sample.
 
 Each ``wheel_states`` message is one sample k: [v, w] is recovered from the wheel rates
-(``wire.body_rates``), Y_d(k..k+p+1) is looked up among the buffered ``reference`` samples
+(``wire.body_rates``; REP-103, the joints named by ``left_wheel_names`` and
+``right_wheel_names``), Y_d(k..k+p+1) is looked up among the buffered ``reference`` samples
 (exactly by stamp when they lie on the plant's grid, else interpolated), the law steps, and
 ``motor_voltages`` answers with the state's stamp in its layout label. Internals go to
 ``controller/state`` (JointState, name = ``wire.STATE_LABELS``).
@@ -46,6 +47,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
@@ -68,6 +70,7 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
+from arnnedvsc_ros.nodes.cdr import odometry_rates
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
 REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
@@ -105,6 +108,7 @@ class Controller(Node):
         factory.prime(self.law, self.get_logger().info, "controller")
         self.offs = self.law.sample_offsets()
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        self._joints = (values["left_wheel_names"][0], values["right_wheel_names"][0])
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
         self._v_max, self._w_max = params.plausible_body_rates(values)
         self._wheel_max = params.plausible_wheel_rate(values)
@@ -150,9 +154,10 @@ class Controller(Node):
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
                                           _deeper(STATE_QOS), message_lost=self._lost_states))
+        # raw: the stamp and two rates read in place (nodes/cdr.py), not a whole Odometry
         self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
                                     _deeper(reference_qos(wire.REFERENCE_DEPTH)),
-                                    message_lost=self._lost_refs)
+                                    message_lost=self._lost_refs, raw=True)
         subscription(self, Header, wire.EPOCH, self._on_epoch, LATCHED_QOS)
         if self.lockstep:
             hot(self.ref_sub)  # the plant may be waiting for a state that waits for these
@@ -187,7 +192,7 @@ class Controller(Node):
             self.law.model = factory.build_nominal(values)
 
     # --- inputs ---------------------------------------------------------------------------------
-    def _on_reference(self, msg: Odometry) -> None:
+    def _on_reference(self, msg: bytes) -> None:
         self._add_reference(msg)
         # samples come in bursts: take the rest of the burst now, not one wake-up each
         drain(self.ref_sub, self._add_reference)
@@ -230,13 +235,16 @@ class Controller(Node):
             base = time.time_ns()  # real time: the ROS clock is system time
         return base <= 0 or ns <= base + REFERENCE_AHEAD_NS
 
-    def _add_reference(self, msg: Odometry) -> None:
-        tw = msg.twist.twist
-        v, w = tw.linear.x, tw.angular.z
+    def _add_reference(self, raw: bytes) -> None:
+        got = odometry_rates(raw)
+        if got is None:  # not little-endian CDR: the ordinary decoding
+            msg = deserialize_message(raw, Odometry)
+            got = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                   msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+        ns, v, w = got
         if not (abs(v) <= self._v_max and abs(w) <= self._w_max):  # NaN fails this too
             self.dropped_refs += 1
             return
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         keys = self._ref_keys
         if not self._reference_fits(ns) or (keys and ns < keys[0]):
             self.misstamped_refs += 1  # not this run's, or older than the whole buffer
@@ -259,8 +267,9 @@ class Controller(Node):
         vel = msg.velocity
         if len(vel) < 2:
             return None
-        if len(msg.name) == len(vel) and wire.JOINTS[0] in msg.name and wire.JOINTS[1] in msg.name:
-            left, right = vel[msg.name.index(wire.JOINTS[0])], vel[msg.name.index(wire.JOINTS[1])]
+        jl, jr = self._joints
+        if len(msg.name) == len(vel) and jl in msg.name and jr in msg.name:
+            left, right = vel[msg.name.index(jl)], vel[msg.name.index(jr)]
         elif len(vel) == 2 and not msg.name:
             left, right = vel[0], vel[1]
         else:
@@ -462,13 +471,14 @@ class Controller(Node):
 
     def _answer(self, ns: int, u, out, y, yd, compute_us: float,
                 held: bool = False) -> None:
-        # the command first: the plant waits for it; the rest is for recorders
-        u0, u1 = float(u[0]), float(u[1])
+        # the command first: the plant waits for it; the rest is for recorders. On the wire
+        # (command and controller/state) in REP-103 order; the law's u is in core's
+        u0, u1 = wire.wire_order((float(u[0]), float(u[1])))  # the robot's left, right
         cmd = self._cmd
         self._cmd_dim.label = wire.answer_label(ns)
         cmd.data = [u0, u1]
         self.cmd_pub.publish(cmd)
-        self.u = np.array([u0, u1])
+        self.u = np.array([float(u[0]), float(u[1])])
         self._last_stamp, self._last_answer = ns, cmd
         st = self._st
         st.header.stamp.sec, st.header.stamp.nanosec = wire.split_ns(ns)
@@ -477,8 +487,8 @@ class Controller(Node):
             s = out.s
             w = out.w_norms
             vals = [s[0], s[1], out.s_norm, out.sigma, out.xi, float(out.learning),
-                    w[0], w[1], w[2], w[3], u[0], u[1], out.u_eq[0], out.u_eq[1],
-                    out.u_sw[0], out.u_sw[1], float(out.saturated)]
+                    w[0], w[1], w[2], w[3], u0, u1, *wire.wire_order(list(out.u_eq)),
+                    *wire.wire_order(list(out.u_sw)), float(out.saturated)]
         else:
             vals = [nan] * 10 + [u0, u1] + [nan] * 4 + [0.0]
         vals += [compute_us,
@@ -523,7 +533,7 @@ class Controller(Node):
             "waiting_for_reference": int(self._pending is not None),
             "compute_p50_us": float(np.percentile(cu, 50)) if cu.size else math.nan,
             "compute_p99_us": float(np.percentile(cu, 99)) if cu.size else math.nan,
-            "u_l": float(self.u[0]), "u_r": float(self.u[1]),
+            "u_l": float(self.u[1]), "u_r": float(self.u[0]),  # REP-103 order
             "rejected_parameter_changes": self.live.rejected,
             "accepted_parameter_changes": self.live.accepted,
         }

@@ -2,8 +2,8 @@
 
 The monitor is an rclpy node in the runner's own process. It subscribes to
 ``controller/state`` (Y, Y_d, U and the law's internals of every sample, stamped with the
-sample's time), ``odom`` (the true pose), ``plant/epoch`` and ``/diagnostics`` (the plant's
-timing), and fills per-step arrays indexed by k = (stamp - epoch) / h.
+sample's time), ``ground_truth/odom`` (the true pose), ``plant/epoch`` and ``/diagnostics``
+(the plant's timing), and fills per-step arrays indexed by k = (stamp - epoch) / h.
 """
 
 from __future__ import annotations
@@ -25,11 +25,11 @@ import numpy as np
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.events import parse_spans, safety_events
 from arnnedvsc_ros.core.metrics import (
-    TRUE_KEYS,
     controller_counts,
     plant_counts,
     pose_where_known,
     tracking_metrics,
+    truth_where_known,
 )
 from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
@@ -197,8 +197,11 @@ class _Recorder:
             if self.steps else np.zeros((0, 3))
         return {
             "t": t, "y": pair("y_v", "y_omega"), "yd": pair("yd_v", "yd_omega"),
-            "u": pair("u_l", "u_r"), "u_eq": pair("u_eq_l", "u_eq_r"),
-            "u_sw": pair("u_sw_l", "u_sw_r"), "s": pair("s1", "s2"),
+            # the wheel pairs back in core's order (controller/state has REP-103's), as the
+            # offline trace has them
+            "u": wire.paper_order(pair("u_l", "u_r")),
+            "u_eq": wire.paper_order(pair("u_eq_l", "u_eq_r")),
+            "u_sw": wire.paper_order(pair("u_sw_l", "u_sw_r")), "s": pair("s1", "s2"),
             "s_norm": col[:, ix["s_norm"]], "xi": col[:, ix["xi"]],
             "sigma": col[:, ix["sigma"]], "learning": col[:, ix["learning"]] > 0.5,
             "w_norms": col[:, [ix["w1"], ix["w2"], ix["w3"], ix["w4"]]],
@@ -263,7 +266,8 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
 
     subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
                                  draining("state", on_state), RECORD_QOS)
-    subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
+    subs["odom"] = subscription(node, Odometry, wire.GROUND_TRUTH, draining("odom", on_odom),
+                                RECORD_QOS)
     # deep like a recorder's queue: a monitor that falls behind for a moment loses no sample
     subs["wheels"] = subscription(node, JointState, wire.WHEEL_STATES,
                                   draining("wheels", on_wheels), RECORD_QOS)
@@ -623,8 +627,7 @@ def _as_analysed(trace: dict[str, np.ndarray], values: dict[str, Any], reference
                  ) -> tuple[np.ndarray, ...]:
     """(Y, Y_d, U, pose) per sample as docs/bags.md's analysis takes them from a bag."""
     r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
-    wl, wr = trace["wheel_rates"][:, 0], trace["wheel_rates"][:, 1]
-    y = np.column_stack([r * (wl + wr) * 0.5, r * (wl - wr) / sep])
+    y = wire.body_rates(trace["wheel_rates"][:, 0], trace["wheel_rates"][:, 1], r, sep).T
     y = np.where(np.isfinite(y), y, trace["y"])  # no wheel_states heard: the controller's Y
     yd = trace["yd"].copy()
     gap = ~np.isfinite(yd).all(axis=1)
@@ -664,13 +667,9 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
                                          steady_from=values["reference.ramp_time"])
     m.update(pose_where_known(trace["t"][sel], y[sel], yd[sel], u[sel], pose[sel],
                               trace["pose_d"][sel], steady_from=values["reference.ramp_time"]))
-    # the error on the true motion: the plant's ground truth (odom's twist) where it was sent
-    truth = sel & np.isfinite(trace["y_true"]).all(axis=1)
-    mt = tracking_metrics(trace["t"][truth], y[truth], yd[truth], u[truth],
-                          steady_from=values["reference.ramp_time"],
-                          y_true=trace["y_true"][truth]) if truth.any() else {}
-    m.update({key: mt.get(key, math.nan) for key in TRUE_KEYS})
-    m["truth_samples"] = int(truth.sum())
+    # the error on the true motion: the plant's ground truth (its twist) where it was sent
+    m.update(truth_where_known(trace["t"][sel], y[sel], yd[sel], u[sel], trace["y_true"][sel],
+                               steady_from=values["reference.ramp_time"]))
     rtf = _f(plant_diag, "realtime_factor")  # 0 (or nan) from a plant that never ran
     m["wall_s"] = _f(plant_diag, "sim_time") / rtf if rtf > 0 else math.nan
     for key in TIMING_KEYS:
