@@ -132,8 +132,10 @@ def test_a_law_that_keeps_diverging_after_its_reset_is_an_error_in_diagnostics(c
         node = Controller()
         h_ns = 2_500_000
         clean = round(RECOVERY_S / node.h)
-        for k in range(clean + 200):
-            node._add_reference(_ref_msg(k * h_ns, 0.5, 0.1))
+        from rclpy.serialization import serialize_message
+
+        for k in range(clean + 200):  # the reference as it arrives: serialized Odometry
+            node._add_reference(serialize_message(_ref_msg(k * h_ns, 0.5, 0.1)))
         k = 0
 
         def step(n: int = 1) -> None:

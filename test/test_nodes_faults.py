@@ -484,8 +484,10 @@ def test_a_poisoned_law_is_reset_said_and_resumes(capfd):
     try:
         node = Controller()
         h_ns = 2_500_000
-        for k in range(400):
-            node._add_reference(_ref_msg(k * h_ns, 0.5, 0.1))
+        from rclpy.serialization import serialize_message
+
+        for k in range(400):  # the reference as it arrives: serialized Odometry
+            node._add_reference(serialize_message(_ref_msg(k * h_ns, 0.5, 0.1)))
         k = 0
 
         def step():
