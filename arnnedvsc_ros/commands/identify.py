@@ -29,6 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--segment-time", type=float, default=0.5,
                    help="seconds of each multiple-shooting segment")
     p.add_argument("--substeps", type=int, default=5, help="plant sub-steps in the fit")
+    p.add_argument("--delay", type=int, choices=(0, 1, 2), help="samples from a measurement "
+                   "to the period its answer acts over (default: from the bag's timing)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
 
 
@@ -37,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.analysis.report import write_json
     from arnnedvsc_ros.commands.guards import check_out_dir
     from arnnedvsc_ros.identify import report
-    from arnnedvsc_ros.identify.data import IdentifyError, load_experiment
+    from arnnedvsc_ros.identify.data import IdentifyError, contiguous, load_experiment
     from arnnedvsc_ros.identify.fit import validate_on
     from arnnedvsc_ros.identify.procedure import identify
 
@@ -54,8 +56,16 @@ def run(args: argparse.Namespace) -> int:
         raise params.ParameterError("--substeps", args.substeps, "must lie in [1, 1000]")
     fixes = params.parse_set(args.fix)
     try:
-        experiments = [load_experiment(b, args.config) for b in args.bags]
-        held_out = load_experiment(args.validate, args.config) if args.validate else None
+        experiments = [piece for b in args.bags
+                       for piece in contiguous(load_experiment(b, args.config))]
+        # the held-out run from rest: its first contiguous piece
+        held_out = contiguous(load_experiment(args.validate, args.config))[0] \
+            if args.validate else None
+        for e in experiments + ([held_out] if held_out is not None else []):
+            e.delay_samples = args.delay
+        if not experiments:
+            raise IdentifyError(f"{args.bags[0]}: no stretch of a second or more without "
+                                "missing samples")
         start = experiments[0].values
         ident = identify(experiments, start, fixes, args.segment_time, args.substeps)
     except IdentifyError as exc:
@@ -69,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
           + ("" if r.converged else " (stopped at the evaluation limit)"))
     rep.mkdir(parents=True, exist_ok=True)
     checks = ([("validation", held_out)] if held_out is not None else []) + \
-        [(f"fit:{e.name}", e) for e in experiments]
+        [(f"fit:{e.name}", e) for e in experiments if "#" not in e.name or
+         e.name.endswith("#0")]  # a piece after a gap does not start from rest
     nrmse = {}
     for label, e in checks:
         score, model = validate_on(r.params, e, args.substeps)

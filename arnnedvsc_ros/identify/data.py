@@ -8,6 +8,7 @@ rates that stay pinned at their extreme while the voltage moves (a clipped senso
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,10 +34,14 @@ class Experiment:
     values: dict[str, Any]
     recorded: bool  # the bag carried its parameter set
     ros: bool = False  # recorded by the ROS nodes (their timing), not offline
+    delay_samples: int | None = None  # given (--delay); else from the recorded timing
+    stamps: np.ndarray | None = None  # of the samples [ns]
 
     @property
     def delay(self) -> int:
         """Samples between a measurement and the period its answer acts over."""
+        if self.delay_samples is not None:
+            return self.delay_samples
         return params.compute_delay_of(self.values, ros=self.ros)
 
     def applied(self) -> np.ndarray:
@@ -119,10 +124,43 @@ def load_experiment(path: str | Path, config: str | Path | None = None) -> Exper
     values = dict(run.values) if recorded else params.load(config)
     if config is not None and recorded:
         values.update({k: v for k, v in params.load(config).items() if k.startswith("dmr.")})
-    u = np.asarray(run.u, float)
+    u = applied_by_driver(np.asarray(run.u, float), run.answered, values)
     rates = _rates_of(np.asarray(run.y, float), values)
     if not np.isfinite(u).all() or not np.isfinite(rates).all():
         raise IdentifyError(f"{path}: non-finite voltages or rates in the bag")
     check_clipping(str(path), u, rates, values, recorded, run.saturated)
     return Experiment(path.name, float(values["sample_time"]), u, rates, values, recorded,
-                      ros=run.source == "ros")
+                      ros=run.source == "ros", stamps=np.asarray(run.stamps, np.int64))
+
+
+def applied_by_driver(u: np.ndarray, answered: np.ndarray | None,
+                      values: dict[str, Any]) -> np.ndarray:
+    """The voltage the motor driver held for each sample: the answer, or with none the last
+    one until ``plant.command_timeout``, then 0 V (the reader already holds the last)."""
+    if answered is None or answered.all():
+        return u
+    out = u.copy()
+    limit = round(values["plant.command_timeout"] / values["sample_time"])
+    run = 0
+    for k in np.flatnonzero(~answered):
+        run = run + 1 if k > 0 and not answered[k - 1] else 1
+        if run > limit:
+            out[k] = 0.0
+    return out
+
+
+def contiguous(e: Experiment, shortest: float = 1.0) -> list[Experiment]:
+    """``e`` cut where its sample stamps jump (samples missing from the bag: a model run
+    across the gap would see voltages out of time); pieces under ``shortest`` s dropped."""
+    if e.stamps is None or len(e.stamps) < 2:
+        return [e]
+    gap = np.flatnonzero(np.diff(e.stamps) > 1.5e9 * e.h)
+    if not gap.size:
+        return [e]
+    bounds = [0, *(gap + 1).tolist(), len(e.u)]
+    out = []
+    for i, (a, b) in enumerate(itertools.pairwise(bounds)):
+        if (b - a) * e.h >= shortest:
+            out.append(Experiment(f"{e.name}#{i}", e.h, e.u[a:b], e.rates[a:b], e.values,
+                                  e.recorded, e.ros, e.delay_samples, e.stamps[a:b]))
+    return out

@@ -120,7 +120,8 @@ def fit(experiments: list[Experiment], base: DMRParams, quantities: list[Quantit
         known = {q.name: v for q, v in zip(warm.quantities, warm.estimate, strict=True)}
         start_x = np.array([known.get(q.name, v) for q, v in zip(quantities, start_x,
                                                                  strict=True)])
-    scale = np.where(np.abs(start_x) > 0, np.abs(start_x), 1.0)
+    fallback = np.array([q.scale_of(base) for q in quantities])
+    scale = np.where(np.abs(start_x) > 0, np.abs(start_x), fallback)
     # the segments' starting states: a free run of the starting model (or the last fit's)
     if warm is not None and warm.x0.shape == (nseg, 4):
         x0 = warm.x0.copy()
@@ -156,9 +157,10 @@ def fit(experiments: list[Experiment], base: DMRParams, quantities: list[Quantit
     # the Jacobian's pattern: constants everywhere, a segment's state on its rows and links
     n_rows = 2 * len(lay.rows)
     pattern = jacobian_pattern(n_rows, np.repeat(lay.seg_of_row, 2), link, nq, nseg)
-    lower = np.concatenate([np.full(nq, -0.95), np.full(4 * nseg, -np.inf)])
+    # every quantity is a magnitude: at least 5 % of its start, or 0 from a start of 0
+    lower = np.concatenate([np.where(start_x > 0, -0.95, 0.0), np.full(4 * nseg, -np.inf)])
     upper = np.concatenate([np.full(nq, 20.0), np.full(4 * nseg, np.inf)])
-    z0 = np.concatenate([np.zeros(nq), (x0 / sscale).ravel()])
+    z0 = np.concatenate([np.where(start_x > 0, 0.0, 1e-3), (x0 / sscale).ravel()])
     res = least_squares(residuals, z0, jac_sparsity=pattern, method="trf",
                         tr_solver="lsmr", x_scale="jac", bounds=(lower, upper),
                         diff_step=1e-5, max_nfev=max_nfev, xtol=1e-8, ftol=1e-8,

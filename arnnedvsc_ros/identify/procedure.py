@@ -22,7 +22,7 @@ from arnnedvsc_ros.identify.quantities import Quantity, all_quantities, fields_o
 # a dmr.* field -> the quantities built from it (fixing the field keeps them)
 FIELD_QUANTITIES = {"back_emf": "back_emf_gear", "torque_constant": "torque_gain",
                     "inductance": "electrical_time", "inertia": "inertia",
-                    "rotor_inertia": "rotor_inertia"}
+                    "rotor_inertia": "rotor_mass"}
 
 
 @dataclass
