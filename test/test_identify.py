@@ -203,3 +203,24 @@ def test_a_bag_without_voltages_is_refused_in_one_line(tmp_path, capsys):
     assert main(["identify", str(tmp_path / "nov"), "--out", str(tmp_path / "r.yaml")]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no voltages" in err
+
+
+def test_a_gap_in_the_samples_cuts_the_experiment_and_a_timeout_zeroes_the_driver():
+    from arnnedvsc_ros.identify.data import Experiment, applied_by_driver, contiguous
+
+    values = preset(10.0)
+    h = values["sample_time"]
+    n = 2000
+    stamps = (np.arange(n) * h * 1e9).astype(np.int64)
+    stamps[1200:] += int(0.7e9)  # 0.7 s of samples lost by the recorder
+    e = Experiment("x", h, np.ones((n, 2)), np.zeros((n, 2)), values, True, stamps=stamps)
+    pieces = contiguous(e, shortest=1.0)
+    assert [len(p.u) for p in pieces] == [1200, 800] and pieces[1].name == "x#1"
+    assert len(contiguous(e, shortest=2.1)) == 1  # 800 samples = 2 s: dropped
+    # no answer for 30 samples: the driver holds the last command 50 ms (20 samples), then 0
+    u = np.tile([[3.0, -3.0]], (60, 1))
+    answered = np.ones(60, bool)
+    answered[10:40] = False
+    out = applied_by_driver(u, answered, values)
+    assert np.all(out[:30] == u[:30]) and np.all(out[30:40] == 0.0)
+    assert np.all(out[40:] == u[40:])

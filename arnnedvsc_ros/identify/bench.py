@@ -2,10 +2,12 @@
 
 A robot whose constants differ from config/excitation.yaml's by up to +-30 % (seeded)
 records the 60 s experiment with the preset's encoders and a little rate noise; a second,
-different experiment (15 V, 42 s) is held out. Figures: the wall and CPU seconds of reading
-the bag and identifying (the command's work without its plots), the worst error of an
-identified quantity against the truth, the held-out NRMSE, and the machine's load (the fit
-is single-threaded: on an idle machine its wall time is its CPU time).
+different experiment (60 % of the supply, 42 s) is held out. ``python -m
+arnnedvsc_ros.identify.bench [SECONDS]`` does the same for every robot of config/robots/.
+Figures: the wall and CPU seconds of reading the bag and identifying (the command's work
+without its plots), the worst error of an identified quantity against the truth, the
+held-out NRMSE, and the machine's load (the fit is single-threaded: on an idle machine its
+wall time is its CPU time).
 """
 
 from __future__ import annotations
@@ -25,11 +27,13 @@ from arnnedvsc_ros.core.simulate import simulate
 from arnnedvsc_ros.identify.data import load_experiment
 from arnnedvsc_ros.identify.fit import validate_on
 from arnnedvsc_ros.identify.procedure import identify
+from arnnedvsc_ros.identify.quantities import dmr_values
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "excitation.yaml"
+ROBOTS = Path(__file__).resolve().parents[2] / "config" / "robots"
 SCALED = ("inertia", "force_viscous", "torque_viscous", "inductance", "back_emf",
           "torque_constant", "resistance", "force_coulomb", "force_stribeck",
-          "torque_coulomb", "torque_stribeck")
+          "torque_coulomb", "torque_stribeck", "rotor_inertia")
 
 
 def off_robot(values: dict, seed: int) -> dict:
@@ -37,6 +41,8 @@ def off_robot(values: dict, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     t = dict(values)
     for name in SCALED:
+        if f"dmr.{name}" not in values:
+            continue
         v = values[f"dmr.{name}"]
         t[f"dmr.{name}"] = [x * rng.uniform(0.7, 1.3) for x in v] if isinstance(v, list) \
             else v * rng.uniform(0.7, 1.3)
@@ -56,13 +62,26 @@ def _record(path: Path, values: dict, truth: dict) -> Path:
     return write_trace(tr, values, path)
 
 
-def identify_benchmark(duration: float = 60.0, seed: int = 3) -> dict[str, float]:
-    values = params.load(CONFIG, {"sim.duration": duration,
-                                  "excitation.max_duration": duration})
+def excitation_of(config: Path | None, duration: float, **over) -> dict:
+    """config/excitation.yaml, or a gallery robot's preset running the excitation at 80 % of
+    its supply."""
+    if config is None:
+        return params.load(CONFIG, {"sim.duration": duration,
+                                    "excitation.max_duration": duration, **over})
+    robot = params.load(config)
+    return params.load(config, {"controller.type": "excitation", "sim.duration": duration,
+                                "excitation.max_duration": duration,
+                                "excitation.max_voltage": 0.8 * robot["plant.supply_voltage"],
+                                **over})
+
+
+def identify_case(config: Path | None = None, duration: float = 60.0, seed: int = 3
+                  ) -> dict[str, float]:
+    """Record, identify, check: the figures of one robot (see the module docstring)."""
+    values = excitation_of(config, duration)
     truth = off_robot(values, seed)
-    held = params.load(CONFIG, {"sim.duration": 0.7 * duration,
-                                "excitation.max_duration": 0.7 * duration,
-                                "excitation.max_voltage": 15.0, "seed": seed + 1})
+    held = excitation_of(config, 0.7 * duration, **{
+        "excitation.max_voltage": 0.6 * values["plant.supply_voltage"], "seed": seed + 1})
     with tempfile.TemporaryDirectory() as tmp:
         print(f"  recording a {duration:g} s excitation and a held-out one ...",
               file=sys.stderr, flush=True)
@@ -71,14 +90,62 @@ def identify_benchmark(duration: float = 60.0, seed: int = 3) -> dict[str, float
         print("  identifying ...", file=sys.stderr, flush=True)
         w0, c0 = time.perf_counter(), time.process_time()
         e = load_experiment(fit_bag)
-        ident = identify([e], e.values, {"dmr.resistance": truth["dmr.resistance"]})
+        known = {k: truth[k] for k in ("dmr.resistance", "dmr.rotor_inertia") if k in truth}
+        ident = identify([e], e.values, known)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
         score, _ = validate_on(ident.result.params, load_experiment(val_bag))
     true_p = DMRParams.from_values(truth)
     r = ident.result
-    errors = [abs(x / q.read(true_p) - 1.0) for q, x in zip(r.quantities, r.estimate,
-                                                              strict=True)]
+    errors = {q.name: abs(x / q.read(true_p) - 1.0) for q, x in zip(r.quantities, r.estimate,
+                                                                    strict=True)}
+    worst = max(errors, key=errors.get)
     return {f"identify{duration:g}_wall_s": wall, f"identify{duration:g}_cpu_s": cpu,
-            "identify_worst_error_pct": 100.0 * max(errors),
+            "identify_worst_error_pct": 100.0 * errors[worst],
             "identify_validation_nrmse_pct": 100.0 * float(np.max(score)),
-            "identify_load_1min": os.getloadavg()[0]}  # wall over CPU: the machine's load
+            "identify_load_1min": os.getloadavg()[0],  # wall over CPU: the machine's load
+            "_worst": worst, "_kept": [n for n, _ in ident.kept], "_truth": truth,
+            "_identified": dmr_values(r.params)}
+
+
+def tracking_on(config: Path, model: dict, truth: dict) -> float:
+    """The robot preset ``config`` with the controller's dmr.* from ``model`` on a plant
+    with the dmr.* of ``truth``: the true path's RMS error after the ramp [m]."""
+    from arnnedvsc_ros.core.fast import simulate_fast
+    from arnnedvsc_ros.core.metrics import tracking_metrics
+
+    dmr = {k: v for k, v in model.items() if k.startswith("dmr.")}
+    values = params.load(config, dmr)
+    plant_values = params.validate({**values, **{k: v for k, v in truth.items()
+                                                 if k.startswith("dmr.")}})
+    tr = simulate_fast(factory.build_controller(values), factory.build_plant(plant_values),
+                       factory.build_reference(values), factory.steps_of(values),
+                       values["sample_time"])
+    m = tracking_metrics(tr.t, tr.y, tr.yd, tr.u, tr.pose, tr.pose_d, tr.saturated,
+                         tr.sigma, steady_from=values["reference.ramp_time"])
+    return float(m["pos_rms_after_ramp"])
+
+
+def identify_benchmark(duration: float = 60.0, seed: int = 3) -> dict[str, float]:
+    """``arnnedvsc bench``'s rows: config/excitation.yaml's robot."""
+    fig = identify_case(None, duration, seed)
+    return {k: v for k, v in fig.items() if not k.startswith("_")}
+
+
+def gallery(duration: float = 60.0, seed: int = 3) -> list[str]:
+    """One line per robot of config/robots/ (``python -m arnnedvsc_ros.identify.bench``)."""
+    rows = ["| robot | worst identified error | held-out NRMSE | CPU s | kept by the rule | "
+            "path after the ramp, identified / true model |", "|---|---|---|---|---|---|"]
+    for cfg in sorted(ROBOTS.glob("*.yaml")):
+        f = identify_case(cfg, duration, seed)
+        ident = tracking_on(cfg, f["_identified"], f["_truth"])
+        true = tracking_on(cfg, f["_truth"], f["_truth"])
+        rows.append(f"| {cfg.stem} | {f['identify_worst_error_pct']:.2f} % ({f['_worst']}) | "
+                    f"{f['identify_validation_nrmse_pct']:.2f} % | "
+                    f"{f[f'identify{duration:g}_cpu_s']:.1f} | {', '.join(f['_kept'])} | "
+                    f"{1e3 * ident:.3g} / {1e3 * true:.3g} mm ({ident / true:.2f}x) |")
+        print(rows[-1], flush=True)
+    return rows
+
+
+if __name__ == "__main__":
+    print("\n".join(gallery(float(sys.argv[1]) if len(sys.argv) > 1 else 60.0)))

@@ -37,6 +37,7 @@ from arnnedvsc_ros.identify.shooting import free_run, simulate_segments
 
 PRIOR_WIDTH = 1.0  # one standard deviation of the prior: the starting value itself
 NULL_EIGEN = 1e-10  # of the largest eigenvalue: a direction the data do not see
+STATE_RIDGE = 1e-6  # of the largest state curvature: the covariance's ridge on the states
 
 
 @dataclass
@@ -120,8 +121,7 @@ def fit(experiments: list[Experiment], base: DMRParams, quantities: list[Quantit
         known = {q.name: v for q, v in zip(warm.quantities, warm.estimate, strict=True)}
         start_x = np.array([known.get(q.name, v) for q, v in zip(quantities, start_x,
                                                                  strict=True)])
-    fallback = np.array([q.scale_of(base) for q in quantities])
-    scale = np.where(np.abs(start_x) > 0, np.abs(start_x), fallback)
+    scale = np.where(np.abs(start_x) > 0, np.abs(start_x), 1.0)
     # the segments' starting states: a free run of the starting model (or the last fit's)
     if warm is not None and warm.x0.shape == (nseg, 4):
         x0 = warm.x0.copy()
@@ -205,25 +205,31 @@ def jacobian_pattern(n_rows: int, seg_rows: np.ndarray, link: np.ndarray, nq: in
 
 def _covariance(res, nq: int, scale: np.ndarray, n_data: int
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Standard errors and correlations of the quantities: the constants' block of
-    s^2 (J^T J)^-1 over the data's rows (the segment states eliminated, the prior left out),
-    s^2 the data residuals' mean square. A direction the data do not see at all (an
-    eigenvalue of the column-normalised J^T J below NULL_EIGEN of the largest) gives every
-    quantity that leans on it an infinite error, not the zero a pseudo-inverse would."""
+    """Standard errors and correlations of the quantities: s^2 times the inverse of the
+    Schur complement H_qq - H_qs (H_ss + eps)^-1 H_sq of H = J^T J over the data's rows
+    (the segment states eliminated, the prior left out), s^2 the data residuals' mean square.
+    The ridge eps (STATE_RIDGE of the largest state curvature) keeps a state the data hardly
+    see (the current at a segment's start, gone within a sub-step when L/R << h) from
+    passing its near-infinite variance on. A direction of the quantities the data do not see
+    at all (an eigenvalue of the normalised complement below NULL_EIGEN of the largest)
+    gives each quantity that leans on it an infinite error, not a pseudo-inverse's zero."""
     J = sparse.csr_matrix(res.jac)[:n_data]
     m, n = J.shape
-    jtj = (J.T @ J).toarray()
-    d = np.sqrt(np.diag(jtj))
-    seen = d > 0.0
+    H = (J.T @ J).toarray()
+    hss = H[nq:, nq:]
+    ridge = STATE_RIDGE * max(float(np.max(np.diag(hss), initial=0.0)), 1e-300)
+    schur = H[:nq, :nq] - H[:nq, nq:] @ np.linalg.solve(hss + ridge * np.eye(n - nq),
+                                                       H[nq:, :nq])
+    d = np.sqrt(np.maximum(np.diag(schur), 0.0))
+    seen = d > 1e-12 * max(d.max(), 1e-300)
     dn = np.where(seen, d, 1.0)
-    lam, vec = np.linalg.eigh(jtj / np.outer(dn, dn))
+    lam, vec = np.linalg.eigh(schur / np.outer(dn, dn))
     null = lam <= NULL_EIGEN * lam.max()
     inv = np.where(null, 0.0, 1.0 / np.where(null, 1.0, lam))
-    cov_n = (vec * inv) @ vec.T
     s2 = float(np.sum(res.fun[:n_data] ** 2)) / max(m - n, 1)
-    cov = cov_n[:nq, :nq] / np.outer(dn[:nq], dn[:nq]) * s2 * np.outer(scale, scale)
+    cov = (vec * inv) @ vec.T / np.outer(dn, dn) * s2 * np.outer(scale, scale)
     std = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    blind = ~seen[:nq] | (np.abs(vec[:nq][:, null]) > 1e-3).any(axis=1)
+    blind = ~seen | (np.abs(vec[:, null]) > 1e-3).any(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = np.clip(cov / np.outer(std, std), -1.0, 1.0)
     std = np.where(blind, np.inf, std)

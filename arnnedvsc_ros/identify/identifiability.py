@@ -30,8 +30,9 @@ STRUCTURAL = (
     "identified; dmr.resistance is kept (measure it across the motor terminals) and "
     "K_t, L follow from it",
     "K_b and N only as K_b N: dmr.gear_ratio is kept (the gearbox's ratio)",
-    "every force scales with the mass (M, I, friction, K_t/R): dmr.mass is kept (weigh the "
-    "robot)",
+    "every force scales with the mass the wheels move, M + N^2 J_m / r^2 per motor (M, I, "
+    "friction, K_t/R): dmr.mass (weigh the robot) and dmr.rotor_inertia (the motor "
+    "datasheet's J_m) are kept",
     "the stick bands and Stribeck velocities are kept (their effect is below a 60 s "
     "experiment's resolution)",
 )

@@ -21,8 +21,7 @@ from arnnedvsc_ros.identify.quantities import Quantity, all_quantities, fields_o
 
 # a dmr.* field -> the quantities built from it (fixing the field keeps them)
 FIELD_QUANTITIES = {"back_emf": "back_emf_gear", "torque_constant": "torque_gain",
-                    "inductance": "electrical_time", "inertia": "inertia",
-                    "rotor_inertia": "rotor_mass"}
+                    "inductance": "electrical_time", "inertia": "inertia"}
 
 
 @dataclass
@@ -86,6 +85,19 @@ def _identify(experiments: list[Experiment], start: dict[str, Any], fixes: dict[
     kept: list[tuple[str, str]] = []
     result = fit(experiments, base, quantities, segment_time, substeps, max_nfev)
     verdict = judge(result)
+    # the rule first (a quantity the data do not see widens the intervals of those it
+    # trades with), then the verdict on what is left
+    for _ in range(3):
+        if not verdict.unseen_soft:
+            break
+        soft = {n for n, _ in verdict.unseen_soft}
+        kept += [(n, f"not seen by the data (95 % interval +-{_pct(w)} > "
+                     f"+-{RULE_WIDTH:.0%}): kept at the starting value")
+                 for n, w in verdict.unseen_soft]
+        quantities = [q for q in quantities if q.name not in soft]
+        result = fit(experiments, base, quantities, segment_time, substeps, max_nfev,
+                     warm=result)
+        verdict = judge(result)
     if verdict.unseen_core:
         name, width, shows = verdict.unseen_core[0]
         others = [n for n, _, _ in verdict.unseen_core[1:]]
@@ -94,16 +106,6 @@ def _identify(experiments: list[Experiment], start: dict[str, Any], fixes: dict[
             f"too little excitation: the data cannot see {name} (95 % interval "
             f"+-{_pct(width)} of its value){more}; it needs {shows}: run the whole "
             "excitation (config/excitation.yaml) or --fix it")
-    if verdict.unseen_soft:
-        soft = {n for n, _ in verdict.unseen_soft}
-        for n, w in verdict.unseen_soft:
-            kept.append((n, f"not seen by the data (95 % interval +-{_pct(w)} > "
-                            f"+-{RULE_WIDTH:.0%}): kept at the starting value"))
-        # the rule: the starting value, and fit the rest again from where the fit got
-        quantities = [q for q in quantities if q.name not in soft]
-        result = fit(experiments, base, quantities, segment_time, substeps, max_nfev,
-                     warm=result)
-        verdict = judge(result)
     fixed = {k: v for k, v in fixes.items()}
     return Identification(result, base, verdict, kept, fixed)
 

@@ -6,15 +6,15 @@ the constants only through these combinations (the currents are not measured):
 * ``back_emf_gear``        K_b N per motor [V s/rad]: volts per rad/s of wheel rate;
 * ``torque_gain``          K_t N / R per motor [N m/V]: wheel torque per volt at stall;
 * ``electrical_time``      L / R per motor [s];
-* ``rotor_mass``           N^2 J_m / r^2 per motor [kg]: the rotor inertia reflected to the
-  wheel (when the model has ``dmr.rotor_inertia``);
 * ``inertia`` and the friction constants (force and torque: Coulomb +/-, Stribeck drop +/-,
   viscous), in the units of ``dmr.*``.
 
 Scaling the currents (R, L, K_t by c together) or every force (M, I, friction, K_t / R by k)
 leaves the response unchanged, so R, K_t, L and N cannot be told apart from voltages and
-rates, and the force scale needs one known constant: ``dmr.mass`` (weigh the robot). The fit
-keeps ``dmr.mass``, ``dmr.resistance``, ``dmr.gear_ratio``, ``dmr.wheel_radius``,
+rates, and the force scale needs a known mass: the body's ``dmr.mass`` (weigh the robot)
+plus the rotors' N^2 J_m / r^2 (``dmr.rotor_inertia``, the motor datasheet's J_m), which
+the wheels see as one. The fit keeps ``dmr.mass``, ``dmr.rotor_inertia``,
+``dmr.resistance``, ``dmr.gear_ratio``, ``dmr.wheel_radius``,
 ``dmr.wheel_separation``, the stick bands and the Stribeck velocities as given (the preset's,
 or ``--fix``), and writes K_b = (K_b N) / N, K_t = (K_t N / R) R / N, L = (L / R) R.
 
@@ -41,8 +41,6 @@ class Quantity:
     write: Callable[[dict[str, Any], float], None]
     core: bool  # a constant every experiment must show (else: too little excitation)
     what_shows_it: str
-    # the fit's unit step when the starting value is 0 (a preset without rotor inertia)
-    scale_of: Callable[[DMRParams], float] = lambda p: 1.0
 
 
 def _pair_set(fields: dict[str, Any], name: str, i: int, value: float) -> None:
@@ -75,17 +73,6 @@ def _motor(i: int) -> list[Quantity]:
     ]
 
 
-def _rotor(i: int) -> Quantity:
-    """The rotor inertia reflected to the wheel rim as a mass, N^2 J_m / r^2 [kg]: what the
-    data see (it adds to the mass on v and to the inertia on w); J_m = m r^2 / N^2."""
-    def w(f: dict, x: float) -> None:
-        _pair_set(f, "rotor_inertia", i, x * f["wheel_radius"] ** 2 / f["gear_ratio"][i] ** 2)
-    return Quantity(f"rotor_mass[{i}]", "kg",
-                    lambda p: p.rotor_inertia[i] * p.gear_ratio[i] ** 2 / p.wheel_radius ** 2,
-                    w, False, f"the {'left' if i == 0 else 'right'} wheel alone (steps)",
-                    lambda p: p.mass)
-
-
 def _scalar(name: str, unit: str, core: bool, shows: str) -> Quantity:
     def w(f: dict, x: float) -> None:
         f[name] = x
@@ -104,8 +91,6 @@ def all_quantities() -> list[Quantity]:
     """Every quantity the fit can estimate (magnitudes: negative-side friction is > 0 here)."""
     q = _motor(0) + _motor(1)
     q.append(_scalar("inertia", "kg m^2", True, "opposite wheel steps (a turn)"))
-    if "rotor_inertia" in DMRParams.__dataclass_fields__:
-        q += [_rotor(0), _rotor(1)]
     for axis, unit, shows in (("force", "N", "slow ramps of both wheels"),
                               ("torque", "N m", "a slow turn in place")):
         for i, side in ((0, "forward" if axis == "force" else "counter-clockwise"),
