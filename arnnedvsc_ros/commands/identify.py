@@ -7,6 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 NAME = "identify"
 HELP = ("Fit the DMR model's constants to recorded voltages and wheel rates (an excitation "
         "bag, config/excitation.yaml) and write them as a dmr.* preset block.")
@@ -40,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.commands.guards import check_out_dir
     from arnnedvsc_ros.identify import report
     from arnnedvsc_ros.identify.data import IdentifyError, contiguous, load_experiment
-    from arnnedvsc_ros.identify.fit import validate_on
+    from arnnedvsc_ros.identify.fit import rate_noise, validate_on
     from arnnedvsc_ros.identify.procedure import identify
 
     out = Path(args.out)
@@ -88,9 +90,13 @@ def run(args: argparse.Namespace) -> int:
         if not args.no_plots:
             report.plot_fit(rep / f"{label.replace(':', '_')}.png", e.name, e.h, e.rates,
                             model, e.u, score)
+    floors = {label: rate_noise(e.rates) / np.maximum(np.std(e.rates, axis=0), 1e-12)
+              for label, e in checks}
     for label, score in nrmse.items():
+        f = floors[label]
         print(f"NRMSE {label}: left {100 * score[0]:.2f} %, right {100 * score[1]:.2f} % "
-              "(model run from rest over the whole recording)")
+              f"(model run from rest over the whole recording; the rate noise alone: "
+              f"{100 * f[0]:.2f} %, {100 * f[1]:.2f} %)")
     header = [f"dmr.* identified by `arnnedvsc identify` from {', '.join(args.bags)}",
               "merge into a preset (or pass it after the preset as a second --params-file)"]
     report.write_preset(out, ident, args.merge, header)

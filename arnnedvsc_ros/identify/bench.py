@@ -93,7 +93,9 @@ def identify_case(config: Path | None = None, duration: float = 60.0, seed: int 
         known = {k: truth[k] for k in ("dmr.resistance", "dmr.rotor_inertia") if k in truth}
         ident = identify([e], e.values, known)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
-        score, _ = validate_on(ident.result.params, load_experiment(val_bag))
+        held_e = load_experiment(val_bag)
+        score, _ = validate_on(ident.result.params, held_e)
+        floor, _ = validate_on(DMRParams.from_values(truth), held_e)  # the true constants'
     true_p = DMRParams.from_values(truth)
     r = ident.result
     errors = {q.name: abs(x / q.read(true_p) - 1.0) for q, x in zip(r.quantities, r.estimate,
@@ -102,6 +104,7 @@ def identify_case(config: Path | None = None, duration: float = 60.0, seed: int 
     return {f"identify{duration:g}_wall_s": wall, f"identify{duration:g}_cpu_s": cpu,
             "identify_worst_error_pct": 100.0 * errors[worst],
             "identify_validation_nrmse_pct": 100.0 * float(np.max(score)),
+            "identify_validation_nrmse_truth_pct": 100.0 * float(np.max(floor)),
             "identify_load_1min": os.getloadavg()[0],  # wall over CPU: the machine's load
             "_worst": worst, "_kept": [n for n, _ in ident.kept], "_truth": truth,
             "_identified": dmr_values(r.params)}
@@ -131,16 +134,22 @@ def identify_benchmark(duration: float = 60.0, seed: int = 3) -> dict[str, float
     return {k: v for k, v in fig.items() if not k.startswith("_")}
 
 
-def gallery(duration: float = 60.0, seed: int = 3) -> list[str]:
-    """One line per robot of config/robots/ (``python -m arnnedvsc_ros.identify.bench``)."""
-    rows = ["| robot | worst identified error | held-out NRMSE | CPU s | kept by the rule | "
-            "path after the ramp, identified / true model |", "|---|---|---|---|---|---|"]
+def gallery(duration: float = 60.0, seed: int = 3, names: list[str] | None = None
+            ) -> list[str]:
+    """One line per robot of config/robots/ (``python -m arnnedvsc_ros.identify.bench
+    [SECONDS [ROBOT ...]]``)."""
+    rows = ["| robot | worst identified error | held-out NRMSE (true constants) | CPU s | "
+            "kept by the rule | path after the ramp, identified / true model |",
+            "|---|---|---|---|---|---|"]
     for cfg in sorted(ROBOTS.glob("*.yaml")):
+        if names and cfg.stem not in names:
+            continue
         f = identify_case(cfg, duration, seed)
         ident = tracking_on(cfg, f["_identified"], f["_truth"])
         true = tracking_on(cfg, f["_truth"], f["_truth"])
         rows.append(f"| {cfg.stem} | {f['identify_worst_error_pct']:.2f} % ({f['_worst']}) | "
-                    f"{f['identify_validation_nrmse_pct']:.2f} % | "
+                    f"{f['identify_validation_nrmse_pct']:.2f} % "
+                    f"({f['identify_validation_nrmse_truth_pct']:.2f} %) | "
                     f"{f[f'identify{duration:g}_cpu_s']:.1f} | {', '.join(f['_kept'])} | "
                     f"{1e3 * ident:.3g} / {1e3 * true:.3g} mm ({ident / true:.2f}x) |")
         print(rows[-1], flush=True)
@@ -148,4 +157,5 @@ def gallery(duration: float = 60.0, seed: int = 3) -> list[str]:
 
 
 if __name__ == "__main__":
-    print("\n".join(gallery(float(sys.argv[1]) if len(sys.argv) > 1 else 60.0)))
+    print("\n".join(gallery(float(sys.argv[1]) if len(sys.argv) > 1 else 60.0,
+                            names=sys.argv[2:])))

@@ -1,12 +1,14 @@
 """Which quantities the data determine, and the rule for those it does not.
 
 Rule (stated in docs/identification.md): a quantity whose 95 % interval (1.96 standard
-errors) is wider than ``RULE_WIDTH`` of its value is not seen by the data. If it is one
-every experiment must show (``Quantity.core``: the motor constants, the inertia, Coulomb and
-viscous friction) the experiment had too little excitation and the identification stops
-with a one-line error that names it; otherwise (the electrical time constant, the Stribeck
-drops, a rotor inertia) it keeps its starting value (the preset's, or ``--fix``) and is
-fitted no more. Pairs whose estimates correlate beyond ``SEPARATION`` are reported as
+errors) is wider than ``RULE_WIDTH`` of its value is not identified by the data: it keeps
+its starting value (the preset's, or ``--fix``) and is fitted no more. One that every
+experiment must show (``Quantity.core``: the motor constants, the inertia, the Coulomb
+friction) and that the data do not see at all (wider than ``BLIND_WIDTH``) means the
+experiment lacked what shows it: the identification stops with a one-line error that names
+it. (A small robot's Coulomb friction can be seen only weakly, +-46 % on the TurtleBot3
+class, whose motors' back-EMF damping hides it: kept, not an error.) Pairs whose estimates
+correlate beyond ``SEPARATION`` are reported as
 constants the data can hardly separate.
 
 The structural ones, which no experiment of voltages and rates separates, are fixed before
@@ -22,6 +24,7 @@ import numpy as np
 from arnnedvsc_ros.identify.fit import FitResult
 
 RULE_WIDTH = 0.25
+BLIND_WIDTH = 1.0
 SEPARATION = 0.95
 Z95 = 1.96
 
@@ -55,10 +58,10 @@ def relative_width(r: FitResult) -> np.ndarray:
 def judge(r: FitResult) -> Verdict:
     w = relative_width(r)
     core = sorted(((q.name, float(x), q.what_shows_it) for q, x in
-                   zip(r.quantities, w, strict=True) if q.core and x > RULE_WIDTH),
+                   zip(r.quantities, w, strict=True) if q.core and x > BLIND_WIDTH),
                   key=lambda c: -c[1])  # the least seen first
     soft = [(q.name, float(x)) for q, x in zip(r.quantities, w, strict=True)
-            if not q.core and x > RULE_WIDTH]
+            if x > RULE_WIDTH and not (q.core and x > BLIND_WIDTH)]
     pairs = []
     n = len(r.quantities)
     for i in range(n):
