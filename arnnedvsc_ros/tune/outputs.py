@@ -20,13 +20,68 @@ from arnnedvsc_ros.tune.study import counts
 BEST, TRIALS = "best.yaml", "trials.csv"
 
 
-def best_trial(study: Any) -> Any | None:
-    """The finished trial with the lowest score (None if none completed)."""
+def failed_trial(t: Any) -> bool:
+    """Whether every run of a finished trial failed (diverged, an error, a broken
+    constraint): its score is the failure score and says nothing about its values."""
+    runs = t.user_attrs.get("runs", 0)
+    return runs > 0 and t.user_attrs.get("failed_runs", 0) >= runs
+
+
+def complete_trials(study: Any) -> list[Any]:
     from optuna.trial import TrialState
 
-    done = [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    return [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
             if t.value is not None and math.isfinite(t.value)]
+
+
+def best_trial(study: Any) -> Any | None:
+    """The complete trial with the lowest score of those with at least one run that did not
+    fail (None if there is none: no best.yaml)."""
+    done = [t for t in complete_trials(study) if not failed_trial(t)]
     return min(done, key=lambda t: (t.value, t.number)) if done else None
+
+
+def no_best_reason(study: Any) -> str:
+    """Why there is no best trial, in a line: none completed, or every one failed (with the
+    first failure of the first trial)."""
+    done = complete_trials(study)
+    if not done:
+        return "no trial completed, so there is no best.yaml"
+    runs = sum(t.user_attrs.get("runs", 0) for t in done)
+    first = next((t.user_attrs["failures"][0] for t in done if t.user_attrs.get("failures")),
+                 "")
+    return (f"every trial failed ({len(done)} complete trials, all {runs} of their runs "
+            f"failed" + (f"; e.g. {first}" if first else "") + "), so there is no best.yaml")
+
+
+def base_trial(spec: TuneSpec, study: Any) -> Any | None:
+    """The first finished trial at the base preset's own point (trial 0, or its redo)."""
+    from arnnedvsc_ros.tune.space import base_point
+
+    point = base_point(spec.space, spec.base_values)
+    return next((t for t in study.get_trials(deepcopy=False)
+                 if t.state.name in ("COMPLETE", "PRUNED") and t.params == point), None)
+
+
+def versus_base(spec: TuneSpec, study: Any) -> str:
+    """One line: the best trial's score next to the base preset's, on the same runs, and
+    whether the best is better at all."""
+    best, base = best_trial(study), base_trial(spec, study)
+    if base is None:
+        return "the base preset's trial has not finished: no comparison"
+    runs = base.user_attrs.get("runs", "?")
+    if base.state.name != "COMPLETE":
+        return (f"the base preset (trial #{base.number}) was pruned after scenario "
+                f"{base.user_attrs.get('pruned_after', '?')}: no score on all the runs")
+    if best is None:
+        return f"the base preset (trial #{base.number}) scored {base.value:.6g} on its {runs} runs"
+    if best.number == base.number or not best.value < base.value:
+        return (f"the best is the base preset itself: no trial scored below its "
+                f"{base.value:.6g} (trial #{base.number}, {runs} runs); best.yaml is the base")
+    gain = 100.0 * (1.0 - best.value / base.value) if base.value > 0 else math.nan
+    return (f"best trial #{best.number} scored {best.value:.6g} against the base preset's "
+            f"{base.value:.6g} (trial #{base.number}) on the same {runs} runs: "
+            f"{gain:.3g} % lower")
 
 
 def best_values(spec: TuneSpec, trial: Any) -> dict[str, Any]:
@@ -49,6 +104,7 @@ def write_best(spec: TuneSpec, study: Any, out: Path) -> Path | None:
         f"# spec: {spec.path} (sha256 {spec.digest[:16]})",
         f"# date: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%dT%H:%M:%SZ')}",
         f"# tuned: {tuned}",
+        f"# {versus_base(spec, study)}",
         "# Check it: arnnedvsc sim --config best.yaml --out out/check (docs/tuning.md).",
     ]
     path = out / BEST
