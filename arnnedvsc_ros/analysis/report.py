@@ -20,6 +20,7 @@ from arnnedvsc_ros.core.metrics import (
     plant_counts,
     pose_where_known,
     tracking_metrics,
+    truth_where_known,
 )
 
 # the rows of the comparison table, in this order (then any other numeric key)
@@ -44,6 +45,10 @@ def run_metrics(run) -> dict[str, Any]:
     # the pose on the samples that have one: odometry may end before the samples do
     m.update(pose_where_known(run.t, run.y, run.yd, run.u, run.pose, run.pose_d,
                               steady_from=values["reference.ramp_time"]))
+    # the true motion where the bag has the simulator's ground truth (its twist)
+    m.update(truth_where_known(run.t, run.y, run.yd, run.u, run.y_true,
+                               steady_from=values["reference.ramp_time"]))
+    m["diverged"] = run.record.get("diverged") == "true"  # an offline run stopped as diverged
     m["wall_s"] = run.wall_s
     m["controller"] = run.controller
     timing = dict(run.timing)
@@ -71,6 +76,11 @@ def run_metrics(run) -> dict[str, Any]:
     m["inputs"] = dict(run.sources)
     m["missing"] = list(run.missing)
     m["incomplete"] = list(getattr(run, "incomplete", []))
+    ps = m.get("plant_steps")
+    if isinstance(ps, int) and ps < m.get("steps", 0):
+        # a cut bag: its newest /diagnostics came before its last samples
+        m["incomplete"].append(f"the plant's counts are its last status in the bag, at sample "
+                               f"{ps} of the {m['steps']} recorded")
     m["topic_extents"] = {k: list(v) for k, v in getattr(run, "extents", {}).items()}
     m["notes"] = list(run.notes)
     return m
@@ -282,7 +292,10 @@ def troubles(m: Mapping[str, Any]) -> list[str]:
     lost samples and an incomplete recording. Empty for a clean run."""
     out = []
     stall = max(_num(m, "latency_max_ms"), _num(m, "period_max_ms"))
-    if stall > STALL_MS:
+    if stall > STALL_MS and m.get("mode") == "lockstep":
+        out.append(f"the simulated clock waited up to {stall / 1e3:.2g} s for an answer (a "
+                   "stall of the machine or a node; lock-step: no effect on the control)")
+    elif stall > STALL_MS:
         out.append(f"a {stall / 1e3:.2g} s stall (the longest tick period or state -> command "
                    "wait: the machine or a node paused)")
     lag = _num(m, "clock_lag_max_s")

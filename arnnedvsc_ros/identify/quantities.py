@@ -91,6 +91,7 @@ def all_quantities() -> list[Quantity]:
     """Every quantity the fit can estimate (magnitudes: negative-side friction is > 0 here)."""
     q = _motor(0) + _motor(1)
     q.append(_scalar("inertia", "kg m^2", True, "opposite wheel steps (a turn)"))
+    # dmr.rotor_inertia is kept with the mass (the module docstring)
     for axis, unit, shows in (("force", "N", "slow ramps of both wheels"),
                               ("torque", "N m", "a slow turn in place")):
         for i, side in ((0, "forward" if axis == "force" else "counter-clockwise"),
