@@ -106,7 +106,7 @@ def load_experiment(path: str | Path, config: str | Path | None = None) -> Exper
     carries none (its sample time, geometry and the starting constants)."""
     from arnnedvsc_ros.analysis.load import load_run, resolve_topics
     from arnnedvsc_ros.bag.reader import bag_info
-    from arnnedvsc_ros.topics import CONTROLLER_STATE, MOTOR_VOLTAGES, WHEEL_STATES
+    from arnnedvsc_ros.topics import CONTROLLER_STATE, MOTOR_VOLTAGES, WHEEL_STATES, paper_order
 
     path = Path(path)
     info = bag_info(path)
@@ -124,7 +124,9 @@ def load_experiment(path: str | Path, config: str | Path | None = None) -> Exper
     values = dict(run.values) if recorded else params.load(config)
     if config is not None and recorded:
         values.update({k: v for k, v in params.load(config).items() if k.startswith("dmr.")})
-    u = applied_by_driver(np.asarray(run.u, float), run.answered, values)
+    # the reader gives the wire's (REP-103) wheel order; the plant and dmr.* pairs number
+    # the wheels the paper's way
+    u = applied_by_driver(paper_order(np.asarray(run.u, float)), run.answered, values)
     rates = _rates_of(np.asarray(run.y, float), values)
     if not np.isfinite(u).all() or not np.isfinite(rates).all():
         raise IdentifyError(f"{path}: non-finite voltages or rates in the bag")
