@@ -28,7 +28,7 @@ EVENTS = {"scenario.floor_time": 0.25, "scenario.payload_time": 0.25,
           "scenario.friction_scale": 2.0, "scenario.resistance_scale": 1.3,
           "scenario.wheel_radius_scale": 1.02, "scenario.inductance_scale": 0.8}
 FIELDS = ("y", "yd", "u", "u_eq", "u_sw", "s", "s_norm", "xi", "sigma", "w_norms", "pose",
-          "pose_d")
+          "pose_d", "y_true")
 
 
 def _build(config: str, controller: str, scenario: str):
@@ -58,6 +58,9 @@ def test_fast_run_equals_the_step_by_step_run(config, controller, scenario):
     a = simulate(c1, p1, r1, STEPS, h)
     b = simulate_fast(c2, p2, r2, STEPS, h)
     for name in FIELDS:
+        if name == "y_true" and a.y_true is None:  # Y is the truth (no noise, no encoders)
+            assert b.y_true is None
+            continue
         np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=1e-12,
                                    err_msg=name)
     for name in ("learning", "saturated"):

@@ -484,8 +484,10 @@ def test_a_poisoned_law_is_reset_said_and_resumes(capfd):
     try:
         node = Controller()
         h_ns = 2_500_000
-        for k in range(400):
-            node._add_reference(_ref_msg(k * h_ns, 0.5, 0.1))
+        from rclpy.serialization import serialize_message
+
+        for k in range(400):  # the reference as it arrives: serialized Odometry
+            node._add_reference(serialize_message(_ref_msg(k * h_ns, 0.5, 0.1)))
         k = 0
 
         def step():
@@ -598,7 +600,7 @@ def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_pat
         left, right = topics.wheel_rates(meas[k], *geom)
         y = np.array(topics.body_rates(float(left), float(right), *geom))
         u = law.step(y, np.array(ref[k:k + offs + 1])).u
-        want[topics.answer_label(stamp[k])] = u
+        want[topics.answer_label(stamp[k])] = topics.wire_order(u)  # REP-103 on the wire
     for k in newest:
         lb = topics.answer_label(stamp[k])
         np.testing.assert_allclose(answers[lb], want[lb], rtol=0, atol=1e-9)

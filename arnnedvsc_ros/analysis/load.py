@@ -9,8 +9,12 @@ Where each quantity comes from, first choice first (``Run.sources`` says which w
   to the grid by stamp), else ``controller/state`` (``yd_v``, ``yd_omega``; no pose);
 * U: ``controller/state`` (``u_l``, ``u_r`` of the answer to each state), else
   ``motor_voltages`` (the last command received before the next state: zero-order hold);
-* true pose: ``odom``; S, sigma, xi, learning, weight norms, saturation, compute time:
-  ``controller/state``; time origin: ``plant/epoch`` (else the first sample).
+* true pose: ``ground_truth/odom`` (a bag from before the REP-103 wire: ``odom``; else the
+  wheel odometry on ``odom``, noted); S, sigma, xi, learning, weight norms, saturation,
+  compute time: ``controller/state``; time origin: ``plant/epoch`` (else the first sample).
+
+Wheel pairs (wheel_states, U) are read in REP-103 order; a bag recorded before that wire
+(``analysis.wire_version``) is converted, so both analyse alike.
 
 Topics are found by their base name in any namespace (``/robot1/wheel_states``); a bag
 with several namespaces needs ``namespace=``. Without Y, Y_d or U nothing can be computed
@@ -29,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import params
+from arnnedvsc_ros.analysis import wire_version
 from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.reader import bag_info, open_bag
@@ -37,17 +42,20 @@ from arnnedvsc_ros.progress import ProgressLine
 from arnnedvsc_ros.topics import (
     CONTROLLER_STATE,
     EPOCH,
+    GROUND_TRUTH,
     MOTOR_VOLTAGES,
     ODOM,
     REFERENCE,
     STATE_LABELS,
     WHEEL_STATES,
+    body_rates,
 )
 
-BASES = (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, MOTOR_VOLTAGES, EPOCH)
+BASES = (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, GROUND_TRUTH, MOTOR_VOLTAGES, EPOCH)
 EXPECTED_TYPES = {
     WHEEL_STATES: "sensor_msgs/msg/JointState", CONTROLLER_STATE: "sensor_msgs/msg/JointState",
     REFERENCE: "nav_msgs/msg/Odometry", ODOM: "nav_msgs/msg/Odometry",
+    GROUND_TRUTH: "nav_msgs/msg/Odometry",
     MOTOR_VOLTAGES: "std_msgs/msg/Float64MultiArray", EPOCH: "std_msgs/msg/Header",
 }
 ODOM_FIELDS = ["header.stamp", "pose.pose.position.x", "pose.pose.position.y",
@@ -95,6 +103,7 @@ class Run:
     stamps: np.ndarray
     pose: np.ndarray | None = None
     pose_d: np.ndarray | None = None
+    y_true: np.ndarray | None = None  # the simulator's true [v, w] (its ground truth's twist)
     s_norm: np.ndarray | None = None
     sigma: np.ndarray | None = None
     xi: np.ndarray | None = None
@@ -310,28 +319,36 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     geom_values = values or defaults
 
     have_state = CONTROLLER_STATE in found
-    wanted = [b for b in (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, EPOCH) if b in found]
+    wanted = [b for b in (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM, GROUND_TRUTH, EPOCH)
+              if b in found]
     if not have_state and MOTOR_VOLTAGES in found:
         wanted.append(MOTOR_VOLTAGES)
     bar = Progress(sum(counts[found[b]] for b in wanted), path.name, progress)
     skipped: list[str] = []  # what read_arrays could not read: said in the notes, not fatal
     bar.show("")
 
+    got: dict[str, dict[str, np.ndarray]] = {}  # topic -> what was read (for its extent)
+
     def read(base: str, fields: list[str]) -> dict[str, np.ndarray]:
         bar.show(f"reading {found[base]}")
-        data = read_arrays(path, found[base], fields, problems=skipped)
+        data = got[found[base]] = read_arrays(path, found[base], fields, problems=skipped)
         bar.advance(counts[found[base]], f"read {found[base]}")
         if on_progress is not None:
             on_progress(base)
         return data
 
     ws = read(WHEEL_STATES, ["header.stamp", "velocity"]) if WHEEL_STATES in found else None
+    wheel_names = _labels(path, found[WHEEL_STATES], info.files) if ws is not None else []
+    paper = wire_version.is_paper_wire(record, wheel_names)
     cs = labels = None
     if have_state:
         labels = _labels(path, found[CONTROLLER_STATE], info.files)
         cs = read(CONTROLLER_STATE, ["header.stamp", "position"])
     ref = read(REFERENCE, ODOM_FIELDS) if REFERENCE in found else None
-    odom = read(ODOM, ODOM_FIELDS) if ODOM in found else None
+    truth = GROUND_TRUTH if GROUND_TRUTH in found else ODOM if ODOM in found else None
+    odom = read(truth, ODOM_FIELDS) if truth is not None else None
+    if truth == ODOM and not paper:
+        notes.append(f"no {GROUND_TRUTH}: the pose is the wheel odometry of {found[ODOM]}")
     epoch = read(EPOCH, ["stamp"]) if EPOCH in found else None
     mv = read(MOTOR_VOLTAGES, ["data"]) if MOTOR_VOLTAGES in wanted else None
     bar.end()
@@ -339,8 +356,8 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
 
     # what degrades the analysis when absent (motor_voltages only matters without
     # controller/state, and then its absence is an error below; plant/epoch is optional)
-    missing = [f"{ns}/{b}" for b in (WHEEL_STATES, CONTROLLER_STATE, REFERENCE, ODOM)
-               if b not in found]
+    missing = [f"{ns}/{b}" for b in (WHEEL_STATES, CONTROLLER_STATE, REFERENCE)
+               if b not in found] + ([] if truth else [f"{ns}/{GROUND_TRUTH}"])
     sources: dict[str, str] = {}
 
     col: dict[str, int] = {}
@@ -366,8 +383,8 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         if values is None:
             notes.append(f"no recorded parameters: wheel radius {r} m and separation {sep} m "
                          "(schema defaults) assumed to turn wheel rates into [v, w]")
-        y = np.column_stack([r * (vel[:, 0] + vel[:, 1]) * 0.5,
-                             r * (vel[:, 0] - vel[:, 1]) / sep])
+        il, ir = (1, 0) if paper else wire_version.wheel_columns(wheel_names, geom_values)
+        y = body_rates(vel[:, il], vel[:, ir], r, sep).T
         sources["y"] = f"{found[WHEEL_STATES]} velocity"
     elif cs_col("y_v") is not None:
         grid, ws_log = cs_stamps, cs_log
@@ -406,7 +423,8 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     if cs_col("u_l") is not None:
         u = np.full((len(grid), 2), math.nan)
         ok = cs_idx >= 0
-        u[ok] = np.column_stack([cs_col("u_l"), cs_col("u_r")])[cs_idx[ok]]
+        u[ok] = wire_version.to_wire(np.column_stack([cs_col("u_l"), cs_col("u_r")]),
+                                     paper)[cs_idx[ok]]
         unanswered = int(np.sum(~ok))
         sources["u"] = f"{found[CONTROLLER_STATE]} u_l, u_r"
     elif mv is not None and mv["data"].ndim == 2 and mv["data"].shape[1] >= 2:
@@ -414,7 +432,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         i = np.searchsorted(mv["log_time"], nxt, side="left") - 1
         u = np.full((len(grid), 2), math.nan)
         ok = i >= 0
-        u[ok] = mv["data"][i[ok], :2]
+        u[ok] = wire_version.to_wire(mv["data"][:, :2], paper)[i[ok]]
         sources["u"] = f"{found[MOTOR_VOLTAGES]} (zero-order hold by receive time)"
     else:
         raise BagError(f"{path}: cannot analyse: no command U; needs {ns}/{MOTOR_VOLTAGES} "
@@ -433,6 +451,12 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
             odom["header.stamp"], odom["pose.pose.position.x"], odom["pose.pose.position.y"],
             odom["pose.pose.orientation.z"], odom["pose.pose.orientation.w"])
         pose = _on_grid(grid, os_, np.column_stack([ox, oy, np.unwrap(_yaw(oz, ow))]))
+    # the true rates: the simulator's ground truth, never a robot's wheel odometry
+    y_true = None
+    if odom is not None and (truth == GROUND_TRUTH or paper):
+        ts, tv, tw = _first_per_stamp(odom["header.stamp"], odom["twist.twist.linear.x"],
+                                      odom["twist.twist.angular.z"])
+        y_true = _on_grid(grid, ts, np.column_stack([tv, tw]))
 
     # rows with a state and a reference
     valid = np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1)
@@ -453,6 +477,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
                        "(are the reference stamps on the plant's time base?)")
     run = Run(name=name or path.name, path=path, t=(grid_v - t0) / 1e9, y=y[valid],
               yd=yd[valid], u=u[valid], stamps=grid_v, pose=keep(pose), pose_d=keep(pose_d),
+              y_true=keep(y_true),
               values=values, record=record, missing=missing, notes=notes, sources=sources)
 
     if cs_pos is not None and cs_idx is not None:
@@ -488,22 +513,19 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
             pass
     if math.isnan(run.wall_s) and len(ws_log) > 1:
         run.wall_s = float(ws_log[-1] - ws_log[0]) / 1e9
-    read_back = {WHEEL_STATES: ws, CONTROLLER_STATE: cs, REFERENCE: ref, ODOM: odom,
-                 MOTOR_VOLTAGES: mv}
-    run.extents = extents({found[b]: d for b, d in read_back.items() if d is not None}, t0)
+    # on the samples' time base: the topics with header stamps (receive times are not)
+    run.extents = extents({k: d for k, d in got.items() if "header.stamp" in d}, t0)
     run.incomplete = shortfalls(run, values, found.get(WHEEL_STATES) or found.get(
-        CONTROLLER_STATE, ""), [found[b] for b in (ODOM, REFERENCE) if b in found])
+        CONTROLLER_STATE, ""), [t for t in got if t != found.get(EPOCH)])
     return run
 
 
 def extents(data: dict[str, dict[str, np.ndarray]], t0: int) -> dict[str, tuple[float, float,
                                                                              int]]:
-    """Topic -> (first, last stamp, count) of what was read: header stamps where the
-    messages have them (the samples' time base, seconds from ``t0``), else receive times."""
+    """Topic -> (first, last header stamp [s from ``t0``], count) of what was read."""
     out = {}
     for topic, d in data.items():
         st = d.get("header.stamp")
-        st = st if st is not None and st.size else d.get("log_time")
         if st is None or not st.size:
             continue
         out[topic] = ((int(st.min()) - t0) / 1e9, (int(st.max()) - t0) / 1e9, int(st.size))

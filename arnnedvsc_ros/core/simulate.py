@@ -65,8 +65,9 @@ class Trace:
     wall_s: float = 0.0
     # None, or where the run was stopped as diverged (the rows after divergence.step are NaN)
     divergence: Divergence | None = None
-    # the robot's true motion where the plant keeps it (``true_y``: Y before the encoders),
-    # and the controller's own estimate of Y where it has one (the robot loop's Yf)
+    # the robot's true motion (no noise, no encoders: the plant's ``true_y`` or a noisy plain
+    # DMR's own rates; None where Y is the truth, ``measures_truth``), and the controller's
+    # own estimate of Y where it has one (the robot loop's Yf)
     y_true: np.ndarray | None = None
     y_est: np.ndarray | None = None
 
@@ -117,6 +118,9 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     pending = deque([np.zeros(n)] * getattr(controller, "compute_delay", 0))
     start = time.perf_counter()
     y = plant.reset()
+    # a plain DMR measures its true rates plus noise: record the truth beside it
+    true_rates = not hasattr(plant, "true_y") and hasattr(plant, "v") and hasattr(plant, "w")
+    y_true = np.full((steps, n), math.nan)
     y_est = np.full((steps, n), math.nan) if hasattr(controller, "estimate") else None
     out_buffer = getattr(controller, "out_buffer", None)
     plant_check = getattr(plant, "divergence", None)
@@ -124,6 +128,8 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     for k in range(steps):
         if has_pose:
             pose[k] = plant.pose
+        if true_rates:
+            y_true[k] = plant.v, plant.w
         out = controller.step(y, yd_table[k:k + offs + 1])
         cols["y"][k], cols["yd"][k] = y, yd_table[k]
         cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (
@@ -149,18 +155,23 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         if progress is not None and k % tick == 0:
             progress(k, steps)
     wall = time.perf_counter() - start
-    true_y = getattr(plant, "true_y", None)
-    y_true = None
-    if true_y is not None and len(true_y):
-        y_true = np.full((steps, n), math.nan)
-        rows = np.asarray(true_y, float)[:steps]
+    if hasattr(plant, "true_y"):
+        rows = np.array(plant.true_y[:steps], float).reshape(-1, n)
         y_true[:len(rows)] = rows
+    elif measures_truth(plant):
+        y_true = None  # Y is the true output itself
     if divergence is not None:
         nan_after(divergence.step + 1, *(a for name, a in cols.items() if name != "yd"), s_norm,
                   xi, sigma, w_norms, pose, *(a for a in (y_true, y_est) if a is not None))
     return Trace(t=np.arange(steps) * h, s_norm=s_norm, xi=xi, sigma=sigma, learning=learning,
                  w_norms=w_norms, saturated=saturated, pose=pose, pose_d=pose_d, wall_s=wall,
                  divergence=divergence, y_true=y_true, y_est=y_est, **cols)
+
+
+def measures_truth(plant: Plant) -> bool:
+    """Whether ``plant``'s measured Y is its true output (no recorded ``true_y``, no noise:
+    a plain DMR without noise, the NARMA examples); then ``Trace.y_true`` is None."""
+    return not hasattr(plant, "true_y") and not any(getattr(plant, "noise_std", (0.0,)))
 
 
 def nan_after(k: int, *arrays: np.ndarray) -> None:

@@ -6,13 +6,15 @@ the constants only through these combinations (the currents are not measured):
 * ``back_emf_gear``        K_b N per motor [V s/rad]: volts per rad/s of wheel rate;
 * ``torque_gain``          K_t N / R per motor [N m/V]: wheel torque per volt at stall;
 * ``electrical_time``      L / R per motor [s];
-* ``inertia``, ``rotor_inertia`` (when the model has it) and the friction constants (force
-  and torque: Coulomb +/-, Stribeck drop +/-, viscous), in the units of ``dmr.*``.
+* ``inertia`` and the friction constants (force and torque: Coulomb +/-, Stribeck drop +/-,
+  viscous), in the units of ``dmr.*``.
 
 Scaling the currents (R, L, K_t by c together) or every force (M, I, friction, K_t / R by k)
 leaves the response unchanged, so R, K_t, L and N cannot be told apart from voltages and
-rates, and the force scale needs one known constant: ``dmr.mass`` (weigh the robot). The fit
-keeps ``dmr.mass``, ``dmr.resistance``, ``dmr.gear_ratio``, ``dmr.wheel_radius``,
+rates, and the force scale needs a known mass: the body's ``dmr.mass`` (weigh the robot)
+plus the rotors' N^2 J_m / r^2 (``dmr.rotor_inertia``, the motor datasheet's J_m), which
+the wheels see as one. The fit keeps ``dmr.mass``, ``dmr.rotor_inertia``,
+``dmr.resistance``, ``dmr.gear_ratio``, ``dmr.wheel_radius``,
 ``dmr.wheel_separation``, the stick bands and the Stribeck velocities as given (the preset's,
 or ``--fix``), and writes K_b = (K_b N) / N, K_t = (K_t N / R) R / N, L = (L / R) R.
 
@@ -89,8 +91,7 @@ def all_quantities() -> list[Quantity]:
     """Every quantity the fit can estimate (magnitudes: negative-side friction is > 0 here)."""
     q = _motor(0) + _motor(1)
     q.append(_scalar("inertia", "kg m^2", True, "opposite wheel steps (a turn)"))
-    if "rotor_inertia" in DMRParams.__dataclass_fields__:
-        q.append(_scalar("rotor_inertia", "kg m^2", False, "steps of both wheels"))
+    # dmr.rotor_inertia is kept with the mass (the module docstring)
     for axis, unit, shows in (("force", "N", "slow ramps of both wheels"),
                               ("torque", "N m", "a slow turn in place")):
         for i, side in ((0, "forward" if axis == "force" else "counter-clockwise"),

@@ -1,7 +1,8 @@
 """controller: ARNNEDVSC (or DVSC) on the wheel states and the reference, once per sample.
 
 Each ``wheel_states`` message is one sample k: [v, w] is recovered from the wheel rates
-(``wire.body_rates``), Y_d(k..k+p+1) is looked up among the buffered ``reference`` samples
+(``wire.body_rates``; REP-103, the joints named by ``left_wheel_names`` and
+``right_wheel_names``), Y_d(k..k+p+1) is looked up among the buffered ``reference`` samples
 (exactly by stamp when they lie on the plant's grid, else interpolated), the law steps, and
 ``motor_voltages`` answers with the state's stamp in its layout label. Internals go to
 ``controller/state`` (JointState, name = ``wire.STATE_LABELS``).
@@ -11,7 +12,9 @@ Safety: malformed, non-finite or physically implausible messages (a speed beyond
 fit the current run (see ``_state_misfit`` / ``_reference_fits``), which never resets
 anything: a new run is told by the plant's epoch (``plant/epoch``) alone. If the law's state
 goes non-finite anyway, the law is reset, logged and counted (``law_resets``), and the next
-sample is computed from rest. Messages the middleware reports lost are counted
+sample is computed from rest. A law that goes non-finite again within RECOVERY_S of computed
+samples after its reset is not recovering: /diagnostics says ERROR (``law_failing`` 1) until it
+has run RECOVERY_S clean. Messages the middleware reports lost are counted
 (``lost_states``, ``lost_references``). Without a usable
 reference the last voltage is held for ``controller.input_timeout``, then 0 V; without
 states for that long (real time) 0 V is published; an exception of the law (e.g. a singular
@@ -44,6 +47,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
@@ -66,6 +70,7 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
+from arnnedvsc_ros.nodes.cdr import odometry_rates
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
 REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
@@ -82,6 +87,8 @@ REFERENCE_AHEAD_NS = 2_000_000_000
 # lock-step has one state in flight. Measured with 10,000 forged states: counted + lost =
 # 10,070 (the surplus: the plant's own states the flood pushed out).
 INPUT_DEPTH = 1000
+# a law reset again within this much of computed samples after its last one is not recovering
+RECOVERY_S = 1.0
 
 
 class Controller(Node):
@@ -101,6 +108,7 @@ class Controller(Node):
         factory.prime(self.law, self.get_logger().info, "controller")
         self.offs = self.law.sample_offsets()
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
+        self._joints = (values["left_wheel_names"][0], values["right_wheel_names"][0])
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
         self._v_max, self._w_max = params.plausible_body_rates(values)
         self._wheel_max = params.plausible_wheel_rate(values)
@@ -126,6 +134,9 @@ class Controller(Node):
         self.misstamped_states = self.misstamped_refs = 0
         self.lost_states = self.lost_refs = 0
         self.law_resets = self.runs = 0
+        self.repeat_resets = 0  # resets within RECOVERY_S of computed samples of the last one
+        self.law_failing = False
+        self._since_reset: int | None = None  # samples computed since the last reset
         self._epoch: int | None = None  # the plant's current run, from plant/epoch
         self._misfit_logged: set[str] = set()
         self._reset_logged_ns = 0
@@ -143,9 +154,10 @@ class Controller(Node):
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
         self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
                                           _deeper(STATE_QOS), message_lost=self._lost_states))
+        # raw: the stamp and two rates read in place (nodes/cdr.py), not a whole Odometry
         self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
                                     _deeper(reference_qos(wire.REFERENCE_DEPTH)),
-                                    message_lost=self._lost_refs)
+                                    message_lost=self._lost_refs, raw=True)
         guard_of(self).on_epoch(self._on_epoch)  # the plant's epochs only (plant_guard)
         if self.lockstep:
             hot(self.ref_sub)  # the plant may be waiting for a state that waits for these
@@ -180,7 +192,7 @@ class Controller(Node):
             self.law.model = factory.build_nominal(values)
 
     # --- inputs ---------------------------------------------------------------------------------
-    def _on_reference(self, msg: Odometry) -> None:
+    def _on_reference(self, msg: bytes) -> None:
         self._add_reference(msg)
         # samples come in bursts: take the rest of the burst now, not one wake-up each
         drain(self.ref_sub, self._add_reference)
@@ -200,6 +212,7 @@ class Controller(Node):
         if self._epoch is not None:
             self.runs += 1
             self.law.reset()
+            self._since_reset, self.law_failing = None, False  # a new run starts clean
             self._last_stamp, self._last_answer, self._pending = -1, None, None
             self._caught_up_ns = -1
             keep = ns > self._epoch  # real time: a later epoch; lock-step: 0 again
@@ -222,13 +235,16 @@ class Controller(Node):
             base = time.time_ns()  # real time: the ROS clock is system time
         return base <= 0 or ns <= base + REFERENCE_AHEAD_NS
 
-    def _add_reference(self, msg: Odometry) -> None:
-        tw = msg.twist.twist
-        v, w = tw.linear.x, tw.angular.z
+    def _add_reference(self, raw: bytes) -> None:
+        got = odometry_rates(raw)
+        if got is None:  # not little-endian CDR: the ordinary decoding
+            msg = deserialize_message(raw, Odometry)
+            got = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                   msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+        ns, v, w = got
         if not (abs(v) <= self._v_max and abs(w) <= self._w_max):  # NaN fails this too
             self.dropped_refs += 1
             return
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         keys = self._ref_keys
         if not self._reference_fits(ns) or (keys and ns < keys[0]):
             self.misstamped_refs += 1  # not this run's, or older than the whole buffer
@@ -251,8 +267,9 @@ class Controller(Node):
         vel = msg.velocity
         if len(vel) < 2:
             return None
-        if len(msg.name) == len(vel) and wire.JOINTS[0] in msg.name and wire.JOINTS[1] in msg.name:
-            left, right = vel[msg.name.index(wire.JOINTS[0])], vel[msg.name.index(wire.JOINTS[1])]
+        jl, jr = self._joints
+        if len(msg.name) == len(vel) and jl in msg.name and jr in msg.name:
+            left, right = vel[msg.name.index(jl)], vel[msg.name.index(jr)]
         elif len(vel) == 2 and not msg.name:
             left, right = vel[0], vel[1]
         else:
@@ -411,6 +428,10 @@ class Controller(Node):
         if bad is not None:
             self._reset_law(bad)
             return None
+        if self._since_reset is not None:
+            self._since_reset += 1
+            if self._since_reset >= RECOVERY_S / self.h:
+                self.law_failing = False
         return out
 
     def _reset_law(self, why: str) -> None:
@@ -419,11 +440,21 @@ class Controller(Node):
         self.errors += 1
         self.law_resets += 1
         self.law.reset()
+        after = self._since_reset
+        again = after is not None and after < RECOVERY_S / self.h
+        news = again and not self.law_failing  # said at once, whatever the throttle
+        if again:
+            self.repeat_resets += 1
+            self.law_failing = True
+        self._since_reset = 0
         now = time.monotonic_ns()
-        if now - self._reset_logged_ns > 1_000_000_000:
+        if news or now - self._reset_logged_ns > 1_000_000_000:
             self._reset_logged_ns = now
-            self.get_logger().error(f"control law failed ({why}): law reset, 0 V for this "
-                                    f"sample, resuming (law_resets {self.law_resets})")
+            self.get_logger().error(
+                f"control law failed ({why}): law reset, 0 V for this sample, resuming "
+                f"(law_resets {self.law_resets})" + (
+                    f"; non-finite again {after} samples after its last reset: not "
+                    "recovering" if again else ""))
 
     def _hold(self, ns: int, now: int, why: str) -> None:
         """Real time, no usable input: the last voltage for input_timeout, then 0 V."""
@@ -440,13 +471,14 @@ class Controller(Node):
 
     def _answer(self, ns: int, u, out, y, yd, compute_us: float,
                 held: bool = False) -> None:
-        # the command first: the plant waits for it; the rest is for recorders
-        u0, u1 = float(u[0]), float(u[1])
+        # the command first: the plant waits for it; the rest is for recorders. On the wire
+        # (command and controller/state) in REP-103 order; the law's u is in core's
+        u0, u1 = wire.wire_order((float(u[0]), float(u[1])))  # the robot's left, right
         cmd = self._cmd
         self._cmd_dim.label = wire.answer_label(ns)
         cmd.data = [u0, u1]
         self.cmd_pub.publish(cmd)
-        self.u = np.array([u0, u1])
+        self.u = np.array([float(u[0]), float(u[1])])
         self._last_stamp, self._last_answer = ns, cmd
         st = self._st
         st.header.stamp.sec, st.header.stamp.nanosec = wire.split_ns(ns)
@@ -455,8 +487,8 @@ class Controller(Node):
             s = out.s
             w = out.w_norms
             vals = [s[0], s[1], out.s_norm, out.sigma, out.xi, float(out.learning),
-                    w[0], w[1], w[2], w[3], u[0], u[1], out.u_eq[0], out.u_eq[1],
-                    out.u_sw[0], out.u_sw[1], float(out.saturated)]
+                    w[0], w[1], w[2], w[3], u0, u1, *wire.wire_order(list(out.u_eq)),
+                    *wire.wire_order(list(out.u_sw)), float(out.saturated)]
         else:
             vals = [nan] * 10 + [u0, u1] + [nan] * 4 + [0.0]
         vals += [compute_us,
@@ -496,11 +528,12 @@ class Controller(Node):
             "misstamped_states": self.misstamped_states,
             "misstamped_references": self.misstamped_refs,
             "lost_states": self.lost_states, "lost_references": self.lost_refs,
-            "law_resets": self.law_resets, "runs": self.runs,
+            "law_resets": self.law_resets, "repeat_resets": self.repeat_resets,
+            "law_failing": int(self.law_failing), "runs": self.runs,
             "waiting_for_reference": int(self._pending is not None),
             "compute_p50_us": float(np.percentile(cu, 50)) if cu.size else math.nan,
             "compute_p99_us": float(np.percentile(cu, 99)) if cu.size else math.nan,
-            "u_l": float(self.u[0]), "u_r": float(self.u[1]),
+            "u_l": float(self.u[1]), "u_r": float(self.u[0]),  # REP-103 order
             "rejected_parameter_changes": self.live.rejected,
             "accepted_parameter_changes": self.live.accepted,
             **guard_of(self).counts(),
@@ -511,6 +544,11 @@ class Controller(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         msg = self.kind if not self.law_resets else \
             f"{self.kind}: law reset {self.law_resets}x after a non-finite state"
+        if self.law_failing:
+            level = DiagnosticStatus.ERROR
+            msg = (f"{self.kind}: the law keeps diverging: non-finite again within "
+                   f"{RECOVERY_S:g} s of its reset ({self.repeat_resets}x; law reset "
+                   f"{self.law_resets}x)")
         arr.status = [status(self, msg, vals, level)]
         self.diag_pub.publish(arr)
 

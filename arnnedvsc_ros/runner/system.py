@@ -2,8 +2,8 @@
 
 The monitor is an rclpy node in the runner's own process. It subscribes to
 ``controller/state`` (Y, Y_d, U and the law's internals of every sample, stamped with the
-sample's time), ``odom`` (the true pose), ``plant/epoch`` and ``/diagnostics`` (the plant's
-timing), and fills per-step arrays indexed by k = (stamp - epoch) / h.
+sample's time), ``ground_truth/odom`` (the true pose), ``plant/epoch`` and ``/diagnostics``
+(the plant's timing), and fills per-step arrays indexed by k = (stamp - epoch) / h.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from arnnedvsc_ros.core.metrics import (
     plant_counts,
     pose_where_known,
     tracking_metrics,
+    truth_where_known,
 )
 from arnnedvsc_ros.nodes import rtsched, wire
 from arnnedvsc_ros.params import ParameterError
@@ -120,6 +121,7 @@ class _Recorder:
         n = steps
         self.state = np.full((n, len(wire.STATE_LABELS)), math.nan)
         self.pose = np.full((n, 3), math.nan)
+        self.true_y = np.full((n, 2), math.nan)  # the plant's true [v, w] (odom's twist)
         # the plant's wheel rates of every sample (wheel_states): Y for the metrics even where
         # the controller's answer was lost, as the analysis of a bag takes it
         self.wheels = np.full((n, 2), math.nan)
@@ -127,7 +129,7 @@ class _Recorder:
         self.have = np.zeros(n, bool)
         self.epoch_ns: int | None = None
         self.pending_state: list[tuple[int, list[float]]] = []
-        self.pending_odom: list[tuple[int, tuple[float, float, float]]] = []
+        self.pending_odom: list[tuple[int, tuple[float, ...]]] = []
         self.plant_diag: dict[str, str] = {}
         self.ctrl_diag: dict[str, str] = {}
         self.count = 0
@@ -175,8 +177,13 @@ class _Recorder:
     def add_wheels(self, ns: int, rates: tuple[float, float]) -> None:
         self._put(self.wheels, self.pending_wheels, ns, rates)
 
-    def add_odom(self, ns: int, pose: tuple[float, float, float]) -> None:
-        self._put(self.pose, self.pending_odom, ns, pose)
+    def add_odom(self, ns: int, odom: tuple[float, ...]) -> None:
+        """odom: the true pose (x, y, theta) and its twist, the true (v, w)."""
+        if self.epoch_ns is None:
+            self.pending_odom.append((ns, odom))
+            return
+        self._put(self.pose, self.pending_odom, ns, odom[:3])
+        self._put(self.true_y, self.pending_odom, ns, odom[3:5])
 
     def trace(self, reference) -> dict[str, np.ndarray]:
         col = self.state
@@ -190,14 +197,17 @@ class _Recorder:
             if self.steps else np.zeros((0, 3))
         return {
             "t": t, "y": pair("y_v", "y_omega"), "yd": pair("yd_v", "yd_omega"),
-            "u": pair("u_l", "u_r"), "u_eq": pair("u_eq_l", "u_eq_r"),
-            "u_sw": pair("u_sw_l", "u_sw_r"), "s": pair("s1", "s2"),
+            # the wheel pairs back in core's order (controller/state has REP-103's), as the
+            # offline trace has them
+            "u": wire.paper_order(pair("u_l", "u_r")),
+            "u_eq": wire.paper_order(pair("u_eq_l", "u_eq_r")),
+            "u_sw": wire.paper_order(pair("u_sw_l", "u_sw_r")), "s": pair("s1", "s2"),
             "s_norm": col[:, ix["s_norm"]], "xi": col[:, ix["xi"]],
             "sigma": col[:, ix["sigma"]], "learning": col[:, ix["learning"]] > 0.5,
             "w_norms": col[:, [ix["w1"], ix["w2"], ix["w3"], ix["w4"]]],
             "saturated": col[:, ix["saturated"]] > 0.5, "pose": self.pose, "pose_d": pose_d,
             "compute_us": col[:, ix["compute_us"]], "held": col[:, ix["held"]] > 0.5,
-            "received": self.have.copy(), "wheel_rates": self.wheels,
+            "received": self.have.copy(), "wheel_rates": self.wheels, "y_true": self.true_y,
         }
 
 
@@ -227,10 +237,11 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
                            (msg.velocity[0], msg.velocity[1]))
 
     def on_odom(msg: Odometry) -> None:
-        p = msg.pose.pose
+        p, tw = msg.pose.pose, msg.twist.twist
         rec.add_odom(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
                      (p.position.x, p.position.y,
-                      wire.quaternion_yaw(p.orientation.z, p.orientation.w)))
+                      wire.quaternion_yaw(p.orientation.z, p.orientation.w),
+                      tw.linear.x, tw.angular.z))
 
     def on_epoch(msg: Header) -> None:
         rec.set_epoch(msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
@@ -255,7 +266,8 @@ def _monitor(rec: _Recorder, namespace: str | None, context):
 
     subs["state"] = subscription(node, JointState, wire.CONTROLLER_STATE,
                                  draining("state", on_state), RECORD_QOS)
-    subs["odom"] = subscription(node, Odometry, wire.ODOM, draining("odom", on_odom), RECORD_QOS)
+    subs["odom"] = subscription(node, Odometry, wire.GROUND_TRUTH, draining("odom", on_odom),
+                                RECORD_QOS)
     # deep like a recorder's queue: a monitor that falls behind for a moment loses no sample
     subs["wheels"] = subscription(node, JointState, wire.WHEEL_STATES,
                                   draining("wheels", on_wheels), RECORD_QOS)
@@ -616,8 +628,7 @@ def _as_analysed(trace: dict[str, np.ndarray], values: dict[str, Any], reference
                  ) -> tuple[np.ndarray, ...]:
     """(Y, Y_d, U, pose) per sample as docs/bags.md's analysis takes them from a bag."""
     r, sep = values["dmr.wheel_radius"], values["dmr.wheel_separation"]
-    wl, wr = trace["wheel_rates"][:, 0], trace["wheel_rates"][:, 1]
-    y = np.column_stack([r * (wl + wr) * 0.5, r * (wl - wr) / sep])
+    y = wire.body_rates(trace["wheel_rates"][:, 0], trace["wheel_rates"][:, 1], r, sep).T
     y = np.where(np.isfinite(y), y, trace["y"])  # no wheel_states heard: the controller's Y
     yd = trace["yd"].copy()
     gap = ~np.isfinite(yd).all(axis=1)
@@ -657,6 +668,9 @@ def metrics_of(trace: dict[str, np.ndarray], values: dict[str, Any],
                                          steady_from=values["reference.ramp_time"])
     m.update(pose_where_known(trace["t"][sel], y[sel], yd[sel], u[sel], pose[sel],
                               trace["pose_d"][sel], steady_from=values["reference.ramp_time"]))
+    # the error on the true motion: the plant's ground truth (its twist) where it was sent
+    m.update(truth_where_known(trace["t"][sel], y[sel], yd[sel], u[sel], trace["y_true"][sel],
+                               steady_from=values["reference.ramp_time"]))
     rtf = _f(plant_diag, "realtime_factor")  # 0 (or nan) from a plant that never ran
     m["wall_s"] = _f(plant_diag, "sim_time") / rtf if rtf > 0 else math.nan
     for key in TIMING_KEYS:
