@@ -10,7 +10,7 @@
             <topic>/diagnostics</topic>
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
-            <topic>odom</topic>
+            <topic>ground_truth/odom</topic>
             <topic>plant/epoch</topic>
             <topic>plant/finished</topic>
             <topic>plant/sample_clock</topic>
