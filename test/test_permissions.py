@@ -39,8 +39,9 @@ def test_the_permissions_match_the_nodes(tmp_path) -> None:
     assert "motor_voltages" in eps["plant_simulator"]["subscribe"]
     assert "reference" in eps["trajectory"]["publish"] and "reference" in \
         eps["controller"]["subscribe"]
-    # every topic a node subscribes is published by one of them (or is ROS's own)
-    published = {t for e in eps.values() for t in e["publish"]}
+    # every topic a node subscribes is published by one of them, or comes from the robot
+    # (a real robot's joint_state_broadcaster feeds the odometry node)
+    published = {t for e in eps.values() for t in e["publish"]} | {"/joint_states"}
     orphans = {(n, t) for n, e in eps.items() for t in e["subscribe"]
                if t not in published}
     assert not orphans, orphans

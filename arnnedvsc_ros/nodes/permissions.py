@@ -29,12 +29,13 @@ KINDS = ("publish", "subscribe", "serve", "call")
 
 def node_classes() -> dict[str, type]:
     from arnnedvsc_ros.nodes.controller import Controller
+    from arnnedvsc_ros.nodes.odometry import OdometryNode
     from arnnedvsc_ros.nodes.plant_simulator import PlantSimulator
     from arnnedvsc_ros.nodes.recorder import Recorder
     from arnnedvsc_ros.nodes.trajectory import Trajectory
 
     return {"plant_simulator": PlantSimulator, "controller": Controller,
-            "trajectory": Trajectory, "recorder": Recorder}
+            "trajectory": Trajectory, "recorder": Recorder, "odometry": OdometryNode}
 
 
 def endpoints() -> dict[str, dict[str, set[str]]]:
@@ -50,6 +51,7 @@ def endpoints() -> dict[str, dict[str, set[str]]]:
             rclpy.init(args=["--ros-args", "--params-file", str(preset), "-r", f"__ns:={NS}",
                              "-p", f"timing.mode:={mode}",
                              "-p", f"recorder.output:={Path(tmp) / mode}",
+                             "-p", "odometry.enable_odom_tf:=false",  # tf2_msgs: not here
                              *(["--params-file", str(sim_time)] if mode == "lockstep" else [])])
             try:
                 for name, cls in node_classes().items():

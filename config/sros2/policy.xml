@@ -126,5 +126,28 @@
         </profile>
       </profiles>
     </enclave>
+    <enclave path="/arnnedvsc/odometry">
+      <profiles>
+        <profile ns="/" node="odometry">
+          <topics publish="ALLOW">
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>odom</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/joint_states</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>odometry/describe_parameters</service>
+            <service>odometry/get_parameter_types</service>
+            <service>odometry/get_parameters</service>
+            <service>odometry/get_type_description</service>
+            <service>odometry/list_parameters</service>
+            <service>odometry/set_parameters</service>
+            <service>odometry/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
   </enclaves>
 </policy>
