@@ -28,7 +28,7 @@ EVENTS = {"scenario.floor_time": 0.25, "scenario.payload_time": 0.25,
           "scenario.friction_scale": 2.0, "scenario.resistance_scale": 1.3,
           "scenario.wheel_radius_scale": 1.02, "scenario.inductance_scale": 0.8}
 FIELDS = ("y", "yd", "u", "u_eq", "u_sw", "s", "s_norm", "xi", "sigma", "w_norms", "pose",
-          "pose_d")
+          "pose_d", "y_true")
 
 
 def _build(config: str, controller: str, scenario: str):

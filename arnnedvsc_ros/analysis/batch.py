@@ -48,6 +48,11 @@ def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = 
                  "and its plots are skipped")
         for note in run.notes:
             echo(f"{name}: {note}")
+        if run.incomplete:  # a cut-short bag: what it holds, topic by topic
+            for what in run.incomplete:
+                echo(f"{name}: incomplete: {what}")
+            for topic, (first, last, n) in sorted(run.extents.items()):
+                echo(f"{name}:   {topic}: t = {first:.3f} .. {last:.3f} s, {n} messages")
     out = Path(out)
     if metrics:
         out.mkdir(parents=True, exist_ok=True)
@@ -59,12 +64,12 @@ def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = 
         for name, m in metrics.items():
             for line in events_lines(name, m):
                 echo(line)
-        if len(metrics) == 1 and not next(iter(runs.values())).missing:
+        if len(metrics) == 1:
             only = next(iter(runs))
             for line in story(metrics[only], runs[only].values):
                 echo(line)
         if plots:
-            plot(runs, out, plot_points)
+            plot(runs, out, plot_points, metrics)
         echo(f"wrote {out / 'metrics.json'}, {out / 'metrics.csv'}"
              + (" and plots" if plots else ""))
     return metrics, errors
@@ -89,11 +94,12 @@ def check_bag_dir(path: str | Path) -> None:
     if bagged(p):
         return
     hint = ""
-    if (p / "metrics.json").exists():
-        hint = ("; it holds metrics.json (the output folder of sim/run/analyze): record a bag "
-                "with `sim --bag DIR` or `run --bag DIR`")
-    else:
-        inner = sorted(q.name for q in p.iterdir() if q.is_dir() and bagged(q))
-        if inner:
-            hint = f"; bag directories inside it: {', '.join(inner)}"
+    inner = sorted(q for q in p.iterdir() if q.is_dir() and bagged(q))
+    if inner:
+        hint = f"; the bag directory in it: {', '.join(str(q) for q in inner)}"
+    elif (p / "metrics.json").exists():
+        hint = "; it holds metrics.json (the output folder of sim/run/analyze)"
+        if (p / "parameters.yaml").exists():
+            hint += (f"; to record its run as a bag: `arnnedvsc sim --config "
+                     f"{p / 'parameters.yaml'} --out {p} --bag {p / 'bag'}`")
     raise BagError(f"{path}: not a bag: it has no metadata.yaml and no .mcap file" + hint)

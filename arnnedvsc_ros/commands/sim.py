@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from pathlib import Path
+
+import numpy as np
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.metrics import tracking_metrics
@@ -39,7 +43,8 @@ def run_values(values: dict, duration: float | None = None, progress=None) -> Tr
 
 def metrics_of(trace: Trace, values: dict) -> dict:
     m = tracking_metrics(trace.t, trace.y, trace.yd, trace.u, trace.pose, trace.pose_d,
-                         trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"])
+                         trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"],
+                         y_true=trace.y_true)
     m["wall_s"] = trace.wall_s
     return m
 
@@ -47,6 +52,7 @@ def metrics_of(trace: Trace, values: dict) -> dict:
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.analysis.report import write_json
     from arnnedvsc_ros.commands import guards
+    from arnnedvsc_ros.core.divergence import divergence_line
     from arnnedvsc_ros.plots import remove_plots
 
     # every check before the loop runs: a bad value or path never costs a simulation
@@ -62,16 +68,26 @@ def run(args: argparse.Namespace) -> int:
     def progress(k: int, steps: int) -> None:
         line.show(f"  step {k}/{steps} ({100 * k // max(steps, 1)} %)")
 
-    trace = run_values(values, None, None if line is None else progress)
+    with np.errstate(all="ignore"):  # a diverging run is reported below, in one line
+        trace = run_values(values, None, None if line is None else progress)
     if line is not None:
+        progress(len(trace.t), len(trace.t))  # off a terminal the last line says it all ran
         line.end()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    m = metrics_of(trace, values)
+    with np.errstate(all="ignore"):
+        m = metrics_of(trace, values)
     m["controller"] = values["controller.type"]
+    div = factory.divergence_of(trace, values)
+    m.update(diverged_fields(div))
     written = [out / "metrics.json", out / "parameters.yaml"]
     write_json(m, written[0])  # NaN as null, like run's and analyze's metrics.json
     written[1].write_text(params.to_preset(values))
+    if div is not None:
+        remove_plots(out)  # no stale figures of an earlier run beside this one's metrics
+        print(f"arnnedvsc sim: {divergence_line(div)} (no plots; {written[0]} says where)",
+              file=sys.stderr)
+        return 1
     if args.no_plots:
         removed = remove_plots(out)  # a rerun into the same folder: no stale figures
         if removed:
@@ -96,17 +112,28 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def diverged_fields(div) -> dict:
+    """metrics.json's record of a divergence (core/divergence.py): ``diverged`` (bool) and,
+    when it did, ``diverged_at_s`` and ``diverged_what``."""
+    if div is None:
+        return {"diverged": False}
+    return {"diverged": True, "diverged_at_s": div.t, "diverged_what": div.what}
+
+
 def run_label(out: str | Path) -> str:
     """The name a run's curves carry: its output folder's name (what the user chose)."""
     return Path(out).resolve().name or "run"
 
 
 def format_metrics(m: dict) -> str:
-    keys = ("rms_v", "rms_omega", "rms_pos", "max_pos_err", "chattering", "peak_voltage",
-            "saturation_fraction", "learning_fraction", "steps", "wall_s")
+    keys = ("rms_v_true", "rms_omega_true", "rms_v", "rms_omega", "rms_pos", "max_pos_err",
+            "chattering", "peak_voltage", "saturation_fraction", "learning_fraction", "steps",
+            "wall_s")
     width = max(len(k) for k in keys)
     rows = [f"{'metric':<{width}}  value", f"{'-' * width}  ----------"]
     for k in keys:
         v = m.get(k)
-        rows.append(f"{k:<{width}}  {v:.6g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+        if isinstance(v, float):
+            v = f"{v:.6g}" if math.isfinite(v) else "n/a (too short a run, or no pose)"
+        rows.append(f"{k:<{width}}  {v}")
     return "\n".join(rows)

@@ -165,7 +165,9 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
         divergence = Divergence(k_end, (k_end + stepped) * h, what)
         true_rows = k_end + 1 + stepped
         k_end += 1  # that step was computed
-        nan_after(k_end, ys, outs)
+    y_true = true_y[:steps].copy()
+    if divergence is not None:
+        nan_after(k_end, ys, outs, y_true)
     if isinstance(plant, ScenarioDMRPlant):
         plant.true_y = [tuple(r) for r in true_y[:true_rows].tolist()]
     counter = law if law is not None else controller
@@ -182,4 +184,4 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
                  w_norms=outs[:, o + lk.W_NORMS:o + lk.W_NORMS + 4] if arnn
                  else np.zeros((steps, 4)),
                  saturated=outs[:, o + lk.SATURATED] == 1.0, pose=pose, pose_d=pose_d,
-                 wall_s=wall, divergence=divergence)
+                 wall_s=wall, divergence=divergence, y_true=y_true)

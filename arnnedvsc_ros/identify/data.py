@@ -99,6 +99,7 @@ def check_clipping(name: str, u: np.ndarray, rates: np.ndarray, values: dict[str
 def load_experiment(path: str | Path, config: str | Path | None = None) -> Experiment:
     """The experiment of the bag ``path``; ``config`` gives the parameters for a bag that
     carries none (its sample time, geometry and the starting constants)."""
+    from arnnedvsc_ros import topics
     from arnnedvsc_ros.analysis.load import load_run, resolve_topics
     from arnnedvsc_ros.bag.reader import bag_info
     from arnnedvsc_ros.topics import CONTROLLER_STATE, MOTOR_VOLTAGES, WHEEL_STATES
@@ -119,7 +120,8 @@ def load_experiment(path: str | Path, config: str | Path | None = None) -> Exper
     values = dict(run.values) if recorded else params.load(config)
     if config is not None and recorded:
         values.update({k: v for k, v in params.load(config).items() if k.startswith("dmr.")})
-    u = np.asarray(run.u, float)
+    # the model's (core's, the paper's) wheel order: the analysis gives U in REP-103's
+    u = topics.paper_order(np.asarray(run.u, float))
     rates = _rates_of(np.asarray(run.y, float), values)
     if not np.isfinite(u).all() or not np.isfinite(rates).all():
         raise IdentifyError(f"{path}: non-finite voltages or rates in the bag")
