@@ -325,7 +325,7 @@ def divergence_of(trace: Any, values: Mapping[str, Any]):
     from arnnedvsc_ros.core.divergence import earliest, first_divergence
 
     signals = {"y": trace.y, "u": trace.u, "s": trace.s}
-    if trace.y_true is not None:
+    if getattr(trace, "y_true", None) is not None:
         signals["y_true"] = trace.y_true
     speed, labels = None, None
     if not is_narma(values):

@@ -239,15 +239,6 @@ def test_two_namespaces_need_a_choice(tmp_path: Path, capsys) -> None:
     assert m["rms_v"] == pytest.approx(0.1)
 
 
-def test_the_wire_of_a_bag_is_told_by_its_record_then_by_its_joint_names() -> None:
-    from arnnedvsc_ros.analysis.wire_version import is_paper_wire
-
-    assert not is_paper_wire({"wire": "rep103", "parameters": "x"}, wire.PAPER_JOINTS)
-    assert is_paper_wire({"parameters": "x"}, wire.JOINTS)  # ours, from before the version
-    assert is_paper_wire({}, list(wire.PAPER_JOINTS))  # ros2 bag record, old names
-    assert not is_paper_wire({}, ["left_wheel_joint", "right_wheel_joint"])
-
-
 def test_a_bag_cut_short_analyses_what_it_holds(tmp_path: Path, capsys) -> None:
     """A recording truncated mid-file (a killed recorder), repaired by `bag reindex`: the
     analysis says where the samples end, lists each topic's extent, and its metrics, pose
@@ -306,3 +297,12 @@ def test_pose_metrics_use_the_samples_that_have_a_pose() -> None:
     assert m["pose_samples"] == 300
     assert m["rms_pos"] == pytest.approx(math.sqrt((100 * 0.01**2 + 200 * 0.02**2) / 300))
     assert m["max_pos_err"] == pytest.approx(0.02) and m["final_pos_err"] == pytest.approx(0.02)
+
+
+def test_the_wire_of_a_bag_is_told_by_its_record_then_by_its_joint_names() -> None:
+    from arnnedvsc_ros.analysis.wire_version import is_paper_wire
+
+    assert not is_paper_wire({"wire": "rep103", "parameters": "x"}, wire.PAPER_JOINTS)
+    assert is_paper_wire({"parameters": "x"}, wire.JOINTS)  # ours, from before the version
+    assert is_paper_wire({}, list(wire.PAPER_JOINTS))  # ros2 bag record, old names
+    assert not is_paper_wire({}, ["left_wheel_joint", "right_wheel_joint"])

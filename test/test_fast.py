@@ -58,6 +58,9 @@ def test_fast_run_equals_the_step_by_step_run(config, controller, scenario):
     a = simulate(c1, p1, r1, STEPS, h)
     b = simulate_fast(c2, p2, r2, STEPS, h)
     for name in FIELDS:
+        if name == "y_true" and a.y_true is None:  # Y is the truth (no noise, no encoders)
+            assert b.y_true is None
+            continue
         np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=1e-12,
                                    err_msg=name)
     for name in ("learning", "saturated"):

@@ -55,6 +55,8 @@ def test_the_bound_is_five_times_the_no_load_speed_at_the_supply():
 
     trace = run_values(values)
     assert factory.divergence_of(trace, values) is None
+    assert trace.y_true is None  # no noise: Y is the truth; give it a truth that runs away
+    trace.y_true = trace.y.copy()
     trace.y_true[1, 0] = 1.001 * v_max
     d = factory.divergence_of(trace, values)
     assert d.step == 1 and f"{v_max:.4g} m/s" in d.what and "true v" in d.what
@@ -130,8 +132,10 @@ def test_a_law_that_keeps_diverging_after_its_reset_is_an_error_in_diagnostics(c
         node = Controller()
         h_ns = 2_500_000
         clean = round(RECOVERY_S / node.h)
-        for k in range(clean + 200):
-            node._add_reference(_ref_msg(k * h_ns, 0.5, 0.1))
+        from rclpy.serialization import serialize_message
+
+        for k in range(clean + 200):  # the reference as it arrives: serialized Odometry
+            node._add_reference(serialize_message(_ref_msg(k * h_ns, 0.5, 0.1)))
         k = 0
 
         def step(n: int = 1) -> None:

@@ -104,6 +104,7 @@ class Run:
     stamps: np.ndarray
     pose: np.ndarray | None = None
     pose_d: np.ndarray | None = None
+    y_true: np.ndarray | None = None  # the simulator's true [v, w] (its ground truth's twist)
     s_norm: np.ndarray | None = None
     sigma: np.ndarray | None = None
     xi: np.ndarray | None = None
@@ -327,9 +328,11 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
     skipped: list[str] = []  # what read_arrays could not read: said in the notes, not fatal
     bar.show("")
 
+    got: dict[str, dict[str, np.ndarray]] = {}  # topic -> what was read (for its extent)
+
     def read(base: str, fields: list[str]) -> dict[str, np.ndarray]:
         bar.show(f"reading {found[base]}")
-        data = read_arrays(path, found[base], fields, problems=skipped)
+        data = got[found[base]] = read_arrays(path, found[base], fields, problems=skipped)
         bar.advance(counts[found[base]], f"read {found[base]}")
         if on_progress is not None:
             on_progress(base)
@@ -449,6 +452,12 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
             odom["header.stamp"], odom["pose.pose.position.x"], odom["pose.pose.position.y"],
             odom["pose.pose.orientation.z"], odom["pose.pose.orientation.w"])
         pose = _on_grid(grid, os_, np.column_stack([ox, oy, np.unwrap(_yaw(oz, ow))]))
+    # the true rates: the simulator's ground truth, never a robot's wheel odometry
+    y_true = None
+    if odom is not None and (truth == GROUND_TRUTH or paper):
+        ts, tv, tw = _first_per_stamp(odom["header.stamp"], odom["twist.twist.linear.x"],
+                                      odom["twist.twist.angular.z"])
+        y_true = _on_grid(grid, ts, np.column_stack([tv, tw]))
 
     # rows with a state and a reference
     valid = np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1)
@@ -469,6 +478,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
                        "(are the reference stamps on the plant's time base?)")
     run = Run(name=name or path.name, path=path, t=(grid_v - t0) / 1e9, y=y[valid],
               yd=yd[valid], u=u[valid], stamps=grid_v, pose=keep(pose), pose_d=keep(pose_d),
+              y_true=keep(y_true),
               values=values, record=record, missing=missing, notes=notes, sources=sources)
 
     if cs_pos is not None and cs_idx is not None:
@@ -504,23 +514,19 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
             pass
     if math.isnan(run.wall_s) and len(ws_log) > 1:
         run.wall_s = float(ws_log[-1] - ws_log[0]) / 1e9
-    read_back = {WHEEL_STATES: ws, CONTROLLER_STATE: cs, REFERENCE: ref, MOTOR_VOLTAGES: mv}
-    if truth is not None:
-        read_back[truth] = odom
-    run.extents = extents({found[b]: d for b, d in read_back.items() if d is not None}, t0)
+    # on the samples' time base: the topics with header stamps (receive times are not)
+    run.extents = extents({k: d for k, d in got.items() if "header.stamp" in d}, t0)
     run.incomplete = shortfalls(run, values, found.get(WHEEL_STATES) or found.get(
-        CONTROLLER_STATE, ""), [found[b] for b in (truth, REFERENCE) if b in found])
+        CONTROLLER_STATE, ""), [t for t in got if t != found.get(EPOCH)])
     return run
 
 
 def extents(data: dict[str, dict[str, np.ndarray]], t0: int) -> dict[str, tuple[float, float,
                                                                              int]]:
-    """Topic -> (first, last stamp, count) of what was read: header stamps where the
-    messages have them (the samples' time base, seconds from ``t0``), else receive times."""
+    """Topic -> (first, last header stamp [s from ``t0``], count) of what was read."""
     out = {}
     for topic, d in data.items():
         st = d.get("header.stamp")
-        st = st if st is not None and st.size else d.get("log_time")
         if st is None or not st.size:
             continue
         out[topic] = ((int(st.min()) - t0) / 1e9, (int(st.max()) - t0) / 1e9, int(st.size))

@@ -20,6 +20,7 @@ from arnnedvsc_ros.core.metrics import (
     plant_counts,
     pose_where_known,
     tracking_metrics,
+    truth_where_known,
 )
 
 # the rows of the comparison table, in this order (then any other numeric key)
@@ -44,6 +45,10 @@ def run_metrics(run) -> dict[str, Any]:
     # the pose on the samples that have one: odometry may end before the samples do
     m.update(pose_where_known(run.t, run.y, run.yd, run.u, run.pose, run.pose_d,
                               steady_from=values["reference.ramp_time"]))
+    # the true motion where the bag has the simulator's ground truth (its twist)
+    m.update(truth_where_known(run.t, run.y, run.yd, run.u, run.y_true,
+                               steady_from=values["reference.ramp_time"]))
+    m["diverged"] = run.record.get("diverged") == "true"  # an offline run stopped as diverged
     m["wall_s"] = run.wall_s
     m["controller"] = run.controller
     timing = dict(run.timing)
@@ -71,6 +76,11 @@ def run_metrics(run) -> dict[str, Any]:
     m["inputs"] = dict(run.sources)
     m["missing"] = list(run.missing)
     m["incomplete"] = list(getattr(run, "incomplete", []))
+    ps = m.get("plant_steps")
+    if isinstance(ps, int) and ps < m.get("steps", 0):
+        # a cut bag: its newest /diagnostics came before its last samples
+        m["incomplete"].append(f"the plant's counts are its last status in the bag, at sample "
+                               f"{ps} of the {m['steps']} recorded")
     m["topic_extents"] = {k: list(v) for k, v in getattr(run, "extents", {}).items()}
     m["notes"] = list(run.notes)
     return m
@@ -282,7 +292,10 @@ def troubles(m: Mapping[str, Any]) -> list[str]:
     lost samples and an incomplete recording. Empty for a clean run."""
     out = []
     stall = max(_num(m, "latency_max_ms"), _num(m, "period_max_ms"))
-    if stall > STALL_MS:
+    if stall > STALL_MS and m.get("mode") == "lockstep":
+        out.append(f"the simulated clock waited up to {stall / 1e3:.2g} s for an answer (a "
+                   "stall of the machine or a node; lock-step: no effect on the control)")
+    elif stall > STALL_MS:
         out.append(f"a {stall / 1e3:.2g} s stall (the longest tick period or state -> command "
                    "wait: the machine or a node paused)")
     lag = _num(m, "clock_lag_max_s")
@@ -298,10 +311,6 @@ def troubles(m: Mapping[str, Any]) -> list[str]:
     return out
 
 
-def _finite(x: Any) -> bool:
-    return isinstance(x, int | float) and math.isfinite(x)
-
-
 def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list[str]:
     """Two lines: what a run shows (from its metrics and parameters) and where to read why."""
     v = values or {}
@@ -313,12 +322,13 @@ def story(m: Mapping[str, Any], values: Mapping[str, Any] | None = None) -> list
     parts = []
     if math.isfinite(_num(m, "rms_v")) and dmr and isinstance(pos, float) \
             and math.isfinite(pos):  # the DMR with a pose
-        parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v_true'))} m/s and w to "
-                     f"{_g(m.get('rms_omega_true'))} rad/s RMS on the true motion (measured: "
-                     f"{_g(m.get('rms_v'))} m/s, {_g(m.get('rms_omega'))} rad/s)"
-                     if _finite(m.get("rms_v_true")) else
-                     f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
-                     f"{_g(m.get('rms_omega'))} rad/s RMS as measured (no ground truth)")
+        if math.isfinite(_num(m, "rms_v_true")):
+            parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v_true'))} m/s and w to "
+                         f"{_g(m.get('rms_omega_true'))} rad/s RMS on the true motion "
+                         f"(measured: {_g(m.get('rms_v'))} m/s, {_g(m.get('rms_omega'))} rad/s)")
+        else:
+            parts.append(f"{ctrl} tracks v to {_g(m.get('rms_v'))} m/s and w to "
+                         f"{_g(m.get('rms_omega'))} rad/s RMS as measured (no ground truth)")
         ramp = float(v.get("reference.ramp_time", 0.0) or 0.0)
         if v.get("pose_loop.enabled", False):
             after = _num(m, "pos_rms_after_ramp")

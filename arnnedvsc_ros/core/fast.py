@@ -35,6 +35,7 @@ from arnnedvsc_ros.core.scenarios import ScenarioDMRPlant
 from arnnedvsc_ros.core.simulate import (
     Divergence,
     Trace,
+    measures_truth,
     nan_after,
     output_divergence,
     reference_tables,
@@ -165,9 +166,9 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
         divergence = Divergence(k_end, (k_end + stepped) * h, what)
         true_rows = k_end + 1 + stepped
         k_end += 1  # that step was computed
-    y_true = true_y[:steps].copy()
+    y_true = None if measures_truth(plant) else true_y[:steps].copy()
     if divergence is not None:
-        nan_after(k_end, ys, outs, y_true)
+        nan_after(k_end, ys, outs, *(a for a in (y_true,) if a is not None))
     if isinstance(plant, ScenarioDMRPlant):
         plant.true_y = [tuple(r) for r in true_y[:true_rows].tolist()]
     counter = law if law is not None else controller
