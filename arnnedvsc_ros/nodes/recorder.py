@@ -57,6 +57,7 @@ KNOWN_TYPES = {
     wire.REFERENCE: "nav_msgs/msg/Odometry",
     wire.REFERENCE_PATH: "nav_msgs/msg/Path",
     wire.ODOM: "nav_msgs/msg/Odometry",
+    wire.GROUND_TRUTH: "nav_msgs/msg/Odometry",
     wire.CONTROLLER_STATE: "sensor_msgs/msg/JointState",
     wire.EPOCH: "std_msgs/msg/Header",
     wire.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
