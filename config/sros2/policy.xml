@@ -101,6 +101,7 @@
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
             <topic>controller/state</topic>
+            <topic>ground_truth/odom</topic>
             <topic>motor_voltages</topic>
             <topic>odom</topic>
             <topic>plant/epoch</topic>
