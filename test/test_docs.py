@@ -43,16 +43,11 @@ def test_nothing_points_outside_the_repository():
         assert "../shared" not in text and "/work/" not in text, page
 
 
-# pages whose authors add the citation themselves (issue 22 leaves them to their branches);
-# their links are checked like every page's above
-LATER = {"identification.md", "real-robot.md"}
-
-
 def test_every_doc_cites_the_equations_page():
     eq = REPO / "docs" / "equations.md"
     assert eq.exists()
-    missing = [p.name for p in (REPO / "docs").glob("*.md") if p != eq and p.name not in LATER
-               and not any(t.split("#")[0] == "equations.md" for t in _links(p))]
+    missing = [p.name for p in (REPO / "docs").glob("*.md")
+               if p != eq and not any(t.split("#")[0] == "equations.md" for t in _links(p))]
     assert not missing, missing
     assert "docs/equations.md" in _links(REPO / "README.md")
 
