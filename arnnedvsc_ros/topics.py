@@ -50,6 +50,8 @@ STATE_LABELS = (
     "s1", "s2", "s_norm", "sigma", "xi", "learning", "w1", "w2", "w3", "w4",
     "u_l", "u_r", "u_eq_l", "u_eq_r", "u_sw_l", "u_sw_r", "saturated", "compute_us",
     "y_v", "y_omega", "yd_v", "yd_omega", "held",
+    # the law's own estimate of Y (the robot loop's filtered [v, w]); NaN for a law without one
+    "y_est_v", "y_est_omega",
 )
 STATE_INDEX = {name: i for i, name in enumerate(STATE_LABELS)}
 

@@ -104,6 +104,7 @@ class Run:
     pose: np.ndarray | None = None
     pose_d: np.ndarray | None = None
     y_true: np.ndarray | None = None  # the simulator's true [v, w] (its ground truth's twist)
+    y_est: np.ndarray | None = None  # the law's estimate of [v, w] (None: the bag has none)
     s_norm: np.ndarray | None = None
     sigma: np.ndarray | None = None
     xi: np.ndarray | None = None
@@ -503,6 +504,9 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         ws_ = [pick(f"w{i}") for i in range(1, 5)]
         if all(w is not None for w in ws_):
             run.w_norms = np.column_stack(ws_)
+        est = [pick("y_est_v"), pick("y_est_omega")]
+        if all(e is not None for e in est) and np.isfinite(est[0]).any():
+            run.y_est = np.column_stack(est)
     run.timing = {"mode": (values or defaults)["timing.mode"] if values else "unknown"}
     run.timing.update(_timing(grid, ws_log, cs_stamps, cs_log, cs_col("compute_us"),
                          (values or defaults)["sample_time"], unanswered))

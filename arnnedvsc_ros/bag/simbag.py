@@ -222,6 +222,7 @@ def state_rows(trace) -> np.ndarray:
     """(steps, len(STATE_LABELS)) controller/state values of an offline trace."""
     n = len(trace.t)
     nan = np.full(n, math.nan)
+    est = getattr(trace, "y_est", None)
     cols = {
         "s1": trace.s[:, 0], "s2": trace.s[:, 1], "s_norm": trace.s_norm,
         "sigma": trace.sigma, "xi": trace.xi, "learning": trace.learning.astype(float),
@@ -233,6 +234,8 @@ def state_rows(trace) -> np.ndarray:
         "saturated": trace.saturated.astype(float), "compute_us": nan,
         "y_v": trace.y[:, 0], "y_omega": trace.y[:, 1],
         "yd_v": trace.yd[:, 0], "yd_omega": trace.yd[:, 1], "held": np.zeros(n),
+        "y_est_v": nan if est is None else est[:, 0],
+        "y_est_omega": nan if est is None else est[:, 1],
     }
     return np.column_stack([cols[name] for name in topics.STATE_LABELS])
 

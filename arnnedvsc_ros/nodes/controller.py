@@ -495,6 +495,8 @@ class Controller(Node):
                  y[0] if y is not None else nan, y[1] if y is not None else nan,
                  yd[0] if yd is not None else nan, yd[1] if yd is not None else nan,
                  float(held)]
+        est = getattr(self.law, "estimate", None) if out is not None else None
+        vals += [nan, nan] if est is None else [est[0], est[1]]
         st.position = list(map(float, vals))
         self.state_pub.publish(st)
 
