@@ -31,6 +31,34 @@
         </profile>
       </profiles>
     </enclave>
+    <enclave path="/arnnedvsc/trajectory">
+      <profiles>
+        <profile ns="/" node="trajectory">
+          <topics publish="ALLOW">
+            <topic>/diagnostics</topic>
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>reference</topic>
+            <topic>reference_path</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>plant/epoch</topic>
+            <topic>plant/finished</topic>
+            <topic>plant/sample_clock</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>trajectory/describe_parameters</service>
+            <service>trajectory/get_parameter_types</service>
+            <service>trajectory/get_parameters</service>
+            <service>trajectory/get_type_description</service>
+            <service>trajectory/list_parameters</service>
+            <service>trajectory/set_parameters</service>
+            <service>trajectory/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
     <enclave path="/arnnedvsc/controller">
       <profiles>
         <profile ns="/" node="controller">
@@ -56,34 +84,6 @@
             <service>controller/list_parameters</service>
             <service>controller/set_parameters</service>
             <service>controller/set_parameters_atomically</service>
-          </services>
-        </profile>
-      </profiles>
-    </enclave>
-    <enclave path="/arnnedvsc/trajectory">
-      <profiles>
-        <profile ns="/" node="trajectory">
-          <topics publish="ALLOW">
-            <topic>/diagnostics</topic>
-            <topic>/parameter_events</topic>
-            <topic>/rosout</topic>
-            <topic>reference</topic>
-            <topic>reference_path</topic>
-          </topics>
-          <topics subscribe="ALLOW">
-            <topic>/clock</topic>
-            <topic>plant/epoch</topic>
-            <topic>plant/finished</topic>
-            <topic>plant/sample_clock</topic>
-          </topics>
-          <services reply="ALLOW">
-            <service>trajectory/describe_parameters</service>
-            <service>trajectory/get_parameter_types</service>
-            <service>trajectory/get_parameters</service>
-            <service>trajectory/get_type_description</service>
-            <service>trajectory/list_parameters</service>
-            <service>trajectory/set_parameters</service>
-            <service>trajectory/set_parameters_atomically</service>
           </services>
         </profile>
       </profiles>
@@ -127,16 +127,44 @@
         </profile>
       </profiles>
     </enclave>
+    <enclave path="/arnnedvsc/robot_controller">
+      <profiles>
+        <profile ns="/" node="robot_controller">
+          <topics publish="ALLOW">
+            <topic>/diagnostics</topic>
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>/wheel_controller/commands</topic>
+            <topic>limited_cmd_vel</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/joint_states</topic>
+            <topic>cmd_vel</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>robot_controller/describe_parameters</service>
+            <service>robot_controller/get_parameter_types</service>
+            <service>robot_controller/get_parameters</service>
+            <service>robot_controller/get_type_description</service>
+            <service>robot_controller/list_parameters</service>
+            <service>robot_controller/set_parameters</service>
+            <service>robot_controller/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
     <enclave path="/arnnedvsc/odometry">
       <profiles>
         <profile ns="/" node="odometry">
           <topics publish="ALLOW">
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
+            <topic>/tf</topic>
             <topic>odom</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>/joint_states</topic>
+            <topic>limited_cmd_vel</topic>
           </topics>
           <services reply="ALLOW">
             <service>odometry/describe_parameters</service>
@@ -146,6 +174,53 @@
             <service>odometry/list_parameters</service>
             <service>odometry/set_parameters</service>
             <service>odometry/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/arnnedvsc/command_watchdog">
+      <profiles>
+        <profile ns="/" node="command_watchdog">
+          <topics publish="ALLOW">
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>/wheel_controller/commands</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/wheel_controller/commands</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>command_watchdog/describe_parameters</service>
+            <service>command_watchdog/get_parameter_types</service>
+            <service>command_watchdog/get_parameters</service>
+            <service>command_watchdog/get_type_description</service>
+            <service>command_watchdog/list_parameters</service>
+            <service>command_watchdog/set_parameters</service>
+            <service>command_watchdog/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/arnnedvsc/fake_robot">
+      <profiles>
+        <profile ns="/" node="fake_robot">
+          <topics publish="ALLOW">
+            <topic>/joint_states</topic>
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>ground_truth/odom</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/wheel_controller/commands</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>fake_robot/describe_parameters</service>
+            <service>fake_robot/get_parameter_types</service>
+            <service>fake_robot/get_parameters</service>
+            <service>fake_robot/get_type_description</service>
+            <service>fake_robot/list_parameters</service>
+            <service>fake_robot/set_parameters</service>
+            <service>fake_robot/set_parameters_atomically</service>
           </services>
         </profile>
       </profiles>
