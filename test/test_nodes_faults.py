@@ -357,10 +357,13 @@ def test_one_misstamped_message_cannot_deadlock_lockstep(tmp_path):
         # more than a loaded machine lets the run get past that (then it would be old, not
         # misstamped); sent again until one is counted, as the first can come before the
         # controller's reader has matched the probe's writer (volatile: it is lost)
+        sent = [0]
+
         def sent_and_counted() -> bool:
             if probe.diag_value(CTRL, "misstamped_states") >= 1:
                 return True
             spub.publish(_state_msg(_newest_stamp(probe) + 10**9, [1.0, 1.0]))
+            sent[0] += 1
             probe.spin(0.5)
             return False
 
@@ -371,7 +374,10 @@ def test_one_misstamped_message_cannot_deadlock_lockstep(tmp_path):
         steps = probe.diag_value(PLANT, "steps")
         probe.spin_until(lambda: probe.diag_value(PLANT, "steps") > steps + 2000, 30,
                          "the clock moving on")
-        assert probe.diag_value(CTRL, "old_states") == 0
+        # answered, the forged state would have made every real state after it old (thousands);
+        # a resend the run had already passed when it came (the counts lag up to 1 s behind
+        # the sends) is old itself, and at most those are
+        assert probe.diag_value(CTRL, "old_states") <= sent[0] - 1
 
 
 def _children(pid: int) -> list[int]:
