@@ -275,8 +275,37 @@ def _notice(say: Callable[[str], None] | None, what: str) -> Iterator[None]:
         timer.cancel()
 
 
+def _readonly_arrays(obj: Any, found: dict[int, np.ndarray], seen: set[int]) -> None:
+    """Every read-only array reachable from ``obj`` (attributes, records, containers)."""
+    if id(obj) in seen:
+        return
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        if not obj.flags.writeable:
+            found[id(obj)] = obj
+    elif isinstance(obj, list | tuple):
+        for x in obj:
+            _readonly_arrays(x, found, seen)
+    elif isinstance(obj, dict):
+        for x in obj.values():
+            _readonly_arrays(x, found, seen)
+    elif hasattr(obj, "__dict__") and not isinstance(obj, type):
+        for x in vars(obj).values():
+            _readonly_arrays(x, found, seen)
+
+
+def prime_twin(obj: Any) -> Any:
+    """A deep copy of ``obj`` to prime the kernels on, sharing ``obj``'s read-only arrays
+    (never written, so sharing is safe): a plain deep copy makes them writable, numba then
+    compiles the twin for other argument types, and the node's own first step compiles again
+    (15 s at the first real state of the robot preset's controller)."""
+    shared: dict[int, np.ndarray] = {}
+    _readonly_arrays(obj, shared, set())
+    return copy.deepcopy(obj, dict(shared))
+
+
 def _prime(obj: Any) -> None:
-    twin = copy.deepcopy(obj)
+    twin = prime_twin(obj)
     if hasattr(twin, "output"):  # a reference: stateless
         twin.output(0.0)
         twin.pose(0.0)
