@@ -279,18 +279,35 @@ def test_odometry_against_ground_truth_then_the_watchdog_stops_a_killed_controll
         wait_driving(probe, cmds)
         probe.spin(12.0)
         # odom against the truth, both by their stamps (the time of the wheel state and of
-        # the true pose; the probe's receive times lag by up to ~0.3 s on a loaded machine);
-        # the truth's start pose carries odom's frame
+        # the true pose; the probe's receive times lag by up to ~0.3 s on a loaded machine).
+        # odom's frame is put on the truth at a common instant t0 (the probe may hear the
+        # truth only after odometry began), and odom is compared only where two true poses
+        # at most 50 ms apart bracket it: across a stall in the truth's stream a straight line
+        # cuts the circle's arc (a 1.3 s gap: 0.3 m on the 6 m circle, none of it odometry's)
         to = np.array([stamp(m) for _, m in odom.rows])
         tt = np.array([stamp(m) for _, m in truth.rows])
         gt = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for _, m in truth.rows])
-        q0 = truth.rows[0][1].pose.pose.orientation
-        th0 = 2 * math.atan2(q0.z, q0.w)
-        c, s = math.cos(th0), math.sin(th0)
+
+        def yaw(m) -> float:
+            q = m.pose.pose.orientation
+            return 2 * math.atan2(q.z, q.w)
+
+        gth = np.unwrap([yaw(m) for _, m in truth.rows])
+        j = np.searchsorted(tt, to)  # truth tt[j-1] < odom stamp <= tt[j]
+        inside = (j > 0) & (j < len(tt))
+        jj = np.clip(j, 1, len(tt) - 1)
+        bracketed = inside & (tt[jj] - tt[jj - 1] <= 0.05)
+        assert bracketed.sum() > 100, bracketed.sum()
+        i0 = int(np.argmax(bracketed))
+        t0 = to[i0]
+        g0 = [np.interp(t0, tt, gt[:, i]) for i in range(2)]
+        rot = float(np.interp(t0, tt, gth)) - yaw(odom.rows[i0][1])
+        c, s = math.cos(rot), math.sin(rot)
         ox = np.array([m.pose.pose.position.x for _, m in odom.rows])
         oy = np.array([m.pose.pose.position.y for _, m in odom.rows])
-        world = np.column_stack([gt[0, 0] + c * ox - s * oy, gt[0, 1] + s * ox + c * oy])
-        sel = (to > tt[0]) & (to < tt[-1])
+        dx, dy = ox - ox[i0], oy - oy[i0]
+        world = np.column_stack([g0[0] + c * dx - s * dy, g0[1] + s * dx + c * dy])
+        sel = bracketed & (to >= t0)
         true_at = np.column_stack([np.interp(to[sel], tt, gt[:, i]) for i in range(2)])
         dist = float(np.sum(np.hypot(*np.diff(gt, axis=0).T)))
         err = float(np.max(np.hypot(*(world[sel] - true_at).T)))
