@@ -136,7 +136,9 @@ def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, pro
     assert pairs, events
     gap, zero = max(pairs, key=lambda p: p[0]["duration_s"])
     gap_end, zero_end = gap["t"] + gap["duration_s"], zero["t"] + zero["duration_s"]
-    assert gap_end - 0.1 <= zero_end <= gap_end + 0.0026, (gap, zero)
+    # ... or a few samples after it: the driver takes a command at its next tick, and a
+    # loaded plant's ticks come late (a fresh-clone CI run: 2 samples after)
+    assert gap_end - 0.1 <= zero_end <= gap_end + 4 * 0.0025 + 1e-4, (gap, zero)
     # both say so on the terminal, with the time (the longest 0 V stretches are listed)
     t0 = zero["t"]
     assert f"command_timeout at t = {t0:.3f} s" in printed
