@@ -206,7 +206,15 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
                                "robot.model_correction_time_constant"],
                            model_correction_slow_time_constant=values[
                                "robot.model_correction_slow_time_constant"],
-                           pose=pose)
+                           pose=pose, wheel_speed_limit=pose_wheel_speed_limit(values),
+                           half_track=0.5 * values["dmr.wheel_separation"])
+
+
+def pose_wheel_speed_limit(values: Mapping[str, Any]) -> float:
+    """``pose_loop.speed_limit`` times the no-load wheel speed at the voltage limit [m/s]
+    (0: the pose loop's correction unbounded)."""
+    no_load = params.plausible_wheel_rate(values) / params.PLAUSIBLE_SPEED_FACTOR
+    return values["pose_loop.speed_limit"] * no_load * values["dmr.wheel_radius"]
 
 
 def robot_pose_gains(values: Mapping[str, Any]):

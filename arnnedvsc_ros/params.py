@@ -244,7 +244,7 @@ SCHEMA: tuple[Param, ...] = (
     _p("plant.supply_voltage", DOUBLE, 24.0, "V", "Motor driver supply: commands beyond "
        "+-this are clipped.", (PLANT,), hi=1000.0, **_POS),
     _p("plant.command_timeout", DOUBLE, 0.05, "s", "Motor driver: with no command for this "
-       "long it applies 0 V.", (PLANT,), hi=10.0, **_POS),
+       "long it applies 0 V.", (PLANT, CTRL), hi=10.0, **_POS),
     _p("plant.wait_for_peers", BOOL, True, "", "Start stepping only once a controller "
        "(motor_voltages publisher, wheel_states subscriber) and a trajectory (reference "
        "publisher) are connected; false starts at once (tests, a plant driven by hand).",
@@ -267,7 +267,7 @@ SCHEMA: tuple[Param, ...] = (
        "phase rate).", (TRAJ,), hi=100.0, **_POS),
     _p("reference.speed", DOUBLE, 1.0, "m/s", "Line speed.", (TRAJ,), hi=100.0, **_POS),
     _p("reference.ramp_time", DOUBLE, 3.0, "s", "Smooth ramp from rest; 0 gives the paper's "
-       "step.", (TRAJ,), lo=0.0, hi=3600.0),
+       "step.", (TRAJ, CTRL), lo=0.0, hi=3600.0),
     # --- the controller -----------------------------------------------------------------------
     _p("controller.type", STR, "arnnedvsc", "", "Control law; excitation: the open-loop "
        "identification experiment (excitation.*, docs/identification.md).", (CTRL,),
@@ -405,6 +405,18 @@ SCHEMA: tuple[Param, ...] = (
        (CTRL,), lo=0.0, hi=1000.0, read_only=True),
     _p("pose_loop.k_theta", DOUBLE, 3.0, "1/m", "Kanayama gain on the heading error.",
        (CTRL,), lo=0.0, hi=100.0, read_only=True),
+    # --- overload: holds, stalls and their recovery (docs/ros.md) -----------------------------
+    _p("pose_loop.speed_limit", DOUBLE, 0.0, "", "Bound of the pose loop's correction: "
+       "it is scaled so that no wheel runs faster than this fraction of its no-load speed "
+       "at controller.voltage_limit (or than the reference itself asks); a large pose error "
+       "is closed at a speed the motors can give, never at full voltage. 0: unbounded.",
+       (CTRL,), lo=0.0, hi=1.0, read_only=True),
+    _p("controller.hold_recovery", BOOL, False, "", "Real time: after the robot was held "
+       "(a stall longer than plant.command_timeout, when the driver applied 0 V), the law "
+       "restarts from the measured state instead of replaying the samples it missed, and a "
+       "timed path's progress follows the robot's own along the path while it is held, then "
+       "returns to full pace over reference.ramp_time (a path does not run away from a "
+       "braked robot). false: the paper's timing.", (CTRL,), read_only=True),
     _p("plant.encoder_counts", INT, 0, "counts/rev", "Wheel encoders: wheel angles quantised "
        "to 2 pi / N and the rates the driver derives from them (difference over one "
        "period); 0: exact rates.", (PLANT,), lo=0, hi=10_000_000, read_only=True),

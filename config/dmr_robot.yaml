@@ -8,7 +8,10 @@
 # --trials 120` (design-notes: why 89 and not the best, 96); the network's input U is divided
 # by 240 V, not 24 (design-notes: a sample-rate oscillation). The model correction (0.125 s /
 # 0.1 s) is the fourth round's (design-notes: the model follows the robot; slip).
-# docs/robustness.md compares them over 20 seeds.
+# docs/robustness.md compares them over 20 seeds. Overload (docs/ros.md): after a stall the law
+# restarts from the measured state and the path waits for a braked robot
+# (controller.hold_recovery), and the pose loop never asks a wheel for more than 85 % of its
+# no-load speed (pose_loop.speed_limit).
 /**:
   ros__parameters:
     sample_time: 0.0025
@@ -28,6 +31,7 @@
       mode: causal
       nominal_form: exact
       voltage_limit: 24.0
+      hold_recovery: true
     surface:
       h1: [0.2, 0.2]
       h2: [-0.01, -0.01]
@@ -68,5 +72,6 @@
       k_x: 7.28711
       k_y: 1.45445
       k_theta: 1.11165
+      speed_limit: 0.85
     sim:
       duration: 15.0

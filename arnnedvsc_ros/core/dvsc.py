@@ -221,6 +221,16 @@ class DVSC:
         self._ep = np.zeros(n)
         self.k = 0
 
+    def restart(self, y: np.ndarray, u: np.ndarray) -> None:
+        """Continue from a measured state after a hold: every past Y at the measured ``y``,
+        every past U at the applied ``u`` (0 V after a command timeout), S and E at 0; a
+        network keeps its weights. From rest (``reset``) the model would start at 0 while
+        the robot moves, and the first command would jump."""
+        self._yh[:] = np.asarray(y, float)
+        self._uh[:] = np.asarray(u, float)
+        self._sh[:] = 0.0
+        self._ep[:] = 0.0
+
     @property
     def s_star(self) -> float:
         return s_star(self.gains.alpha, self.gains.mu, self._beta())

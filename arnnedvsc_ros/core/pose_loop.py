@@ -13,6 +13,11 @@ the commanded rates are
 
 asymptotically stable for k_x, k_y, k_th > 0 and v_r > 0 (their Lyapunov function
 V = (e_x^2 + e_y^2)/2 + (1 - cos e_th)/k_y).
+
+The correction (v - v_r, w - w_r) is scaled by the largest lambda in [0, 1] that keeps each
+wheel's speed v +- w L/2 within what the motors can give (``pose_loop.speed_limit``;
+:func:`bounded_correction`): a large pose error is closed along the path at a speed the
+robot can reach, never by chasing the desired point at full voltage.
 """
 
 from __future__ import annotations
@@ -72,6 +77,28 @@ def kanayama_of(v_r: float, w_r: float, e_x: float, e_y: float, e_th: float, k_x
     """Kanayama's commanded (v, w) (the module docstring)."""
     return (v_r * math.cos(e_th) + k_x * e_x,
             w_r + v_r * (k_y * e_y + k_theta * math.sin(e_th)))
+
+
+@njit
+def bounded_correction(v_r: float, w_r: float, dv: float, dw: float, half_track: float,
+                       wheel_max: float) -> tuple[float, float]:
+    """lambda (dv, dw), lambda the largest in [0, 1] with |v_r + lambda dv +- (w_r + lambda dw)
+    half_track| <= max(wheel_max, |v_r +- w_r half_track|) for both wheels: the correction
+    never drives a wheel beyond ``wheel_max`` [m/s] (nor beyond the reference's own speed,
+    where that is higher). wheel_max <= 0: unbounded."""
+    if wheel_max <= 0.0:
+        return dv, dw
+    lam = 1.0
+    for sign in (1.0, -1.0):
+        a = v_r + sign * half_track * w_r
+        b = dv + sign * half_track * dw
+        top = max(wheel_max, abs(a))
+        if b > 0.0:
+            lam = min(lam, (top - a) / b)
+        elif b < 0.0:
+            lam = min(lam, (-top - a) / b)
+    lam = max(lam, 0.0)
+    return lam * dv, lam * dw
 
 
 def odometry_step(pose: tuple[float, float, float], v: float, w: float, h: float

@@ -196,3 +196,38 @@ class NarmaReference:
 
     def pose(self, t: float) -> tuple[float, float, float]:
         return (math.nan, math.nan, math.nan)
+
+
+class ReferencePace:
+    """Where a timed path is read while the robot is held (``controller.hold_recovery``).
+
+    Sample k reads the reference at tau(k), tau(k+1) = tau(k) + sigma(k) h: the path's own
+    time while sigma = 1. While the robot is held at 0 V, sigma = clip(v / v_d(tau), 0, 1),
+    the robot's own pace along the path (v measured), so the desired point stays where the
+    braked robot is instead of running away; afterwards sigma climbs back to 1 at
+    h / resume_time a sample. A path read at pace sigma has the rates sigma Y_d(tau) (the
+    chain rule; the term in d sigma / dt is left out, it is small for a slow resume).
+    """
+
+    def __init__(self, h: float, resume_time: float) -> None:
+        self.h, self.resume_time = h, resume_time
+        self.lag = 0.0  # t - tau [s]: how far the path's reading lags the clock
+        self.sigma = 1.0
+
+    def advance(self, held: bool, v: float, v_d: float) -> None:
+        """One sample: ``held`` (the robot got 0 V over it), the measured speed ``v`` and the
+        path's own v_d at the current reading."""
+        if held:
+            self.sigma = min(1.0, max(0.0, v / v_d)) if abs(v_d) > 1e-9 else 0.0
+        elif self.sigma < 1.0:
+            self.sigma = 1.0 if self.resume_time <= 0.0 else \
+                min(1.0, self.sigma + self.h / self.resume_time)
+        self.lag += (1.0 - self.sigma) * self.h
+
+    def times(self, t: float, count: int) -> np.ndarray:
+        """The reference times of the rows Y_d(k..k+count-1) at clock time t = k h."""
+        return t - self.lag + self.sigma * self.h * np.arange(count)
+
+    def rows(self, reference: Reference, t: float, count: int) -> np.ndarray:
+        """sigma Y_d at :meth:`times` (count, 2)."""
+        return self.sigma * np.array([reference.output(s) for s in self.times(t, count)])

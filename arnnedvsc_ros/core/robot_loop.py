@@ -60,7 +60,13 @@ import numpy as np
 from arnnedvsc_ros.core import robot_loop_kernel as rk
 from arnnedvsc_ros.core.dvsc import DVSC, ControlOutput, SingularInputGainError
 from arnnedvsc_ros.core.law_kernel import SINGULAR
-from arnnedvsc_ros.core.pose_loop import KanayamaGains
+from arnnedvsc_ros.core.pose_loop import (
+    KanayamaGains,
+    bounded_correction,
+    kanayama,
+    odometry_step,
+    pose_error,
+)
 
 # [s] the window of the running mean of the one-step error's squared sample-to-sample change,
 # which sets the learning rate (long against the 2.5 ms of encoder noise, short against a
@@ -93,6 +99,10 @@ class RobotLoopConfig:
     model_correction_time_constant: float = 0.0
     model_correction_slow_time_constant: float = 0.1
     pose: KanayamaGains | None = None   # None: no outer loop
+    # m/s: the pose loop's correction keeps each wheel's speed within this (0: unbounded);
+    # half_track = L / 2 turns (v, w) into wheel speeds
+    wheel_speed_limit: float = 0.0
+    half_track: float = 0.0
 
 
 class RobotLoop:
@@ -125,6 +135,7 @@ class RobotLoop:
         if cfg.pose is not None:
             cp[rk.C_POSE] = 1.0
             cp[rk.C_K:rk.C_K + 3] = (cfg.pose.k_x, cfg.pose.k_y, cfg.pose.k_theta)
+            cp[rk.C_HALF_TRACK], cp[rk.C_WHEEL_MAX] = cfg.half_track, cfg.wheel_speed_limit
         cp[rk.C_T1:rk.C_T1 + 2] = np.asarray(law.gains.t1, float)
         self._cp = cp
         self.reset()
@@ -159,6 +170,95 @@ class RobotLoop:
         self._hist = np.zeros((m.ny + 1, 2))
         self._uhist = np.zeros((m.nu + 1, 2))
         self._scr = (np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)))
+
+    def restart(self, y: np.ndarray, u: np.ndarray, pose_d_from_pose: bool = False,
+                yd0: np.ndarray | None = None) -> np.ndarray:
+        """Continue from the measured state after a hold (a stall, a command timeout): the
+        law's histories at the measured ``y`` and the applied ``u`` (``DVSC.restart``), the
+        model, the estimator and the learning filters at ``y``, no model error, F at rest,
+        no pending learning step; the network's weights and the odometry pose stay. With
+        ``pose_d_from_pose`` the desired pose starts at the robot's (a new command). ``y`` is
+        taken through the velocity estimator where :meth:`coast` ran it (a raw encoder rate
+        is a count's worth of noise: from it the model started 0.2 m/s off, and the first
+        answers saturated). Returns the pose loop's correction c0 of the reference rates
+        ``yd0`` at the restart, which F then holds (its states at c0, not 0, so it does not
+        rise through F as a step; a caller blends the reference from Y - c0)."""
+        rs = self._rs
+        if rs[rk.HAS_YF] != 0.0:
+            y = rs[rk.YF:rk.YF + 2].copy()
+        self.law.restart(y, u)
+        y0, y1 = float(y[0]), float(y[1])
+        pose, pose_d = rs[rk.POSE:rk.POSE + 3].copy(), rs[rk.POSE_D:rk.POSE_D + 3].copy()
+        yd_prev = rs[rk.YD_PREV:rk.HAS_YD_PREV + 1].copy()
+        evar = rs[rk.EVAR:rk.EVAR + 2].copy()
+        rs[:] = 0.0
+        rs[rk.POSE:rk.POSE + 3] = pose
+        rs[rk.POSE_D:rk.POSE_D + 3] = pose if pose_d_from_pose else pose_d
+        if not pose_d_from_pose:
+            rs[rk.YD_PREV:rk.HAS_YD_PREV + 1] = yd_prev
+        rs[rk.EVAR:rk.EVAR + 2] = evar
+        rs[rk.YF], rs[rk.YF + 1], rs[rk.HAS_YF] = y0, y1, 1.0
+        rs[rk.YHAT], rs[rk.YHAT + 1], rs[rk.HAS_YHAT] = y0, y1, 2.0
+        rs[rk.YHATF], rs[rk.YHATF + 1] = y0, y1
+        c0 = np.zeros(2) if yd0 is None else self.pose_correction(yd0)
+        if self.cfg.feedback == "model":
+            rs[rk.Z1:rk.Z1 + 2] = c0
+            rs[rk.Z2:rk.Z2 + 2] = c0
+        self._valid[:] = 0.0
+        self._comps[:] = 0.0
+        self._hist[:] = 0.0
+        self._uhist[:] = 0.0
+        return c0
+
+    def pose_correction(self, yd0: np.ndarray) -> np.ndarray:
+        """The pose loop's (bounded) correction of the reference rates ``yd0`` at the current
+        poses, as ``robot_step`` makes it (zeros without a pose loop)."""
+        g = self.cfg.pose
+        if g is None:
+            return np.zeros(2)
+        vr, wr = float(yd0[0]), float(yd0[1])
+        v, w = kanayama(vr, wr, pose_error(self.pose, self.pose_d), g)
+        return np.array(bounded_correction(vr, wr, v - vr, w - wr, self.cfg.half_track,
+                                           self.cfg.wheel_speed_limit))
+
+    def coast(self, y: np.ndarray, yd0: np.ndarray) -> None:
+        """A sample the law does not step (the robot held): the odometry pose advances by the
+        measured ``y``, the desired pose by the reference rates ``yd0`` (as ``robot_step``),
+        the velocity estimator by ``y``."""
+        rs, h = self._rs, self.cfg.h
+        a_e = self._cp[rk.C_A_E]
+        if rs[rk.HAS_YF] == 0.0:
+            rs[rk.YF:rk.YF + 2], rs[rk.HAS_YF] = y[:2], 1.0
+        else:
+            rs[rk.YF:rk.YF + 2] += a_e * (np.asarray(y[:2], float) - rs[rk.YF:rk.YF + 2])
+        if rs[rk.HAS_YD_PREV] != 0.0:
+            rs[rk.POSE:rk.POSE + 3] = odometry_step(rs[rk.POSE:rk.POSE + 3], y[0], y[1], h)
+        self.coast_path(yd0)
+
+    def path_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(desired pose, the reference rates it was last advanced by): for :meth:`set_path`."""
+        rs = self._rs
+        return rs[rk.POSE_D:rk.POSE_D + 3].copy(), rs[rk.YD_PREV:rk.HAS_YD_PREV + 1].copy()
+
+    def set_path(self, state: tuple[np.ndarray, np.ndarray], yd0: np.ndarray) -> None:
+        """The desired pose advanced from ``state`` (``path_state`` before a step) by the path's
+        own rates ``yd0``: a step whose rows were blended (``hold_recovery.StartBlend``) leaves
+        the desired pose on the path."""
+        pose_d, prev = state
+        rs = self._rs
+        rs[rk.POSE_D:rk.POSE_D + 3] = pose_d
+        rs[rk.YD_PREV:rk.HAS_YD_PREV + 1] = prev
+        self.coast_path(yd0)
+
+    def coast_path(self, yd0: np.ndarray) -> None:
+        """The desired pose advanced by the reference rates ``yd0`` (trapezoid, as
+        ``robot_step``)."""
+        rs = self._rs
+        if rs[rk.HAS_YD_PREV] != 0.0:
+            rs[rk.POSE_D:rk.POSE_D + 3] = odometry_step(
+                rs[rk.POSE_D:rk.POSE_D + 3], 0.5 * (rs[rk.YD_PREV] + yd0[0]),
+                0.5 * (rs[rk.YD_PREV + 1] + yd0[1]), self.cfg.h)
+        rs[rk.YD_PREV], rs[rk.YD_PREV + 1], rs[rk.HAS_YD_PREV] = yd0[0], yd0[1], 1.0
 
     def kernel_args(self) -> tuple:
         """The arguments of ``robot_step`` before (y, yd, out), in its order."""

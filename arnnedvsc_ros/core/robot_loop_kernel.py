@@ -20,13 +20,19 @@ from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.law_kernel import shift_in
 from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams, model_eval
-from arnnedvsc_ros.core.pose_loop import kanayama_of, odometry_of, pose_error_of
+from arnnedvsc_ros.core.pose_loop import (
+    bounded_correction,
+    kanayama_of,
+    odometry_of,
+    pose_error_of,
+)
 from arnnedvsc_ros.core.rnn_kernel import rnn_update_innovation
 
 # cp indices
 (C_H, C_MODEL_FEEDBACK, C_A_F, C_A_E, C_A_L, C_LEARN, C_LEARN_SAT, C_BAND, C_POSE, C_K,
- C_T1, C_NOISE, C_A_V, C_A_C, C_A_S) = 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 13, 15, 17, 18, 19
-CONFIG_SIZE = 20
+ C_T1, C_NOISE, C_A_V, C_A_C, C_A_S, C_HALF_TRACK, C_WHEEL_MAX) = (
+    0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 13, 15, 17, 18, 19, 20, 21)
+CONFIG_SIZE = 22
 # rs indices
 (YF, HAS_YF, YHAT, HAS_YHAT, Z1, Z2, POSE, POSE_D, YD_PREV, HAS_YD_PREV, YL, HAS_YL, UL,
  HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST, YHATF, EVAR, EPREV, NVAR, EPS_SLOW) = (
@@ -62,7 +68,8 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
         ex, ey, eth = pose_error_of(rs[POSE], rs[POSE + 1], rs[POSE + 2], rs[POSE_D],
                                     rs[POSE_D + 1], rs[POSE_D + 2])
         v, w = kanayama_of(yd[0, 0], yd[0, 1], ex, ey, eth, cp[C_K], cp[C_K + 1], cp[C_K + 2])
-        sh0, sh1 = v - yd[0, 0], w - yd[0, 1]
+        sh0, sh1 = bounded_correction(yd[0, 0], yd[0, 1], v - yd[0, 0], w - yd[0, 1],
+                                      cp[C_HALF_TRACK], cp[C_WHEEL_MAX])
     if rs[HAS_YF] == 0.0:
         rs[YF], rs[YF + 1], rs[HAS_YF] = y[0], y[1], 1.0
     else:
