@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "arnnedvsc_ros"
-NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "identify", "params.py", "factory.py",
+NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "identify", "params", "factory.py",
           "plots.py", "limits.py"]
 
 
@@ -126,3 +126,25 @@ def test_no_import_cycles():
         if node not in seen:
             visit(node, [node])
     assert cycles == []
+
+
+# The parameter package in its own order: what a parameter is, the table, the rules between
+# parameters, then what reads presets; the values derived from a set need only the law.
+PARAMS_ORDER = ["param", "schema", "rules", "presets"]
+
+
+def test_the_parameter_package_keeps_its_order():
+    graph = _graph()
+    mods = {m.split(".")[2]: deps for m, deps in graph.items()
+            if m.startswith("arnnedvsc_ros.params.")}
+    assert set(PARAMS_ORDER) | {"derived"} <= set(mods), "the parameter package's files moved"
+    bad = []
+    for m, deps in mods.items():
+        for d in deps:
+            if not d.startswith("arnnedvsc_ros.params."):
+                continue
+            dep = d.split(".")[2]
+            if m == "derived" or dep == "derived" or (
+                    PARAMS_ORDER.index(dep) >= PARAMS_ORDER.index(m)):
+                bad.append(f"params.{m} imports params.{dep}")
+    assert bad == []

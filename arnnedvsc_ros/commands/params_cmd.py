@@ -21,7 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 DOC_HEAD = """# Parameters
 
 Every parameter of every node and of the offline commands, generated from
-`arnnedvsc_ros/params.py` by `arnnedvsc params --write-docs docs/parameters.md` (a test keeps
+`arnnedvsc_ros/params/schema.py` by `arnnedvsc params --write-docs docs/parameters.md` (a test keeps
 the two equal). The symbols in the descriptions (H1, T2, xi, gamma, n_s1, ...) are those of
 [equations.md](equations.md). A preset file (`config/*.yaml`) is a `ros__parameters`
 file under `/**`, so one file configures every node and `arnnedvsc sim`; each node declares

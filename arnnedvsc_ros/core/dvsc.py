@@ -70,6 +70,11 @@ def switching_gain(s_norm: float, alpha: float, mu: float, beta: float,
                                       float(c1), float(c2), float(c3), form != "shifted"))
 
 
+def gamma_of(alpha: float, mu: float) -> float:
+    """gamma = 1 - mu (1+alpha)^2 / (1-alpha)^2 (Theorem 1); 0 < gamma < 1 is its condition."""
+    return 1.0 - mu * (1.0 + alpha) ** 2 / (1.0 - alpha) ** 2
+
+
 def s_star(alpha: float, mu: float, beta: float) -> float:
     """S* = 2 (1+a) beta / ((1-a) gamma), gamma = 1 - mu (1+a)^2/(1-a)^2: the set (14)."""
     return float(lk.s_star_of(float(alpha), float(mu), float(beta)))

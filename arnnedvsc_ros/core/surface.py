@@ -22,3 +22,8 @@ def surface(h: np.ndarray, t1: np.ndarray, t2: np.ndarray, s_past: Sequence[np.n
     surface_into(hm, np.asarray(t1, float), np.asarray(t2, float),
                  np.asarray(s_past, float)[:hm.shape[0]], 0, e, np.asarray(e_prev, float), out)
     return out
+
+
+def schur_roots(h1: float, h2: float) -> np.ndarray:
+    """Roots of z^2 - h1 z - h2, the characteristic polynomial of the surface (4) with d = 2."""
+    return np.roots([1.0, -h1, -h2])

@@ -1,4 +1,4 @@
-"""The one parameter schema of the package.
+"""The one parameter schema of the package: the table.
 
 Every parameter is declared here once: name (the ROS parameter name), type,
 default, unit, allowed range, description, whether it may change while a node
@@ -6,159 +6,35 @@ runs, and which nodes use it. The ROS nodes declare their parameters from this
 table, the offline simulator reads the same ``ros__parameters`` YAML presets,
 and ``docs/parameters.md`` is generated from it (``arnnedvsc params --markdown``).
 
-No rclpy here: the ROS descriptor is built in ``arnnedvsc_ros.nodes.ros_params``.
+The file is longer than the package's 400 lines because it is the table: one entry per
+parameter, kept in one place so a new parameter is one entry.
 """
 
 from __future__ import annotations
 
 import math
-import re
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
-from pathlib import Path
+from collections.abc import Iterable
 from typing import Any
 
-import numpy as np
-import yaml
-
-from arnnedvsc_ros import limits
-from arnnedvsc_ros.limits import brief
-
-# Which processes use a parameter. "sim" is the offline simulator (it reads all).
-PLANT, TRAJ, CTRL, REC = "plant_simulator", "trajectory", "controller", "recorder"
-# the real robot's nodes (docs/real-robot.md); the robot controller also uses CTRL's
-# parameters and the fake robot PLANT's (``USES``)
-ROBOT, ODOMETRY, FAKE, WATCHDOG = "robot_controller", "odometry", "fake_robot", "command_watchdog"
-ALL_NODES = frozenset({PLANT, TRAJ, CTRL, REC, ROBOT, ODOMETRY, FAKE, WATCHDOG})
-USES = {ROBOT: frozenset({CTRL, ROBOT}), FAKE: frozenset({PLANT, FAKE})}
-
-DOUBLE, INT, STR, BOOL, DOUBLES = "double", "integer", "string", "bool", "double_array"
-STRS = "string_array"
-
-
-class ParameterError(ValueError):
-    """A parameter value breaks a rule. The message names the parameter, its value and the rule.
-
-    ``partners`` are the other parameters of a rule between several (``n_s1 > n_s2 > S*``):
-    :func:`validate` re-words the error on the one of them that was set (``changed``).
-    """
-
-    def __init__(self, name: str, value: Any, rule: str,
-                 partners: Mapping[str, Any] | None = None) -> None:
-        self.name, self.value, self.rule = name, value, rule
-        self.partners = dict(partners or {})
-        with_ = ", ".join(f"{n} = {v!r}" for n, v in self.partners.items())
-        super().__init__(f"parameter '{name}' = {brief(value)}: {rule}"
-                         + (f" (with {with_})" if with_ else ""))
-
-    def naming(self, changed: Iterable[str]) -> ParameterError:
-        """The same broken rule, told on the first of ``changed`` it involves, with its
-        partners' values (a change of ``arnn.ns1`` is refused naming ``arnn.ns1``)."""
-        if self.name in changed:
-            return self
-        involved = {self.name: self.value, **self.partners}
-        for name in changed:
-            if name in self.partners:
-                return ParameterError(name, self.partners[name], self.rule,
-                                      {n: v for n, v in involved.items() if n != name})
-        return self
-
-
-@dataclass(frozen=True)
-class Param:
-    """One parameter. ``lo``/``hi`` bound each element; ``*_open`` makes the bound strict."""
-
-    name: str
-    type: str
-    default: Any
-    unit: str
-    description: str
-    nodes: frozenset[str]
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-    choices: tuple[str, ...] | None = None
-    length: int | None = None
-    read_only: bool = False
-
-    def range_text(self) -> str:
-        """The allowed values as a short human string, e.g. ``(0, 1]`` or ``causal|paper``."""
-        if self.choices:
-            return "|".join(self.choices)
-        if self.lo is None and self.hi is None:
-            return ""
-        fmt = (lambda x: str(int(x))) if self.type == INT else (lambda x: f"{x:g}")
-        lo = "-inf" if self.lo is None else fmt(self.lo)
-        hi = "inf" if self.hi is None else fmt(self.hi)
-        return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}" + (
-            ")" if self.hi_open or self.hi is None else "]"
-        )
-
-    def check(self, value: Any) -> Any:
-        """Coerce ``value`` to this parameter's type and check its range; return the clean value."""
-        v = _coerce(self, value)
-        elems = v if self.type == DOUBLES else [v] if self.type in (DOUBLE, INT) else []
-        if self.type == DOUBLES and self.length is not None and len(v) != self.length:
-            raise ParameterError(self.name, value, f"needs exactly {self.length} numbers")
-        for x in elems:
-            if not math.isfinite(x):
-                raise ParameterError(self.name, value, "must be finite")
-            if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
-                raise ParameterError(self.name, value, f"must lie in {self.range_text()}")
-            if self.hi is not None and (x > self.hi or (self.hi_open and x == self.hi)):
-                raise ParameterError(self.name, value, f"must lie in {self.range_text()}")
-        if self.choices and v not in self.choices:
-            raise ParameterError(self.name, value, f"must be one of {self.range_text()}")
-        return v
-
-
-def _is_number(x: Any) -> bool:
-    """An int or a float, never a bool or a string: the one rule for every reader.
-
-    ROS takes an integer for a double parameter (``ros_params`` widens it) but no string and
-    no double for an integer, so offline takes the same: ``substeps: 25.0`` and
-    ``c3: '400.0'`` are refused by ``sim`` and by every node alike.
-    """
-    return isinstance(x, int | float | np.integer | np.floating) and not isinstance(
-        x, bool | np.bool_)
-
-
-def _coerce(p: Param, value: Any) -> Any:
-    try:
-        if p.type == DOUBLE:
-            if not _is_number(value):
-                raise TypeError
-            return float(value)
-        if p.type == INT:
-            if not _is_number(value) or isinstance(value, float | np.floating):
-                raise TypeError
-            return int(value)
-        if p.type == BOOL:
-            if not isinstance(value, bool | np.bool_):
-                raise TypeError
-            return bool(value)
-        if p.type == STR:
-            if not isinstance(value, str):
-                raise TypeError
-            return value
-        if p.type == STRS:
-            if isinstance(value, str | bytes) or not isinstance(value, Iterable):
-                raise TypeError
-            items = list(value)
-            if not items or not all(isinstance(x, str) and x for x in items):
-                raise TypeError
-            return items
-        if p.type == DOUBLES:
-            if isinstance(value, str | bytes) or not isinstance(value, Iterable):
-                raise TypeError
-            items = list(value)
-            if not all(_is_number(x) for x in items):
-                raise TypeError
-            return [float(x) for x in items]
-    except (TypeError, ValueError):
-        raise ParameterError(p.name, value, f"must be of type {p.type}") from None
-    raise AssertionError(p.type)
+from arnnedvsc_ros.params.param import (
+    ALL_NODES,
+    BOOL,
+    CTRL,
+    DOUBLE,
+    DOUBLES,
+    FAKE,
+    INT,
+    ODOMETRY,
+    PLANT,
+    REC,
+    ROBOT,
+    STR,
+    STRS,
+    TRAJ,
+    USES,
+    WATCHDOG,
+    Param,
+)
 
 
 def _p(name: str, type_: str, default: Any, unit: str, description: str,
@@ -617,18 +493,6 @@ def defaults() -> dict[str, Any]:
     return {p.name: (list(p.default) if isinstance(p.default, list) else p.default) for p in SCHEMA}
 
 
-def compute_delay_of(values: Mapping[str, Any], ros: bool = False) -> int:
-    """The effective ``timing.compute_delay``, decided here only: an explicit 0 or 1 as given;
-    -1 (auto) is 1 for the ROS nodes in real time (a motor driver applies the answer to Y(k)
-    at the next tick; the law predicts one step more, which keeps that loop stable), else 0
-    (offline, lock-step, paper mode: the paper's timing)."""
-    delay = int(values["timing.compute_delay"])
-    if delay >= 0:
-        return delay
-    realtime = ros and values["timing.mode"] == "realtime"
-    return 1 if realtime and values["controller.mode"] != "paper" else 0
-
-
 def for_node(node: str) -> tuple[Param, ...]:
     """The parameters a node may use (the docs' nodes column; the recorder asks for these)."""
     uses = USES.get(node, frozenset({node}))
@@ -649,315 +513,6 @@ def declared_by(node: str, controller_type: str) -> tuple[Param, ...]:
         group = next((g for g in _LAW_GROUPS if p.name.startswith(g)), None)
         return group is None or controller_type in _LAW_GROUPS[group]
     return tuple(p for p in for_node(node) if used(p))
-
-
-# A measured or desired speed beyond this many times the no-load speed is not physical (noise
-# and slip included): such a message is dropped like a NaN, before it reaches the law.
-PLAUSIBLE_SPEED_FACTOR = 5.0
-
-
-def plausible_wheel_rate(values: Mapping[str, Any], voltage: str = "controller.voltage_limit"
-                         ) -> float:
-    """The largest plausible wheel rate [rad/s]: PLAUSIBLE_SPEED_FACTOR x the no-load rate
-    V / (K_b N) of the faster motor at the ``voltage`` parameter's value."""
-    no_load = max(values[voltage] / (kb * n) for kb, n in
-                  zip(values["dmr.back_emf"], values["dmr.gear_ratio"], strict=True))
-    return PLAUSIBLE_SPEED_FACTOR * no_load
-
-
-def plausible_body_rates(values: Mapping[str, Any]) -> tuple[float, float]:
-    """The largest plausible |v| [m/s] and |w| [rad/s] (both wheels at the plausible rate)."""
-    wheel = plausible_wheel_rate(values) * values["dmr.wheel_radius"]
-    return wheel, 2.0 * wheel / values["dmr.wheel_separation"]
-
-
-def schur_roots(h1: float, h2: float) -> np.ndarray:
-    """Roots of z^2 - h1 z - h2, the characteristic polynomial of the surface (4) with d = 2."""
-    return np.roots([1.0, -h1, -h2])
-
-
-def gamma_of(alpha: float, mu: float) -> float:
-    """gamma = 1 - mu (1+alpha)^2 / (1-alpha)^2 (Theorem 1)."""
-    return 1.0 - mu * (1.0 + alpha) ** 2 / (1.0 - alpha) ** 2
-
-
-def s_star(alpha: float, mu: float, beta: float) -> float:
-    """S* = 2 (1+alpha) beta / ((1-alpha) gamma): the DVSC convergent set radius (14)."""
-    return 2.0 * (1.0 + alpha) * beta / ((1.0 - alpha) * gamma_of(alpha, mu))
-
-
-def surface_lines(values: Mapping[str, Any]) -> dict[str, float]:
-    """The levels plotted with ||S||: S* (14), and n_s1, n_s2 for ARNNEDVSC (shared by the
-    offline run's plots and the analysis of a bag, so both draw the same lines)."""
-    beta = values["arnn.beta_tilde"] if values["controller.type"] == "arnnedvsc" \
-        else values["dvsc.beta"]
-    lines = {"S*": s_star(values["dvsc.alpha"], values["dvsc.mu"], beta)}
-    if values["controller.type"] == "arnnedvsc":
-        lines.update({"n_s1": values["arnn.ns1"], "n_s2": values["arnn.ns2"]})
-    return lines
-
-
-def validate(values: Mapping[str, Any], changed: Iterable[str] | None = None
-             ) -> dict[str, Any]:
-    """Check every parameter and every rule between them; return the cleaned full set.
-
-    ``values`` may be partial: missing names take their defaults. Unknown names are an error.
-    Raises :class:`ParameterError` naming the parameter, its value and the rule broken; a rule
-    between parameters is told on the first of ``changed`` it involves (default: the names
-    given), so a live change of ``arnn.ns1`` is refused naming ``arnn.ns1``.
-    """
-    for name in values:
-        if name not in BY_NAME:
-            raise ParameterError(name, values[name], "unknown parameter (see docs/parameters.md)")
-    v = defaults()
-    for name, value in values.items():
-        v[name] = BY_NAME[name].check(value)
-    try:
-        _check_rules(v)
-    except ParameterError as exc:
-        raise exc.naming(list(values) if changed is None else list(changed)) from None
-    return v
-
-
-# Offline runs preallocate every sample (core/simulate.py): bound the count, so a typo such
-# as sample_time 1e-9 is refused in one line instead of a MemoryError.
-MAX_STEPS = 4_000_000  # 2.8 h at 400 Hz, about 1 GB of offline trace
-
-
-def _check_rules(v: Mapping[str, Any]) -> None:
-    for i, (t1, t2) in enumerate(zip(v["surface.t1"], v["surface.t2"], strict=True)):
-        if t1 == 0.0:
-            raise ParameterError("surface.t1", v["surface.t1"], "T1 must be nonsingular (no 0)")
-        if abs(t2 / t1) >= 1.0:
-            raise ParameterError("surface.t2", v["surface.t2"],
-                                 f"|t2/t1| < 1 is required (element {i}: {abs(t2 / t1):.4g})",
-                                 {"surface.t1": v["surface.t1"]})
-    for i, (h1, h2) in enumerate(zip(v["surface.h1"], v["surface.h2"], strict=True)):
-        r = float(np.max(np.abs(schur_roots(h1, h2))))
-        if r >= 1.0:
-            raise ParameterError("surface.h1", v["surface.h1"],
-                                 f"H must be Schur stable: roots of z^2 - h1 z - h2 inside the "
-                                 f"unit circle (element {i}: largest |root| {r:.4g})",
-                                 {"surface.h2": v["surface.h2"]})
-    a, mu = v["dvsc.alpha"], v["dvsc.mu"]
-    if not 0.0 < gamma_of(a, mu) < 1.0:
-        raise ParameterError("dvsc.mu", mu, f"0 < gamma < 1 needs mu < (1-alpha)^2/(1+alpha)^2 "
-                             f"= {(1 - a) ** 2 / (1 + a) ** 2:.6g}", {"dvsc.alpha": a})
-    sd = s_star(a, mu, v["arnn.beta_tilde"])
-    if not v["arnn.ns1"] > v["arnn.ns2"] > sd:
-        raise ParameterError("arnn.ns2", v["arnn.ns2"],
-                             f"n_s1 > n_s2 > S* is required (S* = {sd:.6g})",
-                             {"arnn.ns1": v["arnn.ns1"], "arnn.beta_tilde": v["arnn.beta_tilde"],
-                              "dvsc.alpha": a, "dvsc.mu": mu})
-    for name in ("dmr.force_coulomb", "dmr.torque_coulomb"):
-        pos, neg = v[name]
-        if not pos > 0.0 > neg:
-            raise ParameterError(name, v[name], "needs [positive, negative] breakaway values")
-    for name, coul in (("dmr.force_stribeck", "dmr.force_coulomb"),
-                       ("dmr.torque_stribeck", "dmr.torque_coulomb")):
-        for i in range(2):
-            drop, fs = v[name][i], v[coul][i]
-            if drop * fs < 0.0 or abs(drop) > abs(fs):
-                raise ParameterError(name, v[name], f"element {i} must have the sign of {coul} "
-                                     "and a magnitude at most its magnitude", {coul: v[coul]})
-    narma = v["plant.model"] != "dmr"
-    if narma and v["plant.scenario"] not in ("nominal", "uncertainty"):
-        raise ParameterError("plant.scenario", v["plant.scenario"], "the NARMA examples take "
-                             "nominal|uncertainty (the other scenarios are the DMR's)",
-                             {"plant.model": v["plant.model"]})
-    if not narma and v["plant.scenario"] == "uncertainty":
-        raise ParameterError("plant.scenario", "uncertainty", "is for the NARMA examples; the "
-                             "DMR's model uncertainty is 'mismatch'", {"plant.model": "dmr"})
-    if v["controller.mode"] == "paper" and v["timing.compute_delay"] == 1:
-        raise ParameterError("timing.compute_delay", v["timing.compute_delay"],
-                             "paper mode computes U(k+1-d) for an immediate plant step: needs 0",
-                             {"controller.mode": "paper"})
-    if v["robot.input_hold"] and v["plant.model"] != "dmr":
-        raise ParameterError("robot.input_hold", v["robot.input_hold"], "is for the DMR's "
-                             "nominal model (plant.model dmr); the NARMA examples take 0",
-                             {"plant.model": v["plant.model"]})
-    if v["robot.learning_law"] == "innovation" and v["robot.feedback"] != "model":
-        raise ParameterError("robot.learning_law", "innovation", "learns the model error of "
-                             "the internal model: needs robot.feedback model",
-                             {"robot.feedback": v["robot.feedback"]})
-    if v["controller.mode"] == "paper" and v["plant.model"] == "dmr":
-        raise ParameterError("controller.mode", "paper", "paper mode needs a NARMA plant "
-                             "(plant.model example1|example2); a physical plant runs causal",
-                             {"plant.model": "dmr"})
-    wheels = set(v["left_wheel_names"]) | set(v["right_wheel_names"])
-    if set(v["left_wheel_names"]) & set(v["right_wheel_names"]):
-        raise ParameterError("right_wheel_names", v["right_wheel_names"], "a joint cannot be "
-                             "on both sides", {"left_wheel_names": v["left_wheel_names"]})
-    stray = [j for j in v["hardware.command_joints"] if j not in wheels]
-    if stray:
-        raise ParameterError("hardware.command_joints", v["hardware.command_joints"],
-                             f"{', '.join(stray)} is not one of left_wheel_names or "
-                             "right_wheel_names", {"left_wheel_names": v["left_wheel_names"],
-                                                   "right_wheel_names": v["right_wheel_names"]})
-    steps = v["sim.duration"] / v["sample_time"]
-    if v["sim.duration"] > 0 and steps > MAX_STEPS:
-        raise ParameterError("sim.duration", v["sim.duration"],
-                             f"sim.duration / sample_time = {steps:.4g} samples; at most "
-                             f"{MAX_STEPS:g} per run", {"sample_time": v["sample_time"]})
-
-
-# --- YAML presets -----------------------------------------------------------------------------
-
-def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested YAML dicts to dotted ROS parameter names, as rcl's YAML parser does."""
-    out: dict[str, Any] = {}
-    for key, val in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(val, Mapping):
-            out.update(flatten(val, name + "."))
-        else:
-            out[name] = val
-    return out
-
-
-class StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last one
-    silently) and reads ``1e-3`` as the number rcl's parser makes of it, not a string.
-    Merge keys (``<<: *anchor``) work as in YAML 1.1: a key given beside one overrides it."""
-
-    def construct_mapping(self, node, deep=False):
-        seen: dict[Any, Any] = {}
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge":
-                continue  # resolved by SafeConstructor.flatten_mapping below
-            key = self.construct_object(key_node, deep=deep)
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r} (first at line {seen[key] + 1})",
-                    key_node.start_mark)
-            seen[key] = key_node.start_mark.line
-        return super().construct_mapping(node, deep=deep)
-
-
-StrictLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)$"),
-    list("-+0123456789."))
-
-
-def load_yaml(text: str, what: str = "YAML") -> Any:
-    """YAML text as every reader of the package reads it (:class:`StrictLoader`), within
-    :mod:`~arnnedvsc_ros.limits` (LimitError, before any work on it)."""
-    limits.check_yaml(text, what)
-    return yaml.load(text, Loader=StrictLoader)  # a SafeLoader subclass: no object tags
-
-
-def read_yaml_mapping(path: Path, name: str, what: str, shape: str) -> Mapping[str, Any]:
-    """A YAML file that must hold a mapping; errors name ``name`` (the option) and the file."""
-    try:
-        size = path.stat().st_size  # a FIFO would block read_text, a huge file fill memory
-        if not path.is_file():
-            raise limits.LimitError(f"the {what} is not a regular file")
-        if size > limits.MAX_YAML_BYTES:
-            raise limits.LimitError(f"a {what} of {size} bytes; at most "
-                                    f"{limits.MAX_YAML_BYTES} bytes")
-        doc = load_yaml(path.read_text(), f"the {what}")
-    except limits.LimitError as exc:
-        raise ParameterError(name, str(path), str(exc)) from None
-    except yaml.MarkedYAMLError as exc:  # one line: what and where
-        where = exc.problem_mark
-        at = f" at line {where.line + 1}, column {where.column + 1}" if where else ""
-        raise ParameterError(name, str(path), f"cannot read the {what}: {exc.problem}{at}"
-                             ) from None
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError(name, str(path), f"cannot read the {what}: {exc}") from None
-    if not isinstance(doc, Mapping):
-        raise ParameterError(name, str(path), f"a {what} is {shape}")
-    return doc
-
-
-def section_nodes(section: str) -> frozenset[str] | None:
-    """The nodes a ``ros__parameters`` section applies to, as rcl matches node names
-    (``/**``, ``controller``, ``/robot1/controller``, ``/**/controller``); None if none."""
-    last = section.strip("/").split("/")[-1]
-    if last in ("**", "*"):
-        return ALL_NODES
-    return frozenset({last}) if last in ALL_NODES else None
-
-
-def read_preset(path: str | Path) -> dict[str, Any]:
-    """Read a ``ros__parameters`` YAML file into one flat dict of parameter values.
-
-    The offline tools run every node's part at once, so the file must give every node the
-    same values, as the nodes would see them: a section that matches no node, a value that
-    two nodes using the parameter would see differently (two sections, or one section and
-    the default), or one given in a section of a node that does not use it, is an error
-    naming the parameter and the sections; put such a value once under ``/**``.
-    ``use_sim_time`` and other ROS-owned names are dropped. Values are not validated here.
-    """
-    path = Path(path)
-    doc = read_yaml_mapping(path, "--config", "YAML preset",
-                            "a mapping of node names to {ros__parameters: ...}")
-    views: dict[str, dict[str, tuple[Any, str]]] = {n: {} for n in ALL_NODES}
-    given: dict[str, tuple[Any, str]] = {}
-    for section, body in doc.items():
-        if not isinstance(body, Mapping) or "ros__parameters" not in body:
-            raise ParameterError("--config", str(path), f"section '{section}' has no "
-                                 "ros__parameters")
-        targets = section_nodes(str(section))
-        if targets is None:
-            raise ParameterError("--config", str(path), f"section '{section}' matches no node "
-                                 f"(one of {', '.join(sorted(ALL_NODES))}, or /** for all)")
-        for name, value in flatten(body["ros__parameters"] or {}).items():
-            p = BY_NAME.get(name)
-            if p is not None and targets is not ALL_NODES and not targets & p.nodes:
-                raise ParameterError(name, value, f"set in section '{section}', whose node "
-                                     f"does not use it (used by {', '.join(sorted(p.nodes))});"
-                                     " put it under /** or that node's section")
-            for n in targets:  # later sections win for a node, as in rcl
-                views[n][name] = (value, str(section))
-            given[name] = (value, str(section))
-    for name in given:
-        p = BY_NAME.get(name)
-        if p is None:
-            continue  # unknown names: validate() refuses them, by name
-        seen = {n: views[n].get(name, (p.default, "the default")) for n in sorted(p.nodes)}
-        if len({repr(v) for v, _ in seen.values()}) > 1:
-            told = "; ".join(f"{n} gets {v!r} ({src})" for n, (v, src) in seen.items())
-            raise ParameterError(name, given[name][0], f"the nodes would disagree: {told}; "
-                                 "put it once under /**")
-    merged = {name: v for name, (v, _) in given.items()}
-    merged.pop("use_sim_time", None)
-    return merged
-
-
-def parse_set(items: Iterable[str]) -> dict[str, Any]:
-    """``NAME=VALUE`` strings (VALUE in YAML syntax) to a dict."""
-    out: dict[str, Any] = {}
-    for item in items:
-        name, sep, text = item.partition("=")
-        if not sep or not name:
-            raise ParameterError(item, item, "--set takes NAME=VALUE")
-        try:
-            out[name.strip()] = load_yaml(text, "the value")
-        except limits.LimitError as exc:
-            raise ParameterError(name.strip(), text, str(exc)) from None
-        except yaml.YAMLError as exc:
-            # the parser's problem says what (e.g. "expected ',' or ']'"), without its dump
-            why = " ".join(str(getattr(exc, "problem", None) or exc).split())
-            raise ParameterError(name.strip(), text, f"not a YAML value ({why}); e.g. "
-                                 "arnn.eta=[0.1,0.1,0.1,0.1] or dvsc.c1=0.8") from None
-    return out
-
-
-def load(config: str | Path | None = None, overrides: Mapping[str, Any] | None = None
-         ) -> dict[str, Any]:
-    """Defaults, then a preset file, then overrides; validated."""
-    values: dict[str, Any] = {}
-    if config is not None:
-        values.update(read_preset(config))
-    values.update(overrides or {})
-    return validate(values)
-
-
-def to_preset(values: Mapping[str, Any], node: str = "/**") -> str:
-    """A ``ros__parameters`` YAML text holding ``values`` (flat names), loadable by every node."""
-    return yaml.safe_dump({node: {"ros__parameters": dict(values)}}, sort_keys=False)
 
 
 def markdown_table() -> str:
