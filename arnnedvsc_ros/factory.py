@@ -144,11 +144,8 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
                   rho=values["arnn.rho"], w2_init_scale=values["arnn.w2_init_scale"],
                   seed=values["seed"])
         scale = values["robot.input_scale"]
-        law = ARNNEDVSC(model, surface_gains(values), rnn,
-                        beta_tilde=values["arnn.beta_tilde"],
-                        ns1=values["arnn.ns1"], ns2=values["arnn.ns2"],
-                        mode=values["controller.mode"], bias=values["arnn.bias"],
-                        initial_output=y0, compute_delay=delay,
+        law = ARNNEDVSC(model, surface_gains(values), rnn, **arnn_tunables(values),
+                        mode=values["controller.mode"], initial_output=y0, compute_delay=delay,
                         learning_law=values["robot.learning_law"],
                         input_scale=None if scale == [1.0, 1.0, 1.0, 1.0] else scale,
                         **robot_law_options(values))
@@ -161,6 +158,26 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
     from arnnedvsc_ros.core.robot_loop import RobotLoop
 
     return RobotLoop(law, cfg)
+
+
+def arnn_tunables(values: Mapping[str, Any]) -> dict[str, float]:
+    """ARNNEDVSC's live-tunable scalars (beta_tilde, ns1, ns2, bias), by their law names."""
+    return {"beta_tilde": values["arnn.beta_tilde"], "ns1": values["arnn.ns1"],
+            "ns2": values["arnn.ns2"], "bias": values["arnn.bias"]}
+
+
+def apply_live(law: Any, values: Mapping[str, Any], changed: set[str]) -> None:
+    """A live parameter change into a running ``build_controller`` law, by the same builders
+    (its state stays): the gains, ARNNEDVSC's scalars and learning rates, and a new nominal
+    model when a physical constant (dmr.*) changed."""
+    law.gains = gains(values)
+    if isinstance(getattr(law, "law", law), ARNNEDVSC):
+        for name, value in arnn_tunables(values).items():
+            setattr(law, name, value)
+        law.rnn.rates = learning_rates(values)
+        law.rnn.rho = values["arnn.rho"]
+    if any(n.startswith("dmr.") for n in changed) and not is_narma(values):
+        law.model = build_nominal(values)
 
 
 def build_excitation(values: Mapping[str, Any]):

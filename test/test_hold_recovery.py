@@ -31,7 +31,8 @@ def _run(recovery: bool, stall: tuple[float, float], duration: float) -> dict:
     h = v["sample_time"]
     plant, law, ref = (factory.build_plant(v), factory.build_controller(v),
                        factory.build_reference(v))
-    rec = HoldRecovery(law, h, v["plant.command_timeout"], v["reference.ramp_time"], recovery)
+    rec = HoldRecovery(law, h, v["plant.command_timeout"], v["controller.resume_time"],
+                       recovery)
     a, b = round(stall[0] / h), round(stall[1] / h)
     timeout = v["plant.command_timeout"] / h
     rows_at = lambda ts: np.array([ref.output(t) for t in ts])  # noqa: E731

@@ -23,12 +23,14 @@ each sample k is one of
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
 from arnnedvsc_ros.core.reference import ReferencePace
 
+NO_REFERENCE = "no reference"  # sample()'s answer when the reference rows are not available
 # Y_d at the given reference times [s since the run's epoch], (len, 2); None: not available
 RowsAt = Callable[[np.ndarray], "np.ndarray | None"]
 
@@ -65,11 +67,13 @@ class HoldRecovery:
     the law on the path's own time, the paper's timing)."""
 
     def __init__(self, law, h: float, command_timeout: float, resume_time: float,
-                 enabled: bool) -> None:
+                 enabled: bool, max_lag: float = math.inf) -> None:
         self.law, self.h, self.enabled = law, h, enabled
         self.offs = law.sample_offsets()
         self.timeout_samples = command_timeout / h
-        self.pace = ReferencePace(h, resume_time)
+        self.max_lag = max_lag
+        self.pace = ReferencePace(h, resume_time, max_lag)
+        self.last_yd: np.ndarray | None = None  # the rows of the last step (as the law saw them)
         self.blend = StartBlend(h, resume_time)
         self.last_answered: int | None = None
         self.last_seen: int | None = None
@@ -79,7 +83,7 @@ class HoldRecovery:
 
     def reset(self) -> None:
         """A new run: nothing answered yet, the path on its own time."""
-        self.pace = ReferencePace(self.h, self.pace.resume_time)
+        self.pace = ReferencePace(self.h, self.pace.resume_time, self.max_lag)
         self.blend.offset = None
         self.last_answered = self.last_seen = None
         self.restart_due = False
@@ -99,7 +103,7 @@ class HoldRecovery:
 
     def sample(self, k: int, y: np.ndarray, rows_at: RowsAt, answer: bool):
         """Sample k with the measured ``y``: the law's output if it stepped, None if it did
-        not (held, or no reference), or the string "no reference"."""
+        not (held), or NO_REFERENCE."""
         if self.enabled and self.last_seen is not None:
             for j in range(self.last_seen + 1, k):  # samples never seen: coast on this y
                 self._coast(j, y, rows_at)
@@ -111,7 +115,7 @@ class HoldRecovery:
             self.pace.advance(held, float(y[0]), self._v_d)
         yd = self.rows(k, rows_at)
         if yd is None:
-            return "no reference"
+            return NO_REFERENCE
         if self.restart_due or held:
             self.restart_due = False
             self.restarts += 1
@@ -126,11 +130,13 @@ class HoldRecovery:
             # the pose loop's correction joins through the blend, not as a step
             self.blend.begin(start - (0.0 if corr is None else corr), yd[0])
         if self.blend.offset is None:
+            self.last_yd = yd
             out = self.law.step(y, yd)
         else:  # the law on the blended rows, the desired pose on the path's own
             path = getattr(self.law, "path_state", None)
             before = path() if path is not None else None
-            out = self.law.step(y, self.blend.apply(yd))
+            self.last_yd = self.blend.apply(yd)
+            out = self.law.step(y, self.last_yd)
             if before is not None:
                 self.law.set_path(before, yd[0])
         if answer:

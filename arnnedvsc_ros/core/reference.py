@@ -209,8 +209,9 @@ class ReferencePace:
     chain rule; the term in d sigma / dt is left out, it is small for a slow resume).
     """
 
-    def __init__(self, h: float, resume_time: float) -> None:
+    def __init__(self, h: float, resume_time: float, max_lag: float = math.inf) -> None:
         self.h, self.resume_time = h, resume_time
+        self.max_lag = max_lag  # a reader that keeps only so much of the past: the path skips
         self.lag = 0.0  # t - tau [s]: how far the path's reading lags the clock
         self.sigma = 1.0
 
@@ -222,7 +223,7 @@ class ReferencePace:
         elif self.sigma < 1.0:
             self.sigma = 1.0 if self.resume_time <= 0.0 else \
                 min(1.0, self.sigma + self.h / self.resume_time)
-        self.lag += (1.0 - self.sigma) * self.h
+        self.lag = min(self.lag + (1.0 - self.sigma) * self.h, self.max_lag)
 
     def times(self, t: float, count: int) -> np.ndarray:
         """The reference times of the rows Y_d(k..k+count-1) at clock time t = k h."""

@@ -170,6 +170,7 @@ class RobotLoop:
         self._hist = np.zeros((m.ny + 1, 2))
         self._uhist = np.zeros((m.nu + 1, 2))
         self._scr = (np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)))
+        self._coasted = False  # coast() ran since the last step: the estimator is current
 
     def restart(self, y: np.ndarray, u: np.ndarray, pose_d_from_pose: bool = False,
                 yd0: np.ndarray | None = None) -> np.ndarray:
@@ -178,14 +179,16 @@ class RobotLoop:
         model, the estimator and the learning filters at ``y``, no model error, F at rest,
         no pending learning step; the network's weights and the odometry pose stay. With
         ``pose_d_from_pose`` the desired pose starts at the robot's (a new command). ``y`` is
-        taken through the velocity estimator where :meth:`coast` ran it (a raw encoder rate
-        is a count's worth of noise: from it the model started 0.2 m/s off, and the first
-        answers saturated). Returns the pose loop's correction c0 of the reference rates
-        ``yd0`` at the restart, which F then holds (its states at c0, not 0, so it does not
-        rise through F as a step; a caller blends the reference from Y - c0)."""
+        taken through the velocity estimator where :meth:`coast` ran it since the last step
+        (a raw encoder rate is a count's worth of noise: from it the model started 0.2 m/s
+        off, and the first answers saturated). Returns the pose loop's correction c0 of the
+        reference rates ``yd0`` at the restart, which F then holds (its states at c0, not 0,
+        so it does not rise through F as a step; a caller blends the reference from
+        Y - c0)."""
         rs = self._rs
-        if rs[rk.HAS_YF] != 0.0:
+        if self._coasted and rs[rk.HAS_YF] != 0.0:
             y = rs[rk.YF:rk.YF + 2].copy()
+        self._coasted = False
         self.law.restart(y, u)
         y0, y1 = float(y[0]), float(y[1])
         pose, pose_d = rs[rk.POSE:rk.POSE + 3].copy(), rs[rk.POSE_D:rk.POSE_D + 3].copy()
@@ -227,6 +230,7 @@ class RobotLoop:
         the velocity estimator by ``y``."""
         rs, h = self._rs, self.cfg.h
         a_e = self._cp[rk.C_A_E]
+        self._coasted = True
         if rs[rk.HAS_YF] == 0.0:
             rs[rk.YF:rk.YF + 2], rs[rk.HAS_YF] = y[:2], 1.0
         else:
@@ -302,6 +306,7 @@ class RobotLoop:
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
         """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1."""
         law = self.law
+        self._coasted = False
         status = rk.robot_step(*self.kernel_args(), np.asarray(y, dtype=float),
                                np.asarray(yd, dtype=float), law.out_buffer(), *law.kernel_args())
         if status == SINGULAR:

@@ -34,11 +34,19 @@ the plant and the next command jumped by 2.0-2.8 V (a 13 ms stall in the ramp); 
 
 With ``timing.compute_delay`` 1 the law predicts one more step (the command computed from
 Y(k) acts from k+1): it needs Y_d(k..k+p+1) with p one larger.
+
+Overload (``controller.hold_recovery``, real time): a state more than
+``plant.command_timeout`` after the last answered one means the driver held the robot at
+0 V; those samples are not replayed through the law, which restarts from the measured state,
+and the path's reading follows the robot while it was held (core/hold_recovery.py).
+
+The parts without rclpy: the reference buffer (nodes/reference_buffer.py), the plausibility
+filter (nodes/input_filter.py), the hold/zero policy (nodes/hold_policy.py); live parameter
+changes go through ``factory.apply_live``.
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 import time
 
@@ -52,6 +60,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
 from arnnedvsc_ros import factory, params
+from arnnedvsc_ros.core.hold_recovery import NO_REFERENCE, HoldRecovery
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     RECORD_QOS,
@@ -71,9 +80,11 @@ from arnnedvsc_ros.nodes.base import (
     validate_run_set,
 )
 from arnnedvsc_ros.nodes.cdr import odometry_rates
+from arnnedvsc_ros.nodes.hold_policy import HoldPolicy
+from arnnedvsc_ros.nodes.input_filter import InputFilter
+from arnnedvsc_ros.nodes.reference_buffer import CAPACITY, ReferenceBuffer
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 
-REF_BUFFER = 4096  # reference samples kept (10 s at 400 Hz)
 # Real time: a state stamped later than now + this is a forgery (the plant stamps a sample
 # when it is due, and delivery only makes it older).
 STATE_AHEAD_NS = 25_000_000
@@ -107,27 +118,23 @@ class Controller(Node):
         # compile/load the kernels before the loop starts (a compile says so)
         factory.prime(self.law, self.get_logger().info, "controller")
         self.offs = self.law.sample_offsets()
-        self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
-        self._joints = (values["left_wheel_names"][0], values["right_wheel_names"][0])
-        self._timeout_ns = seconds_ns(values["controller.input_timeout"])
-        self._v_max, self._w_max = params.plausible_body_rates(values)
-        self._wheel_max = params.plausible_wheel_rate(values)
+        self.filter = InputFilter(values)
+        self.hold = HoldPolicy(seconds_ns(values["controller.input_timeout"]))
         self.live = LiveParameters(self, values, self._apply_params)
-        # reference buffer: stamps in arrival (= time) order, values by stamp
-        self._ref_keys: list[int] = []
-        self._ref_val: dict[int, tuple[float, float]] = {}
-        self._ref_rx_ns = 0
+        self.refs = ReferenceBuffer(self.h)
+        # a paused path is read at most this far back: well inside what the buffer keeps
+        self.rec = HoldRecovery(self.law, self.h, values["plant.command_timeout"],
+                                values["controller.resume_time"],
+                                values["controller.hold_recovery"] and not self.lockstep,
+                                max_lag=0.8 * CAPACITY * self.h)
         self._pending: tuple[int, np.ndarray] | None = None  # lock-step: state awaiting refs
         self._last_stamp = -1
         self._last_answer: Float64MultiArray | None = None
         self._last_state_rx: int | None = None
-        self._last_good_ns: int | None = None
         self.u = np.zeros(2)
-        self._stale_logged = False
         # counters for /diagnostics
-        self.computed = self.held = self.zeroed = self.errors = 0
+        self.computed = self.zeroed = self.errors = 0
         self.dropped_states = self.dropped_refs = self.old_states = self.resent = 0
-        self.interpolated = 0
         self.skipped_states = 0
         self.caught_up = 0
         self._caught_up_ns = -1
@@ -176,20 +183,9 @@ class Controller(Node):
     # --- parameters -----------------------------------------------------------------------------
     def _apply_params(self, values: dict, changed: set[str]) -> None:
         """Applied between two callbacks, i.e. from the next step on."""
-        self.law.gains = factory.gains(values)
-        if self.kind == "arnnedvsc":
-            self.law.beta_tilde = values["arnn.beta_tilde"]
-            self.law.ns1, self.law.ns2 = values["arnn.ns1"], values["arnn.ns2"]
-            self.law.bias = values["arnn.bias"]
-            self.law.rnn.rates = factory.learning_rates(values)
-            self.law.rnn.rho = values["arnn.rho"]
-        self._timeout_ns = seconds_ns(values["controller.input_timeout"])
-        self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
-        self._v_max, self._w_max = params.plausible_body_rates(values)
-        self._wheel_max = params.plausible_wheel_rate(values)
-        if any(n.startswith("dmr.") for n in changed):
-            # the nominal model holds the physical constants: a new model, same law state
-            self.law.model = factory.build_nominal(values)
+        factory.apply_live(self.law, values, changed)
+        self.hold.timeout_ns = seconds_ns(values["controller.input_timeout"])
+        self.filter.update(values)
 
     # --- inputs ---------------------------------------------------------------------------------
     def _on_reference(self, msg: bytes) -> None:
@@ -212,14 +208,12 @@ class Controller(Node):
         if self._epoch is not None:
             self.runs += 1
             self.law.reset()
+            self.rec.reset()
             self._since_reset, self.law_failing = None, False  # a new run starts clean
             self._last_stamp, self._last_answer, self._pending = -1, None, None
             self._caught_up_ns = -1
             keep = ns > self._epoch  # real time: a later epoch; lock-step: 0 again
-            old = [k for k in self._ref_keys if not keep or k < ns]
-            for k in old:
-                del self._ref_val[k]
-            self._ref_keys = [k for k in self._ref_keys if keep and k >= ns]
+            self.refs.keep_from(ns if keep else None)
             self.get_logger().info(f"a new run of the plant (epoch {ns * 1e-9:.3f} s): "
                                    "the law starts from rest")
         self._epoch = ns
@@ -242,41 +236,11 @@ class Controller(Node):
             got = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
                    msg.twist.twist.linear.x, msg.twist.twist.angular.z)
         ns, v, w = got
-        if not (abs(v) <= self._v_max and abs(w) <= self._w_max):  # NaN fails this too
+        if not self.filter.reference_ok(v, w):
             self.dropped_refs += 1
             return
-        keys = self._ref_keys
-        if not self._reference_fits(ns) or (keys and ns < keys[0]):
+        if not self._reference_fits(ns) or not self.refs.add(ns, v, w):
             self.misstamped_refs += 1  # not this run's, or older than the whole buffer
-            return
-        if keys and ns <= keys[-1]:
-            if ns not in self._ref_val:
-                bisect.insort(keys, ns)
-            self._ref_val[ns] = (v, w)  # a repeated sample: the newest value wins
-            self._ref_rx_ns = time.monotonic_ns()
-            return
-        keys.append(ns)
-        self._ref_val[ns] = (v, w)
-        self._ref_rx_ns = time.monotonic_ns()
-        if len(keys) > REF_BUFFER:
-            for old in keys[:len(keys) - REF_BUFFER]:
-                del self._ref_val[old]
-            del keys[:len(keys) - REF_BUFFER]
-
-    def _parse_state(self, msg: JointState) -> np.ndarray | None:
-        vel = msg.velocity
-        if len(vel) < 2:
-            return None
-        jl, jr = self._joints
-        if len(msg.name) == len(vel) and jl in msg.name and jr in msg.name:
-            left, right = vel[msg.name.index(jl)], vel[msg.name.index(jr)]
-        elif len(vel) == 2 and not msg.name:
-            left, right = vel[0], vel[1]
-        else:
-            return None
-        if not (abs(left) <= self._wheel_max and abs(right) <= self._wheel_max):  # and NaN
-            return None
-        return wire.body_rates(left, right, *self._geom)
 
     def _on_grid(self, ns: int) -> bool:
         """ns is epoch + k h for some k, by the formula every node stamps with."""
@@ -304,7 +268,7 @@ class Controller(Node):
     def _usable(self, msg: JointState) -> tuple[int, np.ndarray] | None:
         """(stamp, [v, w]) of a state the law may take; None (counted) if it is malformed,
         implausible or stamped outside the current run."""
-        y = self._parse_state(msg)
+        y = self.filter.state(msg.name, msg.velocity)
         if y is None:
             self.dropped_states += 1
             return None
@@ -353,49 +317,38 @@ class Controller(Node):
         self._try_compute()
 
     # --- the step -------------------------------------------------------------------------------
-    def _lookup(self, ns: int) -> np.ndarray | None:
-        """Y_d at ns + i h for i = 0..p+1: exact when the samples are on the grid."""
-        keys, val = self._ref_keys, self._ref_val
-        if ns in val:
-            i = bisect.bisect_left(keys, ns)
-            if i + self.offs < len(keys):
-                ks = keys[i:i + self.offs + 1]
-                step = round(self.h * 1e9)
-                if ks[-1] - ks[0] <= self.offs * step + self.offs:  # consecutive grid samples
-                    return np.array([val[k] for k in ks])
-        out = np.empty((self.offs + 1, 2))
-        step_s = self.h * 1e9
-        for i in range(self.offs + 1):
-            t = ns + round(i * step_s)
-            j = bisect.bisect_left(keys, t)
-            if j >= len(keys) or (j == 0 and keys[0] != t):
-                return None  # outside the buffer: no extrapolation
-            if keys[j] == t:
-                out[i] = val[t]
-                continue
-            t0, t1 = keys[j - 1], keys[j]
-            a = (t - t0) / (t1 - t0)
-            v0, v1 = val[t0], val[t1]
-            out[i] = ((1 - a) * v0[0] + a * v1[0], (1 - a) * v0[1] + a * v1[1])
-        self.interpolated += 1
-        return out
+    def _k_of(self, ns: int) -> int:
+        """The sample index of a stamp (since the run's epoch)."""
+        return round((ns - (self._epoch or 0)) / (self.h * 1e9))
+
+    def _rows_at(self, ns: int, k: int):
+        """For HoldRecovery: Y_d at reference times [s], relative to the state's stamp ns =
+        sample k (exactly the stored samples on the path's own time)."""
+        t_k = k * self.h
+
+        def rows(times: np.ndarray) -> np.ndarray | None:
+            if abs(times[0] - t_k) < 1e-12 and self.rec.pace.sigma == 1.0:
+                return self.refs.rows(ns, len(times))
+            return self.refs.at([ns + round((t - t_k) * 1e9) for t in times])
+        return rows
 
     def _try_compute(self) -> None:
         ns, y = self._pending
-        yd = self._lookup(ns)
         now = time.monotonic_ns()
-        if yd is None:
+        t0 = time.perf_counter()
+        out = self._step_law(ns, y, answer=True)
+        if out is NO_REFERENCE:
             if self.lockstep:
                 return  # wait for the reference samples; the plant waits for us
             self._pending = None
             self._hold(ns, now, "no reference for the state's time")
             return
         self._pending = None
-        t0 = time.perf_counter()
-        out = self._step_law(y, yd)
-        if out is None:
+        yd = self.rec.last_yd
+        if out is FAILED:
             self.zeroed += 1
-            self._answer(ns, np.zeros(2), None, y, yd[0], (time.perf_counter() - t0) * 1e6)
+            self._answer(ns, np.zeros(2), None, y, None if yd is None else yd[0],
+                         (time.perf_counter() - t0) * 1e6)
             return
         u = out.u
         dt_us = (time.perf_counter() - t0) * 1e6
@@ -403,31 +356,33 @@ class Controller(Node):
         if len(self.compute_us) > 100_000:
             del self.compute_us[:50_000]
         self.computed += 1
-        self._last_good_ns = now
-        self._stale_logged = False
+        self.hold.good(now)
         self._answer(ns, u, out, y, yd[0], dt_us)
 
     def _catch_up(self, ns: int, y: np.ndarray) -> None:
         """Real time: step the law on a skipped state (oldest first), unanswered."""
         if ns <= self._last_stamp or ns <= self._caught_up_ns:
             return
-        yd = self._lookup(ns)
-        if yd is None or self._step_law(y, yd) is None:
-            return
+        out = self._step_law(ns, y, answer=False)
         self._caught_up_ns = ns
-        self.caught_up += 1
+        if out is not NO_REFERENCE and out is not FAILED and out is not None:
+            self.caught_up += 1
 
-    def _step_law(self, y: np.ndarray, yd: np.ndarray):
-        """One step of the law; None (the law reset, said and counted) if it raised or its
+    def _step_law(self, ns: int, y: np.ndarray, answer: bool):
+        """Sample ns through HoldRecovery: the law's output; None if it coasted (the robot
+        held); NO_REFERENCE; FAILED (the law reset, said and counted) if it raised or its
         output is not finite."""
+        k = self._k_of(ns)
         try:
-            out = self.law.step(y, yd)
+            out = self.rec.sample(k, y, self._rows_at(ns, k), answer)
+            if out is None or out is NO_REFERENCE:
+                return out
             bad = _non_finite(out)
         except Exception as exc:
             bad = f"{type(exc).__name__}: {exc}"
         if bad is not None:
             self._reset_law(bad)
-            return None
+            return FAILED
         if self._since_reset is not None:
             self._since_reset += 1
             if self._since_reset >= RECOVERY_S / self.h:
@@ -458,15 +413,9 @@ class Controller(Node):
 
     def _hold(self, ns: int, now: int, why: str) -> None:
         """Real time, no usable input: the last voltage for input_timeout, then 0 V."""
-        if self._last_good_ns is not None and now - self._last_good_ns <= self._timeout_ns:
-            self.held += 1
-            u = self.u
-        else:
-            self.zeroed += 1
-            u = np.zeros(2)
-            if not self._stale_logged:
-                self._stale_logged = True
-                self.get_logger().warning(f"{why} for {self._timeout_ns * 1e-6:.0f} ms: 0 V")
+        u, news = self.hold.command(now, self.u)
+        if news:
+            self.get_logger().warning(f"{why} for {self.hold.timeout_ns * 1e-6:.0f} ms: 0 V")
         self._answer(ns, u, None, None, None, 0.0, held=True)
 
     def _answer(self, ns: int, u, out, y, yd, compute_us: float,
@@ -503,16 +452,16 @@ class Controller(Node):
     def _watchdog(self) -> None:
         """Real time: no state for input_timeout -> 0 V (the plant may be fine, the link not)."""
         now = time.monotonic_ns()
-        if self._last_state_rx is None or now - self._last_state_rx <= self._timeout_ns:
+        if not self.hold.stale(self._last_state_rx, now):
             return
         if self.run_over:
             return  # the plant has finished: no states are due
         if not np.any(self.u):
             return  # already at 0 V: the plant's own timeout keeps it there
         self.zeroed += 1
-        if not self._stale_logged:
-            self._stale_logged = True
-            self.get_logger().warning(f"no wheel_states for {self._timeout_ns * 1e-6:.0f} ms: "
+        if not self.hold.stale_said:
+            self.hold.stale_said = True
+            self.get_logger().warning(f"no wheel_states for {self.hold.timeout_ns * 1e-6:.0f} ms: "
                                       "0 V")
         self.u = np.zeros(2)
         cmd = Float64MultiArray()
@@ -522,10 +471,13 @@ class Controller(Node):
     def _diagnostics(self) -> None:
         cu = np.asarray(self.compute_us[-4000:])
         vals = {
-            "computed": self.computed, "held": self.held, "zeroed": self.zeroed,
+            "computed": self.computed, "held": self.hold.held,
+            "zeroed": self.zeroed + self.hold.zeroed,
             "errors": self.errors, "dropped_states": self.dropped_states,
             "dropped_references": self.dropped_refs, "old_states": self.old_states,
-            "resent": self.resent, "interpolated": self.interpolated,
+            "resent": self.resent, "interpolated": self.refs.interpolated,
+            "holds": self.rec.holds, "held_samples": self.rec.held_samples,
+            "hold_restarts": self.rec.restarts, "reference_lag_s": self.rec.pace.lag,
             "skipped_states": self.skipped_states, "caught_up": self.caught_up,
             "misstamped_states": self.misstamped_states,
             "misstamped_references": self.misstamped_refs,
@@ -540,7 +492,7 @@ class Controller(Node):
             "accepted_parameter_changes": self.live.accepted,
             **guard_of(self).counts(),
         }
-        level = DiagnosticStatus.WARN if (self.errors or self.zeroed or self.law_resets) \
+        level = DiagnosticStatus.WARN if (self.errors or vals["zeroed"] or self.law_resets) \
             else DiagnosticStatus.OK
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -553,6 +505,9 @@ class Controller(Node):
                    f"{self.law_resets}x)")
         arr.status = [status(self, msg, vals, level)]
         self.diag_pub.publish(arr)
+
+
+FAILED = object()  # _step_law: the law failed and was reset
 
 
 def _deeper(qos: QoSProfile) -> QoSProfile:

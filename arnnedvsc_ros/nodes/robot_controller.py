@@ -15,11 +15,14 @@ state is then one more held sample, not a lost step. A late tick takes the steps
 (``caught_up``), so the law's sample grid stays on wall time.
 
 Watchdog: no fresh joint state for ``controller.input_timeout`` -> 0 is published and held
-(every step) and the law restarts from rest when states return: the forward controller
-would hold the last command forever. At rest with a zero cmd_vel (the limited rates 0 and
-the robot below ``cmd_vel.stop_speed``) it also commands 0 and the law restarts from rest at
-the next command, so the pose loop tracks the pose integrated from the limited command from
-the robot's pose when that command began.
+(every step) and the law restarts from the measured state when states return: the forward
+controller would hold the last command forever. At rest with a zero cmd_vel (the limited
+rates 0 and the robot below ``cmd_vel.stop_speed``) it also commands 0 and the law restarts
+at the next command, so the pose loop tracks the pose integrated from the limited command
+from the robot's pose when that command began. A restart keeps the network's weights, puts
+the law's histories and model at the newest measured rates and blends its reference from
+them into the command over RESTART_BLEND_S (core/hold_recovery.py): from rest, with the
+robot moving, the first commands stepped by up to 9.8 V.
 
 Also publishes ``limited_cmd_vel`` (TwistStamped: the reference the law tracks, its stamp
 the step's time) and /diagnostics once a second.
@@ -39,6 +42,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.cmd_vel import CmdVelReference
+from arnnedvsc_ros.core.hold_recovery import StartBlend
+from arnnedvsc_ros.core.robot_loop import RobotLoop
 from arnnedvsc_ros.core.speed_limiter import AxisLimits
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
@@ -60,6 +65,9 @@ STATE_IN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                           reliability=ReliabilityPolicy.BEST_EFFORT)
 LIMITED_CMD_VEL = "limited_cmd_vel"
 MAX_CATCH_UP = 8  # steps one tick takes at most after a stall (then the grid moves on)
+# [s] a restart's reference joins the command over this: long against the law's 2-sample
+# horizon, short against a teleop's changes
+RESTART_BLEND_S = 0.25
 WATCHDOG_LABEL = "robot_controller"  # the layout label of its commands (the watchdog's differ)
 
 
@@ -99,6 +107,8 @@ class RobotController(Node):
         self._h_ns = round(self.h * 1e9)
         self.caught_up = 0
         self._running = False  # the law is stepping (not at rest, not stale)
+        self._restart_due = False
+        self.blend = StartBlend(self.h, RESTART_BLEND_S)
         self.u = np.zeros(2)
         self.steps = self.zeroed = self.idle = self.restarts = self.bad_states = 0
         self.states = self.late_ticks = self.errors = self.stale_stops = 0
@@ -160,9 +170,9 @@ class RobotController(Node):
         self.cmd_pub.publish(self._cmd)
 
     def _stop(self, restart: bool) -> None:
-        """0 out, held; the law restarts from rest at the next step it takes."""
+        """0 out, held; the law restarts from the measured state at the next step it takes."""
         if self._running and restart:
-            self.law.reset()
+            self._restart_due = True
             self.restarts += 1
             self._k0 = None  # the path too starts again, from rest
         self._running = False
@@ -224,7 +234,9 @@ class RobotController(Node):
                 self._stop(restart=True)
                 return None
         try:
-            out = self.law.step(y, yd)
+            if self._restart_due:
+                self._restart(y, yd[0])
+            out = self.law.step(y, self.blend.apply(yd))
             ok = bool(np.all(np.isfinite(out.u)))
         except Exception as exc:  # a singular input gain: 0 for this step, law from rest
             self.get_logger().error(f"control law failed ({type(exc).__name__}: {exc})",
@@ -238,6 +250,20 @@ class RobotController(Node):
         self._running = True
         self.steps += 1
         return np.asarray(out.u, dtype=float)
+
+    def _restart(self, y: np.ndarray, yd0: np.ndarray) -> None:
+        """The law continues from the measured rates after a stop (0 V): its reference starts
+        at them and blends into the command; the desired pose starts at the robot's."""
+        self._restart_due = False
+        restart = getattr(self.law, "restart", None)
+        if restart is None:
+            self.law.reset()
+            return
+        if isinstance(self.law, RobotLoop):
+            self.law.restart(y, np.zeros(2), pose_d_from_pose=True)
+        else:
+            restart(y, np.zeros(2))
+        self.blend.begin(y, yd0)
 
     def _publish_limited(self, row: np.ndarray) -> None:
         m = TwistStamped()

@@ -143,7 +143,7 @@ SCHEMA: tuple[Param, ...] = (
        "phase rate).", (TRAJ,), hi=100.0, **_POS),
     _p("reference.speed", DOUBLE, 1.0, "m/s", "Line speed.", (TRAJ,), hi=100.0, **_POS),
     _p("reference.ramp_time", DOUBLE, 3.0, "s", "Smooth ramp from rest; 0 gives the paper's "
-       "step.", (TRAJ, CTRL), lo=0.0, hi=3600.0),
+       "step.", (TRAJ,), lo=0.0, hi=3600.0),
     # --- the controller -----------------------------------------------------------------------
     _p("controller.type", STR, "arnnedvsc", "", "Control law; excitation: the open-loop "
        "identification experiment (excitation.*, docs/identification.md).", (CTRL,),
@@ -291,8 +291,12 @@ SCHEMA: tuple[Param, ...] = (
        "(a stall longer than plant.command_timeout, when the driver applied 0 V), the law "
        "restarts from the measured state instead of replaying the samples it missed, and a "
        "timed path's progress follows the robot's own along the path while it is held, then "
-       "returns to full pace over reference.ramp_time (a path does not run away from a "
+       "returns to full pace over controller.resume_time (a path does not run away from a "
        "braked robot). false: the paper's timing.", (CTRL,), read_only=True),
+    _p("controller.resume_time", DOUBLE, 3.0, "s", "With controller.hold_recovery: after a "
+       "hold the path's pace returns to 1, and the restarted law's reference (which starts at "
+       "the measured rates) joins the path's, over this long.", (CTRL,), lo=0.0, hi=60.0,
+       read_only=True),
     _p("plant.encoder_counts", INT, 0, "counts/rev", "Wheel encoders: wheel angles quantised "
        "to 2 pi / N and the rates the driver derives from them (difference over one "
        "period); 0: exact rates.", (PLANT,), lo=0, hi=10_000_000, read_only=True),
