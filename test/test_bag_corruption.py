@@ -23,7 +23,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from arnnedvsc_ros import params
 from arnnedvsc_ros.bag.simbag import write_trace
 from arnnedvsc_ros.cli import main
-from arnnedvsc_ros.commands.sim import run_values
+from arnnedvsc_ros.offline import run_set
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "dmr_circle.yaml"
 pytest_plugins = ["disk_helpers"]  # the small_disk fixture
@@ -36,7 +36,7 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """The same 1 s offline run as an uncompressed and as a zstd bag (small chunks)."""
     root = tmp_path_factory.mktemp("corrupt")
     values = params.load(str(CONFIG), {"sim.duration": 1.0})
-    trace = run_values(values)
+    trace = run_set(values).trace
     out = {}
     for name, compression in (("plain", None), ("zstd", "zstd"), ("lz4", "lz4")):
         out[name] = write_trace(trace, values, root / name, compression=compression,

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.commands.sim import metrics_of, run_values
 from arnnedvsc_ros.core.plants.model_plant import ModelPlant
 from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.offline import run_set
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 
@@ -59,10 +59,11 @@ def test_every_example_is_bounded_and_arnnedvsc_beats_dvsc(preset):
     results = {}
     for ctrl in ("dvsc", "arnnedvsc"):
         values = params.load(CONFIG / preset, {"controller.type": ctrl})
-        tr = run_values(values)  # the preset's duration: one full circle after the ramp
+        done = run_set(values)  # the preset's duration: one full circle after the ramp
+        tr = done.trace
         assert np.isfinite(tr.y).all() and np.isfinite(tr.u).all()
         assert np.abs(tr.y).max() < (5.0 if preset.startswith("dmr") else 3.0)
-        results[ctrl] = metrics_of(tr, values)
+        results[ctrl] = done.metrics
     a, d = results["arnnedvsc"], results["dvsc"]
     assert a["rms_v"] < d["rms_v"] and a["rms_omega"] < d["rms_omega"]
     assert a["chattering"] < d["chattering"]
@@ -73,9 +74,9 @@ def test_every_example_is_bounded_and_arnnedvsc_beats_dvsc(preset):
 
 def test_offline_run_is_deterministic_for_a_seed():
     values = params.load(CONFIG / "dmr_circle.yaml", {"plant.noise_std": [0.01, 0.01]})
-    a, b = run_values(values, 1.0), run_values(values, 1.0)
+    a, b = run_set(values, 1.0).trace, run_set(values, 1.0).trace
     np.testing.assert_array_equal(a.u, b.u)
-    c = run_values(dict(values, seed=1), 1.0)
+    c = run_set(dict(values, seed=1), 1.0).trace
     assert not np.array_equal(a.u, c.u)
 
 

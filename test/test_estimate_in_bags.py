@@ -15,7 +15,7 @@ from ros_helpers import needs_ros, process_env
 from arnnedvsc_ros import params, topics
 from arnnedvsc_ros.analysis.load import load_run
 from arnnedvsc_ros.bag import simbag
-from arnnedvsc_ros.commands.sim import run_values
+from arnnedvsc_ros.offline import run_set
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOT = REPO / "config" / "dmr_robot.yaml"
@@ -25,7 +25,7 @@ DURATION = 0.5
 
 def _offline(config: Path):
     values = params.load(config, {"sim.duration": DURATION})
-    return values, run_values(values)
+    return values, run_set(values).trace
 
 
 def test_a_sim_bag_gives_the_offline_estimate(tmp_path: Path) -> None:

@@ -84,7 +84,7 @@ def _ns(tmp_path) -> str:
 
 def test_a_stranger_cannot_end_or_restart_a_lockstep_run(tmp_path) -> None:
     """Its finished and epochs are ignored and counted; the run is the offline run, exactly."""
-    from arnnedvsc_ros.commands.sim import run_values
+    from arnnedvsc_ros.offline import run_set
     from arnnedvsc_ros.runner.system import run_system
 
     duration = 2.0
@@ -98,7 +98,7 @@ def test_a_stranger_cannot_end_or_restart_a_lockstep_run(tmp_path) -> None:
     assert m["controller_foreign_epochs"] >= 1, res.controller_diag
     assert f"/{ns}/test_probe" in res.controller_diag["foreign_plant_publishers"]
     assert m["shared_commands"] == 0  # the stranger never published motor commands
-    off = run_values(params.load(CONFIG, {"sim.duration": duration}))
+    off = run_set(params.load(CONFIG, {"sim.duration": duration})).trace
     assert int(m["steps"]) == len(off.t)
     for key in ("y", "u", "s_norm"):  # tracking as without the stranger, to the last bit
         assert np.max(np.abs(getattr(off, key) - res.trace[key])) <= 1e-9, key

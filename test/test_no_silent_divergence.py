@@ -51,9 +51,9 @@ def test_the_bound_is_five_times_the_no_load_speed_at_the_supply():
     values = params.load(REPO / "config" / "dmr_circle.yaml", {"sim.duration": 0.01})
     # no-load wheel rate 24 V / (0.03 V s/rad x 30) = 26.7 rad/s: x 5 x r = 10.67 m/s
     v_max = 5 * 24.0 / (0.03 * 30.0) * 0.08
-    from arnnedvsc_ros.commands.sim import run_values
+    from arnnedvsc_ros.offline import run_set
 
-    trace = run_values(values)
+    trace = run_set(values).trace
     assert factory.divergence_of(trace, values) is None
     assert trace.y_true is None  # no noise: Y is the truth; give it a truth that runs away
     trace.y_true = trace.y.copy()

@@ -24,7 +24,7 @@ def test_lockstep_equals_offline(tmp_path, config, compute_delay):
     answer to state k from k+1, the law predicts one more step). The robot preset: its
     loop (model feedback, learning, pose loop on odometry) and 4096-count encoders give the
     same numbers over DDS as offline too."""
-    from arnnedvsc_ros.commands.sim import metrics_of, run_values
+    from arnnedvsc_ros.offline import run_set
     from arnnedvsc_ros.runner.system import run_system
 
     overrides = {"controller.type": "arnnedvsc", "timing.compute_delay": compute_delay}
@@ -32,7 +32,8 @@ def test_lockstep_equals_offline(tmp_path, config, compute_delay):
         res = run_system(config, overrides, mode="lockstep", duration=DURATION,
                          out=tmp_path / "out", progress=False)
     values = params.load(config, {**overrides, "sim.duration": DURATION})
-    off = run_values(values)
+    done = run_set(values)
+    off = done.trace
     tr = res.trace
     assert tr["received"].all(), f"{(~tr['received']).sum()} samples not recorded"
     for key in ("y", "yd", "u", "u_eq", "u_sw", "s", "s_norm", "xi", "sigma", "w_norms"):
@@ -57,7 +58,7 @@ def test_lockstep_equals_offline(tmp_path, config, compute_delay):
                                                      abs=1e-9)
     # the same metric keys as `arnnedvsc sim`, plus the timing
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
-    missing = set(metrics_of(off, values)) - set(m)
+    missing = set(done.metrics) - set(m)
     assert not missing, missing
     for key in ("late_fraction", "period_p99_ms", "latency_p50_ms", "latency_p99_ms",
                 "realtime_factor"):

@@ -55,11 +55,11 @@ def step_times(controller: str, steps: int) -> np.ndarray:
 
 
 def sim_wall(duration: float = 60.0) -> float:
-    from arnnedvsc_ros.commands.sim import run_values
+    from arnnedvsc_ros.offline import run_set
 
     values = params.load(CONFIG)
     t0 = time.perf_counter()
-    run_values(values, duration)
+    run_set(values, duration)
     return time.perf_counter() - t0
 
 

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.commands.sim import metrics_of, run_values, surface_lines
+from arnnedvsc_ros.offline import run_set
+from arnnedvsc_ros.params import surface_lines
 from arnnedvsc_ros.plots import draw_levels
 
 NAME = "reproduce"
@@ -102,8 +103,8 @@ def run(args: argparse.Namespace) -> int:
             if ctrl in results.get(case, {}) and ctrl != shown:
                 continue
             print(f"  {fig_name}: {preset} with {ctrl} ...", file=sys.stderr, flush=True)
-            trace = run_values(values)
-            m = metrics_of(trace, values)
+            done = run_set(values)
+            trace, m = done.trace, done.metrics
             tail = slice(-max(1, int(LAST * len(trace.t))), None)
             m["rms_e_last"] = float(np.sqrt(np.mean((trace.yd[tail] - trace.y[tail]) ** 2)))
             results.setdefault(case, {})[ctrl] = m

@@ -38,12 +38,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def best_run_plots(spec, values: dict, out: Path) -> list[Path]:
     """The best set's run on the spec's first scenario and seed, plotted like Fig. 8."""
     from arnnedvsc_ros import params
-    from arnnedvsc_ros.commands.sim import run_values, surface_lines
+    from arnnedvsc_ros.offline import run_set
+    from arnnedvsc_ros.params import surface_lines
     from arnnedvsc_ros.plots import plot_runs
 
     (scenario, tasks), = spec.groups(values)[:1]
     run = params.validate(tasks[0]["values"])
-    trace = run_values(run)
+    trace = run_set(run).trace
     return plot_runs({f"best ({scenario}, seed {tasks[0]['seed']})": trace}, out / "best_run",
                      s_lines=surface_lines(run))
 
