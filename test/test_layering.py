@@ -7,7 +7,7 @@ from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "arnnedvsc_ros"
 NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "identify", "params", "factory.py",
-          "plots.py", "limits.py"]
+          "offline.py", "plots.py", "limits.py", "safe_json.py"]
 
 
 def _imports(path: Path) -> set[str]:
@@ -48,9 +48,9 @@ def test_offline_commands_run_with_rclpy_unimportable(tmp_path):
 # ones inside functions: a lazy import still couples the layers.
 LAYERS = [
     ["__init__", "core", "limits"],
-    ["params", "topics", "progress"],
+    ["params", "topics", "progress", "safe_json"],
     ["factory"],
-    ["bag", "plots"],
+    ["offline", "bag", "plots"],
     ["analysis", "sweep", "nodes"],
     ["runner", "tune", "identify"],
     ["commands"],

@@ -63,11 +63,12 @@ def test_metrics_of_a_plant_that_reports_real_time_factor_0_has_no_wall_time_and
 
     from arnnedvsc_ros import params
     from arnnedvsc_ros.nodes import wire
-    from arnnedvsc_ros.runner.system import _Recorder, metrics_of
+    from arnnedvsc_ros.runner.monitor import RunRecorder
+    from arnnedvsc_ros.runner.run_metrics import metrics_of
 
     values = params.defaults()
     h = values["sample_time"]
-    rec = _Recorder(8, h)
+    rec = RunRecorder(8, h)
     rec.set_epoch(0)
     row = [0.0] * len(wire.STATE_LABELS)
     for k in range(8):

@@ -17,9 +17,9 @@ from arnnedvsc_ros.analysis.report import (
     story,
     unique_names,
     write_csv,
-    write_json,
 )
 from arnnedvsc_ros.bag.errors import BagError
+from arnnedvsc_ros.safe_json import write_json
 
 
 def analyze(bags: list[str | Path], out: str | Path, *, namespace: str | None = None,

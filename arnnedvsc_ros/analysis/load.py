@@ -38,6 +38,7 @@ from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.reader import bag_info, open_bag
 from arnnedvsc_ros.bag.simbag import CUSTOM_PREFIX, RECORD
+from arnnedvsc_ros.core.metrics import as_applied
 from arnnedvsc_ros.progress import ProgressLine
 from arnnedvsc_ros.topics import (
     CONTROLLER_STATE,
@@ -439,11 +440,7 @@ def load_run(path: str | Path, *, name: str | None = None, namespace: str | None
         raise BagError(f"{path}: cannot analyse: no command U; needs {ns}/{MOTOR_VOLTAGES} "
                        f"(std_msgs/Float64MultiArray) or {ns}/{CONTROLLER_STATE}; topics in the "
                        f"bag: {', '.join(topics)}")
-    # the motor driver holds the last command (0 V before the first)
-    bad = ~np.isfinite(u).all(axis=1)
-    if bad.any():
-        last = np.maximum.accumulate(np.where(~bad, np.arange(len(u)), -1))
-        u = np.where(last[:, None] >= 0, u[np.maximum(last, 0)], 0.0)
+    u = as_applied(u)  # the motor driver holds the last command (0 V before the first)
 
     # true pose
     pose = None

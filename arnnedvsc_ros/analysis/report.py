@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -167,24 +166,6 @@ def comparison_table(metrics: Mapping[str, Mapping[str, Any]],
                        for i, (c, w) in enumerate(zip(r, widths, strict=True))) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
-
-
-def _json_safe(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, np.generic):
-        return _json_safe(v.item())
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_json_safe(x) for x in v]
-    return v
-
-
-def write_json(metrics: Mapping[str, Any], path: Path) -> None:
-    """metrics.json: one entry per bag, keyed by its directory name, or one run's metrics
-    (NaN becomes null, as JSON has no NaN)."""
-    path.write_text(json.dumps(_json_safe(dict(metrics)), indent=2, sort_keys=True) + "\n")
 
 
 def write_csv(metrics: Mapping[str, Mapping[str, Any]], path: Path) -> None:

@@ -38,12 +38,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros import params
-    from arnnedvsc_ros.analysis.report import write_json
     from arnnedvsc_ros.commands.guards import check_out_dir
     from arnnedvsc_ros.identify import report
     from arnnedvsc_ros.identify.data import IdentifyError, contiguous, load_experiment
     from arnnedvsc_ros.identify.fit import rate_noise, validate_on
     from arnnedvsc_ros.identify.procedure import identify
+    from arnnedvsc_ros.safe_json import write_json
 
     out = Path(args.out)
     if out.is_dir():

@@ -49,13 +49,13 @@ def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | No
         run_metrics,
         surface_lines_of,
         write_csv,
-        write_json,
     )
     from arnnedvsc_ros.bag.errors import BagError
     from arnnedvsc_ros.commands.guards import check_steps
+    from arnnedvsc_ros.safe_json import write_json
 
     recorded = load_run(bag, namespace=namespace, progress=progress)  # a bad bag: said first
-    from arnnedvsc_ros.commands.sim import metrics_of, run_values  # the loop (numba) after
+    from arnnedvsc_ros.offline import run_set  # the loop (numba) after
 
     if recorded.values is None:
         if config is None:
@@ -71,8 +71,8 @@ def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | No
         duration = len(recorded.t) * h if len(recorded.t) else values["sim.duration"]
     values["sim.duration"] = float(duration)
     check_steps(values)
-    trace = run_values(values, duration)
-    m_new = metrics_of(trace, values)
+    done = run_set(values, duration)
+    trace, m_new = done.trace, done.metrics
     m_new["controller"] = values["controller.type"]
     m_rec = run_metrics(recorded)
     metrics = {"recorded": m_rec}
@@ -80,8 +80,9 @@ def resim(bag: str | Path, overrides: dict, out: str | Path, *, config: str | No
     if changed:
         # the same offline loop without the changes: what the timing alone does to the run
         base_values = params.validate({**base, "sim.duration": float(duration)})
-        baseline = run_values(base_values, duration)
-        metrics["baseline"] = metrics_of(baseline, base_values)
+        base_run = run_set(base_values, duration)
+        baseline = base_run.trace
+        metrics["baseline"] = base_run.metrics
         metrics["baseline"]["controller"] = base_values["controller.type"]
     metrics["resim"] = m_new
     outp = Path(out)

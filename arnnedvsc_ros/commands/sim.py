@@ -7,11 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.metrics import tracking_metrics
-from arnnedvsc_ros.core.simulate import Trace, simulate
 from arnnedvsc_ros.params import surface_lines
 from arnnedvsc_ros.progress import ProgressLine
 
@@ -34,26 +30,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--label", help="the name of the run's curves (default: the --out folder)")
 
 
-def run_values(values: dict, duration: float | None = None, progress=None) -> Trace:
-    """Build and run the closed loop a validated parameter set describes."""
-    steps = factory.steps_of(values, duration)
-    return simulate(factory.build_controller(values), factory.build_plant(values),
-                    factory.build_reference(values), steps, values["sample_time"], progress)
-
-
-def metrics_of(trace: Trace, values: dict) -> dict:
-    m = tracking_metrics(trace.t, trace.y, trace.yd, trace.u, trace.pose, trace.pose_d,
-                         trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"],
-                         y_true=trace.y if trace.y_true is None else trace.y_true)
-    m["wall_s"] = trace.wall_s
-    return m
-
-
 def run(args: argparse.Namespace) -> int:
-    from arnnedvsc_ros.analysis.report import write_json
     from arnnedvsc_ros.commands import guards
     from arnnedvsc_ros.core.divergence import divergence_line
+    from arnnedvsc_ros.offline import run_set
     from arnnedvsc_ros.plots import remove_plots
+    from arnnedvsc_ros.safe_json import write_json
 
     # every check before the loop runs: a bad value or path never costs a simulation
     overrides = guards.with_duration(params.parse_set(args.overrides), args.duration)
@@ -68,17 +50,14 @@ def run(args: argparse.Namespace) -> int:
     def progress(k: int, steps: int) -> None:
         line.show(f"  step {k}/{steps} ({100 * k // max(steps, 1)} %)")
 
-    with np.errstate(all="ignore"):  # a diverging run is reported below, in one line
-        trace = run_values(values, None, None if line is None else progress)
+    done = run_set(values, None, None if line is None else progress)  # divergence: below
+    trace, m, div = done.trace, done.metrics, done.divergence
     if line is not None:
         progress(len(trace.t), len(trace.t))  # off a terminal the last line says it all ran
         line.end()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with np.errstate(all="ignore"):
-        m = metrics_of(trace, values)
     m["controller"] = values["controller.type"]
-    div = factory.divergence_of(trace, values)
     m.update(diverged_fields(div))
     written = [out / "metrics.json", out / "parameters.yaml"]
     write_json(m, written[0])  # NaN as null, like run's and analyze's metrics.json

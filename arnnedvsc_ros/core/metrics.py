@@ -12,6 +12,16 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
 
 
+def as_applied(u: np.ndarray) -> np.ndarray:
+    """The command the motor driver applied at each sample: a row with no (finite) command
+    holds the last one before it, and 0 V before the first (the driver's zero-order hold)."""
+    bad = ~np.isfinite(u).all(axis=1)
+    if not bad.any():
+        return u
+    last = np.maximum.accumulate(np.where(~bad, np.arange(len(u)), -1))
+    return np.where(last[:, None] >= 0, u[np.maximum(last, 0)], 0.0)
+
+
 def wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 

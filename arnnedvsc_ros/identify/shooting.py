@@ -85,9 +85,3 @@ class _Scratch:
 
 
 _SCRATCH = _Scratch()
-
-
-def wheel_to_body(rates: np.ndarray, r: float, sep: float) -> np.ndarray:
-    """[v, w] of wheel rates [phi_l, phi_r] (left = (v + L w/2)/r)."""
-    return np.column_stack([0.5 * r * (rates[:, 0] + rates[:, 1]),
-                            r * (rates[:, 0] - rates[:, 1]) / sep])

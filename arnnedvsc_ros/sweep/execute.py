@@ -25,10 +25,9 @@ from itertools import islice
 from pathlib import Path
 from typing import Any, TextIO
 
-import numpy as np
-
 from arnnedvsc_ros import limits
 from arnnedvsc_ros.progress import ProgressLine
+from arnnedvsc_ros.safe_json import json_safe
 
 RESULTS = "results.jsonl"
 
@@ -42,11 +41,8 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     The run is one compiled call (core/fast.py) where the plant and controller allow it, the
     step-by-step ``simulate`` otherwise or when the task says ``"fast": False`` (the same
     numbers either way; the benchmark times both)."""
-    from arnnedvsc_ros import factory
     from arnnedvsc_ros.core.divergence import divergence_line
-    from arnnedvsc_ros.core.fast import simulate_fast, supports
-    from arnnedvsc_ros.core.metrics import tracking_metrics
-    from arnnedvsc_ros.core.simulate import simulate
+    from arnnedvsc_ros.offline import run_set
 
     values = task["values"]
     rec: dict[str, Any] = {k: task.get(k) for k in ("key", "scenario", "controller", "set",
@@ -54,20 +50,11 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     rec["drawn"] = task.get("drawn", {})
     t0 = time.perf_counter()
     try:
-        plant = factory.build_plant(values)
-        ctrl = factory.build_controller(values)
-        ref = factory.build_reference(values)
-        steps = factory.steps_of(values)
-        run = simulate_fast if task.get("fast", True) and supports(ctrl, plant) else simulate
-        with np.errstate(all="ignore"):  # a diverged run is reported by its status
-            tr = run(ctrl, plant, ref, steps, values["sample_time"])
-            # the errors on the measured and on the true output (no noise, body rates)
-            m = tracking_metrics(tr.t, tr.y, tr.yd, tr.u, tr.pose, tr.pose_d, tr.saturated,
-                                 tr.sigma, steady_from=values["reference.ramp_time"],
-                                 y_true=tr.y if tr.y_true is None else tr.y_true)
-        div = factory.divergence_of(tr, values)
+        done = run_set(values, fast=task.get("fast", True))
+        m = {k: v for k, v in done.metrics.items() if k != "wall_s"}  # the record's own wall_s
+        div = done.divergence
         rec["status"] = "ok" if div is None else "diverged"
-        rec["metrics"] = {k: _clean(v) for k, v in m.items()}
+        rec["metrics"] = json_safe(m)
         rec["error"] = "" if div is None else divergence_line(div)
     except (ArithmeticError, ValueError, FloatingPointError) as exc:
         rec["status"] = "error"
@@ -75,16 +62,6 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
         rec["metrics"] = {}
     rec["wall_s"] = time.perf_counter() - t0
     return rec
-
-
-def _clean(v: Any) -> Any:
-    """JSON-safe numbers: NaN/inf as None."""
-    if isinstance(v, float | np.floating):
-        v = float(v)
-        return v if math.isfinite(v) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
 
 
 # --- the store --------------------------------------------------------------------------------
