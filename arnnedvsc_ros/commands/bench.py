@@ -116,11 +116,11 @@ def run(args: argparse.Namespace) -> int:
     if "core" in sections:
         fig.update(core_figures(args.steps))
     # The ROS and bag sections live with their code; each is optional.
-    for section, module, func in (("ros", "arnnedvsc_ros.runner.bench", "ros_benchmark"),
-                                  ("bag", "arnnedvsc_ros.bag.bench", "bag_benchmark"),
-                                  ("sweep", "arnnedvsc_ros.sweep.bench", "sweep_benchmark"),
-                                  ("identify", "arnnedvsc_ros.identify.bench",
-                                   "identify_benchmark")):
+    for section, module, func in (
+            ("ros", "arnnedvsc_ros.runner.timing_bench", "ros_benchmark"),
+            ("bag", "arnnedvsc_ros.bag.long_bag_bench", "bag_benchmark"),
+            ("sweep", "arnnedvsc_ros.sweep.throughput_bench", "sweep_benchmark"),
+            ("identify", "arnnedvsc_ros.identify.accuracy_bench", "identify_benchmark")):
         if section not in sections:
             continue
         try:

@@ -39,7 +39,8 @@ first-order estimator. Both are off in the paper presets, where the PI is the on
 
 Same interface as :class:`~arnnedvsc_ros.core.dvsc.DVSC`: ``step(y, yd) -> ControlOutput``,
 ``sample_offsets()``, ``reset()``, and a ``gains`` attribute that may be replaced live.
-Pure numpy.
+Each step is one call of the compiled ``pi_kernel.pi_step`` (the same kernel the whole-run
+path of core/fast.py runs), so this class only holds the state and the gains.
 """
 
 from __future__ import annotations

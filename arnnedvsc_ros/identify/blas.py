@@ -2,10 +2,10 @@
 
 The fit's linear algebra is many small products (LSMR steps on a sparse Jacobian, 8x8
 matrix exponentials); OpenBLAS spreads each over every core and, on a shared machine, its
-threads spin against the other processes. Measured on a 20 s bag at a load of 10 on 2
-cores: 23.8 s of CPU with the default threads, 4.2 s with one, the same estimates. This
-sets the thread count of the OpenBLAS libraries numpy and scipy loaded (by their exported
-``*set_num_threads*``), and restores it after; a BLAS it does not know is left alone.
+threads spin against the other processes (one thread: a fraction of the CPU, the same
+estimates; docs/design-notes.md has the figures). This sets the thread count of the
+OpenBLAS libraries numpy and scipy loaded (by their exported ``*set_num_threads*``), and
+restores it after; a BLAS it does not know is left alone.
 """
 
 from __future__ import annotations

@@ -386,8 +386,8 @@ def main_of(make: Callable[[], Node]) -> Callable[[], None]:
 
 # --- cheaper entities -----------------------------------------------------------------------
 # rclpy adds an incompatible-QoS event handler to every publisher and subscription by
-# default; each is one more waitable the executor rebuilds its wait set from on every wake-up
-# (measured: most of the executor's Python time at 400 Hz). The nodes do without them.
+# default; each is one more waitable the executor rebuilds its wait set from on every wake-up,
+# which at 400 Hz dominates the executor's Python time. The nodes do without them.
 
 def publisher(node: Node, msg_type, topic: str, qos):
     from rclpy.event_handler import PublisherEventCallbacks

@@ -12,8 +12,8 @@
   before stopping it, so the log says where it was stuck.
 * :func:`bound_teardown`: once a node's run is over and its work is closed (the recorder's
   bag finished), rclpy's node and DDS teardown gets a few seconds; if it is still stuck
-  then, its stacks go to the log and the process exits 0 (a CI run met a trajectory node
-  stuck in ``destroy_node`` for over 20 s).
+  then, its stacks go to the log and the process exits 0 (a DDS teardown can hang in
+  ``destroy_node``; docs/design-notes.md, "the runtime").
 * :func:`die_with_parent`: the runner (``arnnedvsc run``, the launch file) names itself in
   ``ARNNEDVSC_PARENT_PID``; the node asks the kernel for SIGTERM when that parent dies
   (``PR_SET_PDEATHSIG``), so a SIGKILLed runner leaves no node behind and the recorder

@@ -3,7 +3,7 @@
 A robot whose constants differ from config/excitation.yaml's by up to +-30 % (seeded)
 records the 60 s experiment with the preset's encoders and a little rate noise; a second,
 different experiment (60 % of the supply, 42 s) is held out. ``python -m
-arnnedvsc_ros.identify.bench [SECONDS]`` does the same for every robot of config/robots/.
+arnnedvsc_ros.identify.accuracy_bench [SECONDS]`` does the same for every robot of config/robots/.
 Figures: the wall and CPU seconds of reading the bag and identifying (the command's work
 without its plots), the worst error of an identified quantity against the truth, the
 held-out NRMSE, and the machine's load (the fit is single-threaded: on an idle machine its
@@ -136,7 +136,7 @@ def identify_benchmark(duration: float = 60.0, seed: int = 3) -> dict[str, float
 
 def gallery(duration: float = 60.0, seed: int = 3, names: list[str] | None = None
             ) -> list[str]:
-    """One line per robot of config/robots/ (``python -m arnnedvsc_ros.identify.bench
+    """One line per robot of config/robots/ (``python -m arnnedvsc_ros.identify.accuracy_bench
     [SECONDS [ROBOT ...]]``)."""
     rows = ["| robot | worst identified error | held-out NRMSE (true constants) | CPU s | "
             "kept by the rule | path after the ramp, identified / true model |",

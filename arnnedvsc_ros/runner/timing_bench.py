@@ -221,7 +221,7 @@ def ros_benchmark(duration_s: float = 60.0, config: str | Path | None = None,
 if __name__ == "__main__":
     import json
 
-    # python -m arnnedvsc_ros.runner.bench [SECONDS] [--one-process] [--priority N]
+    # python -m arnnedvsc_ros.runner.timing_bench [SECONDS] [--one-process] [--priority N]
     argv = sys.argv[1:]
     prio = int(argv[argv.index("--priority") + 1]) if "--priority" in argv else None
     d = float(argv[0]) if argv and not argv[0].startswith("--") else 60.0
