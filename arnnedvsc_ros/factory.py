@@ -23,7 +23,6 @@ from arnnedvsc_ros.core.dvsc import DVSC, Gains
 from arnnedvsc_ros.core.plants.base import NominalModel, Plant
 from arnnedvsc_ros.core.reference import Circle, FigureEight, Line, NarmaReference, Reference
 from arnnedvsc_ros.core.rnn import RNN, LearningRates
-from arnnedvsc_ros.core.robot_scales import with_derived_gains
 
 D = 2  # the delay of every example (two H_j are given; U(k-d-1) = U(k-3) appears in X)
 
@@ -40,7 +39,7 @@ def dmr_params(values: Mapping[str, Any]):
 
 def build_nominal(values: Mapping[str, Any]) -> NominalModel:
     """The controller's model: Example 1's f's (for both examples) or the DMR's (42)-(44)."""
-    values = with_derived_gains(values)
+    values = params.with_derived_gains(values)
     if is_narma(values):
         from arnnedvsc_ros.core.plants.narma import Example1Nominal
 
@@ -48,7 +47,7 @@ def build_nominal(values: Mapping[str, Any]) -> NominalModel:
     from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
 
     return DMRNominal(dmr_params(values), h=values["sample_time"],
-                      form=values["controller.nominal_form"],
+                      form=params.nominal_form_of(values),
                       friction_band=tuple(values["robot.friction_band"]))
 
 
@@ -116,7 +115,7 @@ def surface_gains(values: Mapping[str, Any]) -> Gains:
 
 
 def learning_rates(values: Mapping[str, Any]) -> LearningRates:
-    values = with_derived_gains(values)
+    values = params.with_derived_gains(values)
     return LearningRates(gamma=np.array(values["arnn.gamma"], dtype=float),
                          eta=np.array(values["arnn.eta"], dtype=float),
                          kappa=values["arnn.kappa"])
@@ -126,7 +125,7 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
                      ) -> DVSC | PIController:
     """DVSC, ARNNEDVSC or the PI baseline as ``controller.type`` (or ``controller``) says."""
     kind = controller or values["controller.type"]
-    values = with_derived_gains(values)
+    values = params.with_derived_gains(values)
     delay = params.compute_delay_of(values)  # a node passes its resolved value
     if kind == "pi":
         # the robot preset's pose loop and velocity estimator, where the preset has them
@@ -191,7 +190,7 @@ def robot_law_options(values: Mapping[str, Any]) -> dict[str, float]:
 def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
     """The robot loop's configuration, or None when every robot.* / pose_loop.* feature is
     off (the paper presets: the law runs bare)."""
-    values = with_derived_gains(values)
+    values = params.with_derived_gains(values)
     if values["robot.feedback"] == "measured" and values["robot.estimator_time_constant"] == 0.0 \
             and not values["pose_loop.enabled"]:
         return None
@@ -218,7 +217,7 @@ def robot_pose_gains(values: Mapping[str, Any]):
     """Kanayama's gains of ``pose_loop.*``, or None when the pose loop is off."""
     from arnnedvsc_ros.core.pose_loop import KanayamaGains
 
-    values = with_derived_gains(values)
+    values = params.with_derived_gains(values)
     if not values["pose_loop.enabled"]:
         return None
     return KanayamaGains(values["pose_loop.k_x"], values["pose_loop.k_y"],

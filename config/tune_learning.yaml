@@ -43,8 +43,10 @@ random:
   reference.radius: {uniform: [2.5, 3.25]}
   reference.omega: {uniform: [0.42, 0.50]}
 space:
-  arnn.gamma[0]: {low: 0.3, high: 10.0, log: true}
-  robot.learning_noise_level[*]: {low: 0.00003, high: 0.003, log: true}
+  arnn.gamma_relative[0]: {low: 0.3, high: 10.0, log: true}
+  # x [r / h, 2 r / (L h)]: 3e-5-3e-3 m/s, rad/s on the paper's DMR
+  robot.learning_noise_level_relative[0]: {low: 9.375e-7, high: 9.375e-5, log: true}
+  robot.learning_noise_level_relative[1]: {low: 1.171875e-7, high: 1.171875e-5, log: true}
   robot.learning_filter_time_constant: {low: 0.005, high: 0.1, log: true}
   robot.learn_in_stick_band: {choices: [true, false]}
 objective:

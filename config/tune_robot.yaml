@@ -48,31 +48,37 @@ random:
   reference.radius: {uniform: [0.833333, 1.083333], of: reference.radius}  # 2.5-3.25 m
   reference.omega: {uniform: [0.846774, 1.008065], of: reference.omega}    # 0.42-0.50
 space:
+  # the robot-specific gains through their relative parameters (robot.gains derived,
+  # docs/design-notes.md): dimensionless, so the ranges hold on any robot. On the paper's DMR
+  # they are the first round's absolute ranges (e.g. friction band 0.02-1 m/s = 0.08-4 x
+  # the stick band, k_y 0.1-50 1/m^2 = 0.00625-3.125 / L^2)
   robot.filter_time_constant: {low: 0.01, high: 0.5, log: true}
   robot.input_hold: {low: 0.0, high: 1.0}
   robot.surface_decay: {low: 0.0, high: 1.0}
-  robot.friction_band[*]: {low: 0.02, high: 1.0, log: true}
+  robot.friction_band_per_stick_band[*]: {low: 0.08, high: 4.0, log: true}
   robot.estimator_time_constant: {low: 0.001, high: 0.1, log: true}
-  robot.learning_filter_time_constant: {low: 0.005, high: 3.0, log: true}  # holds the preset's 0.0133
-  robot.input_scale[0]: {low: 0.3, high: 10.0, log: true}
-  robot.input_scale[1]: {low: 0.1, high: 5.0, log: true}
-  arnn.gamma[0]: {low: 0.01, high: 10.0, log: true}
-  arnn.gamma[1]: {low: 0.0001, high: 0.1, log: true}
-  arnn.gamma[2]: {low: 0.0001, high: 0.1, log: true}
+  # holds the preset's 0.0133
+  robot.learning_filter_time_constant: {low: 0.005, high: 3.0, log: true}
+  robot.input_scale_relative[0]: {low: 0.140625, high: 4.6875, log: true}     # x v_max
+  robot.input_scale_relative[1]: {low: 0.005859375, high: 0.29296875, log: true}  # x w_max
+  arnn.gamma_relative[0]: {low: 0.01, high: 10.0, log: true}
+  arnn.gamma_relative[1]: {low: 0.00045511, high: 0.45511, log: true}  # / v_max^2
+  arnn.gamma_relative[2]: {low: 0.00045511, high: 0.45511, log: true}
   arnn.eta[0]: {low: 0.00001, high: 0.01, log: true}
   arnn.neurons: {low: 2, high: 12}
-  robot.learning_noise_level[*]: {low: 0.00001, high: 0.01, log: true}
+  robot.learning_noise_level_relative[0]: {low: 3.125e-7, high: 3.125e-4, log: true}  # x r/h
+  robot.learning_noise_level_relative[1]: {low: 3.90625e-8, high: 3.90625e-5, log: true}
   robot.learn_in_stick_band: {choices: [true, false]}
-  pose_loop.k_x: {low: 0.1, high: 10.0, log: true}
-  pose_loop.k_y: {low: 0.1, high: 50.0, log: true}
-  pose_loop.k_theta: {low: 0.1, high: 10.0, log: true}
+  pose_loop.k_x_relative: {low: 0.01171875, high: 1.171875, log: true}  # x v_max / L
+  pose_loop.k_y_relative: {low: 0.00625, high: 3.125, log: true}        # / L^2
+  pose_loop.k_theta_relative: {low: 0.025, high: 2.5, log: true}        # / L
 objective:
   # the true [v, w] tracking as wheel ground speeds (w x L/2 = 0.125 m), the path after the
   # ramp (m), smoothness (V/step) and saturation. A broken constraint is a failure and all
   # failures score the same, so they are walls, not targets: chattering at issue 8's 0.05
   # V/step, du_max and saturation well outside theirs (2 V, 1 %).
   weights:
-    rms_v_true: 1.0
+    rms_v_true: {per: scale.top_speed, times: 2.1333333}      # 1 per m/s at 2.13 m/s
     rms_omega_true: {of: dmr.wheel_separation, times: 0.5}     # L/2 = 0.125 m
     pos_rms_after_ramp: {per: reference.radius, times: 3.0}    # 1 per m on 3 m
     chattering: {per: plant.supply_voltage, times: 2.4}        # 0.1 per V/step at 24 V

@@ -129,8 +129,9 @@ def test_no_import_cycles():
 
 
 # The parameter package in its own order: what a parameter is, the table, the rules between
-# parameters, then what reads presets; the values derived from a set need only the law.
-PARAMS_ORDER = ["param", "schema", "rules", "presets"]
+# parameters, then what reads presets; the values derived from a set need only the law. The
+# derived gains (gains) read the table, and the rules check them.
+PARAMS_ORDER = ["param", "schema", "gains", "rules", "presets"]
 
 
 def test_the_parameter_package_keeps_its_order():

@@ -232,7 +232,7 @@ def test_the_learning_rate_scales_by_the_noise_level(level, same):
     # (the base run learnt from its first sample) and the comparison measures that instead
     over = {"plant.scenario": "noise", "sim.duration": 2.0,
             "robot.model_correction_time_constant": 0.0}
-    base = params.load(ROBOT, {**over, "robot.learning_noise_level": [0.0, 0.0]})
+    base = params.load(ROBOT, {**over, "robot.learning_noise_level_relative": [0.0, 0.0]})
     scaled = params.load(ROBOT, {**over, "robot.learning_noise_level": [level, level]})
     w = []
     for values in (base, scaled):

@@ -52,9 +52,8 @@ def test_true_uncertainty_of_a_friction_error_is_what_the_model_structure_says()
     the exact form (42) infers the current from the
     last velocity differences, which already carry all but a (1 - a0^2) share of a constant
     torque error (derived from dmr_nominal.py's residual K p(k-3), K = a0^2 I)."""
-    v = params.load(CONFIG / "dmr_circle.yaml", {
-        **params.read_preset(CONFIG / "dmr_robot.yaml"), "plant.encoder_counts": 0,
-        "plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
+    v = params.load(CONFIG / "dmr_robot.yaml", {
+        "plant.encoder_counts": 0, "plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
         "scenario.inertia_scale": 1.0, "scenario.resistance_scale": 1.0,
         "scenario.friction_scale": 1.5, "sim.duration": 15.0})
     tr = uncertainty_trace(v)
@@ -63,7 +62,7 @@ def test_true_uncertainty_of_a_friction_error_is_what_the_model_structure_says()
     w = 0.496
     # the model's friction: the slip law, or inside robot.friction_band the straight line
     # through 0 that meets it at the band's edge (the parameter's definition)
-    band = v["robot.friction_band"][1]
+    band = params.with_derived_gains(v)["robot.friction_band"][1]
     tau_model = p.torque_law().slip(band) * w / band if w < band else p.torque_law().slip(w)
     dtau = 1.5 * p.torque_law().slip(w) - tau_model
     a0 = DMRNominal(p).coefficients["a0"]

@@ -416,7 +416,7 @@ def test_the_learning_spec_tunes_the_learning_only_and_asks_it_to_matter():
     robot = load_tune_spec(REPO / "config" / "tune_robot.yaml")
     learning = load_tune_spec(REPO / "config" / "tune_learning.yaml")
     names = {d.name for d in learning.space}
-    assert names == {"arnn.gamma", "robot.learning_noise_level",
+    assert names == {"arnn.gamma_relative", "robot.learning_noise_level_relative",
                      "robot.learning_filter_time_constant", "robot.learn_in_stick_band"}
     assert [n for n, _ in learning.groups({})] == [n for n, _ in robot.groups({})]
     ab = learning.objective.ablation

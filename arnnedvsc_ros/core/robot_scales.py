@@ -80,14 +80,6 @@ def robot_scales(supply: float, back_emf: Sequence[float], gear_ratio: Sequence[
                        stick_band=(float(stick_band[0]), float(stick_band[1])))
 
 
-def scales_of(values: Mapping[str, Any]) -> RobotScales:
-    """:func:`robot_scales` of a parameter set (flat names)."""
-    return robot_scales(values["controller.voltage_limit"], values["dmr.back_emf"],
-                        values["dmr.gear_ratio"], values["dmr.wheel_radius"],
-                        values["dmr.wheel_separation"], values["dmr.stick_band"],
-                        values["sample_time"])
-
-
 def derived_gains(s: RobotScales, rel: Mapping[str, Any]) -> dict[str, Any]:
     """The robot-specific settings (keys of :data:`DERIVED`) from the relative ones
     (``rel``, keyed by the relative names) on the robot of scales ``s``."""
@@ -106,11 +98,3 @@ def derived_gains(s: RobotScales, rel: Mapping[str, Any]) -> dict[str, Any]:
         "pose_loop.k_y": rel["pose_loop.k_y_relative"] / s.track ** 2,
         "pose_loop.k_theta": rel["pose_loop.k_theta_relative"] / s.track,
     }
-
-
-def with_derived_gains(values: Mapping[str, Any]) -> Mapping[str, Any]:
-    """``values`` with the settings of :data:`DERIVED` computed from the robot's constants
-    when ``robot.gains`` is ``derived``; ``values`` itself otherwise."""
-    if values.get("robot.gains", "explicit") != "derived":
-        return values
-    return {**values, **derived_gains(scales_of(values), values)}

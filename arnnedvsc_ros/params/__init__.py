@@ -4,7 +4,9 @@
 * :mod:`.schema`: the table (``SCHEMA``, ``BY_NAME``, defaults, which node declares what);
 * :mod:`.rules`: the rules between parameters and :func:`validate`;
 * :mod:`.presets`: YAML presets, ``--set`` values, :func:`load`;
-* :mod:`.derived`: values derived from a set (compute delay, plausible speeds, S* levels).
+* :mod:`.gains`: the robot-specific gains of ``robot.gains: derived`` on a set;
+* :mod:`.derived`: values derived from a set (compute delay, plausible speeds, S* levels,
+  the effective nominal form).
 
 No rclpy here: the ROS descriptor is built in ``arnnedvsc_ros.nodes.ros_params``. Every name
 is re-exported, so ``from arnnedvsc_ros.params import X`` and ``params.X`` read as before.
@@ -15,10 +17,12 @@ from arnnedvsc_ros.core.surface import schur_roots
 from arnnedvsc_ros.params.derived import (
     PLAUSIBLE_SPEED_FACTOR,
     compute_delay_of,
+    nominal_form_of,
     plausible_body_rates,
     plausible_wheel_rate,
     surface_lines,
 )
+from arnnedvsc_ros.params.gains import derived_of, overridden, scales_of, with_derived_gains
 from arnnedvsc_ros.params.param import (
     ALL_NODES,
     BOOL,
@@ -64,8 +68,10 @@ __all__ = [
     "ALL_NODES", "BOOL", "BY_NAME", "CTRL", "DOUBLE", "DOUBLES", "FAKE", "INT", "MAX_STEPS",
     "ODOMETRY", "PLANT", "PLAUSIBLE_SPEED_FACTOR", "REC", "ROBOT", "SCHEMA", "STR", "STRS",
     "TRAJ", "USES", "WATCHDOG", "Param", "ParameterError", "StrictLoader", "compute_delay_of",
-    "declared_by", "defaults", "flatten", "for_node", "gamma_of", "load", "load_yaml",
-    "markdown_table", "parse_set", "plausible_body_rates", "plausible_wheel_rate", "read_preset",
-    "read_yaml_mapping", "s_star", "schur_roots", "section_nodes", "surface_lines", "to_preset",
-    "validate",
+    "declared_by", "defaults", "derived_of", "flatten", "for_node", "gamma_of", "load",
+    "load_yaml", "markdown_table", "nominal_form_of", "overridden", "parse_set",
+    "plausible_body_rates",
+    "plausible_wheel_rate", "read_preset", "read_yaml_mapping", "s_star", "scales_of",
+    "schur_roots", "section_nodes", "surface_lines", "to_preset", "validate",
+    "with_derived_gains",
 ]

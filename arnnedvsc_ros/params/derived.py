@@ -1,7 +1,8 @@
 """Values derived from a parameter set that several readers need alike.
 
 The effective compute delay, the plausible speeds (the controller's input filter and the
-analysis) and the levels drawn with ||S|| (the offline plots and a bag's analysis).
+analysis), the levels drawn with ||S|| (the offline plots and a bag's analysis) and the
+effective nominal form.
 """
 
 from __future__ import annotations
@@ -53,3 +54,19 @@ def surface_lines(values: Mapping[str, Any]) -> dict[str, float]:
     if values["controller.type"] == "arnnedvsc":
         lines.update({"n_s1": values["arnn.ns1"], "n_s2": values["arnn.ns2"]})
     return lines
+
+
+# controller.nominal_form auto: the Euler form while the motors' L/R spans this many samples
+EULER_MIN_SAMPLES = 10.0
+
+
+def nominal_form_of(values: Mapping[str, Any]) -> str:
+    """The effective ``controller.nominal_form``: auto is the printed exact Euler form while
+    every motor's L/R >= EULER_MIN_SAMPLES sample times (the paper's 82 ms is 33), else the
+    zero-order hold, valid for any motor."""
+    form = values["controller.nominal_form"]
+    if form != "auto":
+        return form
+    tau = min(la / r for la, r in zip(values["dmr.inductance"], values["dmr.resistance"],
+                                       strict=True))
+    return "exact" if tau >= EULER_MIN_SAMPLES * values["sample_time"] else "zoh"

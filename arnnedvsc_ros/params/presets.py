@@ -11,6 +11,7 @@ from typing import Any
 import yaml
 
 from arnnedvsc_ros import limits
+from arnnedvsc_ros.core.robot_scales import DERIVED
 from arnnedvsc_ros.params.param import ALL_NODES, ParameterError
 from arnnedvsc_ros.params.rules import validate
 from arnnedvsc_ros.params.schema import BY_NAME
@@ -165,7 +166,23 @@ def load(config: str | Path | None = None, overrides: Mapping[str, Any] | None =
     if config is not None:
         values.update(read_preset(config))
     values.update(overrides or {})
-    return validate(values)
+    clean = validate(values)
+    _check_derived_given(values, clean)
+    return clean
+
+
+def _check_derived_given(given: Mapping[str, Any], clean: Mapping[str, Any]) -> None:
+    """robot.gains derived computes a derived setting left at its schema default, so one
+    given at that default (``robot.learning_noise_level: [0, 0]`` to turn it off) would be
+    derived instead: refused, naming the relative parameter that says it."""
+    if clean["robot.gains"] != "derived":
+        return
+    for name, rel in DERIVED.items():
+        if name in given and clean[name] == BY_NAME[name].default:
+            raise ParameterError(name, given[name], f"is its default, which robot.gains "
+                                 f"derived replaces by the derived value; set {rel} instead "
+                                 "(0 turns it off), or robot.gains explicit",
+                                 {"robot.gains": "derived"})
 
 
 def to_preset(values: Mapping[str, Any], node: str = "/**") -> str:

@@ -13,7 +13,10 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros.core.dvsc import gamma_of, s_star
+from arnnedvsc_ros.core.robot_scales import DERIVED
 from arnnedvsc_ros.core.surface import schur_roots
+from arnnedvsc_ros.limits import brief
+from arnnedvsc_ros.params.gains import derived_of, overridden
 from arnnedvsc_ros.params.param import ParameterError
 from arnnedvsc_ros.params.schema import BY_NAME, defaults
 
@@ -115,8 +118,29 @@ def _check_rules(v: Mapping[str, Any]) -> None:
                              f"{', '.join(stray)} is not one of left_wheel_names or "
                              "right_wheel_names", {"left_wheel_names": v["left_wheel_names"],
                                                    "right_wheel_names": v["right_wheel_names"]})
+    if v["robot.gains"] == "derived":
+        _check_derived(v)
     steps = v["sim.duration"] / v["sample_time"]
     if v["sim.duration"] > 0 and steps > MAX_STEPS:
         raise ParameterError("sim.duration", v["sim.duration"],
                              f"sim.duration / sample_time = {steps:.4g} samples; at most "
                              f"{MAX_STEPS:g} per run", {"sample_time": v["sample_time"]})
+
+
+def _check_derived(v: Mapping[str, Any]) -> None:
+    """robot.gains derived: the DMR's constants, and each derived setting within its range
+    (blamed on its relative parameter)."""
+    if v["plant.model"] != "dmr":
+        raise ParameterError("robot.gains", "derived", "derives the gains from the DMR's "
+                             "constants: needs plant.model dmr", {"plant.model": v["plant.model"]})
+    keep = set(overridden(v))
+    for name, value in derived_of(v).items():
+        if name in keep:
+            continue
+        try:
+            BY_NAME[name].check(value)
+        except ParameterError as exc:
+            rel = DERIVED[name]
+            raise ParameterError(rel, v[rel], f"gives {name} = {brief(value)} on this robot's "
+                                 f"constants, which {exc.rule}", {"robot.gains": "derived"}
+                                 ) from None

@@ -154,8 +154,10 @@ SCHEMA: tuple[Param, ...] = (
     _p("controller.nominal_form", STR, "exact", "", "DMR nominal model: the printed Euler "
        "(42)-(44) in its exact form or its printed truncation, valid while L/R >> "
        "sample_time; zoh, the motors and body discretised exactly over the sample time (any "
-       "motor); reduced, the body alone with the current algebraic (L/R << sample_time).",
-       (CTRL,), choices=("exact", "truncated", "zoh", "reduced"), read_only=True),
+       "motor); reduced, the body alone with the current algebraic (L/R << sample_time); "
+       "auto: exact while every L/R >= 10 sample times (the Euler a0 = 1 - h R/L >= 0.9), "
+       "else zoh (params.nominal_form_of).",
+       (CTRL,), choices=("exact", "truncated", "zoh", "reduced", "auto"), read_only=True),
     _p("controller.voltage_limit", DOUBLE, 24.0, "V", "Saturation of each voltage (1e6: "
        "none, for analysis).", (CTRL,), hi=1e6, **_POS),
     _p("controller.input_timeout", DOUBLE, 0.05, "s", "Hold the last voltage this long "
@@ -193,7 +195,7 @@ SCHEMA: tuple[Param, ...] = (
     _p("arnn.kappa", DOUBLE, 0.5, "", "Projection constant kappa (20).", (CTRL,), lo=0.0,
        hi=1e3),
     _p("arnn.gamma", DOUBLES, [0.001, 0.002, 0.004, 0.0005], "", "Learning rates "
-       "[gamma1..gamma4].", (CTRL,), length=4, hi=10.0, **_POS),
+       "[gamma1..gamma4].", (CTRL,), length=4, hi=1000.0, **_POS),
     _p("arnn.eta", DOUBLES, [0.15, 0.15, 0.15, 0.15], "", "e-modification rates "
        "[eta1..eta4].", (CTRL,), length=4, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
     _p("arnn.ns1", DOUBLE, 1.0, "", "||S|| above which learning is off (sigma = 0).", (CTRL,),
@@ -281,6 +283,38 @@ SCHEMA: tuple[Param, ...] = (
        (CTRL,), lo=0.0, hi=1000.0, read_only=True),
     _p("pose_loop.k_theta", DOUBLE, 3.0, "1/m", "Kanayama gain on the heading error.",
        (CTRL,), lo=0.0, hi=100.0, read_only=True),
+    # --- the same robot-specific settings relative to the robot (core/robot_scales.py) --------
+    # Their defaults give config/dmr_robot.yaml's tuned gains on the paper's constants.
+    _p("robot.gains", STR, "explicit", "", "explicit: robot.friction_band, robot.input_scale, "
+       "arnn.gamma, robot.learning_noise_level and pose_loop.k_* as given; derived: each "
+       "computed from its relative parameter below and the robot's constants (dmr.*, "
+       "controller.voltage_limit, sample_time), so one preset fits any robot; setting one "
+       "of them then is an error (docs/design-notes.md, `arnnedvsc params --check`).",
+       (CTRL,), choices=("explicit", "derived"), read_only=True),
+    _p("robot.friction_band_per_stick_band", DOUBLES, [3.778084, 3.778084], "",
+       "robot.gains derived: robot.friction_band = this x dmr.stick_band, per channel.",
+       (CTRL,), length=2, lo=0.0, hi=1000.0, read_only=True),
+    _p("robot.input_scale_relative", DOUBLES,
+       [2.2906078125000002, 0.145892578125, 10.0, 10.0], "", "robot.gains derived: "
+       "robot.input_scale = this x [v_max, w_max, V, V]: v_max = r V / (K_b N) the no-load "
+       "speed, w_max = 2 v_max / L, V = controller.voltage_limit.", (CTRL,), length=4,
+       lo=1e-6, hi=1e6, lo_open=True, read_only=True),
+    _p("arnn.gamma_relative", DOUBLES, [9.5802, 0.0010916386133333334, 0.39083167288888887,
+                                        0.0005], "", "robot.gains derived: arnn.gamma = "
+       "[g1, g2 / v_max^2, g3 / v_max^2, g4] (gamma1 and gamma4 are dimensionless; gamma2 "
+       "and gamma3 multiply the squared output units into the hidden weights).", (CTRL,),
+       length=4, lo=0.0, hi=10.0, lo_open=True, read_only=True),
+    _p("robot.learning_noise_level_relative", DOUBLES, [1.111459375e-05, 1.38932421875e-06],
+       "", "robot.gains derived: robot.learning_noise_level = this x [r / h, 2 r / (L h)] "
+       "(an encoder's noise on a rate is its count quantum times r / h; derived for the "
+       "preset's 4096 counts/rev: scale it by 4096 / counts for other encoders).", (CTRL,),
+       length=2, lo=0.0, hi=1.0, read_only=True),
+    _p("pose_loop.k_x_relative", DOUBLE, 0.853958203125, "", "robot.gains derived: "
+       "pose_loop.k_x = this x v_max / L.", (CTRL,), lo=0.0, hi=100.0, read_only=True),
+    _p("pose_loop.k_y_relative", DOUBLE, 0.090903125, "", "robot.gains derived: "
+       "pose_loop.k_y = this / L^2.", (CTRL,), lo=0.0, hi=100.0, read_only=True),
+    _p("pose_loop.k_theta_relative", DOUBLE, 0.2779125, "", "robot.gains derived: "
+       "pose_loop.k_theta = this / L.", (CTRL,), lo=0.0, hi=100.0, read_only=True),
     _p("plant.encoder_counts", INT, 0, "counts/rev", "Wheel encoders: wheel angles quantised "
        "to 2 pi / N and the rates the driver derives from them (difference over one "
        "period); 0: exact rates.", (PLANT,), lo=0, hi=10_000_000, read_only=True),

@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import limits, params
+from arnnedvsc_ros.core.robot_scales import CONSTANTS as ROBOT_CONSTANTS
 from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice")
@@ -108,12 +109,21 @@ def is_relative(value: Any) -> bool:
     return isinstance(value, Mapping) and set(value) in ({"of", "times"}, {"per", "times"})
 
 
+# robot scales a size may follow besides the parameters (core/robot_scales.RobotScales)
+SCALES = ("scale.top_speed", "scale.top_yaw_rate")
+
+
 def _reference(where: str, spec: Mapping[str, Any], key: str, plain: Mapping[str, Any]) -> Any:
-    """The value of the parameter ``spec[key]`` names, from ``plain`` (else its default)."""
+    """The value of the parameter ``spec[key]`` names, from ``plain`` (else its default), or
+    of a robot scale (:data:`SCALES`: the no-load speeds of the robot ``plain`` describes)."""
     name = spec[key]
+    if name in SCALES:
+        robot = {n: plain.get(n, params.BY_NAME[n].default) for n in ROBOT_CONSTANTS}
+        return float(getattr(params.scales_of(robot), str(name).removeprefix("scale.")))
     p = params.BY_NAME.get(str(name))
     if p is None:
-        raise ParameterError(f"{where}.{key}", name, "unknown parameter (see docs/parameters.md)")
+        raise ParameterError(f"{where}.{key}", name, "unknown parameter (see docs/parameters.md)"
+                             f" or robot scale ({', '.join(SCALES)})")
     ref = plain.get(p.name, p.default)
     if isinstance(ref, bool) or not isinstance(ref, int | float | list):
         raise ParameterError(f"{where}.{key}", name, "names a parameter without a number")

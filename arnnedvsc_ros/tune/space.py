@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from arnnedvsc_ros import params
+from arnnedvsc_ros.core.robot_scales import DERIVED
 from arnnedvsc_ros.params import ParameterError
 
 _KEY = re.compile(r"^(?P<name>[A-Za-z_][\w.]*)(\[(?P<index>\d+|\*)\])?$")
@@ -174,6 +175,9 @@ def base_point(dims: list[Dim], base: Mapping[str, Any]) -> dict[str, Any]:
     otherwise start from a point that is not the base."""
     point: dict[str, Any] = {}
     for d in dims:
+        if base.get("robot.gains") == "derived" and d.name in DERIVED:
+            raise _err(d.key, d.name, f"the base preset derives {d.name} from the robot's "
+                       f"constants (robot.gains derived): tune {DERIVED[d.name]} instead")
         value = base[d.name]
         if d.tied:
             if len(set(value)) != 1:

@@ -59,7 +59,7 @@
     controller:
       type: arnnedvsc
       mode: causal
-      nominal_form: exact
+      nominal_form: auto
       voltage_limit: 24.0
     surface:
       h1: [0.2, 0.2]
@@ -76,7 +76,9 @@
     arnn:
       beta_tilde: 0.005
       kappa: 0.5
-      gamma: [9.5802, 0.000239862, 0.0858761, 0.0005]
+      # arnn.gamma = [g1, g2 / v_max^2, g3 / v_max^2, g4]: [9.5802, 0.000239862, 0.0858761,
+      # 0.0005] here
+      gamma_relative: [9.5802, 0.0010916386133333334, 0.39083167288888887, 0.0005]
       eta: [1.47852e-05, 0.0001, 0.0001, 0.15]
       ns1: 1.0
       ns2: 0.9
@@ -85,21 +87,27 @@
       input_hold: 0.696608
       surface_decay: 0.0744797
       switching_scale: 0.0
-      friction_band: [0.944521, 0.944521]
+      # every robot-specific gain follows the robot's constants (docs/design-notes.md)
+      gains: derived
+      # robot.friction_band = this x dmr.stick_band: 0.944521 m/s, rad/s here
+      friction_band_per_stick_band: [3.778084, 3.778084]
       filter_time_constant: 0.0179092
       estimator_time_constant: 0.0148585
       learning_law: innovation
-      input_scale: [4.88663, 2.4899, 240.0, 240.0]
+      # robot.input_scale = this x [v_max, w_max, V, V]: [4.88663, 2.4899, 240, 240] here
+      input_scale_relative: [2.2906078125000002, 0.145892578125, 10.0, 10.0]
       learn_when_saturated: false
       learn_in_stick_band: true
       learning_filter_time_constant: 0.0132607
-      learning_noise_level: [0.000355667, 0.000355667]
+      # robot.learning_noise_level = this x [r / h, 2 r / (L h)]: 0.000355667 here
+      learning_noise_level_relative: [1.111459375e-05, 1.38932421875e-06]
       model_correction_time_constant: 0.125
       model_correction_slow_time_constant: 0.1
     pose_loop:
       enabled: true
-      k_x: 7.28711
-      k_y: 1.45445
-      k_theta: 1.11165
+      # k_x = this x v_max / L, k_y = this / L^2, k_theta = this / L: 7.28711, 1.45445, 1.11165 here
+      k_x_relative: 0.853958203125
+      k_y_relative: 0.090903125
+      k_theta_relative: 0.2779125
     sim:
       duration: 15.0
