@@ -284,3 +284,35 @@ def _learning(plt, learners, col, save) -> None:
     for ax in axes:
         outside_legend(ax, fontsize=7)
     save(fig, "learning.png")
+
+
+def uncertainty_figures(results: Sequence[Mapping], out: Path) -> list[Path]:
+    """One PNG per scenario of ``results`` (the robustness study's reruns with the true
+    Delta2 and the network's estimate recorded): estimate against truth, v and w, seed 0."""
+    plt = _plt()
+    paths = []
+    for res in results:
+        if "trace" not in res:
+            continue
+        tr = res["trace"]
+        t, d, e = np.array(tr["t"]), np.array(tr["delta"]), np.array(tr["delta_hat"])
+        fig, axes = plt.subplots(2, 1, figsize=(7.5, 4.2), sharex=True)
+        for i, (ax, name) in enumerate(zip(axes, ("v [m/s per step]", "w [rad/s per step]"),
+                                           strict=True)):
+            ax.plot(t, d[:, i], lw=0.8, color="tab:blue", label="true Delta2")
+            ax.plot(t, e[:, i], lw=1.2, color="tab:orange", label="network's estimate")
+            ax.set_ylabel(name, fontsize=8)
+            ax.grid(True, alpha=0.3)
+            lo, hi = np.nanpercentile(np.concatenate([d[:, i], e[:, i]]), [1, 99])
+            pad = 0.2 * (hi - lo) + 1e-9
+            ax.set_ylim(lo - pad, hi + pad)
+        axes[0].legend(fontsize=7, loc="upper right")
+        axes[0].set_title(f"{res['scenario']} (seed 0): the lumped uncertainty and its "
+                          "estimate", fontsize=9)
+        axes[1].set_xlabel("t [s]")
+        fig.tight_layout()
+        path = Path(out) / f"delta_{res['scenario']}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        paths.append(path)
+    return paths

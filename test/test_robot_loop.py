@@ -338,7 +338,7 @@ def test_the_model_correction_brings_slip_within_the_pis_tracking():
     """Issue 8's [v, w] target in slip, as the page reads it: over the page's 20 slip runs the
     median error after the ramp is within 1.2x of the PI's median; with the model open loop
     (the previous preset, the page's robot_open_model) it is not."""
-    from arnnedvsc_ros.commands.robustness import tracking_error
+    from arnnedvsc_ros.core.metrics import tracking_error
     from arnnedvsc_ros.sweep.execute import run_one
     from arnnedvsc_ros.sweep.spec import expand, load_spec
 

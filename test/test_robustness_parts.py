@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.commands.robustness import steady_voltages
-from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr import DMRParams, steady_voltages
 from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
+from arnnedvsc_ros.core.scenarios import steady_true_params
 from arnnedvsc_ros.sweep import expand, load_spec
 from arnnedvsc_ros.sweep.spec import controller_part
 from arnnedvsc_ros.sweep.uncertainty import uncertainty_trace
@@ -41,7 +41,7 @@ def test_steady_voltages_on_the_paper_circle():
     """equations.md section 9: the 6 m circle at 0.496 rad/s needs about u_l = 18.6 V,
     u_r = 15.1 V in steady state."""
     v = params.load(CONFIG / "dmr_circle.yaml")
-    ul, ur, _ = steady_voltages(v, 3.0 * 0.496, 0.496)
+    ul, ur, _ = steady_voltages(steady_true_params(v), 3.0 * 0.496, 0.496)
     assert ul == pytest.approx(18.6, abs=0.1)
     assert ur == pytest.approx(15.1, abs=0.1)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -207,3 +208,23 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
         else:
             out["pos_rms_after_ramp"] = out["pos_max_after_ramp"] = math.nan
     return out
+
+
+def tracking_error(row: Mapping[str, Any], half_track: float, after_ramp: bool = False) -> float:
+    """RMS wheel ground-speed error sqrt(e_v^2 + (L/2)^2 e_w^2) [m/s] of a run's metrics (its
+    true outputs ``rms_v_true``, ``rms_omega_true``), over the whole run or after the ramp
+    (``*_steady``); NaN where a metric is missing."""
+    suffix = "_steady" if after_ramp else ""
+    v, w = row.get(f"rms_v_true{suffix}"), row.get(f"rms_omega_true{suffix}")
+    if not isinstance(v, float) or not isinstance(w, float):
+        return math.nan
+    return math.sqrt(v * v + (half_track * w) ** 2)
+
+
+def ramp_share(err: float, after: float, duration: float, ramp: float) -> float:
+    """The share of a run's squared tracking error that falls inside the ramp,
+    1 - after^2 (T - T_r) / (err^2 T), from the whole-run and after-ramp RMS errors."""
+    if not (err > 0.0 and math.isfinite(after)):
+        return math.nan
+    return 1.0 - after * after * (duration - ramp) / (err * err * duration)
+

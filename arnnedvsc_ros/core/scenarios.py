@@ -159,6 +159,15 @@ def true_params(nominal: DMRParams, sc: Scenario) -> DMRParams:
     return scale_friction(p, sc.friction_scale) if sc.friction_scale != 1.0 else p
 
 
+def steady_true_params(values: Mapping[str, Any]) -> DMRParams:
+    """The true robot's constants of a run once its scenario has set in: :func:`true_params`,
+    and a floor change's friction (a payload or a pulse changes no constant of a steady
+    circle's balance: the payload needs no force at constant speed)."""
+    sc = Scenario.from_values(values)
+    p = true_params(DMRParams.from_values(values), sc)
+    return scale_friction(p, sc.floor_friction_scale) if sc.kind == "floor_change" else p
+
+
 class ScenarioDMRPlant(NoiseStream):
     """A :class:`DMRPlant` under a scenario: it changes the inner plant's constants,
     disturbance and state at the right steps and measures with noise/odometry (the compiled

@@ -219,6 +219,18 @@ def steady_state(p: DMRParams, v: float, w: float, force: float, torque: float
             il, ir)
 
 
+def steady_voltages(p: DMRParams, v: float, w: float, extra: tuple[float, float] = (0.0, 0.0)
+                    ) -> tuple[float, float, float]:
+    """(u_l, u_r, the larger wheel force [N]) the robot ``p`` needs to hold (v, w) in steady
+    state: slip friction (40) plus ``extra`` [N, N m] against the motion, then
+    :func:`steady_state` ((33)-(36) with zero acceleration and di/dt = 0)."""
+    force = p.force_law().slip(v) + extra[0]
+    torque = p.torque_law().slip(w) + extra[1]
+    ul, ur, il, ir = steady_state(p, v, w, force, torque)
+    kl, kr = p.force_gains()
+    return ul, ur, max(abs(kl * il), abs(kr * ir))
+
+
 def current_derivative(p: DMRParams, v: float, w: float, il: float, ir: float,
                        u: Sequence[float]) -> Pair:
     """d/dt [i_l, i_r] of (35)-(36): (u - R i - K_b N (v +- L w / 2) / r) / L_a."""
