@@ -6,8 +6,8 @@ import sys
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "arnnedvsc_ros"
-NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "identify", "params.py", "factory.py",
-          "plots.py", "limits.py"]
+NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "identify", "params", "factory.py",
+          "offline.py", "plots.py", "limits.py", "safe_json.py"]
 
 
 def _imports(path: Path) -> set[str]:
@@ -48,9 +48,9 @@ def test_offline_commands_run_with_rclpy_unimportable(tmp_path):
 # ones inside functions: a lazy import still couples the layers.
 LAYERS = [
     ["__init__", "core", "limits"],
-    ["params", "topics", "progress"],
+    ["params", "topics", "progress", "safe_json"],
     ["factory"],
-    ["bag", "plots"],
+    ["offline", "bag", "plots"],
     ["analysis", "sweep", "nodes"],
     ["runner", "tune", "identify"],
     ["commands"],
@@ -126,3 +126,26 @@ def test_no_import_cycles():
         if node not in seen:
             visit(node, [node])
     assert cycles == []
+
+
+# The parameter package in its own order: what a parameter is, the table, the rules between
+# parameters, then what reads presets; the values derived from a set need only the law. The
+# derived gains (gains) read the table, and the rules check them.
+PARAMS_ORDER = ["param", "schema", "gains", "rules", "presets"]
+
+
+def test_the_parameter_package_keeps_its_order():
+    graph = _graph()
+    mods = {m.split(".")[2]: deps for m, deps in graph.items()
+            if m.startswith("arnnedvsc_ros.params.")}
+    assert set(PARAMS_ORDER) | {"derived"} <= set(mods), "the parameter package's files moved"
+    bad = []
+    for m, deps in mods.items():
+        for d in deps:
+            if not d.startswith("arnnedvsc_ros.params."):
+                continue
+            dep = d.split(".")[2]
+            if m == "derived" or dep == "derived" or (
+                    PARAMS_ORDER.index(dep) >= PARAMS_ORDER.index(m)):
+                bad.append(f"params.{m} imports params.{dep}")
+    assert bad == []
