@@ -20,32 +20,12 @@ from arnnedvsc_ros.bag.simbag import write_trace
 from arnnedvsc_ros.cli import main
 from arnnedvsc_ros.core.excitation import Excitation, ExcitationConfig
 from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.identify.accuracy_bench import off_robot
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "excitation.yaml"
-PERTURBED = ("inertia", "force_viscous", "torque_viscous", "inductance", "back_emf",
-             "torque_constant", "resistance", "force_coulomb", "force_stribeck",
-             "torque_coulomb", "torque_stribeck")
-
-
 def preset(duration: float, **over) -> dict:
     return params.load(CONFIG, {"sim.duration": duration, "excitation.max_duration": duration,
                                 **over})
-
-
-def truth_of(values: dict, seed: int) -> dict:
-    """The preset with every constant of PERTURBED scaled by a factor in [0.7, 1.3]."""
-    rng = np.random.default_rng(seed)
-    t = dict(values)
-    for name in PERTURBED:
-        v = values[f"dmr.{name}"]
-        t[f"dmr.{name}"] = [x * rng.uniform(0.7, 1.3) for x in v] if isinstance(v, list) \
-            else v * rng.uniform(0.7, 1.3)
-    for drop, coul in (("dmr.force_stribeck", "dmr.force_coulomb"),
-                       ("dmr.torque_stribeck", "dmr.torque_coulomb")):
-        t[drop] = [d if abs(d) < abs(c) else 0.9 * c for d, c in zip(t[drop], t[coul],
-                                                                       strict=True)]
-    t["plant.noise_std"] = [0.002, 0.005]
-    return params.validate(t)
 
 
 def record(path: Path, values: dict, truth: dict, controller=None) -> Path:
@@ -133,7 +113,7 @@ def test_max_voltage_above_the_controller_limit_is_refused():
 
 def test_identify_finds_the_true_constants_and_predicts_a_second_experiment(tmp_path):
     values = preset(12.0)  # a short experiment: the bench times the 60 s one
-    truth = truth_of(values, seed=3)
+    truth = off_robot(values, seed=3)  # every constant off by up to +-30 %
     fit_bag = record(tmp_path / "fit", values, truth)
     val_values = preset(8.0, **{"excitation.max_voltage": 15.0, "seed": 7})
     val_bag = record(tmp_path / "val", val_values, truth)
