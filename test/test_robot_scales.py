@@ -170,3 +170,26 @@ def test_a_tune_follows_the_robot_through_the_relative_gains():
     tb = params.read_preset(CONFIG / "robots" / "turtlebot3_burger.yaml")
     assert relative("w", spec, params.read_preset(ROBOT)) == pytest.approx(0.9 / 1.92)
     assert relative("w", spec, tb) == pytest.approx(0.0061 * 258.5 / (0.033 * 12.0))
+
+
+def test_params_check_names_what_is_derived_and_what_to_measure(capsys):
+    from arnnedvsc_ros.cli import main
+
+    path = CONFIG / "robots" / "warehouse_60kg.yaml"
+    assert main(["params", "--check", str(path)]) == 0
+    out = capsys.readouterr().out
+    derived = params.with_derived_gains(params.load(path))
+    k_y = next(line for line in out.splitlines() if line.strip().startswith("pose_loop.k_y "))
+    assert f"= {derived['pose_loop.k_y']:.4g} (derived)" in k_y
+    measure = out[out.index("not derived"):]
+    for name in ("dmr.mass", "dmr.back_emf", "dmr.stick_band", "plant.supply_voltage",
+                 "robot.estimator_time_constant", "arnn.ns2"):
+        line = next(x for x in measure.splitlines() if name in x)
+        assert "measure:" in line, name
+    # an explicit preset is told what derived would give; the paper's law has none of these
+    from arnnedvsc_ros.commands.params_cmd import robot_report
+
+    explicit = robot_report(params.load(ROBOT, {"robot.gains": "explicit"}))
+    assert sum("robot.gains derived would give" in line for line in explicit) == len(DERIVED)
+    assert main(["params", "--check", str(CONFIG / "dmr_circle.yaml")]) == 0
+    assert "no robot-specific loop setting" in capsys.readouterr().out
