@@ -8,7 +8,11 @@
 # --trials 120` (design-notes: why 89 and not the best, 96); the network's input U is divided
 # by 240 V, not 24 (design-notes: a sample-rate oscillation). The model correction (0.125 s /
 # 0.1 s) is the fourth round's (design-notes: the model follows the robot; slip).
-# docs/robustness.md compares them over 20 seeds.
+# docs/robustness.md compares them over 20 seeds. The robot-specific gains are written
+# relative to the robot (robot.gains derived: per stick band, per top speed r V / (K_b N), per
+# supply, per wheel track; docs/design-notes.md), and on this robot give the tuned numbers
+# exactly, so a robot of its own needs only its dmr.*, supply and reference (config/robots/);
+# `arnnedvsc params --check` prints the gains on its constants and what else to measure.
 /**:
   ros__parameters:
     sample_time: 0.0025
@@ -26,6 +30,8 @@
     controller:
       type: arnnedvsc
       mode: causal
+      # auto: the printed Euler form (42)-(44) while L/R >= 10 sample times, else the
+      # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 24.0
     surface:

@@ -9,7 +9,9 @@
 # around the base preset's own, the payload, pushes and traction are per kg (kg m^2) of the
 # robot, omega's weight is its half track, the voltage walls a share of its supply. On the
 # paper's DMR (20 kg, 24 V, L = 0.25 m, a 3 m circle at 0.496 rad/s) they are the sizes of
-# issue 8; for another robot change `base:` only.
+# issue 8; for another robot change `base:` only. The gains are tuned through their relative
+# parameters (robot.gains derived: per stick band, top speed, supply and track; the rms_v
+# weight per top speed), so the ranges below are dimensionless and hold on any gallery robot.
 base: dmr_robot.yaml
 set:
   sim.duration: 15.0

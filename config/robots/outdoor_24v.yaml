@@ -1,10 +1,13 @@
-# The robot preset's loop (config/dmr_robot.yaml: internal-model feedback, innovation learning,
-# velocity estimator for 4096-count encoders, pose loop) on a 15 kg, 24 V outdoor robot (a four-
-# wheeler class chassis driven as a differential pair). Only the robot's constants (dmr.*), its
-# supply and a reference it can follow differ from the preset; the model is the exact zero-
-# order-hold one (controller.nominal_form zoh), since L/R = 0.63 ms is a quarter of the sample
-# time (the Euler form's a0 = -3.0). The loop's gains are still the paper robot's (issue 17 item
-# 2: not yet derived from the constants).
+# The robot preset (config/dmr_robot.yaml: internal-model feedback, innovation learning, a
+# velocity estimator for 4096-count encoders, a pose loop) on a 15 kg, 24 V outdoor robot (a
+# four-wheeler class chassis driven as a differential pair). Only the robot's constants
+# (dmr.*), its supply and a reference it can follow differ from the preset. Everything else
+# follows them: the model form (controller.nominal_form auto: the zero-order hold, since L/R
+# = 0.63 ms is a quarter of the sample time and the Euler form's a0 would be -3.0) and the
+# gains (robot.gains derived; `arnnedvsc params --check` prints them): top speed r V / (K_b N)
+# = 1.71 m/s, top yaw rate 8.6 rad/s, so friction band 3.78 x the stick band = [0.038 m/s,
+# 0.15 rad/s], input scale [3.93 m/s, 1.25 rad/s, 240 V], k_x 3.66 /s, k_y 0.57 /m^2,
+# k_theta 0.69 /m.
 #   arnnedvsc sim --config config/robots/outdoor_24v.yaml --duration 20 --out out/outdoor_24v
 /**:
   ros__parameters:
@@ -60,6 +63,8 @@
     controller:
       type: arnnedvsc
       mode: causal
+      # auto: the printed Euler form (42)-(44) while L/R >= 10 sample times, else the
+      # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 24.0
     surface:

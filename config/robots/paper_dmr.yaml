@@ -1,9 +1,12 @@
-# The robot preset's loop (config/dmr_robot.yaml: internal-model feedback, innovation learning,
-# velocity estimator for 4096-count encoders, pose loop) on the paper's DMR (Hwang & Hung 2019,
-# Table I). Only the robot's constants (dmr.*), its supply and a reference it can follow differ
-# from the preset; the model is the printed Euler form (42)-(44) in its exact form, valid here
-# because L/R = 82 ms is 33 sample times. The loop's gains are still the paper robot's (issue 17
-# item 2: not yet derived from the constants).
+# The robot preset (config/dmr_robot.yaml: internal-model feedback, innovation learning, a
+# velocity estimator for 4096-count encoders, a pose loop) on the paper's DMR (Hwang & Hung
+# 2019, Table I). Only the robot's constants (dmr.*), its supply and a reference it can follow
+# differ from the preset. Everything else follows them: the model form (controller.nominal_form
+# auto: the printed Euler form (42)-(44), since L/R = 82 ms is 33 sample times) and the gains
+# (robot.gains derived; `arnnedvsc params --check` prints them): top speed r V / (K_b N) = 2.13
+# m/s, top yaw rate 17.1 rad/s, so friction band 3.78 x the 0.25 stick band = 0.94 m/s, input
+# scale [4.89 m/s, 2.49 rad/s, 240 V], k_x 7.29 /s, k_y 1.45 /m^2, k_theta 1.11 /m: the tuned
+# preset's own numbers, since the preset was tuned on this robot.
 #   arnnedvsc sim --config config/robots/paper_dmr.yaml --duration 20 --out out/paper_dmr
 /**:
   ros__parameters:
@@ -59,6 +62,8 @@
     controller:
       type: arnnedvsc
       mode: causal
+      # auto: the printed Euler form (42)-(44) while L/R >= 10 sample times, else the
+      # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 24.0
     surface:

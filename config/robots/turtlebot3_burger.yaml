@@ -1,10 +1,13 @@
-# The robot preset's loop (config/dmr_robot.yaml: internal-model feedback, innovation learning,
-# velocity estimator for 4096-count encoders, pose loop) on a TurtleBot3-Burger-class robot (1
-# kg, 12 V, XL430-class geared motors). Only the robot's constants (dmr.*), its supply and a
-# reference it can follow differ from the preset; the model is the exact zero-order-hold one
-# (controller.nominal_form zoh), since L/R = 0.12 ms is a twentieth of the sample time (the
-# Euler form's a0 = -20.5). The loop's gains are still the paper robot's (issue 17 item 2: not
-# yet derived from the constants).
+# The robot preset (config/dmr_robot.yaml: internal-model feedback, innovation learning, a
+# velocity estimator for 4096-count encoders, a pose loop) on a TurtleBot3-Burger-class robot
+# (1 kg, 12 V, XL430-class geared motors). Only the robot's constants (dmr.*), its supply and a
+# reference it can follow differ from the preset. Everything else follows them: the model form
+# (controller.nominal_form auto: the zero-order hold, since L/R = 0.12 ms is a twentieth of
+# the sample time and the Euler form's a0 would be -20.5) and the gains (robot.gains derived;
+# `arnnedvsc params --check` prints them): top speed r V / (K_b N) = 0.25 m/s, top yaw rate
+# 3.1 rad/s, so friction band 3.78 x the stick band = [0.019 m/s, 0.11 rad/s] (the paper's
+# 0.94 m/s would be four times the top speed), input scale [0.58 m/s, 0.46 rad/s, 120 V],
+# k_x 1.34 /s, k_y 3.55 /m^2, k_theta 1.74 /m (a smaller, slower robot).
 #   arnnedvsc sim --config config/robots/turtlebot3_burger.yaml --duration 20 --out out/turtlebot3_burger
 /**:
   ros__parameters:
@@ -60,6 +63,8 @@
     controller:
       type: arnnedvsc
       mode: causal
+      # auto: the printed Euler form (42)-(44) while L/R >= 10 sample times, else the
+      # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 12.0
     surface:

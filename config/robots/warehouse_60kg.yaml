@@ -1,9 +1,12 @@
-# The robot preset's loop (config/dmr_robot.yaml: internal-model feedback, innovation learning,
-# velocity estimator for 4096-count encoders, pose loop) on a 60 kg, 48 V warehouse robot with 1
-# mH motors. Only the robot's constants (dmr.*), its supply and a reference it can follow differ
-# from the preset; the model is the exact zero-order-hold one (controller.nominal_form zoh),
-# since L/R = 1 ms is below the 2.5 ms sample time (the Euler form's a0 = -1.5). The loop's
-# gains are still the paper robot's (issue 17 item 2: not yet derived from the constants).
+# The robot preset (config/dmr_robot.yaml: internal-model feedback, innovation learning, a
+# velocity estimator for 4096-count encoders, a pose loop) on a 60 kg, 48 V warehouse robot
+# with 1 mH motors. Only the robot's constants (dmr.*), its supply and a reference it can
+# follow differ from the preset. Everything else follows them: the model form
+# (controller.nominal_form auto: the zero-order hold, since L/R = 1 ms is below the 2.5 ms
+# sample time and the Euler form's a0 would be -1.5) and the gains (robot.gains derived;
+# `arnnedvsc params --check` prints them): top speed r V / (K_b N) = 1.6 m/s, top yaw rate
+# 6.4 rad/s, so friction band 3.78 x the stick band = [0.038 m/s, 0.15 rad/s], input scale
+# [3.67 m/s, 0.93 rad/s, 480 V], k_x 2.73 /s, k_y 0.36 /m^2, k_theta 0.56 /m (a 0.5 m track).
 #   arnnedvsc sim --config config/robots/warehouse_60kg.yaml --duration 20 --out out/warehouse_60kg
 /**:
   ros__parameters:
@@ -59,6 +62,8 @@
     controller:
       type: arnnedvsc
       mode: causal
+      # auto: the printed Euler form (42)-(44) while L/R >= 10 sample times, else the
+      # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 48.0
     surface:
