@@ -1,4 +1,4 @@
-# The tune of the robot preset (config/dmr_robot.yaml): 18 of its gains, scored over the
+# The tune of the robot preset (config/dmr_robot.yaml): 19 of its gains, scored over the
 # robustness page's twelve scenarios of issue 8 (config/sweep_full.yaml: same names, sizes and
 # sensing, exact rates but in encoders_noise) plus two with the preset's own 4096-count
 # encoders (the sensing a robot has), x 2 seeds of 15 s circles: 28 runs a trial, and 14
