@@ -232,7 +232,7 @@ def test_the_learning_rate_scales_by_the_noise_level(level, same):
     # (the base run learnt from its first sample) and the comparison measures that instead
     over = {"plant.scenario": "noise", "sim.duration": 2.0,
             "robot.model_correction_time_constant": 0.0}
-    base = params.load(ROBOT, {**over, "robot.learning_noise_level": [0.0, 0.0]})
+    base = params.load(ROBOT, {**over, "robot.learning_noise_level_relative": [0.0, 0.0]})
     scaled = params.load(ROBOT, {**over, "robot.learning_noise_level": [level, level]})
     w = []
     for values in (base, scaled):
@@ -338,7 +338,7 @@ def test_the_model_correction_brings_slip_within_the_pis_tracking():
     """Issue 8's [v, w] target in slip, as the page reads it: over the page's 20 slip runs the
     median error after the ramp is within 1.2x of the PI's median; with the model open loop
     (the previous preset, the page's robot_open_model) it is not."""
-    from arnnedvsc_ros.commands.robustness import tracking_error
+    from arnnedvsc_ros.core.metrics import tracking_error
     from arnnedvsc_ros.sweep.execute import run_one
     from arnnedvsc_ros.sweep.spec import expand, load_spec
 

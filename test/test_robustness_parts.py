@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.commands.robustness import steady_voltages
-from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr import DMRParams, steady_voltages
 from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
+from arnnedvsc_ros.core.scenarios import steady_true_params
 from arnnedvsc_ros.sweep import expand, load_spec
 from arnnedvsc_ros.sweep.spec import controller_part
 from arnnedvsc_ros.sweep.uncertainty import uncertainty_trace
@@ -41,7 +41,7 @@ def test_steady_voltages_on_the_paper_circle():
     """equations.md section 9: the 6 m circle at 0.496 rad/s needs about u_l = 18.6 V,
     u_r = 15.1 V in steady state."""
     v = params.load(CONFIG / "dmr_circle.yaml")
-    ul, ur, _ = steady_voltages(v, 3.0 * 0.496, 0.496)
+    ul, ur, _ = steady_voltages(steady_true_params(v), 3.0 * 0.496, 0.496)
     assert ul == pytest.approx(18.6, abs=0.1)
     assert ur == pytest.approx(15.1, abs=0.1)
 
@@ -52,9 +52,8 @@ def test_true_uncertainty_of_a_friction_error_is_what_the_model_structure_says()
     the exact form (42) infers the current from the
     last velocity differences, which already carry all but a (1 - a0^2) share of a constant
     torque error (derived from dmr_nominal.py's residual K p(k-3), K = a0^2 I)."""
-    v = params.load(CONFIG / "dmr_circle.yaml", {
-        **params.read_preset(CONFIG / "dmr_robot.yaml"), "plant.encoder_counts": 0,
-        "plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
+    v = params.load(CONFIG / "dmr_robot.yaml", {
+        "plant.encoder_counts": 0, "plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
         "scenario.inertia_scale": 1.0, "scenario.resistance_scale": 1.0,
         "scenario.friction_scale": 1.5, "sim.duration": 15.0})
     tr = uncertainty_trace(v)
@@ -63,7 +62,7 @@ def test_true_uncertainty_of_a_friction_error_is_what_the_model_structure_says()
     w = 0.496
     # the model's friction: the slip law, or inside robot.friction_band the straight line
     # through 0 that meets it at the band's edge (the parameter's definition)
-    band = v["robot.friction_band"][1]
+    band = params.with_derived_gains(v)["robot.friction_band"][1]
     tau_model = p.torque_law().slip(band) * w / band if w < band else p.torque_law().slip(w)
     dtau = 1.5 * p.torque_law().slip(w) - tau_model
     a0 = DMRNominal(p).coefficients["a0"]

@@ -55,11 +55,11 @@ def step_times(controller: str, steps: int) -> np.ndarray:
 
 
 def sim_wall(duration: float = 60.0) -> float:
-    from arnnedvsc_ros.commands.sim import run_values
+    from arnnedvsc_ros.offline import run_set
 
     values = params.load(CONFIG)
     t0 = time.perf_counter()
-    run_values(values, duration)
+    run_set(values, duration)
     return time.perf_counter() - t0
 
 
@@ -116,11 +116,11 @@ def run(args: argparse.Namespace) -> int:
     if "core" in sections:
         fig.update(core_figures(args.steps))
     # The ROS and bag sections live with their code; each is optional.
-    for section, module, func in (("ros", "arnnedvsc_ros.runner.bench", "ros_benchmark"),
-                                  ("bag", "arnnedvsc_ros.bag.bench", "bag_benchmark"),
-                                  ("sweep", "arnnedvsc_ros.sweep.bench", "sweep_benchmark"),
-                                  ("identify", "arnnedvsc_ros.identify.bench",
-                                   "identify_benchmark")):
+    for section, module, func in (
+            ("ros", "arnnedvsc_ros.runner.timing_bench", "ros_benchmark"),
+            ("bag", "arnnedvsc_ros.bag.long_bag_bench", "bag_benchmark"),
+            ("sweep", "arnnedvsc_ros.sweep.throughput_bench", "sweep_benchmark"),
+            ("identify", "arnnedvsc_ros.identify.accuracy_bench", "identify_benchmark")):
         if section not in sections:
             continue
         try:
