@@ -21,8 +21,8 @@ rates 0 and the robot below ``cmd_vel.stop_speed``) it also commands 0 and the l
 at the next command, so the pose loop tracks the pose integrated from the limited command
 from the robot's pose when that command began. A restart keeps the network's weights, puts
 the law's histories and model at the newest measured rates and blends its reference from
-them into the command over RESTART_BLEND_S (core/hold_recovery.py): from rest, with the
-robot moving, the first commands stepped by up to 9.8 V.
+them into the command over RESTART_BLEND_S (core/hold_recovery.py): a restart from rest
+with the robot moving made the first commands step.
 
 Also publishes ``limited_cmd_vel`` (TwistStamped: the reference the law tracks, its stamp
 the step's time) and /diagnostics once a second.
