@@ -193,3 +193,31 @@ def test_params_check_names_what_is_derived_and_what_to_measure(capsys):
     assert sum("robot.gains derived would give" in line for line in explicit) == len(DERIVED)
     assert main(["params", "--check", str(CONFIG / "dmr_circle.yaml")]) == 0
     assert "no robot-specific loop setting" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("robot", ["turtlebot3_burger", "warehouse_60kg"])
+def test_the_robot_tune_spec_follows_a_gallery_robot_with_only_its_base_changed(robot, tmp_path):
+    """config/tune_robot.yaml on another robot (its `base:` only): trial 0 is that robot's
+    preset, the weights and walls are its own (by hand from its file's constants), and the
+    scenarios' sizes follow its mass and reference."""
+    from arnnedvsc_ros.tune import load_tune_spec
+
+    text = (CONFIG / "tune_robot.yaml").read_text()
+    path = CONFIG / "robots" / f"{robot}.yaml"
+    spec_path = tmp_path / "tune.yaml"
+    spec_path.write_text(text.replace("base: dmr_robot.yaml", f"base: {path}"))
+    spec = load_tune_spec(spec_path)
+    raw = params.read_preset(path)
+    v_max = raw["dmr.wheel_radius"] * raw["controller.voltage_limit"] / (
+        raw["dmr.back_emf"][0] * raw["dmr.gear_ratio"][0])
+    w = spec.objective.weights
+    assert w["rms_v_true"] == pytest.approx(2.1333333 / v_max, rel=1e-12)
+    assert w["rms_omega_true"] == pytest.approx(0.5 * raw["dmr.wheel_separation"])
+    assert w["pos_rms_after_ramp"] == pytest.approx(3.0 / raw["reference.radius"])
+    assert spec.objective.constraints["chattering"][1] == pytest.approx(
+        0.0020833333 * raw["plant.supply_voltage"])
+    groups = dict(spec.groups({}))
+    payload = groups["payload"][0]["values"]
+    assert payload["scenario.payload_mass"] == pytest.approx(0.5 * raw["dmr.mass"])
+    radius = groups["nominal"][0]["values"]["reference.radius"]
+    assert 0.83 * raw["reference.radius"] <= radius <= 1.09 * raw["reference.radius"]
