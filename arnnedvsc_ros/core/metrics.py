@@ -172,6 +172,7 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
         "peak_voltage": float(np.max(np.abs(u))) if u.size else 0.0,
         "control_energy": float(np.sum(u * u) * dt),
     }
+    dist = None
     if pose is not None and pose_d is not None and np.isfinite(pose).all() \
             and np.isfinite(pose_d).all():
         dist = np.hypot(pose[:, 0] - pose_d[:, 0], pose[:, 1] - pose_d[:, 1])
@@ -195,25 +196,37 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
     e_true = None
     if y_true is not None:
         e_true = yd - np.asarray(y_true, float)[:len(t)]
-        out["rms_v_true"] = _rms(e_true[:, 0])
-        out["rms_omega_true"] = _rms(e_true[:, 1])
-        out["max_abs_v_err_true"] = float(np.max(np.abs(e_true[:, 0]))) if len(t) else math.nan
-        out["max_abs_omega_err_true"] = float(np.max(np.abs(e_true[:, 1]))) if len(t) \
-            else math.nan
+        out.update(_true_errors(e_true))
     if steady_from is not None:
-        late = t >= steady_from - 1e-12
-        if e_true is not None:
-            out["rms_v_true_steady"] = _rms(e_true[late, 0])
-            out["rms_omega_true_steady"] = _rms(e_true[late, 1])
-        ul = u[late]
-        out["chattering_steady"] = float(np.mean(np.abs(np.diff(ul, axis=0)))) \
-            if len(ul) > 1 else math.nan
-        out["rms_v_steady"] = _rms(e[late, 0])
-        out["rms_omega_steady"] = _rms(e[late, 1])
-        if "rms_pos" in out and not math.isnan(out["rms_pos"]):
-            # the distance to the desired pose once the reference has ramped up, in m
-            out["pos_rms_after_ramp"] = _rms(dist[late])
-            out["pos_max_after_ramp"] = float(np.max(dist[late])) if late.any() else math.nan
-        else:
-            out["pos_rms_after_ramp"] = out["pos_max_after_ramp"] = math.nan
+        out.update(_after_ramp(t >= steady_from - 1e-12, e, e_true, u,
+                               dist if not math.isnan(out["rms_pos"]) else None))
+    return out
+
+
+def _true_errors(e_true: np.ndarray) -> dict[str, float]:
+    """The errors on the true motion, E_true = Y_d - Y_true."""
+    n = len(e_true)
+    return {"rms_v_true": _rms(e_true[:, 0]), "rms_omega_true": _rms(e_true[:, 1]),
+            "max_abs_v_err_true": float(np.max(np.abs(e_true[:, 0]))) if n else math.nan,
+            "max_abs_omega_err_true": float(np.max(np.abs(e_true[:, 1]))) if n else math.nan}
+
+
+def _after_ramp(late: np.ndarray, e: np.ndarray, e_true: np.ndarray | None, u: np.ndarray,
+                dist: np.ndarray | None) -> dict[str, float]:
+    """The metrics over the samples ``late`` (t >= steady_from) only."""
+    out: dict[str, float] = {}
+    if e_true is not None:
+        out["rms_v_true_steady"] = _rms(e_true[late, 0])
+        out["rms_omega_true_steady"] = _rms(e_true[late, 1])
+    ul = u[late]
+    out["chattering_steady"] = float(np.mean(np.abs(np.diff(ul, axis=0)))) \
+        if len(ul) > 1 else math.nan
+    out["rms_v_steady"] = _rms(e[late, 0])
+    out["rms_omega_steady"] = _rms(e[late, 1])
+    if dist is not None:
+        # the distance to the desired pose once the reference has ramped up, in m
+        out["pos_rms_after_ramp"] = _rms(dist[late])
+        out["pos_max_after_ramp"] = float(np.max(dist[late])) if late.any() else math.nan
+    else:
+        out["pos_rms_after_ramp"] = out["pos_max_after_ramp"] = math.nan
     return out
