@@ -30,6 +30,41 @@ RATE_HZ = 400
 EPOCH_NS = 1_700_000_000_000_000_000
 
 
+def _batch(k: np.ndarray, h: float, radius: float, omega: float, r: float, sep: float,
+           rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """The synthetic signals of the samples ``k``: a noisy circle run with its stamps, receive
+    and answer times, wheel rates and controller/state rows."""
+    m = len(k)
+    t = k * h
+    stamps = EPOCH_NS + np.round(k * h * 1e9).astype(np.int64)
+    # receive times: the stamp plus a little transport jitter
+    recv = stamps + 200_000 + rng.integers(0, 100_000, m)
+    answer = recv + 300_000 + rng.integers(0, 200_000, m)
+    ramp = np.clip(t / 3.0, 0.0, 1.0)
+    yd = np.column_stack([radius * omega * ramp, omega * ramp])
+    y = yd + rng.normal(0.0, 0.01, (m, 2))
+    u = np.clip(4.0 * (yd - y) + 3.0, -24, 24) + rng.normal(0.0, 0.5, (m, 2))
+    th = omega * t
+    pose_d = np.column_stack([radius * np.sin(th), radius * (1 - np.cos(th)), th])
+    pose = pose_d + rng.normal(0.0, 0.01, (m, 3))
+    rates = np.column_stack([(y[:, 0] + 0.5 * sep * y[:, 1]) / r,
+                             (y[:, 0] - 0.5 * sep * y[:, 1]) / r])
+    state = np.zeros((m, len(topics.STATE_LABELS)))
+    ix = topics.STATE_INDEX
+    state[:, ix["s_norm"]] = np.abs(rng.normal(0.0, 0.3, m))
+    state[:, ix["sigma"]] = np.clip(10 * (1.0 - state[:, ix["s_norm"]]), 0, 1)
+    state[:, ix["learning"]] = state[:, ix["sigma"]] > 0
+    for i in range(4):
+        state[:, ix[f"w{i + 1}"]] = 1.0 + 0.1 * i + 1e-5 * k
+    state[:, ix["u_l"]], state[:, ix["u_r"]] = u[:, 0], u[:, 1]
+    state[:, ix["saturated"]] = np.any(np.abs(u) >= 24, axis=1)
+    state[:, ix["compute_us"]] = 40.0 + rng.normal(0.0, 3.0, m)
+    state[:, ix["y_v"]], state[:, ix["y_omega"]] = y[:, 0], y[:, 1]
+    state[:, ix["yd_v"]], state[:, ix["yd_omega"]] = yd[:, 0], yd[:, 1]
+    return {"t": t, "stamps": stamps, "recv": recv, "answer": answer, "yd": yd, "y": y,
+            "u": u, "pose_d": pose_d, "pose": pose, "rates": rates, "state": state}
+
+
 def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int = 20_000,
                     seed: int = 0, progress: bool = False) -> int:
     """A real-time-like run of ``duration_s`` at 400 Hz; returns the message count."""
@@ -70,40 +105,17 @@ def write_synthetic(path: str | Path, duration_s: float = 3600.0, *, batch: int 
         for start in range(0, n, batch):
             k = np.arange(start, min(start + batch, n))
             m = len(k)
-            t = k * h
-            stamps = EPOCH_NS + np.round(k * h * 1e9).astype(np.int64)
-            # receive times: the stamp plus a little transport jitter
-            recv = stamps + 200_000 + rng.integers(0, 100_000, m)
-            answer = recv + 300_000 + rng.integers(0, 200_000, m)
+            b = _batch(k, h, radius, omega, r, sep, rng)
+            stamps, recv, answer, y, yd, u, state = (b[x] for x in (
+                "stamps", "recv", "answer", "y", "yd", "u", "state"))
             sec, nsec = simbag._ns(stamps)
-            ramp = np.clip(t / 3.0, 0.0, 1.0)
-            yd = np.column_stack([radius * omega * ramp, omega * ramp])
-            y = yd + rng.normal(0.0, 0.01, (m, 2))
-            u = np.clip(4.0 * (yd - y) + 3.0, -24, 24) + rng.normal(0.0, 0.5, (m, 2))
-            th = omega * t
-            pose_d = np.column_stack([radius * np.sin(th), radius * (1 - np.cos(th)), th])
-            pose = pose_d + rng.normal(0.0, 0.01, (m, 3))
-            rates = np.column_stack([(y[:, 0] + 0.5 * sep * y[:, 1]) / r,
-                                     (y[:, 0] - 0.5 * sep * y[:, 1]) / r])
             ws = enc_ws.encode(m, {"header.stamp.sec": sec, "header.stamp.nanosec": nsec,
-                                   "position": rates * t[:, None], "velocity": rates,
-                                   "effort": u * 0.9})
-            state = np.zeros((m, len(topics.STATE_LABELS)))
-            ix = topics.STATE_INDEX
-            state[:, ix["s_norm"]] = np.abs(rng.normal(0.0, 0.3, m))
-            state[:, ix["sigma"]] = np.clip(10 * (1.0 - state[:, ix["s_norm"]]), 0, 1)
-            state[:, ix["learning"]] = state[:, ix["sigma"]] > 0
-            for i in range(4):
-                state[:, ix[f"w{i + 1}"]] = 1.0 + 0.1 * i + 1e-5 * k
-            state[:, ix["u_l"]], state[:, ix["u_r"]] = u[:, 0], u[:, 1]
-            state[:, ix["saturated"]] = np.any(np.abs(u) >= 24, axis=1)
-            state[:, ix["compute_us"]] = 40.0 + rng.normal(0.0, 3.0, m)
-            state[:, ix["y_v"]], state[:, ix["y_omega"]] = y[:, 0], y[:, 1]
-            state[:, ix["yd_v"]], state[:, ix["yd_omega"]] = yd[:, 0], yd[:, 1]
+                                   "position": b["rates"] * b["t"][:, None],
+                                   "velocity": b["rates"], "effort": u * 0.9})
             cs = enc_cs.encode(m, {"header.stamp.sec": sec, "header.stamp.nanosec": nsec,
                                    "position": state})
-            rf = simbag.encode_odometry(stamps, pose_d, yd)
-            od = simbag.encode_odometry(stamps, pose, y)
+            rf = simbag.encode_odometry(stamps, b["pose_d"], yd)
+            od = simbag.encode_odometry(stamps, b["pose"], y)
             mvb = np.tile(enc_mv.template, (m, 1))
             digits = np.frombuffer("".join(topics.answer_label(int(s)) for s in stamps).encode(),
                                    dtype=np.uint8).reshape(m, -1)
