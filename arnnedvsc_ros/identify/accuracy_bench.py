@@ -156,6 +156,39 @@ def gallery(duration: float = 60.0, seed: int = 3, names: list[str] | None = Non
     return rows
 
 
+def seeds_table(duration: float = 60.0, seeds: int = 5, names: list[str] | None = None
+                ) -> list[str]:
+    """The worst identified quantity of each robot over ``seeds`` truths (seeds 3, 4, ...):
+    how often a fit lands within 5 %, not only on the one truth of :func:`gallery`."""
+    rows = ["| robot | worst identified error per seed | within 5 % | held-out NRMSE, worst "
+            "(true constants' floor) |", "|---|---|---|---|"]
+    for cfg in sorted(ROBOTS.glob("*.yaml")):
+        if names and cfg.stem not in names:
+            continue
+        worst, nrmse, floor = [], [], []
+        for seed in range(3, 3 + seeds):
+            f = identify_case(cfg, duration, seed)
+            worst.append(f"{f['identify_worst_error_pct']:.3g} % ({f['_worst']})")
+            nrmse.append(f["identify_validation_nrmse_pct"])
+            floor.append(f["identify_validation_nrmse_truth_pct"])
+        ok = sum(float(w.split(" %")[0]) <= 5.0 for w in worst)
+        rows.append(f"| {cfg.stem} | {'; '.join(worst)} | {ok} of {seeds} | "
+                    f"{max(nrmse):.2f} % ({max(floor):.2f} %) |")
+        print(rows[-1], flush=True)
+    return rows
+
+
 if __name__ == "__main__":
-    print("\n".join(gallery(float(sys.argv[1]) if len(sys.argv) > 1 else 60.0,
-                            names=sys.argv[2:])))
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m arnnedvsc_ros.identify.accuracy_bench",
+                                 description="identify each gallery robot from a simulated "
+                                 "excitation against a seeded +-30 %% truth")
+    ap.add_argument("seconds", nargs="?", type=float, default=60.0)
+    ap.add_argument("robots", nargs="*", help="config/robots/ names (default: all)")
+    ap.add_argument("--seeds", type=int, default=0, help="N truths per robot (worst error "
+                    "per seed) instead of the one-truth table")
+    a = ap.parse_args()
+    rows = (seeds_table(a.seconds, a.seeds, a.robots) if a.seeds
+            else gallery(a.seconds, names=a.robots))
+    print("\n".join(rows))
