@@ -9,16 +9,17 @@ outputs against the reference, (c) the inputs, (d) ||S|| (Examples 1-2) or the x
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from arnnedvsc_ros import params
+from arnnedvsc_ros.core.metrics import rms
 from arnnedvsc_ros.offline import run_set
 from arnnedvsc_ros.params import surface_lines
 from arnnedvsc_ros.plots import draw_levels
+from arnnedvsc_ros.safe_json import write_json
 
 NAME = "reproduce"
 HELP = "Reproduce the paper's Figs. 2, 3, 5, 7, 8 and write a metrics table."
@@ -106,11 +107,11 @@ def run(args: argparse.Namespace) -> int:
             done = run_set(values)
             trace, m = done.trace, done.metrics
             tail = slice(-max(1, int(LAST * len(trace.t))), None)
-            m["rms_e_last"] = float(np.sqrt(np.mean((trace.yd[tail] - trace.y[tail]) ** 2)))
+            m["rms_e_last"] = rms(trace.yd[tail] - trace.y[tail])  # both channels
             results.setdefault(case, {})[ctrl] = m
             if ctrl == shown:
                 figure(trace, values, caption, out / f"{fig_name}.png")
-    (out / "metrics.json").write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    write_json(results, out / "metrics.json")  # NaN as null, like every metrics.json
     table = markdown_table(results)
     (out / "metrics.md").write_text(table)
     print(table)

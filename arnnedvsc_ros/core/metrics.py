@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 
 
-def _rms(x: np.ndarray) -> float:
+def rms(x: np.ndarray) -> float:
+    """sqrt(mean(x^2)) over every element; NaN for no element."""
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
 
 
@@ -161,8 +162,8 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
     out: dict[str, float] = {
         "steps": len(t),
         "duration_s": float(len(t) * dt),
-        "rms_v": _rms(e[:, 0]),
-        "rms_omega": _rms(e[:, 1]),
+        "rms_v": rms(e[:, 0]),
+        "rms_omega": rms(e[:, 1]),
         "iae_v": float(np.sum(np.abs(e[:, 0])) * dt),
         "iae_omega": float(np.sum(np.abs(e[:, 1])) * dt),
         "ise_v": float(np.sum(e[:, 0] ** 2) * dt),
@@ -177,10 +178,10 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
     if pose is not None and pose_d is not None and np.isfinite(pose).all() \
             and np.isfinite(pose_d).all():
         dist = np.hypot(pose[:, 0] - pose_d[:, 0], pose[:, 1] - pose_d[:, 1])
-        out["rms_pos"] = _rms(dist)
+        out["rms_pos"] = rms(dist)
         out["max_pos_err"] = float(np.max(dist)) if dist.size else math.nan
         out["final_pos_err"] = float(dist[-1]) if dist.size else math.nan
-        out["rms_heading"] = _rms(wrap(pose[:, 2] - pose_d[:, 2]))
+        out["rms_heading"] = rms(wrap(pose[:, 2] - pose_d[:, 2]))
     else:
         out["rms_pos"] = out["max_pos_err"] = out["final_pos_err"] = math.nan
     # du_max: the largest step-to-step change of any voltage after the first 0.1 s (the
@@ -207,7 +208,7 @@ def tracking_metrics(t: np.ndarray, y: np.ndarray, yd: np.ndarray, u: np.ndarray
 def _true_errors(e_true: np.ndarray) -> dict[str, float]:
     """The errors on the true motion, E_true = Y_d - Y_true."""
     n = len(e_true)
-    return {"rms_v_true": _rms(e_true[:, 0]), "rms_omega_true": _rms(e_true[:, 1]),
+    return {"rms_v_true": rms(e_true[:, 0]), "rms_omega_true": rms(e_true[:, 1]),
             "max_abs_v_err_true": float(np.max(np.abs(e_true[:, 0]))) if n else math.nan,
             "max_abs_omega_err_true": float(np.max(np.abs(e_true[:, 1]))) if n else math.nan}
 
@@ -217,16 +218,16 @@ def _after_ramp(late: np.ndarray, e: np.ndarray, e_true: np.ndarray | None, u: n
     """The metrics over the samples ``late`` (t >= steady_from) only."""
     out: dict[str, float] = {}
     if e_true is not None:
-        out["rms_v_true_steady"] = _rms(e_true[late, 0])
-        out["rms_omega_true_steady"] = _rms(e_true[late, 1])
+        out["rms_v_true_steady"] = rms(e_true[late, 0])
+        out["rms_omega_true_steady"] = rms(e_true[late, 1])
     ul = u[late]
     out["chattering_steady"] = float(np.mean(np.abs(np.diff(ul, axis=0)))) \
         if len(ul) > 1 else math.nan
-    out["rms_v_steady"] = _rms(e[late, 0])
-    out["rms_omega_steady"] = _rms(e[late, 1])
+    out["rms_v_steady"] = rms(e[late, 0])
+    out["rms_omega_steady"] = rms(e[late, 1])
     if dist is not None:
         # the distance to the desired pose once the reference has ramped up, in m
-        out["pos_rms_after_ramp"] = _rms(dist[late])
+        out["pos_rms_after_ramp"] = rms(dist[late])
         out["pos_max_after_ramp"] = float(np.max(dist[late])) if late.any() else math.nan
     else:
         out["pos_rms_after_ramp"] = out["pos_max_after_ramp"] = math.nan
