@@ -79,9 +79,9 @@ def test_issue_17_verdicts():
     rows = [{"status": "ok"}] * 5 + [{"status": "diverged"}]
     got = {w: (v, ok) for w, v, ok in gp.targets(summ, rows, ["mass", "friction"])}
     learn = next(k for k in got if k.startswith("learning off"))
-    assert got[learn] == ("1 of 2; 1x (friction) to 2x (mass)", False)
+    assert got[learn] == ("1 of 2; 1.00x (friction) to 2.00x (mass)", False)
     pi = next(k for k in got if "PI" in k)
-    assert got[pi] == ("above in mass 1.5x", False)
+    assert got[pi] == ("above in mass 1.50x", False)
     path = next(k for k in got if "each model error" in k)
     assert not got[path][1] and "worst 2 %" in got[path][0]
     nominal = next(k for k in got if "nominal" in k)

@@ -43,6 +43,11 @@ def add_relative(row: dict[str, Any], values: Mapping[str, Any], floor: float = 
     row["fail"] = failed(row, FAIL_SHARE * radius * w_ref, FAIL_SHARE * w_ref)
 
 
+def _x(x: float) -> str:
+    """A ratio to two decimals (1.00x, not 1x: these ratios sit near 1)."""
+    return f"{x:.2f}x" if math.isfinite(x) else "–"
+
+
 def _pct(x: float, nd: int = 2) -> str:
     return f"{fmt(100 * x, nd)} %"
 
@@ -82,7 +87,7 @@ def targets(summ: Summary, rows: Sequence[Mapping[str, Any]], model_error: Seque
             v, s = _worst(summ, "path_rel", seen)
             out.append(("the same, where the wheel odometry is right (no wheel radius or "
                         "separation error)", f"worst {_pct(v)} ({s})", v <= PATH_ERROR))
-    bad = [f"{s} {fmt(ratio(summ[s][ROBOT]['err_after'], summ[s][PI]['err_after']), 2)}x"
+    bad = [f"{s} {_x(ratio(summ[s][ROBOT]['err_after'], summ[s][PI]['err_after']))}"
            for s in scen if PI in summ[s]
            and not summ[s][ROBOT]["err_after"] <= summ[s][PI]["err_after"]]
     out.append(("[v, w] error after the ramp <= the PI's, every scenario",
@@ -94,8 +99,8 @@ def targets(summ: Summary, rows: Sequence[Mapping[str, Any]], model_error: Seque
         lo = min(ratios, key=lambda x: x[1] if math.isfinite(x[1]) else -math.inf)
         hi = max(ratios, key=lambda x: x[1] if math.isfinite(x[1]) else -math.inf)
         out.append(("learning off >= 1.5x the whole-run error of learning on, each model "
-                    "error", f"{n_ok} of {len(ratios)}; {fmt(lo[1])}x ({lo[0]}) to "
-                    f"{fmt(hi[1])}x ({hi[0]})", n_ok == len(ratios)))
+                    "error", f"{n_ok} of {len(ratios)}; {_x(lo[1])} ({lo[0]}) to "
+                    f"{_x(hi[1])} ({hi[0]})", n_ok == len(ratios)))
     return out
 
 
@@ -144,7 +149,7 @@ def learning_table(summs: Mapping[str, Summary], model_error: Mapping[str, Seque
                 cells.append("–")
                 continue
             off = d[NO_LEARNING]["err"]
-            cell = fmt(ratio(off, d[ROBOT]["err"]), 2)
+            cell = f"{ratio(off, d[ROBOT]['err']):.2f}"
             if KNOWN in d:
                 cell += f" / {fmt(ratio(off, d[KNOWN]['err']), 2)}"
             else:
