@@ -1,4 +1,4 @@
-# The tune of the robot preset (config/dmr_robot.yaml): 18 of its gains, scored over the
+# The tune of the robot preset (config/dmr_robot.yaml): 19 of its gains, scored over the
 # robustness page's twelve scenarios of issue 8 (config/sweep_full.yaml: same names, sizes and
 # sensing, exact rates but in encoders_noise) plus two with the preset's own 4096-count
 # encoders (the sensing a robot has), x 2 seeds of 15 s circles: 28 runs a trial, and 14
@@ -9,7 +9,9 @@
 # around the base preset's own, the payload, pushes and traction are per kg (kg m^2) of the
 # robot, omega's weight is its half track, the voltage walls a share of its supply. On the
 # paper's DMR (20 kg, 24 V, L = 0.25 m, a 3 m circle at 0.496 rad/s) they are the sizes of
-# issue 8; for another robot change `base:` only.
+# issue 8; for another robot change `base:` only. The gains are tuned through their relative
+# parameters (robot.gains derived: per stick band, top speed, supply and track; the rms_v
+# weight per top speed), so the ranges below are dimensionless and hold on any gallery robot.
 base: dmr_robot.yaml
 set:
   sim.duration: 15.0
