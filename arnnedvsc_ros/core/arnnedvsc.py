@@ -8,7 +8,7 @@ from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.dvsc import DVSC, Gains
 from arnnedvsc_ros.core.plants.base import NominalModel
 from arnnedvsc_ros.core.rnn import RNN, LearningStep
-from arnnedvsc_ros.core.rnn_kernel import step_size
+from arnnedvsc_ros.core.rnn_kernel import Network, step_size
 
 
 def sigma_blend(s_norm: float, ns1: float, ns2: float) -> float:
@@ -71,14 +71,12 @@ class ARNNEDVSC(DVSC):
         self._rnn = rnn
         self._lst = np.zeros(step_size(rnn.m, rnn.n))
 
-    def _pack(self) -> None:
-        super()._pack()
-        lp, sc = self._lp, self._scalars
-        lp[lk.IS_ARNN] = 1.0
-        lp[[lk.BETA_TILDE, lk.NS1, lk.NS2, lk.BIAS]] = (sc["beta_tilde"], sc["ns1"], sc["ns2"],
-                                                       sc["bias"])
-        lp[lk.HAS_X_SCALE] = self._xs is not None
-        lp[lk.INNOVATION] = self.learning_law == "innovation"
+    def _param_fields(self) -> dict:
+        sc = self._scalars
+        return {**super()._param_fields(), "arnn": True, "beta_tilde": sc["beta_tilde"],
+                "ns1": sc["ns1"], "ns2": sc["ns2"], "bias": sc["bias"],
+                "scaled_input": self._xs is not None,
+                "innovation": self.learning_law == "innovation"}
 
     def reset(self) -> None:
         super().reset()
@@ -90,9 +88,9 @@ class ARNNEDVSC(DVSC):
     def _x_scale(self) -> np.ndarray:
         return self._xs if self._xs is not None else np.ones(2 * self.n + 1)
 
-    def _rnn_args(self) -> tuple:
+    def network(self) -> Network:
         r = self.rnn
-        return (r.W1, r.W2, r.W3, r.W4, r.phi_prev, r.kernel_rates(), self._lst)
+        return Network(r.W1, r.W2, r.W3, r.W4, r.phi_prev, r.kernel_rates(), self._lst)
 
     @property
     def last_learning_step(self) -> LearningStep:

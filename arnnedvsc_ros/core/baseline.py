@@ -52,8 +52,8 @@ import numpy as np
 from scipy.linalg import expm
 
 from arnnedvsc_ros.core import pi_kernel as pk
-from arnnedvsc_ros.core.dvsc import ControlOutput, output_of
-from arnnedvsc_ros.core.law_kernel import out_size
+from arnnedvsc_ros.core.dvsc import ControlOutput, control_output
+from arnnedvsc_ros.core.law_kernel import ControlOut, control_out
 from arnnedvsc_ros.core.pose_loop import KanayamaGains
 
 ANTI_WINDUP = ("back_calculation", "conditional", "none")
@@ -114,7 +114,7 @@ class PIController:
             self._pp[pk.K:pk.K + 3] = (pose.k_x, pose.k_y, pose.k_theta)
         self._pp[pk.A_E] = 1.0 - math.exp(-self.h / estimator_time_constant) \
             if estimator_time_constant > 0.0 else 1.0
-        self._out = np.zeros(out_size(2))
+        self._out = control_out(1, 2)
         self.gains = gains
         self.params = params
         self._model = None
@@ -179,7 +179,7 @@ class PIController:
         """The arguments of ``pi_kernel.pi_step`` before (y, yd, out)."""
         return (self._pp, self.z)
 
-    def out_buffer(self) -> np.ndarray:
+    def out_record(self) -> ControlOut:
         return self._out
 
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
@@ -187,7 +187,7 @@ class PIController:
         pk.pi_step(self._pp, self.z, np.asarray(y, dtype=float), np.asarray(yd, dtype=float),
                    self._out)
         self.k += 1
-        return output_of(self._out, 2, 0, False)
+        return control_output(self._out, 0, False)
 
 
 def closed_loop_poles(params, h: float, kp: float, ki: float) -> np.ndarray:

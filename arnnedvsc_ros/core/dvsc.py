@@ -25,7 +25,7 @@ import numpy as np
 from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.plants.base import NominalModel
 from arnnedvsc_ros.core.plants.nominal_kernel import NO_MODEL, ModelParams, model_params
-from arnnedvsc_ros.core.rnn_kernel import step_size
+from arnnedvsc_ros.core.rnn_kernel import Network, step_size
 
 
 class SingularInputGainError(ArithmeticError):
@@ -114,16 +114,15 @@ class ControlOutput:
     y_pred: np.ndarray | None = None  # causal mode: the predicted Yhat(k+1)
 
 
-def output_of(out: np.ndarray, n: int, preview: int, arnn: bool) -> ControlOutput:
-    """The :class:`ControlOutput` of a law kernel's ``out`` buffer (core/law_kernel.py)."""
-    o = 5 * n
-    v = out.copy()
-    return ControlOutput(u=v[:n], u_eq=v[n:2 * n], u_sw=v[2 * n:3 * n], s=v[3 * n:4 * n],
-                         s_norm=float(v[o + lk.S_NORM]), xi=float(v[o + lk.XI]),
-                         sigma=float(v[o + lk.SIGMA]), learning=bool(v[o + lk.LEARNING]),
-                         w_norms=v[o + lk.W_NORMS:o + lk.W_NORMS + 4] if arnn else np.zeros(4),
-                         saturated=bool(v[o + lk.SATURATED]),
-                         y_pred=v[4 * n:5 * n] if preview else None)
+def control_output(out: lk.ControlOut, preview: int, arnn: bool) -> ControlOutput:
+    """The :class:`ControlOutput` of row 0 of a step kernel's :class:`ControlOut`."""
+    return ControlOutput(u=out.u[0].copy(), u_eq=out.u_eq[0].copy(), u_sw=out.u_sw[0].copy(),
+                         s=out.s[0].copy(), s_norm=float(out.s_norm[0]),
+                         xi=float(out.xi[0]), sigma=float(out.sigma[0]),
+                         learning=bool(out.learning[0]),
+                         w_norms=out.w_norms[0].copy() if arnn else np.zeros(4),
+                         saturated=bool(out.saturated[0]),
+                         y_pred=out.y_pred[0].copy() if preview else None)
 
 
 def kernel_model(model: NominalModel) -> ModelParams:
@@ -136,9 +135,9 @@ def kernel_model(model: NominalModel) -> ModelParams:
 class DVSC:
     """DVSC (5)-(15) on a nominal NARMA model; ``step`` is called once per sample.
 
-    The law is the compiled kernel of core/law_kernel.py over this object's arrays (the gains
-    are packed into them when assigned: replace ``gains`` (``ctrl.gains = new_gains``) rather
-    than editing its arrays in place).
+    The law is the compiled kernel of core/law_kernel.py over this object's records (the gains
+    are copied into ``law_params`` when assigned: replace ``gains``
+    (``ctrl.gains = new_gains``) rather than editing its arrays in place).
     """
 
     def __init__(self, model: NominalModel, gains: Gains, mode: str = "causal",
@@ -165,8 +164,7 @@ class DVSC:
         self.switching_scale = float(switching_scale)
         self.preview = model.d - 1 + compute_delay if mode == "causal" else 0
         self._y0 = np.zeros(self.n) if initial_output is None else np.asarray(initial_output, float)
-        self._lp = np.zeros(lk.LAW_SIZE)
-        self._out = np.zeros(lk.out_size(self.n))
+        self._out = lk.control_out(1, self.n)
         self.model = model
         self.gains = gains
         self._scr = lk.scratch(self.n, self.preview, model.ny, self.d)
@@ -182,6 +180,8 @@ class DVSC:
         self._model_params = kernel_model(model)
         self._d3 = np.asarray(model.input_jacobian(), float) if self.input_hold \
             else np.zeros((self.n, self.n))
+        if hasattr(self, "_gains"):
+            self._pack()
 
     @property
     def model_compiled(self) -> bool:
@@ -204,26 +204,30 @@ class DVSC:
         self._pack()
 
     def _pack(self) -> None:
-        """The scalar gains and options into the kernel's ``lp`` (core/law_kernel.py)."""
-        g, lp = self._gains, self._lp
-        lp[[lk.ALPHA, lk.MU, lk.BETA, lk.C1, lk.C2, lk.C3, lk.U_MAX]] = (
-            g.alpha, g.mu, g.beta, g.c1, g.c2, g.c3, g.u_max)
-        lp[lk.LITERAL] = g.gain_form != "shifted"
-        lp[lk.INPUT_HOLD], lp[lk.SURFACE_DECAY] = self.input_hold, self.surface_decay
-        lp[lk.SWITCHING_SCALE], lp[lk.PREVIEW] = self.switching_scale, self.preview
+        """The gains and options into the kernel's :class:`~law_kernel.LawParams`."""
+        self.law_params = lk.LawParams(**self._param_fields())
+
+    def _param_fields(self) -> dict:
+        g, m = self._gains, self._model
+        return dict(h=self._hm, t1=self._t1, t2=self._t2, d3=self._d3, x_scale=self._x_scale(),
+                    alpha=float(g.alpha), mu=float(g.mu), beta=float(g.beta), c1=float(g.c1),
+                    c2=float(g.c2), c3=float(g.c3), literal=g.gain_form != "shifted",
+                    u_max=float(g.u_max), input_hold=self.input_hold,
+                    surface_decay=self.surface_decay, switching_scale=self.switching_scale,
+                    arnn=False, beta_tilde=0.0, ns1=0.0, ns2=0.0, bias=0.0,
+                    scaled_input=False, innovation=False, preview=int(self.preview),
+                    ny=int(m.ny), nu=int(m.nu))
 
     # -- state -------------------------------------------------------------------------------
     def reset(self) -> None:
         """Zero initial conditions: past Y at the initial output, past U, S and E at 0.
 
-        The histories are newest first: ``_yh[0]`` = Y(k-1) before a step enters Y(k),
-        ``_uh[0]`` the newest input U(k+p-d), ``_sh[j]`` = S(k-1-j).
+        The histories are newest first (:class:`~law_kernel.LawState`).
         """
         n, m = self.n, self.model
-        self._yh = np.tile(self._y0, (m.ny, 1))
-        self._uh = np.zeros((m.nu + self.preview + 1, n))
-        self._sh = np.zeros((self.d, n))
-        self._ep = np.zeros(n)
+        self.law_state = lk.LawState(np.tile(self._y0, (m.ny, 1)),
+                                     np.zeros((m.nu + self.preview + 1, n)),
+                                     np.zeros((self.d, n)), np.zeros(n))
         self.k = 0
 
     def restart(self, y: np.ndarray, u: np.ndarray) -> None:
@@ -231,10 +235,11 @@ class DVSC:
         every past U at the applied ``u`` (0 V after a command timeout), S and E at 0; a
         network keeps its weights. From rest (``reset``) the model would start at 0 while
         the robot moves, and the first command would jump."""
-        self._yh[:] = np.asarray(y, float)
-        self._uh[:] = np.asarray(u, float)
-        self._sh[:] = 0.0
-        self._ep[:] = 0.0
+        st = self.law_state
+        st.y_hist[:] = np.asarray(y, float)
+        st.u_hist[:] = np.asarray(u, float)
+        st.s_hist[:] = 0.0
+        st.e_prev[:] = 0.0
 
     @property
     def s_star(self) -> float:
@@ -245,37 +250,38 @@ class DVSC:
 
     def inputs(self) -> list[list[float]]:
         """The computed inputs, newest first: ``inputs()[0]`` = U(k+p+1-d) after step k."""
-        return self._uh.tolist()
+        return self.law_state.u_hist.tolist()
 
     def sample_offsets(self) -> int:
         """How many future reference samples ``step`` needs beyond Y_d(k): p + 1."""
         return self.preview + 1
 
-    def _rnn_args(self) -> tuple:
-        """The network arrays the kernel reads (DVSC: placeholders, never touched)."""
+    def network(self) -> Network:
+        """The network the kernel reads (DVSC: placeholders, never touched)."""
         n = self.n
         if not hasattr(self, "_no_rnn"):
-            self._no_rnn = (np.zeros((1, n)), np.zeros((2 * n + 1, 1)), np.zeros((1, 1)),
-                            np.zeros(2), np.zeros(1), np.zeros(11), np.zeros(step_size(1, n)))
+            self._no_rnn = Network(np.zeros((1, n)), np.zeros((2 * n + 1, 1)), np.zeros((1, 1)),
+                                   np.zeros(2), np.zeros(1), np.zeros(11),
+                                   np.zeros(step_size(1, n)))
         return self._no_rnn
 
     def _x_scale(self) -> np.ndarray:
         return np.ones(2 * self.n + 1)
 
-    def kernel_args(self) -> tuple:
-        """The arguments of ``law_kernel.law_step`` after (y, yd, out), in its order: what
-        the fast driver (core/fast.py) steps in place."""
-        m = self.model
-        return (self._lp, self._hm, self._t1, self._t2, self._d3, self._x_scale(),
-                self._model_params, self._yh, self._uh, self._sh, self._ep, *self._rnn_args(),
-                self._scr, m.ny, m.nu)
+    def law(self) -> lk.Law:
+        """The law kernel's records over this object's arrays (what ``step`` and the fast
+        driver (core/fast.py) step in place)."""
+        return lk.Law(self.law_params, self._model_params, self.law_state, self.network(),
+                      self._scr)
 
     @staticmethod
-    def dummy_kernel_args() -> tuple:
-        """Placeholders of :meth:`kernel_args`' types (for a driver running no law)."""
+    def dummy_law() -> lk.Law:
+        """Placeholders of :meth:`law`'s types (for a driver running no law)."""
         z1, z2 = np.zeros(1), np.zeros((1, 1))
-        return (z1, z2, z1, z1, z2, z1, model_params(NO_MODEL), z2, z2, z2, z1, z2, z2, z2,
-                z1, z1, z1, z1, (z2,) * 6, 0, 0)
+        params = lk.LawParams(z2, z1, z1, z2, z1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0,
+                              0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0, False, False, 0, 0, 0)
+        return lk.Law(params, model_params(NO_MODEL), lk.LawState(z2, z2, z2, z1),
+                      Network(z2, z2, z2, z1, z1, z1, z1), lk.LawScratch(z2, z2, z2, z2, z2, z2))
 
     # -- the law -----------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
@@ -297,40 +303,36 @@ class DVSC:
         return self.last_output()
 
     def last_output(self) -> ControlOutput:
-        """The published values of the last step (from the kernel's ``out`` buffer)."""
-        return output_of(self._out, self.n, self.preview, self._lp[lk.IS_ARNN] != 0.0)
+        """The published values of the last step."""
+        return control_output(self._out, self.preview, self.law_params.arnn)
 
-    def out_buffer(self) -> np.ndarray:
-        """The buffer the law kernel writes a step's published values into."""
+    def out_record(self) -> lk.ControlOut:
+        """The record the law kernel writes a step's published values into (row 0)."""
         return self._out
 
     def _raw_step(self, y: np.ndarray, yd: np.ndarray) -> None:
         """The kernel call(s) of one step, results in ``self._out``."""
-        args = self.kernel_args()
         if self.model_compiled:
-            status = lk.law_step(*args[:11], y, yd, self._out, *args[11:])
+            status = lk.law_step(self.law(), y, yd, self._out)
         else:
-            status = self._python_model_step(y, yd, args)
+            status = self._python_model_step(y, yd)
         if status == lk.SINGULAR:
             raise SingularInputGainError("T1 F2bar(X) is singular; F2bar must be nonsingular "
                                          "for every X")
 
-    def _python_model_step(self, y: np.ndarray, yd: np.ndarray, args: tuple) -> int:
+    def _python_model_step(self, y: np.ndarray, yd: np.ndarray) -> int:
         """The kernel's three parts around a Python model's ``evaluate``."""
         m, n, p = self.model, self.n, self.preview
         ny, nu = m.ny, m.nu
-        hm, t1, t2 = self._hm, self._t1, self._t2
-        ys, ss, es, _, a, v = self._scr
-        s_meas, res = v[4, :n], v[6, :n]
-        lk.law_begin(hm, t1, t2, p, self._yh, self._sh, self._ep, y, yd, ys, ss, es, s_meas,
-                     res)
-        uh = self._uh
+        lp, st, scr = self.law_params, self.law_state, self._scr
+        s_meas, res = scr.v[4, :n], scr.v[6, :n]
+        lk.law_begin(lp, st, scr, y, yd, s_meas, res)
+        ys, uh = scr.ys, st.u_hist
         for j in range(1, p + 1):
             top = p - j + 1
             f1, f2 = m.evaluate(ys[top:top + ny], uh[top:top + nu])
-            lk.law_predict(hm, t1, t2, p, j, np.asarray(f1, float), np.asarray(f2, float), uh,
-                           yd, ys, ss, es, res)
+            lk.law_predict(lp, j, np.asarray(f1, float), np.asarray(f2, float), st, yd, scr,
+                           res)
         f1, f2 = m.evaluate(ys[:ny], uh[:nu])
-        return lk.law_finish(self._lp, hm, t1, t2, self._d3, args[5], np.asarray(f1, float),
-                             np.array(f2, float), uh, yd, ys, ss, es, s_meas, self._out,
-                             *args[11:18], a, v)
+        return lk.law_finish(lp, np.asarray(f1, float), np.array(f2, float), st, yd, scr,
+                             s_meas, self.network(), self._out)

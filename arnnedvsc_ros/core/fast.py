@@ -47,21 +47,19 @@ LAW_DIVERGED, PLANT_DIVERGED = 2, 3
 
 
 @njit
-def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
+def closed_loop(kind: int, law: lk.Law, robot: tuple, pi: tuple, plant: tuple,
                 noise: np.ndarray, loss: np.ndarray, delay: int, yd_table: np.ndarray,
-                offs: int, y0: np.ndarray, ys: np.ndarray, outs: np.ndarray,
+                offs: int, y0: np.ndarray, ys: np.ndarray, outs: lk.ControlOut,
                 true_y: np.ndarray, pose: np.ndarray, bounds: np.ndarray) -> tuple[int, int]:
     """``simulate``'s loop over ``ys.shape[0]`` steps; returns (status, step): (0, steps);
     the law's status (SINGULAR) and the step it stopped at; or LAW_DIVERGED / PLANT_DIVERGED
     and the step whose output / whose period's plant state was unsound (``simulate``'s
-    checks: ``lk.first_nonfinite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
-    lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, W1, W2, W3, W4, phi_prev, rp, lst, \
-        lscr, ny, nu = law
+    checks: ``lk.out_finite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
     cp, rs, comps, stps, valid, sat, hist, uhist, rscr = robot
     pp, z = pi
     sp, ss, st, c0, c1, fifo = plant
     steps = ys.shape[0]
-    out = np.zeros(outs.shape[1])
+    out = lk.control_out_like(outs)
     pending = np.zeros((delay, 2))  # a command computed at k acts from k + delay
     y = y0.copy()
     y_new = np.empty(2)
@@ -71,21 +69,19 @@ def closed_loop(kind: int, law: tuple, robot: tuple, pi: tuple, plant: tuple,
         yd = yd_table[k:k + offs + 1]
         status = 0
         if kind == LAW:
-            status = lk.law_step(lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, y, yd, out,
-                                 W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
+            status = lk.law_step(law, y, yd, out)
         elif kind == ROBOT:
             status = robot_step(cp, rs, comps, stps, valid, sat, hist, uhist, rscr, y, yd, out,
-                                lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, W1, W2, W3,
-                                W4, phi_prev, rp, lst, lscr, ny, nu)
+                                law)
         else:
             pi_step(pp, z, y, yd, out)
         if status != 0:
             return status, k
         ys[k] = y
-        outs[k] = out
-        if lk.first_nonfinite(out) >= 0:
+        lk.store_out(out, outs, k)
+        if not lk.out_finite(out):
             return LAW_DIVERGED, k
-        u0, u1 = out[0], out[1]
+        u0, u1 = out.u[0, 0], out.u[0, 1]
         if delay > 0:
             a0, a1 = pending[0, 0], pending[0, 1]
             for j in range(delay - 1):
@@ -145,16 +141,14 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     law = _law_of(controller)
     dummy_robot = RobotLoop.dummy_kernel_args()
     if isinstance(controller, PIController):
-        kind, largs, rargs = PI, DVSC.dummy_kernel_args(), dummy_robot
+        kind, largs, rargs = PI, DVSC.dummy_law(), dummy_robot
         pargs_pi = controller.kernel_args()
-        out_n = controller.out_buffer().shape[0]
     else:
         kind = ROBOT if isinstance(controller, RobotLoop) else LAW
-        largs = law.kernel_args()
+        largs = law.law()
         rargs = controller.kernel_args() if kind == ROBOT else dummy_robot
         pargs_pi = (np.zeros(13), np.zeros(2))
-        out_n = law.out_buffer().shape[0]
-    ys, outs = np.zeros((steps, 2)), np.zeros((steps, out_n))
+    ys, outs = np.zeros((steps, 2)), lk.control_out(steps, 2)
     true_y, pose = np.zeros((steps + 1, 2)), np.full((steps, 3), math.nan)
     status, k_end = closed_loop(kind, largs, rargs, pargs_pi, pargs, noise, loss, delay,
                                 yd_table, offs, y0, ys, outs, true_y, pose, plant.bounds)
@@ -162,13 +156,13 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     divergence, true_rows = None, k_end + 1
     if status in (LAW_DIVERGED, PLANT_DIVERGED):
         stepped = 1 if status == PLANT_DIVERGED else 0  # the plant stepped the period k_end
-        what = output_divergence(outs[k_end], 2) if not stepped else plant.divergence()
+        what = output_divergence(outs, k_end) if not stepped else plant.divergence()
         divergence = Divergence(k_end, (k_end + stepped) * h, what)
         true_rows = k_end + 1 + stepped
         k_end += 1  # that step was computed
     y_true = None if measures_truth(plant) else true_y[:steps].copy()
     if divergence is not None:
-        nan_after(k_end, ys, outs, *(a for a in (y_true,) if a is not None))
+        nan_after(k_end, ys, *outs, *(a for a in (y_true,) if a is not None))
     if isinstance(plant, ScenarioDMRPlant):
         plant.true_y = [tuple(r) for r in true_y[:true_rows].tolist()]
     counter = law if law is not None else controller
@@ -176,13 +170,10 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     if status == lk.SINGULAR:
         raise SingularInputGainError("T1 F2bar(X) is singular; F2bar must be nonsingular "
                                      "for every X")
-    o = 10
-    arnn = law is not None and law.kernel_args()[0][lk.IS_ARNN] != 0.0
-    return Trace(t=np.arange(steps) * h, y=ys, yd=yd_table[:steps].copy(), u=outs[:, 0:2],
-                 u_eq=outs[:, 2:4], u_sw=outs[:, 4:6], s=outs[:, 6:8],
-                 s_norm=outs[:, o + lk.S_NORM].copy(), xi=outs[:, o + lk.XI].copy(),
-                 sigma=outs[:, o + lk.SIGMA].copy(), learning=outs[:, o + lk.LEARNING] == 1.0,
-                 w_norms=outs[:, o + lk.W_NORMS:o + lk.W_NORMS + 4] if arnn
-                 else np.zeros((steps, 4)),
-                 saturated=outs[:, o + lk.SATURATED] == 1.0, pose=pose, pose_d=pose_d,
+    arnn = law is not None and law.law_params.arnn
+    return Trace(t=np.arange(steps) * h, y=ys, yd=yd_table[:steps].copy(), u=outs.u,
+                 u_eq=outs.u_eq, u_sw=outs.u_sw, s=outs.s, s_norm=outs.s_norm, xi=outs.xi,
+                 sigma=outs.sigma, learning=outs.learning == 1.0,
+                 w_norms=outs.w_norms if arnn else np.zeros((steps, 4)),
+                 saturated=outs.saturated == 1.0, pose=pose, pose_d=pose_d,
                  wall_s=wall, divergence=divergence, y_true=y_true)

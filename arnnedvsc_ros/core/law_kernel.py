@@ -8,53 +8,196 @@ the histories), :func:`law_predict` (one prediction Yhat(k+j) from F1bar, F2bar 
 :func:`law_finish` (Q, U_eq, the network, U_sw, the clip). :func:`law_step` runs all three
 with a compiled model (core/plants/nominal_kernel.py).
 
-Arguments: ``lp`` the scalar gains and options (indices below), ``hm`` (d, n) the diagonals of
-H_j, ``t1``, ``t2`` (n,), ``d3`` (n, n) the input-hold tap, ``xs`` (2n+1,) the network input
-scale. State: the newest-first histories ``yh`` (ny, n) of Y, ``uh`` (nu + p + 1, n) of the
-computed U, ``sh`` (d, n) of S, ``ep`` = E(k-1); the step's timelines ``ys`` (p + ny, n),
-``ss`` (p + d, n), ``es`` (p + 1, n), newest first. ``out`` receives the published values
-(indices below); :func:`law_finish` returns 0, or SINGULAR when T1 F2bar(X) has no inverse.
+The kernels read named records: :class:`LawParams` (gains and options), :class:`LawState`
+(the histories), :class:`~arnnedvsc_ros.core.rnn_kernel.Network` (ARNNEDVSC's network),
+:class:`LawScratch` (the step's timelines and work arrays), gathered in one :class:`Law`;
+they write a step's published values into row 0 of a :class:`ControlOut`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
+from typing import NamedTuple
 
 import numpy as np
 
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams, model_eval
-from arnnedvsc_ros.core.rnn_kernel import offsets, rnn_forward, rnn_norms, rnn_psi, rnn_update
+from arnnedvsc_ros.core.rnn_kernel import (
+    RHO,
+    Network,
+    offsets,
+    rnn_forward,
+    rnn_norms,
+    rnn_psi,
+    rnn_update,
+)
 
-# lp indices
-(ALPHA, MU, BETA, C1, C2, C3, LITERAL, U_MAX, INPUT_HOLD, SURFACE_DECAY, SWITCHING_SCALE,
- IS_ARNN, BETA_TILDE, NS1, NS2, BIAS, HAS_X_SCALE, INNOVATION, PREVIEW) = range(19)
-LAW_SIZE = 19
-# out indices, for n outputs: u, u_eq, u_sw, s, y_pred (n each), then the scalars, w_norms
-(U, U_EQ, U_SW, S, Y_PRED) = range(5)
-(S_NORM, XI, SIGMA, LEARNING, SATURATED, W_NORMS) = range(6)
-SINGULAR = 1
-
-
-def out_size(n: int) -> int:
-    return 5 * n + 9
+SINGULAR = 1  # law_finish's status when T1 F2bar(X) has no inverse (else 0)
 
 
-def out_names(n: int) -> tuple[str, ...]:
-    """The name of every slot of ``out`` (5n + 9 of them), e.g. ``u_eq[1]``, ``xi``."""
-    vec = [f"{name}[{i}]" for name in ("u", "u_eq", "u_sw", "s", "y_pred") for i in range(n)]
-    return (*vec, "s_norm", "xi", "sigma", "learning", "saturated",
-            *(f"w_norms[{j}]" for j in range(4)))
+class LawParams(NamedTuple):
+    """The law's gains and options (docs/equations.md sections 3 and 6)."""
+
+    h: np.ndarray  # (d, n) the diagonals of H_j (4)
+    t1: np.ndarray  # (n,) T1
+    t2: np.ndarray  # (n,) T2
+    d3: np.ndarray  # (n, n) the model's input-hold tap (robot.input_hold)
+    x_scale: np.ndarray  # (2n+1,) the network input's scale (ones: the paper's raw x)
+    alpha: float
+    mu: float
+    beta: float
+    c1: float
+    c2: float
+    c3: float
+    literal: bool  # dvsc.gain_form literal
+    u_max: float
+    input_hold: float  # robot.input_hold lambda (0: the paper)
+    surface_decay: float  # robot.surface_decay (1: the paper)
+    switching_scale: float  # robot.switching_scale (1: the paper)
+    arnn: bool  # ARNNEDVSC (the network's term, beta_tilde)
+    beta_tilde: float
+    ns1: float
+    ns2: float
+    bias: float
+    scaled_input: bool  # x_scale applies
+    innovation: bool  # robot.learning_law innovation: the law adds the estimate, no update
+    preview: int  # p = k' - 1 - k
+    ny: int  # the model's Y rows
+    nu: int  # the model's U rows
+
+
+class LawState(NamedTuple):
+    """The law's histories, newest first."""
+
+    y_hist: np.ndarray  # (ny, n) Y(k-1), ... before a step enters Y(k)
+    u_hist: np.ndarray  # (nu + p + 1, n) the computed U, newest U(k+p-d) first
+    s_hist: np.ndarray  # (d, n) S(k-1-j)
+    e_prev: np.ndarray  # (n,) E(k-1)
+
+
+class LawScratch(NamedTuple):
+    """A step's work arrays, so that a step allocates nothing."""
+
+    ys: np.ndarray  # (p + ny, n) the Y timeline, newest first
+    ss: np.ndarray  # (p + d, n) the S timeline
+    es: np.ndarray  # (p + 1, n) the E timeline
+    f2: np.ndarray  # (n, n) F2bar
+    a: np.ndarray  # (n, n) (T1 F2bar)^-1
+    v: np.ndarray  # (7, 2n+1) vectors
+
+
+class Law(NamedTuple):
+    """Everything :func:`law_step` reads and steps in place."""
+
+    params: LawParams
+    model: ModelParams
+    state: LawState
+    net: Network
+    scratch: LawScratch
+
+
+class ControlOut(NamedTuple):
+    """The published values, one row per step (the step kernels write row 0)."""
+
+    u: np.ndarray  # (rows, n) the command, clipped
+    u_eq: np.ndarray  # (rows, n) equivalent control (7) / (22)
+    u_sw: np.ndarray  # (rows, n) switching control (9) / (23)
+    s: np.ndarray  # (rows, n) S(k), measured
+    y_pred: np.ndarray  # (rows, n) causal mode: Yhat(k+1)
+    s_norm: np.ndarray  # (rows,) ||S(k'-d)||
+    xi: np.ndarray  # (rows,) the switching gain
+    sigma: np.ndarray  # (rows,) the learning blend
+    learning: np.ndarray  # (rows,) 1.0 when the weights were updated
+    saturated: np.ndarray  # (rows,) 1.0 when the clip acted
+    w_norms: np.ndarray  # (rows, 4) ||W1||..||W4||
+
+
+def control_out(rows: int, n: int) -> ControlOut:
+    """A zero :class:`ControlOut` of ``rows`` steps."""
+    vec, one = (lambda: np.zeros((rows, n))), (lambda: np.zeros(rows))
+    return ControlOut(vec(), vec(), vec(), vec(), vec(), one(), one(), one(), one(), one(),
+                      np.zeros((rows, 4)))
 
 
 @njit
-def first_nonfinite(out: np.ndarray) -> int:
-    """The index of the first slot of ``out`` that is not finite, or -1 (the law's
-    divergence check: every value it publishes)."""
-    for i in range(out.shape[0]):
-        if not math.isfinite(out[i]):
-            return i
-    return -1
+def control_out_like(trace: ControlOut) -> ControlOut:
+    """A zero one-row :class:`ControlOut` of ``trace``'s widths."""
+    n = trace.u.shape[1]
+    return ControlOut(np.zeros((1, n)), np.zeros((1, n)), np.zeros((1, n)), np.zeros((1, n)),
+                      np.zeros((1, n)), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1),
+                      np.zeros(1), np.zeros((1, 4)))
+
+
+def scratch(n: int, p: int, ny: int, d: int) -> LawScratch:
+    """The work arrays of :func:`law_step` (rows of ``v`` of length 2n+1)."""
+    return LawScratch(np.zeros((p + ny, n)), np.zeros((p + d, n)), np.zeros((p + 1, n)),
+                      np.zeros((n, n)), np.zeros((n, n)), np.zeros((7, 2 * n + 1)))
+
+
+@njit
+def clear_out(out: ControlOut) -> None:
+    """Row 0 of every field to 0."""
+    out.u[0, :] = 0.0
+    out.u_eq[0, :] = 0.0
+    out.u_sw[0, :] = 0.0
+    out.s[0, :] = 0.0
+    out.y_pred[0, :] = 0.0
+    out.s_norm[0] = 0.0
+    out.xi[0] = 0.0
+    out.sigma[0] = 0.0
+    out.learning[0] = 0.0
+    out.saturated[0] = 0.0
+    out.w_norms[0, :] = 0.0
+
+
+@njit
+def store_out(out: ControlOut, trace: ControlOut, k: int) -> None:
+    """Row 0 of ``out`` into row ``k`` of ``trace``."""
+    trace.u[k] = out.u[0]
+    trace.u_eq[k] = out.u_eq[0]
+    trace.u_sw[k] = out.u_sw[0]
+    trace.s[k] = out.s[0]
+    trace.y_pred[k] = out.y_pred[0]
+    trace.s_norm[k] = out.s_norm[0]
+    trace.xi[k] = out.xi[0]
+    trace.sigma[k] = out.sigma[0]
+    trace.learning[k] = out.learning[0]
+    trace.saturated[k] = out.saturated[0]
+    trace.w_norms[k] = out.w_norms[0]
+
+
+@njit
+def _finite(a: np.ndarray) -> bool:
+    for x in a.ravel():
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@njit
+def out_finite(out: ControlOut) -> bool:
+    """Whether every value of row 0 is finite (the law's divergence check)."""
+    return (_finite(out.u[0]) and _finite(out.u_eq[0]) and _finite(out.u_sw[0])
+            and _finite(out.s[0]) and _finite(out.y_pred[0]) and _finite(out.s_norm[:1])
+            and _finite(out.xi[:1]) and _finite(out.sigma[:1]) and _finite(out.learning[:1])
+            and _finite(out.saturated[:1]) and _finite(out.w_norms[0]))
+
+
+def first_nonfinite_name(fields: Iterable[tuple[str, np.ndarray | float]]
+                         ) -> tuple[str, float] | None:
+    """The name (e.g. ``u_eq[1]``, ``xi``) and value of the first value of (name, value)
+    pairs, e.g. a :class:`ControlOut`'s row, that is not finite, or None."""
+    for name, values in fields:
+        if np.ndim(values) == 0:
+            if not math.isfinite(values):
+                return name, float(values)
+            continue
+        for i, x in enumerate(values):
+            if not math.isfinite(x):
+                return f"{name}[{i}]", float(x)
+    return None
 
 
 @njit
@@ -148,15 +291,17 @@ def _invert(a: np.ndarray) -> bool:
 
 
 @njit
-def law_begin(hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, p: int, yh: np.ndarray,
-              sh: np.ndarray, ep: np.ndarray, y: np.ndarray, yd: np.ndarray, ys: np.ndarray,
-              ss: np.ndarray, es: np.ndarray, s_meas: np.ndarray, e: np.ndarray) -> None:
+def law_begin(lp: LawParams, st: LawState, scr: LawScratch, y: np.ndarray, yd: np.ndarray,
+              s_meas: np.ndarray, e: np.ndarray) -> None:
     """S(k) from the measurement (4) into ``s_meas``; Y(k), S(k), E(k) into the histories and
     the timelines (``e`` is scratch)."""
     n = y.shape[0]
+    p = lp.preview
+    yh, sh, ep = st.y_hist, st.s_hist, st.e_prev
+    ys, ss, es = scr.ys, scr.ss, scr.es
     for i in range(n):
         e[i] = yd[0, i] - y[i]
-    surface_into(hm, t1, t2, sh, 0, e, ep, s_meas)
+    surface_into(lp.h, lp.t1, lp.t2, sh, 0, e, ep, s_meas)
     shift_in(yh, y)
     shift_in(sh, s_meas)
     for i in range(n):
@@ -179,160 +324,170 @@ def shift_in(hist: np.ndarray, row: np.ndarray) -> None:
 
 
 @njit
-def law_predict(hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, p: int, j: int,
-                f1: np.ndarray, f2: np.ndarray, uh: np.ndarray, yd: np.ndarray,
-                ys: np.ndarray, ss: np.ndarray, es: np.ndarray, res: np.ndarray) -> None:
+def law_predict(lp: LawParams, j: int, f1: np.ndarray, f2: np.ndarray, st: LawState,
+                yd: np.ndarray, scr: LawScratch, res: np.ndarray) -> None:
     """Yhat(k+j) = F1bar(X(k+j)) + F2bar U(k+j-d), then E(k+j), S(k+j) (causal mode); the
-    caller evaluated the model at X(k+j) = (ys[top:top+ny], uh[top:top+nu]), top = p-j+1."""
+    caller evaluated the model at X(k+j) = (ys[top:top+ny], u_hist[top:top+nu]),
+    top = p-j+1."""
     n = f1.shape[0]
-    top = p - j + 1
-    ua = uh[p - j]  # U(k+j-d)
+    ys, ss, es = scr.ys, scr.ss, scr.es
+    top = lp.preview - j + 1
+    ua = st.u_hist[lp.preview - j]  # U(k+j-d)
     for i in range(n):
         acc = 0.0
         for c in range(n):
             acc += f2[i, c] * ua[c]
         ys[top - 1, i] = f1[i] + acc
         es[top - 1, i] = yd[j, i] - ys[top - 1, i]
-    surface_into(hm, t1, t2, ss, top, es[top - 1], es[top], res)
+    surface_into(lp.h, lp.t1, lp.t2, ss, top, es[top - 1], es[top], res)
     for i in range(n):
         ss[top - 1, i] = res[i]
 
 
 @njit
-def law_finish(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d3: np.ndarray,
-               xs: np.ndarray, f1: np.ndarray, f2: np.ndarray, uh: np.ndarray,
-               yd: np.ndarray, ys: np.ndarray, ss: np.ndarray, es: np.ndarray,
-               s_meas: np.ndarray, out: np.ndarray, W1: np.ndarray, W2: np.ndarray,
-               W3: np.ndarray, W4: np.ndarray, phi_prev: np.ndarray, rp: np.ndarray,
-               lst: np.ndarray, a: np.ndarray, v: np.ndarray) -> int:
-    """Q (6), U_eq (7)/(22) with the network's sigma (Delta2_hat + Psi), U_sw (9)/(23) and the
-    clip, from F1bar, F2bar at X(k') = (ys[:ny], uh[:nu]); U(k+p+1-d) enters ``uh``. ``a``
-    (n, n) and the rows of ``v`` (>= 4, >= 2n+1) are scratch."""
+def surface_target(lp: LawParams, f1: np.ndarray, f2: np.ndarray, st: LawState,
+                   yd: np.ndarray, scr: LawScratch, s_ref: np.ndarray, e: np.ndarray,
+                   q: np.ndarray, a: np.ndarray) -> None:
+    """Q(k') (6) into ``q`` and T1 F2bar into ``a``, with ``s_ref`` = S(k'-d):
+
+        Q = sum_j H_j S(k'-j) - S(k'-d) + T1 [Y_d(k') - F1bar(X)] + T2 E(k'-1)
+
+    and the robot's two options: ``surface_decay`` lambda_s aims U_eq at
+    S(k') = lambda_s S(k'-d) (Q += (1 - lambda_s) S(k'-d)); ``input_hold`` lambda solves
+    with F2bar + lambda D3 (Q += lambda T1 D3 U(k'-d-1))."""
     n = f1.shape[0]
-    d = hm.shape[0]
-    p = int(lp[PREVIEW])
-    out[:] = 0.0
-    s_ref, q, e, x = v[0, :n], v[1, :n], v[2, :n], v[3, :2 * n + 1]
+    d = lp.h.shape[0]
+    ss = scr.ss
     for i in range(n):
-        s_ref[i] = ss[d - 1, i]  # S(k'-d)
-        e[i] = yd[p + 1, i] - f1[i]
-    surface_into(hm, t1, t2, ss, 0, e, es[0], q)
-    c = 1.0 - lp[SURFACE_DECAY]
+        s_ref[i] = ss[d - 1, i]
+        e[i] = yd[lp.preview + 1, i] - f1[i]
+    surface_into(lp.h, lp.t1, lp.t2, ss, 0, e, scr.es[0], q)
+    c = 1.0 - lp.surface_decay
     for i in range(n):
         q[i] -= s_ref[i]
         if c != 0.0:
             q[i] += c * s_ref[i]
         for j in range(n):
             a[i, j] = f2[i, j]
-    lam = lp[INPUT_HOLD]
+    lam = lp.input_hold
     if lam != 0.0:
         for i in range(n):
             du = 0.0
             for c in range(n):
-                a[i, c] = a[i, c] + lam * d3[i, c]
-                du += d3[i, c] * uh[0, c]
-            q[i] += lam * t1[i] * du
+                a[i, c] = a[i, c] + lam * lp.d3[i, c]
+                du += lp.d3[i, c] * st.u_hist[0, c]
+            q[i] += lam * lp.t1[i] * du
     for i in range(n):
         for c in range(n):
-            a[i, c] = t1[i] * a[i, c]
+            a[i, c] = lp.t1[i] * a[i, c]
+
+
+@njit
+def network_term(lp: LawParams, net: Network, scr: LawScratch, u_prev: np.ndarray,
+                 s_ref: np.ndarray, s_norm: float, psi: np.ndarray, x: np.ndarray,
+                 q: np.ndarray, out: ControlOut) -> float:
+    """ARNNEDVSC's part of U_eq (22): Q += sigma (Delta2_hat + Psi), the learning step
+    (17)-(21) while sigma > 0 (the estimate alone under the innovation law, whose learning
+    the robot loop does), the recurrence; returns sigma. x(k') = [Y(k'-1); U(k'-d-1); b]."""
+    n = s_ref.shape[0]
+    for i in range(n):
+        x[i], x[n + i] = scr.ys[0, i], u_prev[i]
+    x[2 * n] = lp.bias
+    if lp.scaled_input:
+        for i in range(2 * n + 1):
+            x[i] = x[i] * lp.x_scale[i]
+    lst = net.step
+    rnn_forward(net.w1, net.w2, net.w3, net.phi_prev, net.rates[RHO], x, s_ref, lst)
+    sigma = sigma_of(s_norm, lp.ns1, lp.ns2)
+    m = net.w1.shape[0]
+    od = offsets(m, n)[1]
+    if sigma > 0.0:
+        if lp.innovation:
+            for i in range(n):
+                q[i] += sigma * lst[od + i]
+        else:
+            rnn_psi(net.w1, net.w4, net.rates, lst, s_ref, s_norm, psi)
+            for i in range(n):
+                q[i] += sigma * (lst[od + i] + psi[i])
+            rnn_update(net.w1, net.w2, net.w3, net.w4, net.rates, lst, s_ref, s_norm)
+    for i in range(m):  # the recurrence advances, learning or not
+        net.phi_prev[i] = lst[i]
+    rnn_norms(net.w1, net.w2, net.w3, net.w4, out.w_norms[0], 0)
+    return sigma
+
+
+@njit
+def switching_coefficient(lp: LawParams, s_norm: float, beta: float) -> tuple[float, float]:
+    """(xi, c): the gain xi (15) and c = xi beta / ((1 - alpha^2) ||S(k-d)||), so that
+    U_sw = c (T1 F2bar)^-1 S(k-d) (9); both 0 inside S* (14)."""
+    alpha = lp.alpha
+    if not s_norm > s_star_of(alpha, lp.mu, beta):
+        return 0.0, 0.0
+    xi = switching_gain_of(s_norm, alpha, lp.mu, beta, lp.c1, lp.c2, lp.c3, lp.literal)
+    return xi, xi * beta / ((1.0 - alpha * alpha) * s_norm)
+
+
+@njit
+def law_finish(lp: LawParams, f1: np.ndarray, f2: np.ndarray, st: LawState, yd: np.ndarray,
+               scr: LawScratch, s_meas: np.ndarray, net: Network, out: ControlOut) -> int:
+    """Q (6), U_eq (7)/(22), U_sw (9)/(23) and the clip, from F1bar, F2bar at
+    X(k') = (ys[:ny], u_hist[:nu]); U(k+p+1-d) enters ``u_hist``. Returns 0, or SINGULAR."""
+    n = f1.shape[0]
+    p = lp.preview
+    uh, a, v = st.u_hist, scr.a, scr.v
+    clear_out(out)
+    s_ref, q, e, x = v[0, :n], v[1, :n], v[2, :n], v[3, :2 * n + 1]
+    surface_target(lp, f1, f2, st, yd, scr, s_ref, e, q, a)
     if not _invert(a):  # (T1 F2bar)^-1
         return SINGULAR
     s_norm = 0.0
     for i in range(n):
         s_norm += s_ref[i] * s_ref[i]
     s_norm = math.hypot(s_ref[0], s_ref[1]) if n == 2 else math.sqrt(s_norm)
-    is_arnn = lp[IS_ARNN] != 0.0
-    beta = lp[BETA_TILDE] if is_arnn else lp[BETA]
+    beta = lp.beta_tilde if lp.arnn else lp.beta
     sigma = 0.0
-    learning = False
-    if is_arnn:
-        # sigma (Delta2_hat + Psi) of (22); x(k') = [Y(k'-1); U(k'-d-1); b]
-        for i in range(n):
-            x[i], x[n + i] = ys[0, i], uh[0, i]
-        x[2 * n] = lp[BIAS]
-        if lp[HAS_X_SCALE] != 0.0:
-            for i in range(2 * n + 1):
-                x[i] = x[i] * xs[i]
-        rnn_forward(W1, W2, W3, phi_prev, rp[9], x, s_ref, lst)
-        sigma = sigma_of(s_norm, lp[NS1], lp[NS2])
-        learning = sigma > 0.0
-        m = W1.shape[0]
-        od = offsets(m, n)[1]
-        if learning:
-            if lp[INNOVATION] != 0.0:  # the estimate alone: the robot loop does the learning
-                for i in range(n):
-                    q[i] += sigma * lst[od + i]
-            else:
-                psi = e  # (free again)
-                rnn_psi(W1, W4, rp, lst, s_ref, s_norm, psi)
-                for i in range(n):
-                    q[i] += sigma * (lst[od + i] + psi[i])
-                rnn_update(W1, W2, W3, W4, rp, lst, s_ref, s_norm)
-        for i in range(m):  # the recurrence advances, learning or not
-            phi_prev[i] = lst[i]
-        rnn_norms(W1, W2, W3, W4, out, 5 * n + W_NORMS)
-    alpha = lp[ALPHA]
-    xi = 0.0
-    c = 0.0
-    if s_norm > s_star_of(alpha, lp[MU], beta):
-        xi = switching_gain_of(s_norm, alpha, lp[MU], beta, lp[C1], lp[C2], lp[C3],
-                               lp[LITERAL] != 0.0)
-        c = xi * beta / ((1.0 - alpha * alpha) * s_norm)
-    umax = lp[U_MAX]
+    if lp.arnn:
+        sigma = network_term(lp, net, scr, uh[0], s_ref, s_norm, e, x, q, out)
+    xi, c = switching_coefficient(lp, s_norm, beta)
     saturated = False
-    for j in range(uh.shape[0] - 1, 0, -1):
+    for j in range(uh.shape[0] - 1, 0, -1):  # U(k+p+1-d) becomes the newest
         for i in range(n):
             uh[j, i] = uh[j - 1, i]
     for i in range(n):
-        ueq = 0.0
-        usw = 0.0
+        ueq = 0.0  # (T1 F2bar)^-1 Q (7)
+        usw = 0.0  # c (T1 F2bar)^-1 S(k-d) (9)
         for k in range(n):
             ueq += a[i, k] * q[k]
             usw += a[i, k] * s_ref[k]
-        # U_sw = xi beta (T1 F2bar)^-1 S(k-d) / ((1 - a^2) ||S(k-d)||) outside S* (9)
         usw = usw * c
-        if lp[SWITCHING_SCALE] != 1.0:
-            usw = lp[SWITCHING_SCALE] * usw
+        if lp.switching_scale != 1.0:
+            usw = lp.switching_scale * usw
         raw = ueq + usw
-        u = min(max(raw, -umax), umax)
+        u = min(max(raw, -lp.u_max), lp.u_max)
         saturated = saturated or u != raw
         uh[0, i] = u
-        out[U * n + i], out[U_EQ * n + i], out[U_SW * n + i] = u, ueq, usw
-        out[S * n + i] = s_meas[i]
+        out.u[0, i], out.u_eq[0, i], out.u_sw[0, i] = u, ueq, usw
+        out.s[0, i] = s_meas[i]
         if p > 0:
-            out[Y_PRED * n + i] = ys[p - 1, i]
-    o = 5 * n
-    out[o + S_NORM], out[o + XI], out[o + SIGMA] = s_norm, xi, sigma
-    out[o + LEARNING] = 1.0 if learning else 0.0
-    out[o + SATURATED] = 1.0 if saturated else 0.0
+            out.y_pred[0, i] = scr.ys[p - 1, i]
+    out.s_norm[0], out.xi[0], out.sigma[0] = s_norm, xi, sigma
+    out.learning[0] = 1.0 if sigma > 0.0 else 0.0
+    out.saturated[0] = 1.0 if saturated else 0.0
     return 0
 
 
 @njit
-def law_step(lp: np.ndarray, hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d3: np.ndarray,
-             xs: np.ndarray, model: ModelParams, yh: np.ndarray, uh: np.ndarray,
-             sh: np.ndarray, ep: np.ndarray, y: np.ndarray, yd: np.ndarray, out: np.ndarray,
-             W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
-             phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, scr: tuple, ny: int,
-             nu: int) -> int:
-    """The whole step with the compiled ``model``: ``y`` = Y(k), ``yd[i]`` = Y_d(k+i);
-    ``scr`` is :func:`scratch`."""
-    p = int(lp[PREVIEW])
-    ys, ss, es, f2, a, v = scr
+def law_step(law: Law, y: np.ndarray, yd: np.ndarray, out: ControlOut) -> int:
+    """The whole step with the compiled model: ``y`` = Y(k), ``yd[i]`` = Y_d(k+i)."""
+    lp, st, scr = law.params, law.state, law.scratch
+    p, ny, nu = lp.preview, lp.ny, lp.nu
+    ys, uh, f2, v = scr.ys, st.u_hist, scr.f2, scr.v
     n = y.shape[0]
     s_meas, f1, res = v[4, :n], v[5, :n], v[6, :n]
-    law_begin(hm, t1, t2, p, yh, sh, ep, y, yd, ys, ss, es, s_meas, res)
+    law_begin(lp, st, scr, y, yd, s_meas, res)
     for j in range(1, p + 1):
         top = p - j + 1
-        model_eval(model, ys[top:top + ny], uh[top:top + nu], f1, f2)
-        law_predict(hm, t1, t2, p, j, f1, f2, uh, yd, ys, ss, es, res)
-    model_eval(model, ys[0:ny], uh[0:nu], f1, f2)
-    return law_finish(lp, hm, t1, t2, d3, xs, f1, f2, uh, yd, ys, ss, es, s_meas, out, W1, W2,
-                      W3, W4, phi_prev, rp, lst, a, v)
-
-
-def scratch(n: int, p: int, ny: int, d: int) -> tuple:
-    """The work arrays of :func:`law_step`: the timelines ys, ss, es, F2bar, (T1 F2bar)^-1 and
-    seven vectors (rows of length 2n+1), so that a step allocates nothing."""
-    return (np.zeros((p + ny, n)), np.zeros((p + d, n)), np.zeros((p + 1, n)),
-            np.zeros((n, n)), np.zeros((n, n)), np.zeros((7, 2 * n + 1)))
+        model_eval(law.model, ys[top:top + ny], uh[top:top + nu], f1, f2)
+        law_predict(lp, j, f1, f2, st, yd, scr, res)
+    model_eval(law.model, ys[0:ny], uh[0:nu], f1, f2)
+    return law_finish(lp, f1, f2, st, yd, scr, s_meas, law.net, out)

@@ -5,7 +5,8 @@
 (0 back-EMF, 1 none), u_max, h, W (4, row-major: wheel rates of [v, w]), K_b N (2), the pose
 loop on (1) or off (0), its gains (k_x, k_y, k_theta), the estimator's a_e = 1 - exp(-h /
 tau_e) (1: none)); ``z`` the integrators and then the loop's state (indices below). ``out``
-has the law kernel's layout (core/law_kernel.py, n = 2).
+is the law's record (core/law_kernel.py ``ControlOut``, n = 2): u, u_eq (the unclipped
+command), s (the rate error), s_norm and saturated.
 
 The pose loop and the velocity estimator are the robot loop's (core/robot_loop_kernel.py),
 from the same functions: the pose is the odometry of the measured rates, the desired pose
@@ -20,8 +21,8 @@ import math
 
 import numpy as np
 
-from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.jit import njit
+from arnnedvsc_ros.core.law_kernel import ControlOut, clear_out
 from arnnedvsc_ros.core.pose_loop import kanayama_of, odometry_of, pose_error_of
 
 (KP, KI, KAW, ANTI_WINDUP, FEEDFORWARD, U_MAX, H, W, EMF, POSE, K, A_E) = (
@@ -35,9 +36,9 @@ Z_SIZE = 14
 
 @njit
 def pi_step(pp: np.ndarray, z: np.ndarray, y: np.ndarray, yd: np.ndarray,
-            out: np.ndarray) -> None:
+            out: ControlOut) -> None:
     """``y`` = Y(k) measured, ``yd[i]`` = Y_d(k+i); ``z`` is updated in place."""
-    out[:] = 0.0
+    clear_out(out)
     kp, ki, umax, h = pp[KP], pp[KI], pp[U_MAX], pp[H]
     # the outer loop's correction of the reference rates (Kanayama at the current sample)
     sh0 = 0.0
@@ -87,8 +88,8 @@ def pi_step(pp: np.ndarray, z: np.ndarray, y: np.ndarray, yd: np.ndarray,
                 z[i] = z[i] + 0.0
         else:
             z[i] = z[i] + h * ki * e
-        out[2 * lk.U + i], out[2 * lk.U_EQ + i] = u, raw
+        out.u[0, i], out.u_eq[0, i] = u, raw
         if u != raw:
-            out[10 + lk.SATURATED] = 1.0
-    out[2 * lk.S], out[2 * lk.S + 1] = err0, err1
-    out[10 + lk.S_NORM] = math.sqrt(err0 * err0 + err1 * err1)
+            out.saturated[0] = 1.0
+    out.s[0, 0], out.s[0, 1] = err0, err1
+    out.s_norm[0] = math.sqrt(err0 * err0 + err1 * err1)

@@ -10,14 +10,28 @@ delta_hat (n), ||phi_prev||^2 (1). ``s`` is S(k-d) (n,).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from arnnedvsc_ros.core.jit import njit
 
 RATES_SIZE = 11
+RHO = 9  # rp index of rho (the recurrence's weight)
 # block offsets in a step buffer, in units of m (then x, delta_hat, pp2 after 7 m)
 PHI, PHI_PREV, DPHI, ZETA, VV, W2X, W3P = range(7)
+
+
+class Network(NamedTuple):
+    """The network's arrays as the law kernel reads them (core/law_kernel.py)."""
+
+    w1: np.ndarray  # (m, n)
+    w2: np.ndarray  # (2n+1, m)
+    w3: np.ndarray  # (m, m)
+    w4: np.ndarray  # (2,)
+    phi_prev: np.ndarray  # (m,) Phi_hat(k-1)
+    rates: np.ndarray  # rp, (RATES_SIZE,)
+    step: np.ndarray  # lst, the step buffer (step_size(m, n),)
 
 
 def step_size(m: int, n: int) -> int:

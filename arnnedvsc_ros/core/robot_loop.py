@@ -161,7 +161,7 @@ class RobotLoop:
     def reset(self) -> None:
         self.law.reset()
         p, m = self.law.preview, self.law.model
-        lst = self.law.kernel_args()[17]
+        lst = self.law.network().step
         self._rs = np.zeros(rk.STATE_SIZE)
         self._comps = np.zeros((p + 1, 2))
         self._steps = np.zeros((p + 1, lst.shape[0]))
@@ -265,7 +265,7 @@ class RobotLoop:
         rs[rk.YD_PREV], rs[rk.YD_PREV + 1], rs[rk.HAS_YD_PREV] = yd0[0], yd0[1], 1.0
 
     def kernel_args(self) -> tuple:
-        """The arguments of ``robot_step`` before (y, yd, out), in its order."""
+        """The arguments of ``robot_step`` before (y, yd, out, law), in its order."""
         return (self._cp, self._rs, self._comps, self._steps, self._valid, self._sat,
                 self._hist, self._uhist, self._scr)
 
@@ -308,7 +308,7 @@ class RobotLoop:
         law = self.law
         self._coasted = False
         status = rk.robot_step(*self.kernel_args(), np.asarray(y, dtype=float),
-                               np.asarray(yd, dtype=float), law.out_buffer(), *law.kernel_args())
+                               np.asarray(yd, dtype=float), law.out_record(), law.law())
         if status == SINGULAR:
             raise SingularInputGainError("T1 F2bar(X) is singular; F2bar must be nonsingular "
                                          "for every X")

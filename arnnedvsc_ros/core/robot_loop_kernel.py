@@ -8,8 +8,8 @@ ring buffers are ``comps`` (p+1, 2), the compensations sigma Delta2_hat by the s
 them, oldest first; ``steps`` (p+1, L) their network step buffers with ``valid`` (p+1,) and
 ``sat`` (p+1,) whether that step saturated; ``hist`` (ny+1, 2) and ``uhist`` (nu+1, 2) the
 learning-filtered Y and U, newest first; ``scr`` = (a (p+2, 2), vectors (4, 2), (2, 2))
-scratch. ``law`` is the law kernel's argument tuple
-(``DVSC.kernel_args()``).
+scratch. ``law`` is the law kernel's records (``DVSC.law()``), ``out`` the law's output
+record (core/law_kernel.py).
 """
 
 from __future__ import annotations
@@ -19,14 +19,14 @@ import numpy as np
 from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.law_kernel import shift_in
-from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams, model_eval
+from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
 from arnnedvsc_ros.core.pose_loop import (
     bounded_correction,
     kanayama_of,
     odometry_of,
     pose_error_of,
 )
-from arnnedvsc_ros.core.rnn_kernel import rnn_update_innovation
+from arnnedvsc_ros.core.rnn_kernel import offsets, rnn_update_innovation
 
 # cp indices
 (C_H, C_MODEL_FEEDBACK, C_A_F, C_A_E, C_A_L, C_LEARN, C_LEARN_SAT, C_BAND, C_POSE, C_K,
@@ -44,13 +44,11 @@ WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets
 @njit
 def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndarray,
                valid: np.ndarray, sat: np.ndarray, hist: np.ndarray, uhist: np.ndarray,
-               scr: tuple, y: np.ndarray, yd: np.ndarray, out: np.ndarray, lp: np.ndarray,
-               hm: np.ndarray, t1: np.ndarray, t2: np.ndarray, d3: np.ndarray, xs: np.ndarray,
-               model: ModelParams, yh: np.ndarray, uh: np.ndarray, sh: np.ndarray,
-               ep: np.ndarray, W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray,
-               phi_prev: np.ndarray, rp: np.ndarray, lst: np.ndarray, lscr: tuple, ny: int,
-               nu: int) -> int:
+               scr: tuple, y: np.ndarray, yd: np.ndarray, out: lk.ControlOut,
+               law: lk.Law) -> int:
     """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status."""
+    model, yh, uh = law.model, law.state.y_hist, law.state.u_hist
+    ny, nu, net = law.params.ny, law.params.nu, law.net
     h = cp[C_H]
     ydm, vec, f2 = scr
     yf, yhat, f1, err = vec[0], vec[1], vec[2], vec[3]
@@ -82,8 +80,7 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
     if cp[C_MODEL_FEEDBACK] == 0.0:  # measured feedback: the law on the estimate
         ydm[:, 0] += sh0
         ydm[:, 1] += sh1
-        return lk.law_step(lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, yf, ydm, out,
-                           W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
+        return lk.law_step(law, yf, ydm, out)
     if rs[HAS_YHAT] == 0.0:
         # the model starts where the law's history does (at rest on the DMR), not at the
         # first measurement: a noisy first sample would kick the model's -a0 mode and the
@@ -108,7 +105,7 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
     rs[Z2] += a * (rs[Z1] - rs[Z2])
     rs[Z2 + 1] += a * (rs[Z1 + 1] - rs[Z2 + 1])
     learn = cp[C_LEARN] != 0.0
-    p = int(lp[lk.PREVIEW])
+    p = law.params.preview
     if learn:
         a_l = cp[C_A_L]
         if rs[HAS_YL] == 0.0:
@@ -168,14 +165,13 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
                 err[0] *= 0.0
             if not abs(y[1]) > cp[C_BAND + 1]:
                 err[1] *= 0.0
-            rnn_update_innovation(W1, W2, W3, rp, steps[0], err)
+            rnn_update_innovation(net.w1, net.w2, net.w3, net.rates, steps[0], err)
     ydm[:, 0] += rs[Z2]
     ydm[:, 1] += rs[Z2 + 1]
-    status = lk.law_step(lp, hm, t1, t2, d3, xs, model, yh, uh, sh, ep, yhat, ydm, out,
-                         W1, W2, W3, W4, phi_prev, rp, lst, lscr, ny, nu)
+    status = lk.law_step(law, yhat, ydm, out)
     if status != 0:
         return status
-    o = 10  # 5 n: the scalars of ``out``
+    lst = net.step
     if learn:
         for j in range(p):
             for i in range(steps.shape[1]):
@@ -186,18 +182,18 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
         for i in range(steps.shape[1]):
             steps[p, i] = lst[i]
         valid[p] = 1.0
-        sat[p] = out[o + lk.SATURATED]
+        sat[p] = out.saturated[0]
         c0 = 0.0
         c1 = 0.0
-        if out[o + lk.LEARNING] != 0.0:
-            od = 7 * W1.shape[0] + 5
-            c0, c1 = out[o + lk.SIGMA] * lst[od], out[o + lk.SIGMA] * lst[od + 1]
+        if out.learning[0] != 0.0:
+            od = offsets(net.w1.shape[0], 2)[1]  # sigma Delta2_hat, the law's compensation
+            c0, c1 = out.sigma[0] * lst[od], out.sigma[0] * lst[od + 1]
         comps[p, 0], comps[p, 1] = c0, c1
     # Yhat(k+1): the law's prediction plus the learned part for k+1 (made at step k - p)
     rs[DELTA_HAT] = -comps[0, 0] / cp[C_T1]
     rs[DELTA_HAT + 1] = -comps[0, 1] / cp[C_T1 + 1]
-    rs[YHAT] = out[2 * lk.Y_PRED] + rs[DELTA_HAT]
-    rs[YHAT + 1] = out[2 * lk.Y_PRED + 1] + rs[DELTA_HAT + 1]
+    rs[YHAT] = out.y_pred[0, 0] + rs[DELTA_HAT]
+    rs[YHAT + 1] = out.y_pred[0, 1] + rs[DELTA_HAT + 1]
     if cp[C_A_C] > 0.0:
         correct_model(cp[C_A_C], cp[C_A_S], rs, yh)
     return 0

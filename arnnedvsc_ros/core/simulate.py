@@ -35,12 +35,15 @@ class Divergence(NamedTuple):
     what: str
 
 
-def output_divergence(out: np.ndarray, n: int) -> str | None:
-    """What is unsound in a controller's published values (its ``out`` buffer), or None."""
-    i = lk.first_nonfinite(out)
-    if i < 0:
+def output_divergence(out: lk.ControlOut | np.ndarray, row: int = 0) -> str | None:
+    """What is unsound in a controller's published values (row ``row`` of its record, or
+    its command ``u`` alone), or None."""
+    fields = [("u", out)] if isinstance(out, np.ndarray) else \
+        [(name, values[row]) for name, values in zip(out._fields, out, strict=True)]
+    bad = lk.first_nonfinite_name(fields)
+    if bad is None:
         return None
-    return f"controller output {lk.out_names(n)[i]} is not finite ({out[i]})"
+    return f"controller output {bad[0]} is not finite ({bad[1]})"
 
 
 @dataclass
@@ -122,7 +125,7 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     true_rates = not hasattr(plant, "true_y") and hasattr(plant, "v") and hasattr(plant, "w")
     y_true = np.full((steps, n), math.nan)
     y_est = np.full((steps, n), math.nan) if hasattr(controller, "estimate") else None
-    out_buffer = getattr(controller, "out_buffer", None)
+    out_record = getattr(controller, "out_record", None)
     plant_check = getattr(plant, "divergence", None)
     divergence = None
     for k in range(steps):
@@ -138,8 +141,8 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
         if y_est is not None:
             y_est[k] = controller.estimate
         learning[k], saturated[k], w_norms[k] = out.learning, out.saturated, out.w_norms
-        what = (output_divergence(out_buffer(), n) if out_buffer is not None
-                else output_divergence(np.asarray(out.u, float), n))
+        what = (output_divergence(out_record()) if out_record is not None
+                else output_divergence(np.asarray(out.u, float)))
         if what is not None:
             divergence = Divergence(k, k * h, what)
             break
