@@ -3,10 +3,10 @@ loop as the controller node runs it (core/hold_recovery.HoldRecovery, the class 
 beside a motor driver that applies 0 V to a command older than plant.command_timeout.
 
 The checks are the issue's: after the stall the first command is no larger than the last one
-before it (it steps back from the driver's 0 V, no bang), the first 10 ms (which rebuild the
-motor current: measured 6.5, 2.0, 2.3, 2.4 V steps) below 30 % of the supply and every later
-step below 8 %, saturation low, and the robot back within 0.05 m of the path (its
-geometric distance: a paused path is behind its own clock by design) within 3 s. The same
+before it and steps back from the driver's 0 V by less than 15 % of the supply (no bang; it
+is the voltage the robot's speed needs), every later step below 8 %, saturation low, and the
+robot back within 0.05 m of the path (its geometric distance: a paused path is behind its own
+clock by design) within 3 s. The same
 stall with the paper's timing (the law replays the missed samples as if they had been applied,
 the path keeps its clock) runs the robot off the path: the test can fail.
 """
@@ -79,9 +79,8 @@ def test_after_a_stall_the_restart_is_smooth_and_the_robot_returns(stalled):
     before = np.abs(r["cmd"][b - round(0.4 / h) - 1]).max()
     assert np.abs(r["cmd"][b]).max() <= before
     du = np.abs(np.diff(r["u"][b:], axis=0)).max(axis=1)
-    first = round(0.01 / h)
-    assert du[:first].max() <= 0.3 * r["supply"]
-    assert du[first:].max() <= 0.08 * r["supply"], f"a {du[first:].max():.2f} V step later"
+    assert du[0] <= 0.15 * r["supply"], f"the restart stepped by {du[0]:.2f} V"
+    assert du[1:].max() <= 0.08 * r["supply"], f"a {du[1:].max():.2f} V step later"
     assert r["sat"][b:].mean() <= 0.02
     late = np.flatnonzero(r["dist"][b:] > 0.05)
     back = 0.0 if late.size == 0 else (late[-1] + 1) * h

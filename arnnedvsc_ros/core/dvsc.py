@@ -226,15 +226,37 @@ class DVSC:
         self._ep = np.zeros(n)
         self.k = 0
 
-    def restart(self, y: np.ndarray, u: np.ndarray) -> None:
+    def restart(self, y: np.ndarray, u: np.ndarray | None = None) -> None:
         """Continue from a measured state after a hold: every past Y at the measured ``y``,
-        every past U at the applied ``u`` (0 V after a command timeout), S and E at 0; a
-        network keeps its weights. From rest (``reset``) the model would start at 0 while
-        the robot moves, and the first command would jump."""
+        every past U at ``u`` (None: :meth:`steady_input` of ``y``), S and E at 0; a network
+        keeps its weights. From rest (``reset``) the model would start at 0 while the robot
+        moves, and the first command would jump."""
         self._yh[:] = np.asarray(y, float)
-        self._uh[:] = np.asarray(u, float)
+        self._uh[:] = self.steady_input(y) if u is None else np.asarray(u, float)
         self._sh[:] = 0.0
         self._ep[:] = 0.0
+
+    def steady_input(self, y: np.ndarray) -> np.ndarray:
+        """The constant U under which the nominal model holds a constant Y = ``y``: the root
+        of F1bar(y.., U..) + F2bar U - y, affine in U (two evaluations per channel), clipped
+        to the voltage limit. A restart on it starts the model cruising at the measured rates
+        instead of braking from them."""
+        m, n = self.model, self.n
+        y = np.asarray(y, float)
+        ys = np.tile(y, (m.ny, 1))
+
+        def g(u: np.ndarray) -> np.ndarray:
+            f1, f2 = m.evaluate(ys, np.tile(u, (m.nu, 1)))
+            return np.asarray(f1, float) + np.asarray(f2, float) @ u - y
+
+        g0 = g(np.zeros(n))
+        jac = np.column_stack([g(np.eye(n)[i]) - g0 for i in range(n)])
+        try:
+            u = np.linalg.solve(jac, -g0)
+        except np.linalg.LinAlgError:
+            return np.zeros(n)
+        lim = float(self._gains.u_max)
+        return np.clip(u, -lim, lim) if np.all(np.isfinite(u)) else np.zeros(n)
 
     @property
     def s_star(self) -> float:

@@ -14,9 +14,11 @@ each sample k is one of
 * held (more than the timeout after the last answered sample): the law is not stepped; the
   odometry advances by the measured rates, the path by the robot's own pace
   (``core.reference.ReferencePace``);
-* the first answer after a hold: the law restarts from the measured Y and the 0 V the robot
-  had (``restart``), then steps. Its reference starts at the measured Y too and blends into
-  the path's over ``resume_time`` (:class:`StartBlend`): a law that inverts its model over
+* the first answer after a hold: the law restarts from the measured Y, its model cruising
+  there (``restart``: the input history at the steady input of Y; at the 0 V the robot had,
+  the model brakes from Y and the first answers overshoot), then steps. Its reference starts
+  at the measured Y too and blends into the path's over ``resume_time``
+  (:class:`StartBlend`): a law that inverts its model over
   d = 2 samples asks ~500 V per m/s of error, so a restart on a step of the reference (a
   robot that rolled back 0.2 m/s at 0 V, a path that went on) saturates at once.
 """
@@ -121,7 +123,7 @@ class HoldRecovery:
             self.restarts += 1
             restart = getattr(self.law, "restart", None)
             if restart is not None:
-                corr = restart(y, np.zeros(2), yd0=yd[0])
+                corr = restart(y, yd0=yd[0])
             else:
                 self.law.reset()
                 corr = None

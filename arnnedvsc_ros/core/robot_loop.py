@@ -172,10 +172,11 @@ class RobotLoop:
         self._scr = (np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)))
         self._coasted = False  # coast() ran since the last step: the estimator is current
 
-    def restart(self, y: np.ndarray, u: np.ndarray, pose_d_from_pose: bool = False,
-                yd0: np.ndarray | None = None) -> np.ndarray:
+    def restart(self, y: np.ndarray, u: np.ndarray | None = None,
+                pose_d_from_pose: bool = False, yd0: np.ndarray | None = None) -> np.ndarray:
         """Continue from the measured state after a hold (a stall, a command timeout): the
-        law's histories at the measured ``y`` and the applied ``u`` (``DVSC.restart``), the
+        law's histories at the measured ``y`` and ``u`` (``DVSC.restart``; None: the steady
+        input of ``y``), the
         model, the estimator and the learning filters at ``y``, no model error, F at rest,
         no pending learning step; the network's weights and the odometry pose stay. With
         ``pose_d_from_pose`` the desired pose starts at the robot's (a new command). ``y`` is

@@ -260,9 +260,9 @@ class RobotController(Node):
             self.law.reset()
             return
         if isinstance(self.law, RobotLoop):
-            self.law.restart(y, np.zeros(2), pose_d_from_pose=True)
+            self.law.restart(y, pose_d_from_pose=True)
         else:
-            restart(y, np.zeros(2))
+            restart(y)
         self.blend.begin(y, yd0)
 
     def _publish_limited(self, row: np.ndarray) -> None:
