@@ -32,6 +32,7 @@ import numpy as np
 
 from arnnedvsc_ros.core.reference import ReferencePace
 
+MAX_COAST = 4000  # samples coasted through at most in one call
 NO_REFERENCE = "no reference"  # sample()'s answer when the reference rows are not available
 # Y_d at the given reference times [s since the run's epoch], (len, 2); None: not available
 RowsAt = Callable[[np.ndarray], "np.ndarray | None"]
@@ -107,7 +108,9 @@ class HoldRecovery:
         """Sample k with the measured ``y``: the law's output if it stepped, None if it did
         not (held), or NO_REFERENCE."""
         if self.enabled and self.last_seen is not None:
-            for j in range(self.last_seen + 1, k):  # samples never seen: coast on this y
+            # samples never seen: coast on this y (a gap longer than MAX_COAST is a new start
+            # more than a stall: its oldest part is skipped)
+            for j in range(max(self.last_seen + 1, k - MAX_COAST), k):
                 self._coast(j, y, rows_at)
         self.last_seen = k
         held = self.held(k)
