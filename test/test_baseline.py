@@ -84,7 +84,7 @@ def _windup_run(anti_windup: str, steps: int = 1600):
         yd = np.array([ref.output(k * 0.0025), ref.output((k + 1) * 0.0025)])
         out = ctrl.step(y, yd)
         y = plant.step(out.u)
-        zs.append(np.abs(ctrl.z).max())
+        zs.append(np.abs(ctrl.z.integrator).max())
         errs.append(np.abs(yd[0] - y))
     return np.array(zs), np.array(errs)
 
@@ -189,7 +189,7 @@ def test_dmr_circle_pi_runs_the_pi_and_the_robot_preset_gives_it_its_loops(tmp_p
     assert rc == 0
     assert json.loads((tmp_path / "metrics.json").read_text())["controller"] == "pi"
     c = factory.build_controller(params.load(cfg + "dmr_robot.yaml", {"controller.type": "pi"}))
-    assert isinstance(c, PIController) and c._pp[13] == 1.0 and c._pp[17] < 1.0
+    assert isinstance(c, PIController) and c.pi_params.pose and c.pi_params.a_e < 1.0
     bare = factory.build_controller(params.load(cfg + "dmr_circle.yaml",
                                                 {"controller.type": "pi"}))
-    assert bare._pp[13] == 0.0 and bare._pp[17] == 1.0  # the paper presets: the bare PI
+    assert not bare.pi_params.pose and bare.pi_params.a_e == 1.0  # the paper presets: the bare PI

@@ -107,13 +107,11 @@ class PIController:
         if not h > 0.0:
             raise ValueError(f"PIController: h must be > 0, got {h}")
         self.h = float(h)
-        self._pp = np.zeros(pk.PI_SIZE)
-        self._pp[pk.H] = self.h
-        if pose is not None:
-            self._pp[pk.POSE] = 1.0
-            self._pp[pk.K:pk.K + 3] = (pose.k_x, pose.k_y, pose.k_theta)
-        self._pp[pk.A_E] = 1.0 - math.exp(-self.h / estimator_time_constant) \
+        a_e = 1.0 - math.exp(-self.h / estimator_time_constant) \
             if estimator_time_constant > 0.0 else 1.0
+        k = (0.0, 0.0, 0.0) if pose is None else (pose.k_x, pose.k_y, pose.k_theta)
+        self.pi_params = pk.PiParams(0.0, 0.0, 0.0, 0, 0, 0.0, self.h, np.eye(2), np.zeros(2),
+                                     pose is not None, *(float(x) for x in k), float(a_e))
         self._out = control_out(1, 2)
         self.gains = gains
         self.params = params
@@ -128,10 +126,10 @@ class PIController:
     def gains(self, g: PIGains) -> None:
         """Replace the gains (the next step uses them)."""
         self._gains = g
-        pp = self._pp
-        pp[[pk.KP, pk.KI, pk.KAW, pk.U_MAX]] = (g.kp, g.ki, g.kaw, g.u_max)
-        pp[pk.ANTI_WINDUP] = ANTI_WINDUP.index(g.anti_windup)
-        pp[pk.FEEDFORWARD] = FEEDFORWARD.index(g.feedforward)
+        self.pi_params = self.pi_params._replace(
+            kp=float(g.kp), ki=float(g.ki), kaw=float(g.kaw), u_max=float(g.u_max),
+            anti_windup=ANTI_WINDUP.index(g.anti_windup),
+            feedforward=FEEDFORWARD.index(g.feedforward))
 
     # the controller node assigns ``law.model = factory.build_nominal(values)`` when dmr.*
     # parameters change: take the new physical constants from it.
@@ -159,12 +157,12 @@ class PIController:
         else:
             self.mapping = wheel_mapping(params.wheel_radius, params.wheel_separation)
             self.emf = back_emf_gains(params)
-        self._pp[pk.W:pk.W + 4] = self.mapping.ravel()
-        self._pp[pk.EMF:pk.EMF + 2] = self.emf
+        self.pi_params = self.pi_params._replace(w=np.array(self.mapping, float).reshape(2, 2),
+                                                 emf=np.array(self.emf, float).reshape(2))
 
     def reset(self) -> None:
         """Integrators to zero; the estimator and the pose loop start again."""
-        self.z = np.zeros(pk.Z_SIZE)
+        self.z = pk.pi_state()
         self.k = 0
 
     def sample_offsets(self) -> int:
@@ -175,16 +173,12 @@ class PIController:
         """[phi_l, phi_r] of a body velocity [v, w] (the identity for NARMA)."""
         return self.mapping @ np.asarray(y, dtype=float)
 
-    def kernel_args(self) -> tuple:
-        """The arguments of ``pi_kernel.pi_step`` before (y, yd, out)."""
-        return (self._pp, self.z)
-
     def out_record(self) -> ControlOut:
         return self._out
 
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
         """One sample: ``y`` = Y(k) measured, ``yd[i]`` = Y_d(k+i)."""
-        pk.pi_step(self._pp, self.z, np.asarray(y, dtype=float), np.asarray(yd, dtype=float),
+        pk.pi_step(self.pi_params, self.z, np.asarray(y, dtype=float), np.asarray(yd, dtype=float),
                    self._out)
         self.k += 1
         return control_output(self._out, 0, False)

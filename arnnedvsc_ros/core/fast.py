@@ -21,10 +21,10 @@ from collections.abc import Callable
 import numpy as np
 
 from arnnedvsc_ros.core import law_kernel as lk
-from arnnedvsc_ros.core.baseline import PIController
+from arnnedvsc_ros.core.baseline import PIController, PIGains
 from arnnedvsc_ros.core.dvsc import DVSC, SingularInputGainError
 from arnnedvsc_ros.core.jit import njit
-from arnnedvsc_ros.core.pi_kernel import pi_step
+from arnnedvsc_ros.core.pi_kernel import PiParams, PiState, pi_state, pi_step
 from arnnedvsc_ros.core.plants import dmr_kernel as dk
 from arnnedvsc_ros.core.plants import scenario_kernel as sk
 from arnnedvsc_ros.core.plants.dmr import DMRPlant
@@ -47,7 +47,7 @@ LAW_DIVERGED, PLANT_DIVERGED = 2, 3
 
 
 @njit
-def closed_loop(kind: int, law: lk.Law, robot: tuple, pi: tuple, plant: tuple,
+def closed_loop(kind: int, law: lk.Law, robot: tuple, pp: PiParams, z: PiState, plant: tuple,
                 noise: np.ndarray, loss: np.ndarray, delay: int, yd_table: np.ndarray,
                 offs: int, y0: np.ndarray, ys: np.ndarray, outs: lk.ControlOut,
                 true_y: np.ndarray, pose: np.ndarray, bounds: np.ndarray) -> tuple[int, int]:
@@ -56,7 +56,6 @@ def closed_loop(kind: int, law: lk.Law, robot: tuple, pi: tuple, plant: tuple,
     and the step whose output / whose period's plant state was unsound (``simulate``'s
     checks: ``lk.out_finite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
     cp, rs, comps, stps, valid, sat, hist, uhist, rscr = robot
-    pp, z = pi
     sp, ss, st, c0, c1, fifo = plant
     steps = ys.shape[0]
     out = lk.control_out_like(outs)
@@ -142,15 +141,15 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     dummy_robot = RobotLoop.dummy_kernel_args()
     if isinstance(controller, PIController):
         kind, largs, rargs = PI, DVSC.dummy_law(), dummy_robot
-        pargs_pi = controller.kernel_args()
+        pp, z = controller.pi_params, controller.z
     else:
         kind = ROBOT if isinstance(controller, RobotLoop) else LAW
         largs = law.law()
         rargs = controller.kernel_args() if kind == ROBOT else dummy_robot
-        pargs_pi = (np.zeros(13), np.zeros(2))
+        pp, z = PIController(PIGains(0.0, 0.0)).pi_params, pi_state()
     ys, outs = np.zeros((steps, 2)), lk.control_out(steps, 2)
     true_y, pose = np.zeros((steps + 1, 2)), np.full((steps, 3), math.nan)
-    status, k_end = closed_loop(kind, largs, rargs, pargs_pi, pargs, noise, loss, delay,
+    status, k_end = closed_loop(kind, largs, rargs, pp, z, pargs, noise, loss, delay,
                                 yd_table, offs, y0, ys, outs, true_y, pose, plant.bounds)
     wall = time.perf_counter() - start
     divergence, true_rows = None, k_end + 1
