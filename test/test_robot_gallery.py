@@ -31,7 +31,7 @@ def test_a_gallery_robot_is_complete_and_follows_its_reference(path):
     tau = min(a / b for a, b in zip(values["dmr.inductance"], values["dmr.resistance"],
                                     strict=True))
     # the Euler form only where its current pole 1 - h R / L is well inside the unit circle
-    assert params.nominal_form_of(values) == ("exact" if tau > 10 * h else "zoh")
+    assert params.nominal_form_of(values) == ("exact" if tau >= 4 * h else "zoh")
     steps = round(2.0 / h)
     tr = simulate_fast(factory.build_controller(values), factory.build_plant(values),
                        factory.build_reference(values), steps, h)

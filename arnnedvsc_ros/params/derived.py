@@ -56,13 +56,16 @@ def surface_lines(values: Mapping[str, Any]) -> dict[str, float]:
     return lines
 
 
-# controller.nominal_form auto: the Euler form while the motors' L/R spans this many samples
-EULER_MIN_SAMPLES = 10.0
+# controller.nominal_form auto: the Euler form (what the robot preset was tuned on) while the
+# motors' L/R spans this many samples (a0 = 1 - h R / L >= 0.75: stable, no sign flip); the
+# paper's DMR at the hardware's 100 Hz (8.2 samples) stays on it (docs/design-notes.md)
+EULER_MIN_SAMPLES = 4.0
 
 
 def nominal_form_of(values: Mapping[str, Any]) -> str:
     """The effective ``controller.nominal_form``: auto is the printed exact Euler form while
-    every motor's L/R >= EULER_MIN_SAMPLES sample times (the paper's 82 ms is 33), else the
+    every motor's L/R >= EULER_MIN_SAMPLES sample times (the paper's 82 ms is 33 at 400 Hz, 8.2
+    at 100 Hz), else the
     zero-order hold, valid for any motor."""
     form = values["controller.nominal_form"]
     if form != "auto":
