@@ -67,6 +67,7 @@
       # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 24.0
+      hold_recovery: true
     surface:
       h1: [0.2, 0.2]
       h2: [-0.01, -0.01]
@@ -115,5 +116,6 @@
       k_x_relative: 0.853958203125
       k_y_relative: 0.090903125
       k_theta_relative: 0.2779125
+      speed_limit: 0.85
     sim:
       duration: 15.0

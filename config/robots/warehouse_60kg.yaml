@@ -66,6 +66,7 @@
       # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 48.0
+      hold_recovery: true
     surface:
       h1: [0.2, 0.2]
       h2: [-0.01, -0.01]
@@ -114,5 +115,6 @@
       k_x_relative: 0.853958203125
       k_y_relative: 0.090903125
       k_theta_relative: 0.2779125
+      speed_limit: 0.85
     sim:
       duration: 15.0
