@@ -243,7 +243,7 @@ def test_the_learning_rate_scales_by_the_noise_level(level, same):
         y = plant.reset()
         w0 = None
         for k in range(factory.steps_of(values)):
-            if w0 is None and ctrl._rs[rk.NVAR] >= rk.WARM_UP:
+            if w0 is None and ctrl.loop_state.nvar[0] >= rk.WARM_UP:
                 w0 = ctrl.rnn.W1.copy()  # from the first sample the scale lets through
             out = ctrl.step(y, np.array([ref.output((k + i) * h) for i in range(offs + 1)]))
             y = plant.step(out.u)

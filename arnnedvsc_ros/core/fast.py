@@ -55,7 +55,7 @@ def closed_loop(kind: int, law: lk.Law, robot: tuple, pp: PiParams, z: PiState, 
     the law's status (SINGULAR) and the step it stopped at; or LAW_DIVERGED / PLANT_DIVERGED
     and the step whose output / whose period's plant state was unsound (``simulate``'s
     checks: ``lk.out_finite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
-    cp, rs, comps, stps, valid, sat, hist, uhist, rscr = robot
+    cp, rs, lq, rscr = robot
     sp, ss, st, c0, c1, fifo = plant
     steps = ys.shape[0]
     out = lk.control_out_like(outs)
@@ -70,8 +70,7 @@ def closed_loop(kind: int, law: lk.Law, robot: tuple, pp: PiParams, z: PiState, 
         if kind == LAW:
             status = lk.law_step(law, y, yd, out)
         elif kind == ROBOT:
-            status = robot_step(cp, rs, comps, stps, valid, sat, hist, uhist, rscr, y, yd, out,
-                                law)
+            status = robot_step(cp, rs, lq, rscr, y, yd, out, law)
         else:
             pi_step(pp, z, y, yd, out)
         if status != 0:
@@ -138,14 +137,14 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
     else:
         pargs, loss = _plain_plant_args(plant), np.zeros(steps)
     law = _law_of(controller)
-    dummy_robot = RobotLoop.dummy_kernel_args()
+    dummy_robot = RobotLoop.dummy_records()
     if isinstance(controller, PIController):
         kind, largs, rargs = PI, DVSC.dummy_law(), dummy_robot
         pp, z = controller.pi_params, controller.z
     else:
         kind = ROBOT if isinstance(controller, RobotLoop) else LAW
         largs = law.law()
-        rargs = controller.kernel_args() if kind == ROBOT else dummy_robot
+        rargs = controller.records() if kind == ROBOT else dummy_robot
         pp, z = PIController(PIGains(0.0, 0.0)).pi_params, pi_state()
     ys, outs = np.zeros((steps, 2)), lk.control_out(steps, 2)
     true_y, pose = np.zeros((steps + 1, 2)), np.full((steps, 3), math.nan)

@@ -118,26 +118,28 @@ class RobotLoop:
             raise ValueError("the robot loop needs a compiled nominal model with n = 2")
         self.law, self.cfg = law, cfg
         self.compute_delay = law.compute_delay
-        cp = np.zeros(rk.CONFIG_SIZE)
-        cp[rk.C_H] = cfg.h
-        cp[rk.C_MODEL_FEEDBACK] = cfg.feedback == "model"
-        cp[rk.C_A_F] = 1.0 - math.exp(-cfg.h / cfg.filter_time_constant)
-        cp[rk.C_A_E] = 1.0 - math.exp(-cfg.h / cfg.estimator_time_constant) \
-            if cfg.estimator_time_constant > 0.0 else 1.0
-        cp[rk.C_A_L] = 1.0 - math.exp(-cfg.h / cfg.learning_filter_time_constant)
-        cp[rk.C_LEARN], cp[rk.C_LEARN_SAT] = cfg.learn, cfg.learn_when_saturated
-        cp[rk.C_BAND:rk.C_BAND + 2] = cfg.learning_dead_band
-        cp[rk.C_NOISE:rk.C_NOISE + 2] = cfg.learning_noise_level
-        cp[rk.C_A_V] = 1.0 - math.exp(-cfg.h / NOISE_TIME_CONSTANT)
-        if cfg.feedback == "model" and cfg.model_correction_time_constant > 0.0:
-            cp[rk.C_A_C] = 1.0 - math.exp(-cfg.h / cfg.model_correction_time_constant)
-            cp[rk.C_A_S] = 1.0 - math.exp(-cfg.h / cfg.model_correction_slow_time_constant)
-        if cfg.pose is not None:
-            cp[rk.C_POSE] = 1.0
-            cp[rk.C_K:rk.C_K + 3] = (cfg.pose.k_x, cfg.pose.k_y, cfg.pose.k_theta)
-            cp[rk.C_HALF_TRACK], cp[rk.C_WHEEL_MAX] = cfg.half_track, cfg.wheel_speed_limit
-        cp[rk.C_T1:rk.C_T1 + 2] = np.asarray(law.gains.t1, float)
-        self._cp = cp
+        h = cfg.h
+        model_fb = cfg.feedback == "model"
+        correct = model_fb and cfg.model_correction_time_constant > 0.0
+        pose = cfg.pose
+        self.robot_params = rk.RobotParams(
+            h=float(h), model_feedback=model_fb,
+            a_f=1.0 - math.exp(-h / cfg.filter_time_constant),
+            a_e=1.0 - math.exp(-h / cfg.estimator_time_constant)
+            if cfg.estimator_time_constant > 0.0 else 1.0,
+            a_l=1.0 - math.exp(-h / cfg.learning_filter_time_constant),
+            learn=bool(cfg.learn), learn_sat=bool(cfg.learn_when_saturated),
+            band=np.array(cfg.learning_dead_band, float).reshape(2),
+            pose=pose is not None,
+            k=np.zeros(3) if pose is None else np.array([pose.k_x, pose.k_y, pose.k_theta], float),
+            t1=np.array(law.gains.t1, float).reshape(2),
+            noise=np.array(cfg.learning_noise_level, float).reshape(2),
+            a_v=1.0 - math.exp(-h / NOISE_TIME_CONSTANT),
+            a_c=1.0 - math.exp(-h / cfg.model_correction_time_constant) if correct else 0.0,
+            a_s=1.0 - math.exp(-h / cfg.model_correction_slow_time_constant) if correct
+            else 0.0,
+            half_track=float(cfg.half_track) if pose is not None else 0.0,
+            wheel_max=float(cfg.wheel_speed_limit) if pose is not None else 0.0)
         self.reset()
 
     # The law's tunables (gains, beta_tilde, ns1, ns2, bias, rnn, model) are the wrapped law's:
@@ -162,14 +164,11 @@ class RobotLoop:
         self.law.reset()
         p, m = self.law.preview, self.law.model
         lst = self.law.network().step
-        self._rs = np.zeros(rk.STATE_SIZE)
-        self._comps = np.zeros((p + 1, 2))
-        self._steps = np.zeros((p + 1, lst.shape[0]))
-        self._valid = np.zeros(p + 1)
-        self._sat = np.zeros(p + 1)
-        self._hist = np.zeros((m.ny + 1, 2))
-        self._uhist = np.zeros((m.nu + 1, 2))
-        self._scr = (np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)))
+        self.loop_state = rk.loop_state()
+        self.learning_queue = rk.LearningQueue(
+            np.zeros((p + 1, 2)), np.zeros((p + 1, lst.shape[0])), np.zeros(p + 1),
+            np.zeros(p + 1), np.zeros((m.ny + 1, 2)), np.zeros((m.nu + 1, 2)))
+        self._scr = rk.LoopScratch(np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)))
         self._coasted = False  # coast() ran since the last step: the estimator is current
 
     def restart(self, y: np.ndarray, u: np.ndarray | None = None,
@@ -186,32 +185,34 @@ class RobotLoop:
         reference rates ``yd0`` at the restart, which F then holds (its states at c0, not 0,
         so it does not rise through F as a step; a caller blends the reference from
         Y - c0)."""
-        rs = self._rs
-        if self._coasted and rs[rk.HAS_YF] != 0.0:
-            y = rs[rk.YF:rk.YF + 2].copy()
+        rs = self.loop_state
+        if self._coasted and rs.has_yf[0] != 0.0:
+            y = rs.yf.copy()
         self._coasted = False
         self.law.restart(y, u)
         y0, y1 = float(y[0]), float(y[1])
-        pose, pose_d = rs[rk.POSE:rk.POSE + 3].copy(), rs[rk.POSE_D:rk.POSE_D + 3].copy()
-        yd_prev = rs[rk.YD_PREV:rk.HAS_YD_PREV + 1].copy()
-        evar = rs[rk.EVAR:rk.EVAR + 2].copy()
-        rs[:] = 0.0
-        rs[rk.POSE:rk.POSE + 3] = pose
-        rs[rk.POSE_D:rk.POSE_D + 3] = pose if pose_d_from_pose else pose_d
+        pose, pose_d = rs.pose.copy(), rs.pose_d.copy()
+        yd_prev, has_yd_prev = rs.yd_prev.copy(), rs.has_yd_prev.copy()
+        evar = rs.evar.copy()
+        for field in rs:
+            field[:] = 0.0
+        rs.pose[:] = pose
+        rs.pose_d[:] = pose if pose_d_from_pose else pose_d
         if not pose_d_from_pose:
-            rs[rk.YD_PREV:rk.HAS_YD_PREV + 1] = yd_prev
-        rs[rk.EVAR:rk.EVAR + 2] = evar
-        rs[rk.YF], rs[rk.YF + 1], rs[rk.HAS_YF] = y0, y1, 1.0
-        rs[rk.YHAT], rs[rk.YHAT + 1], rs[rk.HAS_YHAT] = y0, y1, 2.0
-        rs[rk.YHATF], rs[rk.YHATF + 1] = y0, y1
+            rs.yd_prev[:], rs.has_yd_prev[:] = yd_prev, has_yd_prev
+        rs.evar[:] = evar
+        rs.yf[:], rs.has_yf[0] = (y0, y1), 1.0
+        rs.yhat[:], rs.has_yhat[0] = (y0, y1), 2.0
+        rs.yhatf[:] = (y0, y1)
         c0 = np.zeros(2) if yd0 is None else self.pose_correction(yd0)
         if self.cfg.feedback == "model":
-            rs[rk.Z1:rk.Z1 + 2] = c0
-            rs[rk.Z2:rk.Z2 + 2] = c0
-        self._valid[:] = 0.0
-        self._comps[:] = 0.0
-        self._hist[:] = 0.0
-        self._uhist[:] = 0.0
+            rs.z1[:] = c0
+            rs.z2[:] = c0
+        lq = self.learning_queue
+        lq.valid[:] = 0.0
+        lq.comps[:] = 0.0
+        lq.hist[:] = 0.0
+        lq.uhist[:] = 0.0
         return c0
 
     def pose_correction(self, yd0: np.ndarray) -> np.ndarray:
@@ -229,86 +230,88 @@ class RobotLoop:
         """A sample the law does not step (the robot held): the odometry pose advances by the
         measured ``y``, the desired pose by the reference rates ``yd0`` (as ``robot_step``),
         the velocity estimator by ``y``."""
-        rs, h = self._rs, self.cfg.h
-        a_e = self._cp[rk.C_A_E]
+        rs, h = self.loop_state, self.cfg.h
+        a_e = self.robot_params.a_e
         self._coasted = True
-        if rs[rk.HAS_YF] == 0.0:
-            rs[rk.YF:rk.YF + 2], rs[rk.HAS_YF] = y[:2], 1.0
+        if rs.has_yf[0] == 0.0:
+            rs.yf[:], rs.has_yf[0] = y[:2], 1.0
         else:
-            rs[rk.YF:rk.YF + 2] += a_e * (np.asarray(y[:2], float) - rs[rk.YF:rk.YF + 2])
-        if rs[rk.HAS_YD_PREV] != 0.0:
-            rs[rk.POSE:rk.POSE + 3] = odometry_step(rs[rk.POSE:rk.POSE + 3], y[0], y[1], h)
+            rs.yf[:] += a_e * (np.asarray(y[:2], float) - rs.yf)
+        if rs.has_yd_prev[0] != 0.0:
+            rs.pose[:] = odometry_step(rs.pose, y[0], y[1], h)
         self.coast_path(yd0)
 
     def path_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(desired pose, the reference rates it was last advanced by): for :meth:`set_path`."""
-        rs = self._rs
-        return rs[rk.POSE_D:rk.POSE_D + 3].copy(), rs[rk.YD_PREV:rk.HAS_YD_PREV + 1].copy()
+        rs = self.loop_state
+        return rs.pose_d.copy(), np.append(rs.yd_prev, rs.has_yd_prev)
 
     def set_path(self, state: tuple[np.ndarray, np.ndarray], yd0: np.ndarray) -> None:
         """The desired pose advanced from ``state`` (``path_state`` before a step) by the path's
         own rates ``yd0``: a step whose rows were blended (``hold_recovery.StartBlend``) leaves
         the desired pose on the path."""
         pose_d, prev = state
-        rs = self._rs
-        rs[rk.POSE_D:rk.POSE_D + 3] = pose_d
-        rs[rk.YD_PREV:rk.HAS_YD_PREV + 1] = prev
+        rs = self.loop_state
+        rs.pose_d[:] = pose_d
+        rs.yd_prev[:], rs.has_yd_prev[0] = prev[:2], prev[2]
         self.coast_path(yd0)
 
     def coast_path(self, yd0: np.ndarray) -> None:
         """The desired pose advanced by the reference rates ``yd0`` (trapezoid, as
         ``robot_step``)."""
-        rs = self._rs
-        if rs[rk.HAS_YD_PREV] != 0.0:
-            rs[rk.POSE_D:rk.POSE_D + 3] = odometry_step(
-                rs[rk.POSE_D:rk.POSE_D + 3], 0.5 * (rs[rk.YD_PREV] + yd0[0]),
-                0.5 * (rs[rk.YD_PREV + 1] + yd0[1]), self.cfg.h)
-        rs[rk.YD_PREV], rs[rk.YD_PREV + 1], rs[rk.HAS_YD_PREV] = yd0[0], yd0[1], 1.0
+        rs = self.loop_state
+        if rs.has_yd_prev[0] != 0.0:
+            rs.pose_d[:] = odometry_step(rs.pose_d, 0.5 * (rs.yd_prev[0] + yd0[0]),
+                                         0.5 * (rs.yd_prev[1] + yd0[1]), self.cfg.h)
+        rs.yd_prev[0], rs.yd_prev[1], rs.has_yd_prev[0] = yd0[0], yd0[1], 1.0
 
-    def kernel_args(self) -> tuple:
-        """The arguments of ``robot_step`` before (y, yd, out, law), in its order."""
-        return (self._cp, self._rs, self._comps, self._steps, self._valid, self._sat,
-                self._hist, self._uhist, self._scr)
+    def records(self) -> tuple[rk.RobotParams, rk.LoopState, rk.LearningQueue,
+                               rk.LoopScratch]:
+        """The records ``robot_step`` reads before (y, yd, out, law), in its order."""
+        return (self.robot_params, self.loop_state, self.learning_queue, self._scr)
 
     @staticmethod
-    def dummy_kernel_args() -> tuple:
-        """Placeholders of :meth:`kernel_args`' types (for a driver running no robot loop)."""
+    def dummy_records() -> tuple:
+        """Placeholders of :meth:`records`' types (for a driver running no robot loop)."""
         z1, z2 = np.zeros(1), np.zeros((1, 1))
-        return (z1, z1, z2, z2, z1, z1, z2, z2, (z2, z2, z2))
+        params = rk.RobotParams(0.0, False, 0.0, 0.0, 0.0, False, False, z1, False, z1, z1, z1,
+                                0.0, 0.0, 0.0, 0.0, 0.0)
+        return (params, rk.loop_state(), rk.LearningQueue(z2, z2, z1, z1, z2, z2),
+                rk.LoopScratch(z2, z2, z2))
 
     # -- the trace values (odometry poses, model error, learned correction) -------------------
     @property
     def pose(self) -> tuple[float, float, float]:
-        return tuple(self._rs[rk.POSE:rk.POSE + 3].tolist())
+        return tuple(self.loop_state.pose.tolist())
 
     @property
     def pose_d(self) -> tuple[float, float, float]:
-        return tuple(self._rs[rk.POSE_D:rk.POSE_D + 3].tolist())
+        return tuple(self.loop_state.pose_d.tolist())
 
     @property
     def estimate(self) -> np.ndarray:
         """Yf(k), the velocity estimator's [v, w] (the law's input under measured feedback);
         NaN before the first sample."""
-        if self._rs[rk.HAS_YF] == 0.0:
+        if self.loop_state.has_yf[0] == 0.0:
             return np.full(2, np.nan)
-        return self._rs[rk.YF:rk.YF + 2].copy()
+        return self.loop_state.yf.copy()
 
     @property
     def model_error(self) -> np.ndarray:
         """eps(k) = Yf(k) - Yhat_f(k)."""
-        return self._rs[rk.MODEL_ERROR:rk.MODEL_ERROR + 2].copy()
+        return self.loop_state.model_error.copy()
 
     @property
     def delta_hat(self) -> np.ndarray:
         """The learned correction in Y units, for Yhat(k+1)."""
-        return self._rs[rk.DELTA_HAT:rk.DELTA_HAT + 2].copy()
+        return self.loop_state.delta_hat.copy()
 
     # -- the loop --------------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
         """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1."""
         law = self.law
         self._coasted = False
-        status = rk.robot_step(*self.kernel_args(), np.asarray(y, dtype=float),
+        status = rk.robot_step(*self.records(), np.asarray(y, dtype=float),
                                np.asarray(yd, dtype=float), law.out_record(), law.law())
         if status == SINGULAR:
             raise SingularInputGainError("T1 F2bar(X) is singular; F2bar must be nonsingular "

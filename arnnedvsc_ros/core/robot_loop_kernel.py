@@ -3,16 +3,15 @@
 feedback through F, innovation learning, Kanayama's pose loop) is documented in
 core/robot_loop.py.
 
-``cp`` holds the configuration (indices below), ``rs`` the scalar state (indices below); the
-ring buffers are ``comps`` (p+1, 2), the compensations sigma Delta2_hat by the step that made
-them, oldest first; ``steps`` (p+1, L) their network step buffers with ``valid`` (p+1,) and
-``sat`` (p+1,) whether that step saturated; ``hist`` (ny+1, 2) and ``uhist`` (nu+1, 2) the
-learning-filtered Y and U, newest first; ``scr`` = (a (p+2, 2), vectors (4, 2), (2, 2))
-scratch. ``law`` is the law kernel's records (``DVSC.law()``), ``out`` the law's output
-record (core/law_kernel.py).
+The kernel reads :class:`RobotParams` (the configuration) and steps :class:`LoopState` (the
+estimator, the model, F, the pose loop and the learning's filters) and :class:`LearningQueue`
+(the steps whose one-step error is not measured yet) in place; ``law`` is the law kernel's
+records (``DVSC.law()``), ``out`` the law's output record (core/law_kernel.py).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,146 +27,211 @@ from arnnedvsc_ros.core.pose_loop import (
 )
 from arnnedvsc_ros.core.rnn_kernel import offsets, rnn_update_innovation
 
-# cp indices
-(C_H, C_MODEL_FEEDBACK, C_A_F, C_A_E, C_A_L, C_LEARN, C_LEARN_SAT, C_BAND, C_POSE, C_K,
- C_T1, C_NOISE, C_A_V, C_A_C, C_A_S, C_HALF_TRACK, C_WHEEL_MAX) = (
-    0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 13, 15, 17, 18, 19, 20, 21)
-CONFIG_SIZE = 22
-# rs indices
-(YF, HAS_YF, YHAT, HAS_YHAT, Z1, Z2, POSE, POSE_D, YD_PREV, HAS_YD_PREV, YL, HAS_YL, UL,
- HAS_UL, MODEL_ERROR, DELTA_HAT, NHIST, YHATF, EVAR, EPREV, NVAR, EPS_SLOW) = (
-    0, 2, 3, 5, 6, 8, 10, 13, 16, 18, 19, 21, 22, 24, 25, 27, 29, 30, 32, 34, 36, 37)
-STATE_SIZE = 39
+
+class RobotParams(NamedTuple):
+    """The loop's configuration (core/robot_loop.py ``RobotLoopConfig``, as rates)."""
+
+    h: float
+    model_feedback: bool  # robot.feedback model (else measured)
+    a_f: float  # F's 1 - exp(-h / tau_F)
+    a_e: float  # the estimator's (1: none)
+    a_l: float  # the learning filter's
+    learn: bool
+    learn_sat: bool  # learn from steps that saturated
+    band: np.ndarray  # (2,) the learning's dead band
+    pose: bool  # Kanayama's pose loop on
+    k: np.ndarray  # (3,) k_x, k_y, k_theta
+    t1: np.ndarray  # (2,) the law's T1
+    noise: np.ndarray  # (2,) robot.learning_noise_level s
+    a_v: float  # the noise variance's running mean
+    a_c: float  # the model correction's (0: off)
+    a_s: float  # its slow part's
+    half_track: float
+    wheel_max: float  # the pose correction's wheel-speed bound (0: none)
+
+
+class LoopState(NamedTuple):
+    """The loop's state; a ``has_*`` flag is 1.0 once its value has started."""
+
+    yf: np.ndarray  # (2,) the velocity estimate Yf
+    has_yf: np.ndarray  # (1,)
+    yhat: np.ndarray  # (2,) the model's Yhat(k)
+    has_yhat: np.ndarray  # (1,) 0, 1 (started), 2 (its low-pass started too)
+    z1: np.ndarray  # (2,) F's first state
+    z2: np.ndarray  # (2,) F's output
+    pose: np.ndarray  # (3,) the odometry pose of the measured rates
+    pose_d: np.ndarray  # (3,) that of the reference rates
+    yd_prev: np.ndarray  # (2,) the last reference rates
+    has_yd_prev: np.ndarray  # (1,)
+    yl: np.ndarray  # (2,) the learning-filtered Y
+    has_yl: np.ndarray  # (1,)
+    ul: np.ndarray  # (2,) the learning-filtered U(k-d)
+    has_ul: np.ndarray  # (1,)
+    model_error: np.ndarray  # (2,) eps = Yf - Yhat_f
+    delta_hat: np.ndarray  # (2,) the learned correction for Yhat(k+1)
+    nhist: np.ndarray  # (1,) the filled rows of the learning histories
+    yhatf: np.ndarray  # (2,) Yhat through the estimator's low-pass
+    evar: np.ndarray  # (2,) the one-step error's noise variance v
+    eprev: np.ndarray  # (2,) the last one-step error
+    nvar: np.ndarray  # (1,) samples seen by v
+    eps_slow: np.ndarray  # (2,) eps's slow part
+
+
+def loop_state() -> LoopState:
+    """A zero :class:`LoopState` (the sizes its fields' comments give)."""
+    size = {"has_yf": 1, "has_yhat": 1, "has_yd_prev": 1, "has_yl": 1, "has_ul": 1,
+            "nhist": 1, "nvar": 1, "pose": 3, "pose_d": 3}
+    return LoopState(*(np.zeros(size.get(name, 2)) for name in LoopState._fields))
+
+
+class LearningQueue(NamedTuple):
+    """The innovation law's pending steps and histories."""
+
+    comps: np.ndarray  # (p+1, 2) sigma Delta2_hat by the step that made it, oldest first
+    steps: np.ndarray  # (p+1, L) those steps' network buffers
+    valid: np.ndarray  # (p+1,) 1.0 where a step is pending
+    sat: np.ndarray  # (p+1,) 1.0 where that step saturated
+    hist: np.ndarray  # (ny+1, 2) the learning-filtered Y, newest first
+    uhist: np.ndarray  # (nu+1, 2) the learning-filtered U, newest first
+
+
+class LoopScratch(NamedTuple):
+    """Work arrays."""
+
+    ydm: np.ndarray  # (p+2, 2) the law's reference rows
+    vec: np.ndarray  # (4, 2)
+    f2: np.ndarray  # (2, 2)
+
+
 WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets learning in
 
 
 @njit
-def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndarray,
-               valid: np.ndarray, sat: np.ndarray, hist: np.ndarray, uhist: np.ndarray,
-               scr: tuple, y: np.ndarray, yd: np.ndarray, out: lk.ControlOut,
-               law: lk.Law) -> int:
+def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScratch,
+               y: np.ndarray, yd: np.ndarray, out: lk.ControlOut, law: lk.Law) -> int:
     """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status."""
     model, yh, uh = law.model, law.state.y_hist, law.state.u_hist
     ny, nu, net = law.params.ny, law.params.nu, law.net
-    h = cp[C_H]
+    h = cp.h
     ydm, vec, f2 = scr
+    comps, steps, valid, sat, hist, uhist = lq
     yf, yhat, f1, err = vec[0], vec[1], vec[2], vec[3]
-    if rs[HAS_YD_PREV] != 0.0:  # the period [k-1, k] just ended
-        rs[POSE], rs[POSE + 1], rs[POSE + 2] = odometry_of(rs[POSE], rs[POSE + 1], rs[POSE + 2],
+    if rs.has_yd_prev[0] != 0.0:  # the period [k-1, k] just ended
+        rs.pose[0], rs.pose[1], rs.pose[2] = odometry_of(rs.pose[0], rs.pose[1], rs.pose[2],
                                                            y[0], y[1], h)
-        rs[POSE_D], rs[POSE_D + 1], rs[POSE_D + 2] = odometry_of(
-            rs[POSE_D], rs[POSE_D + 1], rs[POSE_D + 2], 0.5 * (rs[YD_PREV] + yd[0, 0]),
-            0.5 * (rs[YD_PREV + 1] + yd[0, 1]), h)
-    rs[YD_PREV], rs[YD_PREV + 1], rs[HAS_YD_PREV] = yd[0, 0], yd[0, 1], 1.0
+        rs.pose_d[0], rs.pose_d[1], rs.pose_d[2] = odometry_of(
+            rs.pose_d[0], rs.pose_d[1], rs.pose_d[2], 0.5 * (rs.yd_prev[0] + yd[0, 0]),
+            0.5 * (rs.yd_prev[1] + yd[0, 1]), h)
+    rs.yd_prev[0], rs.yd_prev[1], rs.has_yd_prev[0] = yd[0, 0], yd[0, 1], 1.0
     # the outer loop's correction of the reference rates (Kanayama at the current sample)
     sh0 = 0.0
     sh1 = 0.0
-    if cp[C_POSE] != 0.0:
-        ex, ey, eth = pose_error_of(rs[POSE], rs[POSE + 1], rs[POSE + 2], rs[POSE_D],
-                                    rs[POSE_D + 1], rs[POSE_D + 2])
-        v, w = kanayama_of(yd[0, 0], yd[0, 1], ex, ey, eth, cp[C_K], cp[C_K + 1], cp[C_K + 2])
+    if cp.pose:
+        ex, ey, eth = pose_error_of(rs.pose[0], rs.pose[1], rs.pose[2], rs.pose_d[0],
+                                    rs.pose_d[1], rs.pose_d[2])
+        v, w = kanayama_of(yd[0, 0], yd[0, 1], ex, ey, eth, cp.k[0], cp.k[1], cp.k[2])
         sh0, sh1 = bounded_correction(yd[0, 0], yd[0, 1], v - yd[0, 0], w - yd[0, 1],
-                                      cp[C_HALF_TRACK], cp[C_WHEEL_MAX])
-    if rs[HAS_YF] == 0.0:
-        rs[YF], rs[YF + 1], rs[HAS_YF] = y[0], y[1], 1.0
+                                      cp.half_track, cp.wheel_max)
+    if rs.has_yf[0] == 0.0:
+        rs.yf[0], rs.yf[1], rs.has_yf[0] = y[0], y[1], 1.0
     else:
-        a_e = cp[C_A_E]
-        rs[YF] = rs[YF] + a_e * (y[0] - rs[YF])
-        rs[YF + 1] = rs[YF + 1] + a_e * (y[1] - rs[YF + 1])
-    yf[0], yf[1] = rs[YF], rs[YF + 1]
+        a_e = cp.a_e
+        rs.yf[0] = rs.yf[0] + a_e * (y[0] - rs.yf[0])
+        rs.yf[1] = rs.yf[1] + a_e * (y[1] - rs.yf[1])
+    yf[0], yf[1] = rs.yf[0], rs.yf[1]
     for j in range(yd.shape[0]):
         ydm[j, 0], ydm[j, 1] = yd[j, 0], yd[j, 1]
-    if cp[C_MODEL_FEEDBACK] == 0.0:  # measured feedback: the law on the estimate
+    if not cp.model_feedback:  # measured feedback: the law on the estimate
         ydm[:, 0] += sh0
         ydm[:, 1] += sh1
         return lk.law_step(law, yf, ydm, out)
-    if rs[HAS_YHAT] == 0.0:
+    if rs.has_yhat[0] == 0.0:
         # the model starts where the law's history does (at rest on the DMR), not at the
         # first measurement: a noisy first sample would kick the model's -a0 mode and the
         # inputs would alternate for the first ~0.1 s (7 V steps with encoder noise)
-        rs[YHAT], rs[YHAT + 1], rs[HAS_YHAT] = yh[0, 0], yh[0, 1], 1.0
-    yhat[0], yhat[1] = rs[YHAT], rs[YHAT + 1]
+        rs.yhat[0], rs.yhat[1], rs.has_yhat[0] = yh[0, 0], yh[0, 1], 1.0
+    yhat[0], yhat[1] = rs.yhat[0], rs.yhat[1]
     # the model's output through the estimator's own low-pass: compared with the estimate, the
     # estimator's lag cancels (eps = F_e (Y - Yhat)); against Yhat itself a ramp of slope s
     # left a standing error tau_e s that the feedback then put into the output
-    if rs[HAS_YHAT] == 1.0:
-        rs[YHATF], rs[YHATF + 1], rs[HAS_YHAT] = yhat[0], yhat[1], 2.0
+    if rs.has_yhat[0] == 1.0:
+        rs.yhatf[0], rs.yhatf[1], rs.has_yhat[0] = yhat[0], yhat[1], 2.0
     else:
-        rs[YHATF] += cp[C_A_E] * (yhat[0] - rs[YHATF])
-        rs[YHATF + 1] += cp[C_A_E] * (yhat[1] - rs[YHATF + 1])
-    eps0, eps1 = yf[0] - rs[YHATF], yf[1] - rs[YHATF + 1]
-    rs[MODEL_ERROR], rs[MODEL_ERROR + 1] = eps0, eps1
+        rs.yhatf[0] += cp.a_e * (yhat[0] - rs.yhatf[0])
+        rs.yhatf[1] += cp.a_e * (yhat[1] - rs.yhatf[1])
+    eps0, eps1 = yf[0] - rs.yhatf[0], yf[1] - rs.yhatf[1]
+    rs.model_error[0], rs.model_error[1] = eps0, eps1
     # F on the pose correction and the model error alike
-    a = cp[C_A_F]
+    a = cp.a_f
     x0, x1 = sh0 - eps0, sh1 - eps1
-    rs[Z1] += a * (x0 - rs[Z1])
-    rs[Z1 + 1] += a * (x1 - rs[Z1 + 1])
-    rs[Z2] += a * (rs[Z1] - rs[Z2])
-    rs[Z2 + 1] += a * (rs[Z1 + 1] - rs[Z2 + 1])
-    learn = cp[C_LEARN] != 0.0
+    rs.z1[0] += a * (x0 - rs.z1[0])
+    rs.z1[1] += a * (x1 - rs.z1[1])
+    rs.z2[0] += a * (rs.z1[0] - rs.z2[0])
+    rs.z2[1] += a * (rs.z1[1] - rs.z2[1])
+    learn = cp.learn
     p = law.params.preview
     if learn:
-        a_l = cp[C_A_L]
-        if rs[HAS_YL] == 0.0:
-            rs[YL], rs[YL + 1], rs[HAS_YL] = y[0], y[1], 1.0
+        a_l = cp.a_l
+        if rs.has_yl[0] == 0.0:
+            rs.yl[0], rs.yl[1], rs.has_yl[0] = y[0], y[1], 1.0
         else:
-            rs[YL] = rs[YL] + a_l * (y[0] - rs[YL])
-            rs[YL + 1] = rs[YL + 1] + a_l * (y[1] - rs[YL + 1])
+            rs.yl[0] = rs.yl[0] + a_l * (y[0] - rs.yl[0])
+            rs.yl[1] = rs.yl[1] + a_l * (y[1] - rs.yl[1])
         ua0, ua1 = uh[p, 0], uh[p, 1]  # U(k-d)
-        if rs[HAS_UL] == 0.0:
-            rs[UL], rs[UL + 1], rs[HAS_UL] = ua0, ua1, 1.0
+        if rs.has_ul[0] == 0.0:
+            rs.ul[0], rs.ul[1], rs.has_ul[0] = ua0, ua1, 1.0
         else:
-            rs[UL] = rs[UL] + a_l * (ua0 - rs[UL])
-            rs[UL + 1] = rs[UL + 1] + a_l * (ua1 - rs[UL + 1])
-        shift_in(hist, rs[YL:YL + 2])
-        shift_in(uhist, rs[UL:UL + 2])
-        rs[NHIST] = min(rs[NHIST] + 1.0, float(hist.shape[0]))
+            rs.ul[0] = rs.ul[0] + a_l * (ua0 - rs.ul[0])
+            rs.ul[1] = rs.ul[1] + a_l * (ua1 - rs.ul[1])
+        shift_in(hist, rs.yl)
+        shift_in(uhist, rs.ul)
+        rs.nhist[0] = min(rs.nhist[0] + 1.0, float(hist.shape[0]))
         # the estimate of the output k was made at step k - p - 1: learn its one-step error
-        if valid[0] != 0.0 and (cp[C_LEARN_SAT] != 0.0 or sat[0] == 0.0):
+        if valid[0] != 0.0 and (cp.learn_sat or sat[0] == 0.0):
             e0 = 0.0
             e1 = 0.0
-            if rs[NHIST] > ny and rs[NHIST] > nu:
+            if rs.nhist[0] > ny and rs.nhist[0] > nu:
                 model_eval(model, hist[1:ny + 1], uhist[1:nu + 1], f1, f2)
                 e0 = hist[0, 0] - (f1[0] + (f2[0, 0] * uhist[0, 0] + f2[0, 1] * uhist[0, 1])) \
-                    - rs[DELTA_HAT]
+                    - rs.delta_hat[0]
                 e1 = hist[0, 1] - (f1[1] + (f2[1, 0] * uhist[0, 0] + f2[1, 1] * uhist[0, 1])) \
-                    - rs[DELTA_HAT + 1]
+                    - rs.delta_hat[1]
             # the rate falls where the one-step error is noise: each channel's step is scaled
             # by 1 / (1 + (v / s^2)^2), v the running mean of (e(k) - e(k-1))^2 / 2, which is
             # the variance of white noise but ~0 for a bias or a step, so a model error or a
             # disturbance is learned at the full rate (robot.learning_noise_level s; 0: off)
-            a_v = cp[C_A_V]
-            d0, d1 = e0 - rs[EPREV], e1 - rs[EPREV + 1]
-            rs[EPREV], rs[EPREV + 1] = e0, e1
-            rs[NVAR] += 1.0
-            a_n = max(a_v, 1.0 / rs[NVAR])  # the plain mean until the window is full
-            rs[EVAR] += a_n * (0.5 * d0 * d0 - rs[EVAR])
-            rs[EVAR + 1] += a_n * (0.5 * d1 * d1 - rs[EVAR + 1])
+            a_v = cp.a_v
+            d0, d1 = e0 - rs.eprev[0], e1 - rs.eprev[1]
+            rs.eprev[0], rs.eprev[1] = e0, e1
+            rs.nvar[0] += 1.0
+            a_n = max(a_v, 1.0 / rs.nvar[0])  # the plain mean until the window is full
+            rs.evar[0] += a_n * (0.5 * d0 * d0 - rs.evar[0])
+            rs.evar[1] += a_n * (0.5 * d1 * d1 - rs.evar[1])
             q0 = 1.0
             q1 = 1.0
-            s0, s1 = cp[C_NOISE] ** 2, cp[C_NOISE + 1] ** 2
+            s0, s1 = cp.noise[0] ** 2, cp.noise[1] ** 2
             # v is also never below this sample's own d^2 / 2: the first encoder count after a
             # still spell (a 0.049 m/s jump, v ~ 0 before it) is not learnt at the full rate
             if s0 > 0.0:
-                r0 = max(rs[EVAR], 0.5 * d0 * d0) / s0
+                r0 = max(rs.evar[0], 0.5 * d0 * d0) / s0
                 q0 = 1.0 / (1.0 + r0 * r0)
             if s1 > 0.0:
-                r1 = max(rs[EVAR + 1], 0.5 * d1 * d1) / s1
+                r1 = max(rs.evar[1], 0.5 * d1 * d1) / s1
                 q1 = 1.0 / (1.0 + r1 * r1)
             # no learning before v has seen one window of samples (from 0 it would call any
             # start "clean": at rest under encoder noise the first 20 samples taught a bias
             # that the model then integrated into a drift, and the law banged +-24 V)
-            if (s0 > 0.0 or s1 > 0.0) and rs[NVAR] < WARM_UP:
+            if (s0 > 0.0 or s1 > 0.0) and rs.nvar[0] < WARM_UP:
                 q0 = 0.0
                 q1 = 0.0
-            err[0], err[1] = -cp[C_T1] * e0 * q0, -cp[C_T1 + 1] * e1 * q1
-            if not abs(y[0]) > cp[C_BAND]:
+            err[0], err[1] = -cp.t1[0] * e0 * q0, -cp.t1[1] * e1 * q1
+            if not abs(y[0]) > cp.band[0]:
                 err[0] *= 0.0
-            if not abs(y[1]) > cp[C_BAND + 1]:
+            if not abs(y[1]) > cp.band[1]:
                 err[1] *= 0.0
             rnn_update_innovation(net.w1, net.w2, net.w3, net.rates, steps[0], err)
-    ydm[:, 0] += rs[Z2]
-    ydm[:, 1] += rs[Z2 + 1]
+    ydm[:, 0] += rs.z2[0]
+    ydm[:, 1] += rs.z2[1]
     status = lk.law_step(law, yhat, ydm, out)
     if status != 0:
         return status
@@ -190,17 +254,17 @@ def robot_step(cp: np.ndarray, rs: np.ndarray, comps: np.ndarray, steps: np.ndar
             c0, c1 = out.sigma[0] * lst[od], out.sigma[0] * lst[od + 1]
         comps[p, 0], comps[p, 1] = c0, c1
     # Yhat(k+1): the law's prediction plus the learned part for k+1 (made at step k - p)
-    rs[DELTA_HAT] = -comps[0, 0] / cp[C_T1]
-    rs[DELTA_HAT + 1] = -comps[0, 1] / cp[C_T1 + 1]
-    rs[YHAT] = out.y_pred[0, 0] + rs[DELTA_HAT]
-    rs[YHAT + 1] = out.y_pred[0, 1] + rs[DELTA_HAT + 1]
-    if cp[C_A_C] > 0.0:
-        correct_model(cp[C_A_C], cp[C_A_S], rs, yh)
+    rs.delta_hat[0] = -comps[0, 0] / cp.t1[0]
+    rs.delta_hat[1] = -comps[0, 1] / cp.t1[1]
+    rs.yhat[0] = out.y_pred[0, 0] + rs.delta_hat[0]
+    rs.yhat[1] = out.y_pred[0, 1] + rs.delta_hat[1]
+    if cp.a_c > 0.0:
+        correct_model(cp.a_c, cp.a_s, rs, yh)
     return 0
 
 
 @njit
-def correct_model(b: float, a_s: float, rs: np.ndarray, yh: np.ndarray) -> None:
+def correct_model(b: float, a_s: float, rs: LoopState, yh: np.ndarray) -> None:
     """Move the fast part of the model error into the model (robot.model_correction_*).
 
     Per channel, with eps the model error and eps_s its low-pass (coefficient ``a_s``):
@@ -215,12 +279,12 @@ def correct_model(b: float, a_s: float, rs: np.ndarray, yh: np.ndarray) -> None:
     b / a_F of it).
     """
     for c in range(2):
-        e = rs[MODEL_ERROR + c]
-        rs[EPS_SLOW + c] += a_s * (e - rs[EPS_SLOW + c])
-        d = b * (e - rs[EPS_SLOW + c])
-        rs[YHAT + c] += d
-        rs[YHATF + c] += d
-        rs[Z1 + c] += d
-        rs[Z2 + c] += d
+        e = rs.model_error[c]
+        rs.eps_slow[c] += a_s * (e - rs.eps_slow[c])
+        d = b * (e - rs.eps_slow[c])
+        rs.yhat[c] += d
+        rs.yhatf[c] += d
+        rs.z1[c] += d
+        rs.z2[c] += d
         for j in range(yh.shape[0]):
             yh[j, c] += d
