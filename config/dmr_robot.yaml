@@ -30,7 +30,7 @@
     controller:
       type: arnnedvsc
       mode: causal
-      # auto: the printed Euler form (42)-(44) while L/R >= 10 sample times, else the
+      # auto: the printed Euler form (42)-(44) while L/R >= 2 sample times, else the
       # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 24.0

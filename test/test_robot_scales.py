@@ -221,3 +221,14 @@ def test_the_robot_tune_spec_follows_a_gallery_robot_with_only_its_base_changed(
     assert payload["scenario.payload_mass"] == pytest.approx(0.5 * raw["dmr.mass"])
     radius = groups["nominal"][0]["values"]["reference.radius"]
     assert 0.83 * raw["reference.radius"] <= radius <= 1.09 * raw["reference.radius"]
+
+
+@pytest.mark.parametrize(("h", "inductance", "form"), [
+    (0.0025, 0.082, "exact"), (0.01, 0.082, "exact"),  # Euler pole 1 - hR/L: 0.97, 0.88
+    (0.0025, 0.004, "zoh"), (0.0025, 0.001, "zoh")])   # 0.375, -1.5 (diverges)
+def test_nominal_form_auto_keeps_the_euler_form_only_where_its_pole_is_well_inside(
+        h, inductance, form):
+    """R = 1 ohm: the Euler form's current pole is 1 - h / L; auto keeps it from 0.5 up, so
+    the paper's robot stays on its printed model at the hardware mode's 10 ms too."""
+    values = params.load(ROBOT, {"sample_time": h, "dmr.inductance": [inductance, inductance]})
+    assert params.nominal_form_of(values) == form

@@ -57,13 +57,14 @@ def surface_lines(values: Mapping[str, Any]) -> dict[str, float]:
 
 
 # controller.nominal_form auto: the Euler form while the motors' L/R spans this many samples
-EULER_MIN_SAMPLES = 10.0
+# (its current pole a0 = 1 - h R/L >= 0.5; it diverges below about -0.3)
+EULER_MIN_SAMPLES = 2.0
 
 
 def nominal_form_of(values: Mapping[str, Any]) -> str:
     """The effective ``controller.nominal_form``: auto is the printed exact Euler form while
-    every motor's L/R >= EULER_MIN_SAMPLES sample times (the paper's 82 ms is 33), else the
-    zero-order hold, valid for any motor."""
+    every motor's L/R >= EULER_MIN_SAMPLES sample times (the paper's 82 ms is 33 at 2.5 ms
+    and 8 at the hardware mode's 10 ms), else the zero-order hold, valid for any motor."""
     form = values["controller.nominal_form"]
     if form != "auto":
         return form

@@ -155,7 +155,7 @@ SCHEMA: tuple[Param, ...] = (
        "(42)-(44) in its exact form or its printed truncation, valid while L/R >> "
        "sample_time; zoh, the motors and body discretised exactly over the sample time (any "
        "motor); reduced, the body alone with the current algebraic (L/R << sample_time); "
-       "auto: exact while every L/R >= 10 sample times (the Euler a0 = 1 - h R/L >= 0.9), "
+       "auto: exact while every L/R >= 2 sample times (the Euler a0 = 1 - h R/L >= 0.5), "
        "else zoh (params.nominal_form_of).",
        (CTRL,), choices=("exact", "truncated", "zoh", "reduced", "auto"), read_only=True),
     _p("controller.voltage_limit", DOUBLE, 24.0, "V", "Saturation of each voltage (1e6: "
