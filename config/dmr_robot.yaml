@@ -13,6 +13,9 @@
 # supply, per wheel track; docs/design-notes.md), and on this robot give the tuned numbers
 # exactly, so a robot of its own needs only its dmr.*, supply and reference (config/robots/);
 # `arnnedvsc params --check` prints the gains on its constants and what else to measure.
+# Overload (docs/ros.md): after a stall the law restarts from the measured state and the path
+# waits for a braked robot (controller.hold_recovery), and the pose loop never asks a wheel
+# for more than 85 % of its no-load speed (pose_loop.speed_limit).
 /**:
   ros__parameters:
     sample_time: 0.0025
@@ -30,10 +33,11 @@
     controller:
       type: arnnedvsc
       mode: causal
-      # auto: the printed Euler form (42)-(44) while L/R >= 2 sample times, else the
+      # auto: the printed Euler form (42)-(44) while L/R >= 4 sample times, else the
       # zero-order hold (valid for any motor)
       nominal_form: auto
       voltage_limit: 24.0
+      hold_recovery: true
     surface:
       h1: [0.2, 0.2]
       h2: [-0.01, -0.01]
@@ -82,5 +86,6 @@
       k_x_relative: 0.853958203125
       k_y_relative: 0.090903125
       k_theta_relative: 0.2779125
+      speed_limit: 0.85
     sim:
       duration: 15.0

@@ -228,7 +228,7 @@ def test_the_robot_tune_spec_follows_a_gallery_robot_with_only_its_base_changed(
     (0.0025, 0.004, "zoh"), (0.0025, 0.001, "zoh")])   # 0.375, -1.5 (diverges)
 def test_nominal_form_auto_keeps_the_euler_form_only_where_its_pole_is_well_inside(
         h, inductance, form):
-    """R = 1 ohm: the Euler form's current pole is 1 - h / L; auto keeps it from 0.5 up, so
+    """R = 1 ohm: the Euler form's current pole is 1 - h / L; auto keeps it from 0.75 up, so
     the paper's robot stays on its printed model at the hardware mode's 10 ms too."""
     values = params.load(ROBOT, {"sample_time": h, "dmr.inductance": [inductance, inductance]})
     assert params.nominal_form_of(values) == form
