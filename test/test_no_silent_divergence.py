@@ -123,7 +123,8 @@ def test_a_law_that_keeps_diverging_after_its_reset_is_an_error_in_diagnostics(c
     from ros_helpers import CONFIG, fresh_domain
     from test_nodes_faults import _ref_msg, _state_msg
 
-    from arnnedvsc_ros.nodes.controller import RECOVERY_S, Controller
+    from arnnedvsc_ros.nodes.controller import Controller
+    from arnnedvsc_ros.nodes.law_guard import RECOVERY_S
 
     rclpy.init(args=["--ros-args", "--params-file", str(CONFIG), "-p", "timing.mode:=lockstep"],
                domain_id=fresh_domain())

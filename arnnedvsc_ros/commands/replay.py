@@ -92,6 +92,25 @@ def _qos(summary):
                       else DurabilityPolicy.VOLATILE)
 
 
+def _publishers(node, chosen: list, clock: bool) -> dict:
+    """A publisher per chosen topic that has a Python message class (the others are skipped,
+    said on stderr); /clock not, when the replayed clock comes from the bag's time."""
+    from arnnedvsc_ros.nodes.recorder import message_class
+
+    pubs = {}
+    for t in chosen:
+        if clock and t.name == "/clock":
+            continue  # the replayed clock comes from the bag's time instead
+        try:
+            cls = message_class(t.type)
+        except (ImportError, AttributeError, ValueError):
+            print(f"arnnedvsc replay: skipping {t.name}: no Python package for {t.type}",
+                  file=sys.stderr)
+            continue
+        pubs[t.name] = node.create_publisher(cls, t.name, _qos(t))
+    return pubs
+
+
 def replay(bag: str | Path, *, rate: float = 1.0, topics: list[str] | None = None,
            loop: bool = False, clock: bool = False, clock_hz: float = 100.0,
            delay: float = 0.5, wait_for: int = 0, progress: bool = True) -> int:
@@ -100,8 +119,6 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: list[str] | None = Non
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
 
-    from arnnedvsc_ros.nodes.recorder import message_class
-
     if rate <= 0:
         raise ValueError("--rate must be positive")
     info, chosen = plan(bag, topics)
@@ -109,17 +126,7 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: list[str] | None = Non
     sent = 0
     try:
         node = Node("arnnedvsc_replay")
-        pubs = {}
-        for t in chosen:
-            if clock and t.name == "/clock":
-                continue  # the replayed clock comes from the bag's time instead
-            try:
-                cls = message_class(t.type)
-            except (ImportError, AttributeError, ValueError):
-                print(f"arnnedvsc replay: skipping {t.name}: no Python package for {t.type}",
-                      file=sys.stderr)
-                continue
-            pubs[t.name] = node.create_publisher(cls, t.name, _qos(t))
+        pubs = _publishers(node, chosen, clock)
         clock_pub = node.create_publisher(Clock, "/clock", 10) if clock else None
         if wait_for > 0:
             deadline = time.monotonic() + 30.0
