@@ -25,7 +25,9 @@ import numpy as np
 from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.plants.base import NominalModel
 from arnnedvsc_ros.core.plants.nominal_kernel import NO_MODEL, ModelParams, model_params
-from arnnedvsc_ros.core.rnn_kernel import Network, step_size
+from arnnedvsc_ros.core.rnn_kernel import Network, RnnRates, step_size
+
+_NO_RATES = RnnRates(np.zeros(4), np.zeros(4), 0.0, 0.0, 0.0)  # DVSC's placeholder network
 
 
 class SingularInputGainError(ArithmeticError):
@@ -283,7 +285,7 @@ class DVSC:
         n = self.n
         if not hasattr(self, "_no_rnn"):
             self._no_rnn = Network(np.zeros((1, n)), np.zeros((2 * n + 1, 1)), np.zeros((1, 1)),
-                                   np.zeros(2), np.zeros(1), np.zeros(11),
+                                   np.zeros(2), np.zeros(1), _NO_RATES,
                                    np.zeros(step_size(1, n)))
         return self._no_rnn
 
@@ -303,7 +305,8 @@ class DVSC:
         params = lk.LawParams(z2, z1, z1, z2, z1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0,
                               0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0, False, False, 0, 0, 0)
         return lk.Law(params, model_params(NO_MODEL), lk.LawState(z2, z2, z2, z1),
-                      Network(z2, z2, z2, z1, z1, z1, z1), lk.LawScratch(z2, z2, z2, z2, z2, z2))
+                      Network(z2, z2, z2, z1, z1, _NO_RATES, z1),
+                      lk.LawScratch(z2, z2, z2, z2, z2, z2))
 
     # -- the law -----------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:

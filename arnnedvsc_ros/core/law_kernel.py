@@ -25,7 +25,6 @@ import numpy as np
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams, model_eval
 from arnnedvsc_ros.core.rnn_kernel import (
-    RHO,
     Network,
     offsets,
     rnn_forward,
@@ -397,7 +396,7 @@ def network_term(lp: LawParams, net: Network, scr: LawScratch, u_prev: np.ndarra
         for i in range(2 * n + 1):
             x[i] = x[i] * lp.x_scale[i]
     lst = net.step
-    rnn_forward(net.w1, net.w2, net.w3, net.phi_prev, net.rates[RHO], x, s_ref, lst)
+    rnn_forward(net.w1, net.w2, net.w3, net.phi_prev, net.rates.rho, x, s_ref, lst)
     sigma = sigma_of(s_norm, lp.ns1, lp.ns2)
     m = net.w1.shape[0]
     od = offsets(m, n)[1]

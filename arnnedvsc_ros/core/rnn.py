@@ -56,7 +56,7 @@ class RNN:
                  w2_init_scale: float = 0.1, seed: int = 0,
                  w3_bound_fraction: float = 0.95) -> None:
         self.n, self.m = n, m
-        self._rp = np.zeros(rk.RATES_SIZE)
+        self._rp = rk.RnnRates(np.zeros(4), np.zeros(4), 0.0, 0.0, 0.0)
         self.rho = rho
         self.rates = rates
         self.w3_bound = w3_bound_fraction * math.sqrt(m)
@@ -72,28 +72,28 @@ class RNN:
     @rates.setter
     def rates(self, rates: LearningRates) -> None:
         self._rates = rates
-        self._rp[:4] = np.asarray(rates.gamma, float)
-        self._rp[4:8] = np.asarray(rates.eta, float)
-        self._rp[8] = float(rates.kappa)
+        self._rp = self._rp._replace(gamma=np.array(rates.gamma, float).reshape(4),
+                                     eta=np.array(rates.eta, float).reshape(4),
+                                     kappa=float(rates.kappa))
 
     @property
     def rho(self) -> float:
-        return float(self._rp[9])
+        return self._rp.rho
 
     @rho.setter
     def rho(self, rho: float) -> None:
-        self._rp[9] = float(rho)
+        self._rp = self._rp._replace(rho=float(rho))
 
     @property
     def w3_bound(self) -> float:
-        return float(self._rp[10])
+        return self._rp.w3_bound
 
     @w3_bound.setter
     def w3_bound(self, bound: float) -> None:
-        self._rp[10] = float(bound)
+        self._rp = self._rp._replace(w3_bound=float(bound))
 
-    def kernel_rates(self) -> np.ndarray:
-        """(gamma1..4, eta1..4, kappa, rho, w3_bound): what the kernels read."""
+    def kernel_rates(self) -> rk.RnnRates:
+        """The rates as the kernels read them."""
         return self._rp
 
     def reset(self) -> None:

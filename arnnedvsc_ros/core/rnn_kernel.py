@@ -2,7 +2,7 @@
 the one source of :class:`~arnnedvsc_ros.core.rnn.RNN` and of the law kernel. The equations
 are documented on the RNN methods of the same names.
 
-``rp`` = (gamma1..4, eta1..4, kappa, rho, w3_bound). A step's terms live in one buffer
+``rp`` is the :class:`RnnRates`. A step's terms live in one buffer
 ``lst`` (:func:`step_size`): phi, phi_prev, dphi, zeta, v, w2x, w3p (m each), x (2n+1),
 delta_hat (n), ||phi_prev||^2 (1). ``s`` is S(k-d) (n,).
 """
@@ -16,8 +16,16 @@ import numpy as np
 
 from arnnedvsc_ros.core.jit import njit
 
-RATES_SIZE = 11
-RHO = 9  # rp index of rho (the recurrence's weight)
+
+class RnnRates(NamedTuple):
+    """The learning laws' constants (17)-(21) and the network's shape constants."""
+
+    gamma: np.ndarray  # (4,) gamma1..4
+    eta: np.ndarray  # (4,) eta1..4
+    kappa: float
+    rho: float  # phi_i(s) = tanh(rho s) (18)
+    w3_bound: float  # ||W3||_F's projection bound
+
 # block offsets in a step buffer, in units of m (then x, delta_hat, pp2 after 7 m)
 PHI, PHI_PREV, DPHI, ZETA, VV, W2X, W3P = range(7)
 
@@ -30,7 +38,7 @@ class Network(NamedTuple):
     w3: np.ndarray  # (m, m)
     w4: np.ndarray  # (2,)
     phi_prev: np.ndarray  # (m,) Phi_hat(k-1)
-    rates: np.ndarray  # rp, (RATES_SIZE,)
+    rates: RnnRates
     step: np.ndarray  # lst, the step buffer (step_size(m, n),)
 
 
@@ -90,12 +98,13 @@ def rnn_forward(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, phi_prev: np.nda
 
 
 @njit
-def rnn_psi(W1: np.ndarray, W4: np.ndarray, rp: np.ndarray, lst: np.ndarray, s: np.ndarray,
+def rnn_psi(W1: np.ndarray, W4: np.ndarray, rp: RnnRates, lst: np.ndarray, s: np.ndarray,
             s_norm: float, psi: np.ndarray) -> None:
     """Psi(k) of (27) for the step in ``lst``, into ``psi`` (n,)."""
     m, n = W1.shape
     ox, _, op = offsets(m, n)
-    g1, g2, g3, g4, e1, e2, e3, e4 = rp[0], rp[1], rp[2], rp[3], rp[4], rp[5], rp[6], rp[7]
+    g1, g2, g3, g4 = rp.gamma[0], rp.gamma[1], rp.gamma[2], rp.gamma[3]
+    e1, e2, e3, e4 = rp.eta[0], rp.eta[1], rp.eta[2], rp.eta[3]
     xx = 0.0
     for j in range(2 * n + 1):
         xx += lst[ox + j] * lst[ox + j]
@@ -138,13 +147,14 @@ def _clamp_w3(W3: np.ndarray) -> None:
 
 
 @njit
-def rnn_update(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray, rp: np.ndarray,
+def rnn_update(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray, rp: RnnRates,
                lst: np.ndarray, s: np.ndarray, s_norm: float) -> None:
     """The paper's laws (19)-(21) with the projection (20), in place."""
     m, n = W1.shape
     ox, _, op = offsets(m, n)
-    g1, g2, g3, g4, e1, e2, e3, e4 = rp[0], rp[1], rp[2], rp[3], rp[4], rp[5], rp[6], rp[7]
-    kappa, bound = rp[8], rp[10]
+    g1, g2, g3, g4 = rp.gamma[0], rp.gamma[1], rp.gamma[2], rp.gamma[3]
+    e1, e2, e3, e4 = rp.eta[0], rp.eta[1], rp.eta[2], rp.eta[3]
+    kappa, bound = rp.kappa, rp.w3_bound
     for i in range(m):
         z = (g1 / 2.0) * lst[ZETA * m + i]
         for c in range(n):
@@ -176,12 +186,13 @@ def rnn_update(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, W4: np.ndarray, r
 
 
 @njit
-def rnn_update_innovation(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, rp: np.ndarray,
+def rnn_update_innovation(W1: np.ndarray, W2: np.ndarray, W3: np.ndarray, rp: RnnRates,
                           lst: np.ndarray, err: np.ndarray) -> None:
     """One normalised gradient step moving Delta2_hat of the step ``lst`` by ``err``."""
     m, n = W1.shape
     ox = offsets(m, n)[0]
-    g1, g2, g3, e1, e2, e3 = rp[0], rp[1], rp[2], rp[4], rp[5], rp[6]
+    g1, g2, g3 = rp.gamma[0], rp.gamma[1], rp.gamma[2]
+    e1, e2, e3 = rp.eta[0], rp.eta[1], rp.eta[2]
     pp = 0.0
     for i in range(m):
         pp += lst[i] * lst[i]
