@@ -22,13 +22,10 @@ import errno
 import os
 import re
 import struct
-from dataclasses import dataclass, field
-from io import BytesIO
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import yaml
-from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 
@@ -44,9 +41,17 @@ from arnnedvsc_ros.bag.chunks import (
     verify_chunks,
 )
 from arnnedvsc_ros.bag.errors import BagError
+from arnnedvsc_ros.bag.mcap_records import (
+    DATA_END,
+    FOOTER,
+    KNOWN_OPCODES,
+    chunk_records,
+    parse_record,
+)
 from arnnedvsc_ros.bag.mcapfile import McapFile
 from arnnedvsc_ros.bag.metadata import BagSummary, FileRecord, TopicRecord
 from arnnedvsc_ros.bag.reader import check_file
+from arnnedvsc_ros.bag.reindex_report import FileReport, ReindexReport
 from arnnedvsc_ros.bag.writer import CUSTOM_DATA_RECORD, RESERVE_NAME
 
 if TYPE_CHECKING:
@@ -54,47 +59,7 @@ if TYPE_CHECKING:
 
 ROSBAG2_RECORD = "rosbag2"
 REPAIRED_KEY = "arnnedvsc.repaired"  # custom_data: what reindex had to skip
-_SCHEMA, _CHANNEL, _MESSAGE, _METADATA = 0x03, 0x04, 0x05, 0x0C
-_DATA_END, _FOOTER = 0x0F, 0x02
-_KNOWN_OPCODES = set(range(0x01, 0x10))
 _DISK_FULL = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
-
-
-@dataclass
-class FileReport:
-    """What happened to one storage file."""
-
-    name: str
-    status: str  # "complete", "recovered" or "unreadable"
-    messages: int = 0
-    detail: str = ""
-    skipped: list[str] = field(default_factory=list)  # damaged chunks, one line each
-
-
-@dataclass
-class ReindexReport:
-    """The result of :func:`reindex`: per file, per topic, and the metadata records kept."""
-
-    path: Path
-    files: list[FileReport] = field(default_factory=list)
-    topics: dict[str, int] = field(default_factory=dict)
-    records: list[str] = field(default_factory=list)
-
-    @property
-    def message_count(self) -> int:
-        """Messages in the rebuilt bag."""
-        return sum(self.topics.values())
-
-    def __str__(self) -> str:
-        lines = [f"reindexed {self.path}: {self.message_count} messages"]
-        for f in self.files:
-            extra = f" ({f.detail})" if f.detail else ""
-            lines.append(f"  {f.name}: {f.status}, {f.messages} messages{extra}")
-            lines += [f"    skipped {s}" for s in f.skipped]
-        lines += [f"  {name}: {count}" for name, count in self.topics.items()]
-        if self.records:
-            lines.append(f"  metadata records kept: {', '.join(self.records)}")
-        return "\n".join(lines)
 
 
 def _split_index(path: Path) -> tuple[int, str]:
@@ -177,38 +142,6 @@ def _needs_rewrite(file: Path) -> tuple[bool, Summary | None, str]:
     return False, summary, ""
 
 
-def _parse(opcode: int, body: bytes) -> object | None:
-    """An MCAP record the rewrite keeps (schema, channel, message, metadata), else None."""
-    stream = ReadDataStream(BytesIO(body))
-    if opcode == _SCHEMA:
-        return Schema.read(stream)
-    if opcode == _CHANNEL:
-        return Channel.read(stream)
-    if opcode == _MESSAGE:
-        return Message.read(stream, len(body))
-    if opcode == _METADATA:
-        return Metadata.read(stream)
-    return None
-
-
-def _chunk_records(records: bytes) -> list[object]:
-    """The kept records inside a checked chunk (ChunkError if they do not parse)."""
-    out, pos = [], 0
-    while pos + 9 <= len(records):
-        opcode, length = struct.unpack_from("<BQ", records, pos)
-        end = pos + 9 + length
-        if end > len(records):
-            raise ChunkError("a record runs past the end of the chunk")
-        try:
-            rec = _parse(opcode, records[pos + 9:end])
-        except Exception as exc:  # only reachable for a chunk without CRC
-            raise ChunkError(f"a record does not parse ({type(exc).__name__})") from None
-        if rec is not None:
-            out.append(rec)
-        pos = end
-    return out
-
-
 class _Rewrite:
     """One damaged file being copied, record by record, into ``<file>.reindex.tmp``."""
 
@@ -279,21 +212,21 @@ class _Rewrite:
                 fh.seek(pos)
                 opcode, length = struct.unpack("<BQ", fh.read(9))
                 end = pos + 9 + length
-                if opcode not in _KNOWN_OPCODES or end > size:
+                if opcode not in KNOWN_OPCODES or end > size:
                     jump = next((o for o in self.next_chunks if o > pos), None)
                     if jump is not None:
                         self.gaps.append(f"bytes {pos}-{jump} of {self.file.name} (damaged "
                                          "record framing; resumed at the next chunk)")
                         pos = jump
                         continue
-                    if opcode in _KNOWN_OPCODES:  # what a killed recorder leaves
+                    if opcode in KNOWN_OPCODES:  # what a killed recorder leaves
                         stopped = f"stopped at byte {pos}: incomplete last record"
                     else:
                         stopped = f"stopped at byte {pos}: damaged record framing"
                         self.gaps.append(f"bytes {pos}-{size} of {self.file.name} (damaged "
                                          "record framing)")
                     break
-                if opcode in (_DATA_END, _FOOTER):
+                if opcode in (DATA_END, FOOTER):
                     break
                 body = fh.read(length)
                 if opcode == CHUNK:
@@ -305,7 +238,7 @@ class _Rewrite:
                         self.damaged[-1].messages[cid] = nbytes // 16
                 else:
                     try:
-                        rec = _parse(opcode, body)
+                        rec = parse_record(opcode, body)
                     except Exception:  # a damaged record outside any chunk: drop just it
                         rec = None
                     if rec is not None:
@@ -324,7 +257,7 @@ class _Rewrite:
 
     def _chunk(self, pos: int, number: int, raw: bytes) -> None:
         try:
-            records = _chunk_records(parse_chunk(raw))
+            records = chunk_records(parse_chunk(raw))
         except ChunkError as exc:
             self.damaged.append(DamagedChunk(self.file.name, number, 0, pos, str(exc)))
             self.last_damaged = True

@@ -37,17 +37,16 @@ from typing import Any
 
 from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
-from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.bag import schema
 from arnnedvsc_ros.bag.errors import BagError
-from arnnedvsc_ros.bag.simbag import provenance, store_provenance
 from arnnedvsc_ros.bag.writer import BagWriter
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import end_with_plant, run_node, steady_clock, validate_run_set
 from arnnedvsc_ros.nodes.ros_params import declare
+from arnnedvsc_ros.nodes.run_parameters import PEERS, RunParameters, plain
 from arnnedvsc_ros.params import ParameterError
 
 # types of the default topics: subscribed at once, before any publisher exists
@@ -66,8 +65,6 @@ KNOWN_TYPES = {
     "/rosout": "rcl_interfaces/msg/Log",
 }
 LATCHED = {wire.REFERENCE_PATH, wire.EPOCH, wire.REFERENCE}
-PEERS = ("plant_simulator", "trajectory", "controller")
-PARAMS_TIMEOUT_S = 10.0  # after this, the parameter record is written with what is known
 
 _REL = {ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort"}
 _DUR = {DurabilityPolicy.VOLATILE: "volatile", DurabilityPolicy.TRANSIENT_LOCAL:
@@ -97,7 +94,7 @@ def _offered(qos) -> dict[str, Any]:
             "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions)}
 
 
-class Recorder(Node):
+class Recorder(RunParameters, Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         validate_run_set(self)
@@ -133,7 +130,7 @@ class Recorder(Node):
         # the run's parameters: schema names given to this node (the run's params file) ...
         overrides = getattr(self, "_parameter_overrides", {}) or {}
         self.run_values: dict[str, Any] = {
-            n: _plain(p.value) for n, p in overrides.items() if n in params.BY_NAME}
+            n: plain(p.value) for n, p in overrides.items() if n in params.BY_NAME}
         self.run_values.update({k: v for k, v in values.items() if k.startswith("recorder.")})
         self._answered: dict[str, bool] = {}
         self._param_record_written = False
@@ -298,70 +295,6 @@ class Recorder(Node):
             return
         raise KeyboardInterrupt
 
-    # --- parameters -------------------------------------------------------------------------
-    def _ask_parameters(self) -> None:
-        pending = [p for p, done in self._answered.items() if not done]
-        if not pending or time.monotonic() - self._t0 > PARAMS_TIMEOUT_S:
-            self._param_timer.cancel()
-            self._save_parameters(final=True)
-            return
-        for peer in pending:
-            client = self._peer_clients[peer]
-            if client.service_is_ready() and peer not in self._asked:
-                self._asked.add(peer)
-                req = GetParameters.Request(names=[p.name for p in params.for_node(peer)])
-                client.call_async(req).add_done_callback(
-                    lambda fut, peer=peer, names=req.names: self._on_parameters(peer, names,
-                                                                                fut))
-
-    def _on_parameters(self, peer: str, names: list[str], fut) -> None:
-        try:
-            response = fut.result()
-        except Exception as exc:
-            self.get_logger().warning(f"{peer}: get_parameters failed ({exc})")
-            self._asked.discard(peer)
-            return
-        for name, value in zip(names, response.values, strict=False):
-            v = parameter_value_to_python(value)
-            if v is not None:
-                self.run_values[name] = _plain(v)
-        self._answered[peer] = True
-        self._save_parameters(final=all(self._answered.values()))
-
-    def _save_parameters(self, final: bool = False) -> None:
-        """_store_parameters from a callback: not once the bag is closed, and guarded."""
-        if self.closed or self.stopped:
-            return
-        with self._guard():
-            self._store_parameters(final)
-
-    def _store_parameters(self, final: bool = False) -> None:
-        merged = params.defaults()
-        merged.update(self.run_values)
-        try:
-            values = params.validate(merged)
-            # the delay the nodes ran with, not "auto": a re-simulation must not re-decide it
-            values["timing.compute_delay"] = params.compute_delay_of(values, ros=True)
-            note = ""
-        except ParameterError as exc:
-            values, note = merged, f"not valid: {exc}"
-        answered = [p for p, done in self._answered.items() if done]
-        record = provenance(values, "ros", parameters_from="recorder parameters"
-                            + (f" + nodes {', '.join(answered)}" if answered else ""),
-                            parameters_note=note, namespace=self.get_namespace())
-        if final and not self._param_record_written:
-            self._param_record_written = True
-            store_provenance(self.bag, record)  # MCAP record + custom_data
-            missing = [p for p, done in self._answered.items() if not done]
-            if missing:
-                self.get_logger().warning("no parameters from " + ", ".join(missing)
-                                          + ": the recorded set uses the recorder's own")
-        else:
-            from arnnedvsc_ros.bag.simbag import CUSTOM_PREFIX
-
-            for key, value in record.items():
-                self.bag.set_custom_data(CUSTOM_PREFIX + key, value)
-
     # --- end ------------------------------------------------------------------------------------
     def close(self) -> None:
         """Finish the bag (called by run_node on SIGINT/SIGTERM/shutdown)."""
@@ -386,14 +319,6 @@ class Recorder(Node):
         if not self._param_record_written:
             self._store_parameters(final=True)
         self.bag.close()
-
-
-def _plain(value: Any) -> Any:
-    if hasattr(value, "tolist") and not isinstance(value, str | bytes):
-        return value.tolist()
-    if isinstance(value, tuple):
-        return list(value)
-    return value
 
 
 def _ignore_signals() -> None:
