@@ -68,7 +68,7 @@ def build_plant(values: Mapping[str, Any]) -> Plant:
                          rng=np.random.default_rng(values["seed"]),
                          initial_pose=tuple(values["plant.initial_pose"]))
     # plant.scenario (issue 5): nominal returns the plant unchanged
-    from arnnedvsc_ros.core.scenarios import build_scenario_plant
+    from arnnedvsc_ros.core.scenario_plants import build_scenario_plant
 
     return build_scenario_plant(values, plant)
 

@@ -11,13 +11,8 @@ import pytest
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant
 from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant
-from arnnedvsc_ros.core.scenarios import (
-    ScaledNarmaPlant,
-    Scenario,
-    ScenarioDMRPlant,
-    scale_friction,
-    true_params,
-)
+from arnnedvsc_ros.core.scenario_plants import ScaledNarmaPlant, ScenarioDMRPlant
+from arnnedvsc_ros.core.scenarios import Scenario, scale_friction, true_params
 from arnnedvsc_ros.params import ParameterError
 
 U = np.array([18.6, 15.1])
