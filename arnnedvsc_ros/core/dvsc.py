@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from arnnedvsc_ros.core import law_kernel as lk
+from arnnedvsc_ros.core import law_records as lr
 from arnnedvsc_ros.core.plants.base import NominalModel
 from arnnedvsc_ros.core.plants.nominal_kernel import NO_MODEL, ModelParams, model_params
 from arnnedvsc_ros.core.rnn_kernel import Network, RnnRates, step_size
@@ -116,7 +117,7 @@ class ControlOutput:
     y_pred: np.ndarray | None = None  # causal mode: the predicted Yhat(k+1)
 
 
-def control_output(out: lk.ControlOut, preview: int, arnn: bool) -> ControlOutput:
+def control_output(out: lr.ControlOut, preview: int, arnn: bool) -> ControlOutput:
     """The :class:`ControlOutput` of row 0 of a step kernel's :class:`ControlOut`."""
     return ControlOutput(u=out.u[0].copy(), u_eq=out.u_eq[0].copy(), u_sw=out.u_sw[0].copy(),
                          s=out.s[0].copy(), s_norm=float(out.s_norm[0]),
@@ -166,10 +167,10 @@ class DVSC:
         self.switching_scale = float(switching_scale)
         self.preview = model.d - 1 + compute_delay if mode == "causal" else 0
         self._y0 = np.zeros(self.n) if initial_output is None else np.asarray(initial_output, float)
-        self._out = lk.control_out(1, self.n)
+        self._out = lr.control_out(1, self.n)
         self.model = model
         self.gains = gains
-        self._scr = lk.scratch(self.n, self.preview, model.ny, self.d)
+        self._scr = lr.scratch(self.n, self.preview, model.ny, self.d)
         self.reset()
 
     @property
@@ -207,7 +208,7 @@ class DVSC:
 
     def _pack(self) -> None:
         """The gains and options into the kernel's :class:`~law_kernel.LawParams`."""
-        self.law_params = lk.LawParams(**self._param_fields())
+        self.law_params = lr.LawParams(**self._param_fields())
 
     def _param_fields(self) -> dict:
         g, m = self._gains, self._model
@@ -227,7 +228,7 @@ class DVSC:
         The histories are newest first (:class:`~law_kernel.LawState`).
         """
         n, m = self.n, self.model
-        self.law_state = lk.LawState(np.tile(self._y0, (m.ny, 1)),
+        self.law_state = lr.LawState(np.tile(self._y0, (m.ny, 1)),
                                      np.zeros((m.nu + self.preview + 1, n)),
                                      np.zeros((self.d, n)), np.zeros(n))
         self.k = 0
@@ -292,21 +293,21 @@ class DVSC:
     def _x_scale(self) -> np.ndarray:
         return np.ones(2 * self.n + 1)
 
-    def law(self) -> lk.Law:
+    def law(self) -> lr.Law:
         """The law kernel's records over this object's arrays (what ``step`` and the fast
         driver (core/fast.py) step in place)."""
-        return lk.Law(self.law_params, self._model_params, self.law_state, self.network(),
+        return lr.Law(self.law_params, self._model_params, self.law_state, self.network(),
                       self._scr)
 
     @staticmethod
-    def dummy_law() -> lk.Law:
+    def dummy_law() -> lr.Law:
         """Placeholders of :meth:`law`'s types (for a driver running no law)."""
         z1, z2 = np.zeros(1), np.zeros((1, 1))
-        params = lk.LawParams(z2, z1, z1, z2, z1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0,
+        params = lr.LawParams(z2, z1, z1, z2, z1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0,
                               0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0, False, False, 0, 0, 0)
-        return lk.Law(params, model_params(NO_MODEL), lk.LawState(z2, z2, z2, z1),
+        return lr.Law(params, model_params(NO_MODEL), lr.LawState(z2, z2, z2, z1),
                       Network(z2, z2, z2, z1, z1, _NO_RATES, z1),
-                      lk.LawScratch(z2, z2, z2, z2, z2, z2))
+                      lr.LawScratch(z2, z2, z2, z2, z2, z2))
 
     # -- the law -----------------------------------------------------------------------------
     def step(self, y: np.ndarray, yd: np.ndarray) -> ControlOutput:
@@ -331,7 +332,7 @@ class DVSC:
         """The published values of the last step."""
         return control_output(self._out, self.preview, self.law_params.arnn)
 
-    def out_record(self) -> lk.ControlOut:
+    def out_record(self) -> lr.ControlOut:
         """The record the law kernel writes a step's published values into (row 0)."""
         return self._out
 
