@@ -32,7 +32,7 @@ def is_narma(values: Mapping[str, Any]) -> bool:
 
 
 def dmr_params(values: Mapping[str, Any]):
-    from arnnedvsc_ros.core.plants.dmr import DMRParams
+    from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 
     return DMRParams.from_values(values)
 

@@ -14,7 +14,8 @@ from arnnedvsc_ros.core.baseline import (
     tune,
     wheel_mapping,
 )
-from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant
+from arnnedvsc_ros.core.plants.dmr import DMRPlant
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.simulate import simulate
 
 

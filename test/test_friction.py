@@ -8,7 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant, dmr_derivative
+from arnnedvsc_ros.core.plants.dmr import DMRPlant
+from arnnedvsc_ros.core.plants.dmr_model import dmr_derivative
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.plants.friction import (
     FrictionLaw,
     karnopp_friction,

@@ -13,8 +13,8 @@ import pytest
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.metrics import tracking_metrics
-from arnnedvsc_ros.core.plants.dmr import DMRParams
 from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.pose_loop import KanayamaGains, kanayama, odometry_step, pose_error
 from arnnedvsc_ros.core.robot_loop import RobotLoop
 from arnnedvsc_ros.core.simulate import simulate

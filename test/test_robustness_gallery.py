@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.plants.dmr import DMRParams, steady_voltages
+from arnnedvsc_ros.core.plants.dmr_model import steady_voltages
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.scenarios import steady_true_params
 from arnnedvsc_ros.sweep import gallery_page as gp
 from arnnedvsc_ros.sweep import load_spec

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant
+from arnnedvsc_ros.core.plants.dmr import DMRPlant
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant
 from arnnedvsc_ros.core.scenario_plants import ScaledNarmaPlant, ScenarioDMRPlant
 from arnnedvsc_ros.core.scenarios import Scenario, scale_friction, true_params

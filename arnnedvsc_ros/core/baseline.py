@@ -187,7 +187,7 @@ class PIController:
 def closed_loop_poles(params, h: float, kp: float, ki: float) -> np.ndarray:
     """Continuous-equivalent poles ln(lambda)/h of the nominal DMR's friction-free linear
     model (ZOH at ``h``) in closed loop with the wheel PI (no saturation, no feed-forward)."""
-    from arnnedvsc_ros.core.plants.dmr import linear_matrices
+    from arnnedvsc_ros.core.plants.dmr_model import linear_matrices
 
     A, B, _ = linear_matrices(params)
     aug = np.zeros((6, 6))

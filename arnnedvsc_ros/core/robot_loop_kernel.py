@@ -110,13 +110,53 @@ WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets
 @njit
 def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScratch,
                y: np.ndarray, yd: np.ndarray, out: lr.ControlOut, law: lr.Law) -> int:
-    """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status."""
-    model, yh, uh = law.model, law.state.y_hist, law.state.u_hist
-    ny, nu, net = law.params.ny, law.params.nu, law.net
-    h = cp.h
+    """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status.
+
+    The parts, in order: the poses and the outer loop's correction (:func:`pose_correction`),
+    the estimate (:func:`estimate_of`), the model error through F (:func:`model_error`), the
+    network's one-step learning (:func:`learn_one_step`), the law, the learning queue
+    (:func:`queue_step`) and the model's next output.
+    """
+    yh = law.state.y_hist
     ydm, vec, f2 = scr
-    comps, steps, valid, sat, hist, uhist = lq
     yf, yhat, f1, err = vec[0], vec[1], vec[2], vec[3]
+    sh0, sh1 = pose_correction(cp, rs, y, yd)
+    estimate_of(cp, rs, y, yf)
+    for j in range(yd.shape[0]):
+        ydm[j, 0], ydm[j, 1] = yd[j, 0], yd[j, 1]
+    if not cp.model_feedback:  # measured feedback: the law on the estimate
+        ydm[:, 0] += sh0
+        ydm[:, 1] += sh1
+        return lk.law_step(law, yf, ydm, out)
+    model_error(cp, rs, yh, yf, yhat, sh0, sh1)
+    learn = cp.learn
+    if learn:
+        learn_one_step(cp, rs, lq, law, y, f1, f2, err)
+    ydm[:, 0] += rs.z2[0]
+    ydm[:, 1] += rs.z2[1]
+    status = lk.law_step(law, yhat, ydm, out)
+    if status != 0:
+        return status
+    if learn:
+        queue_step(lq, law, out)
+    comps = lq[0]
+    # Yhat(k+1): the law's prediction plus the learned part for k+1 (made at step k - p)
+    rs.delta_hat[0] = -comps[0, 0] / cp.t1[0]
+    rs.delta_hat[1] = -comps[0, 1] / cp.t1[1]
+    rs.yhat[0] = out.y_pred[0, 0] + rs.delta_hat[0]
+    rs.yhat[1] = out.y_pred[0, 1] + rs.delta_hat[1]
+    if cp.a_c > 0.0:
+        correct_model(cp.a_c, cp.a_s, rs, yh)
+    return 0
+
+
+@njit
+def pose_correction(cp: RobotParams, rs: LoopState, y: np.ndarray, yd: np.ndarray
+                    ) -> tuple[float, float]:
+    """The measured and desired poses advanced over [k-1, k] (odometry), and the outer loop's
+    correction of the reference rates (Kanayama at the current sample; 0 without the pose
+    loop)."""
+    h = cp.h
     if rs.has_yd_prev[0] != 0.0:  # the period [k-1, k] just ended
         rs.pose[0], rs.pose[1], rs.pose[2] = odometry_of(rs.pose[0], rs.pose[1], rs.pose[2],
                                                            y[0], y[1], h)
@@ -133,6 +173,12 @@ def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScrat
         v, w = kanayama_of(yd[0, 0], yd[0, 1], ex, ey, eth, cp.k[0], cp.k[1], cp.k[2])
         sh0, sh1 = bounded_correction(yd[0, 0], yd[0, 1], v - yd[0, 0], w - yd[0, 1],
                                       cp.half_track, cp.wheel_max)
+    return sh0, sh1
+
+
+@njit
+def estimate_of(cp: RobotParams, rs: LoopState, y: np.ndarray, yf: np.ndarray) -> None:
+    """The estimate F_e Y (the first-order low-pass of the measurement) into ``yf``."""
     if rs.has_yf[0] == 0.0:
         rs.yf[0], rs.yf[1], rs.has_yf[0] = y[0], y[1], 1.0
     else:
@@ -140,12 +186,13 @@ def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScrat
         rs.yf[0] = rs.yf[0] + a_e * (y[0] - rs.yf[0])
         rs.yf[1] = rs.yf[1] + a_e * (y[1] - rs.yf[1])
     yf[0], yf[1] = rs.yf[0], rs.yf[1]
-    for j in range(yd.shape[0]):
-        ydm[j, 0], ydm[j, 1] = yd[j, 0], yd[j, 1]
-    if not cp.model_feedback:  # measured feedback: the law on the estimate
-        ydm[:, 0] += sh0
-        ydm[:, 1] += sh1
-        return lk.law_step(law, yf, ydm, out)
+
+
+@njit
+def model_error(cp: RobotParams, rs: LoopState, yh: np.ndarray, yf: np.ndarray,
+                yhat: np.ndarray, sh0: float, sh1: float) -> None:
+    """The model's output Yhat into ``yhat``, the model error eps = F_e (Y - Yhat), and F
+    (the two low-pass states z1, z2) on the pose correction minus eps."""
     if rs.has_yhat[0] == 0.0:
         # the model starts where the law's history does (at rest on the DMR), not at the
         # first measurement: a noisy first sample would kick the model's -a0 mode and the
@@ -169,99 +216,102 @@ def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScrat
     rs.z1[1] += a * (x1 - rs.z1[1])
     rs.z2[0] += a * (rs.z1[0] - rs.z2[0])
     rs.z2[1] += a * (rs.z1[1] - rs.z2[1])
-    learn = cp.learn
+
+
+@njit
+def learn_one_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, law: lr.Law,
+                   y: np.ndarray, f1: np.ndarray, f2: np.ndarray, err: np.ndarray) -> None:
+    """The network learns the one-step error of the estimate made p + 1 steps ago, on the
+    low-passed output and input histories, scaled down where that error is noise."""
+    model, uh = law.model, law.state.u_hist
+    ny, nu, net = law.params.ny, law.params.nu, law.net
     p = law.params.preview
-    if learn:
-        a_l = cp.a_l
-        if rs.has_yl[0] == 0.0:
-            rs.yl[0], rs.yl[1], rs.has_yl[0] = y[0], y[1], 1.0
-        else:
-            rs.yl[0] = rs.yl[0] + a_l * (y[0] - rs.yl[0])
-            rs.yl[1] = rs.yl[1] + a_l * (y[1] - rs.yl[1])
-        ua0, ua1 = uh[p, 0], uh[p, 1]  # U(k-d)
-        if rs.has_ul[0] == 0.0:
-            rs.ul[0], rs.ul[1], rs.has_ul[0] = ua0, ua1, 1.0
-        else:
-            rs.ul[0] = rs.ul[0] + a_l * (ua0 - rs.ul[0])
-            rs.ul[1] = rs.ul[1] + a_l * (ua1 - rs.ul[1])
-        shift_in(hist, rs.yl)
-        shift_in(uhist, rs.ul)
-        rs.nhist[0] = min(rs.nhist[0] + 1.0, float(hist.shape[0]))
-        # the estimate of the output k was made at step k - p - 1: learn its one-step error
-        if valid[0] != 0.0 and (cp.learn_sat or sat[0] == 0.0):
-            e0 = 0.0
-            e1 = 0.0
-            if rs.nhist[0] > ny and rs.nhist[0] > nu:
-                model_eval(model, hist[1:ny + 1], uhist[1:nu + 1], f1, f2)
-                e0 = hist[0, 0] - (f1[0] + (f2[0, 0] * uhist[0, 0] + f2[0, 1] * uhist[0, 1])) \
-                    - rs.delta_hat[0]
-                e1 = hist[0, 1] - (f1[1] + (f2[1, 0] * uhist[0, 0] + f2[1, 1] * uhist[0, 1])) \
-                    - rs.delta_hat[1]
-            # the rate falls where the one-step error is noise: each channel's step is scaled
-            # by 1 / (1 + (v / s^2)^2), v the running mean of (e(k) - e(k-1))^2 / 2, which is
-            # the variance of white noise but ~0 for a bias or a step, so a model error or a
-            # disturbance is learned at the full rate (robot.learning_noise_level s; 0: off)
-            a_v = cp.a_v
-            d0, d1 = e0 - rs.eprev[0], e1 - rs.eprev[1]
-            rs.eprev[0], rs.eprev[1] = e0, e1
-            rs.nvar[0] += 1.0
-            a_n = max(a_v, 1.0 / rs.nvar[0])  # the plain mean until the window is full
-            rs.evar[0] += a_n * (0.5 * d0 * d0 - rs.evar[0])
-            rs.evar[1] += a_n * (0.5 * d1 * d1 - rs.evar[1])
-            q0 = 1.0
-            q1 = 1.0
-            s0, s1 = cp.noise[0] ** 2, cp.noise[1] ** 2
-            # v is also never below this sample's own d^2 / 2: the first encoder count after a
-            # still spell (a 0.049 m/s jump, v ~ 0 before it) is not learnt at the full rate
-            if s0 > 0.0:
-                r0 = max(rs.evar[0], 0.5 * d0 * d0) / s0
-                q0 = 1.0 / (1.0 + r0 * r0)
-            if s1 > 0.0:
-                r1 = max(rs.evar[1], 0.5 * d1 * d1) / s1
-                q1 = 1.0 / (1.0 + r1 * r1)
-            # no learning before v has seen one window of samples (from 0 it would call any
-            # start "clean": at rest under encoder noise the first 20 samples taught a bias
-            # that the model then integrated into a drift, and the law banged +-24 V)
-            if (s0 > 0.0 or s1 > 0.0) and rs.nvar[0] < WARM_UP:
-                q0 = 0.0
-                q1 = 0.0
-            err[0], err[1] = -cp.t1[0] * e0 * q0, -cp.t1[1] * e1 * q1
-            if not abs(y[0]) > cp.band[0]:
-                err[0] *= 0.0
-            if not abs(y[1]) > cp.band[1]:
-                err[1] *= 0.0
-            rnn_update_innovation(net.w1, net.w2, net.w3, net.rates, steps[0], err)
-    ydm[:, 0] += rs.z2[0]
-    ydm[:, 1] += rs.z2[1]
-    status = lk.law_step(law, yhat, ydm, out)
-    if status != 0:
-        return status
+    _comps, steps, valid, sat, hist, uhist = lq
+    a_l = cp.a_l
+    if rs.has_yl[0] == 0.0:
+        rs.yl[0], rs.yl[1], rs.has_yl[0] = y[0], y[1], 1.0
+    else:
+        rs.yl[0] = rs.yl[0] + a_l * (y[0] - rs.yl[0])
+        rs.yl[1] = rs.yl[1] + a_l * (y[1] - rs.yl[1])
+    ua0, ua1 = uh[p, 0], uh[p, 1]  # U(k-d)
+    if rs.has_ul[0] == 0.0:
+        rs.ul[0], rs.ul[1], rs.has_ul[0] = ua0, ua1, 1.0
+    else:
+        rs.ul[0] = rs.ul[0] + a_l * (ua0 - rs.ul[0])
+        rs.ul[1] = rs.ul[1] + a_l * (ua1 - rs.ul[1])
+    shift_in(hist, rs.yl)
+    shift_in(uhist, rs.ul)
+    rs.nhist[0] = min(rs.nhist[0] + 1.0, float(hist.shape[0]))
+    # the estimate of the output k was made at step k - p - 1: learn its one-step error
+    if valid[0] != 0.0 and (cp.learn_sat or sat[0] == 0.0):
+        e0 = 0.0
+        e1 = 0.0
+        if rs.nhist[0] > ny and rs.nhist[0] > nu:
+            model_eval(model, hist[1:ny + 1], uhist[1:nu + 1], f1, f2)
+            e0 = hist[0, 0] - (f1[0] + (f2[0, 0] * uhist[0, 0] + f2[0, 1] * uhist[0, 1])) \
+                - rs.delta_hat[0]
+            e1 = hist[0, 1] - (f1[1] + (f2[1, 0] * uhist[0, 0] + f2[1, 1] * uhist[0, 1])) \
+                - rs.delta_hat[1]
+        # the rate falls where the one-step error is noise: each channel's step is scaled
+        # by 1 / (1 + (v / s^2)^2), v the running mean of (e(k) - e(k-1))^2 / 2, which is
+        # the variance of white noise but ~0 for a bias or a step, so a model error or a
+        # disturbance is learned at the full rate (robot.learning_noise_level s; 0: off)
+        a_v = cp.a_v
+        d0, d1 = e0 - rs.eprev[0], e1 - rs.eprev[1]
+        rs.eprev[0], rs.eprev[1] = e0, e1
+        rs.nvar[0] += 1.0
+        a_n = max(a_v, 1.0 / rs.nvar[0])  # the plain mean until the window is full
+        rs.evar[0] += a_n * (0.5 * d0 * d0 - rs.evar[0])
+        rs.evar[1] += a_n * (0.5 * d1 * d1 - rs.evar[1])
+        q0 = 1.0
+        q1 = 1.0
+        s0, s1 = cp.noise[0] ** 2, cp.noise[1] ** 2
+        # v is also never below this sample's own d^2 / 2: the first encoder count after a
+        # still spell (a 0.049 m/s jump, v ~ 0 before it) is not learnt at the full rate
+        if s0 > 0.0:
+            r0 = max(rs.evar[0], 0.5 * d0 * d0) / s0
+            q0 = 1.0 / (1.0 + r0 * r0)
+        if s1 > 0.0:
+            r1 = max(rs.evar[1], 0.5 * d1 * d1) / s1
+            q1 = 1.0 / (1.0 + r1 * r1)
+        # no learning before v has seen one window of samples (from 0 it would call any
+        # start "clean": at rest under encoder noise the first 20 samples taught a bias
+        # that the model then integrated into a drift, and the law banged +-24 V)
+        if (s0 > 0.0 or s1 > 0.0) and rs.nvar[0] < WARM_UP:
+            q0 = 0.0
+            q1 = 0.0
+        err[0], err[1] = -cp.t1[0] * e0 * q0, -cp.t1[1] * e1 * q1
+        if not abs(y[0]) > cp.band[0]:
+            err[0] *= 0.0
+        if not abs(y[1]) > cp.band[1]:
+            err[1] *= 0.0
+        rnn_update_innovation(net.w1, net.w2, net.w3, net.rates, steps[0], err)
+
+
+@njit
+def queue_step(lq: LearningQueue, law: lr.Law, out: lr.ControlOut) -> None:
+    """The learning queue moves on one step: this step's network step, validity, saturation
+    and the law's compensation enter at its end."""
+    comps, steps, valid, sat = lq[0], lq[1], lq[2], lq[3]
+    net = law.net
+    p = law.params.preview
     lst = net.step
-    if learn:
-        for j in range(p):
-            for i in range(steps.shape[1]):
-                steps[j, i] = steps[j + 1, i]
-            valid[j] = valid[j + 1]
-            sat[j] = sat[j + 1]
-            comps[j, 0], comps[j, 1] = comps[j + 1, 0], comps[j + 1, 1]
+    for j in range(p):
         for i in range(steps.shape[1]):
-            steps[p, i] = lst[i]
-        valid[p] = 1.0
-        sat[p] = out.saturated[0]
-        c0 = 0.0
-        c1 = 0.0
-        if out.learning[0] != 0.0:
-            od = offsets(net.w1.shape[0], 2)[1]  # sigma Delta2_hat, the law's compensation
-            c0, c1 = out.sigma[0] * lst[od], out.sigma[0] * lst[od + 1]
-        comps[p, 0], comps[p, 1] = c0, c1
-    # Yhat(k+1): the law's prediction plus the learned part for k+1 (made at step k - p)
-    rs.delta_hat[0] = -comps[0, 0] / cp.t1[0]
-    rs.delta_hat[1] = -comps[0, 1] / cp.t1[1]
-    rs.yhat[0] = out.y_pred[0, 0] + rs.delta_hat[0]
-    rs.yhat[1] = out.y_pred[0, 1] + rs.delta_hat[1]
-    if cp.a_c > 0.0:
-        correct_model(cp.a_c, cp.a_s, rs, yh)
-    return 0
+            steps[j, i] = steps[j + 1, i]
+        valid[j] = valid[j + 1]
+        sat[j] = sat[j + 1]
+        comps[j, 0], comps[j, 1] = comps[j + 1, 0], comps[j + 1, 1]
+    for i in range(steps.shape[1]):
+        steps[p, i] = lst[i]
+    valid[p] = 1.0
+    sat[p] = out.saturated[0]
+    c0 = 0.0
+    c1 = 0.0
+    if out.learning[0] != 0.0:
+        od = offsets(net.w1.shape[0], 2)[1]  # sigma Delta2_hat, the law's compensation
+        c0, c1 = out.sigma[0] * lst[od], out.sigma[0] * lst[od + 1]
+    comps[p, 0], comps[p, 1] = c0, c1
 
 
 @njit

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros.core.plants import scenario_kernel as sk
-from arnnedvsc_ros.core.plants.dmr import DMRParams, DMRPlant, NoiseStream, period_constants
+from arnnedvsc_ros.core.plants.dmr import DMRPlant, NoiseStream, period_constants
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant, true_parts
 from arnnedvsc_ros.core.scenarios import (
     DMR_SCENARIOS,

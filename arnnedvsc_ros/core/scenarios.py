@@ -62,7 +62,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
-from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 
 DMR_SCENARIOS = ("nominal", "mismatch", "floor_change", "noise", "disturbance", "slip",
                  "payload", "timing")

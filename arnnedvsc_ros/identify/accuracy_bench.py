@@ -22,7 +22,7 @@ import numpy as np
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.bag.simbag import write_trace
-from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.simulate import simulate
 from arnnedvsc_ros.identify.data import load_experiment
 from arnnedvsc_ros.identify.fit import validate_on

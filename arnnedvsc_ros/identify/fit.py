@@ -30,7 +30,7 @@ import numpy as np
 from scipy import sparse
 from scipy.optimize import least_squares
 
-from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.identify.data import Experiment
 from arnnedvsc_ros.identify.quantities import Quantity, with_values
 from arnnedvsc_ros.identify.shooting import free_run, simulate_segments

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.identify.blas import one_thread
 from arnnedvsc_ros.identify.data import Experiment, IdentifyError
 from arnnedvsc_ros.identify.fit import FitResult, fit

@@ -28,7 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 
 
 @dataclass(frozen=True)

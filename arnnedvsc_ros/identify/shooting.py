@@ -14,7 +14,8 @@ import numpy as np
 
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.plants import dmr_kernel as dk
-from arnnedvsc_ros.core.plants.dmr import DMRParams, period_constants
+from arnnedvsc_ros.core.plants.dmr import period_constants
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 
 
 @njit

@@ -20,7 +20,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.plants.dmr import DMRParams
+from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.scenarios import Scenario, true_params
 
 

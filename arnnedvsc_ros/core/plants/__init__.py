@@ -1,8 +1,10 @@
 """Plant models: the NARMA Examples 1-2 and the differential mobile robot (Example 3)."""
 
 from .base import NominalModel, Plant
-from .dmr import DMRParams, DMRPlant, dmr_derivative, linear_matrices
+from .dmr import DMRPlant
+from .dmr_model import dmr_derivative, linear_matrices
 from .dmr_nominal import DMRNominal, euler_step
+from .dmr_params import DMRParams
 from .friction import (
     FrictionLaw,
     karnopp_friction,

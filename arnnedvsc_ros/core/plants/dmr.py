@@ -29,215 +29,23 @@ the mass matrix (:meth:`DMRParams.mass_matrix`)
 applied to [v', w']: the force gains, the friction and the disturbance act through its
 inverse. The motor torque N K_t i is the torque at the wheel before the rotors are
 accelerated; the gear's losses are in the friction.
+
+The constants are :class:`~.dmr_params.DMRParams` (core/plants/dmr_params.py), the
+continuous model's functions core/plants/dmr_model.py; here the simulator.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.linalg import expm
 
 from . import dmr_kernel as dk
-from .friction import FrictionLaw, karnopp_friction
-
-Pair = tuple[float, float]
-# No robot's supply comes near this: a state beyond what it could drive is a runaway
-RUNAWAY_VOLTAGE = 1.0e4
-
-
-def _pair(x: Any) -> Pair:
-    a, b = (float(v) for v in x)
-    return (a, b)
-
-
-@dataclass(frozen=True)
-class DMRParams:
-    """Physical constants of the DMR (Table I; the ``dmr.*`` parameters). Pairs are (left,
-    right) for motors and (+, -) for friction constants."""
-
-    mass: float = 20.0
-    inertia: float = 0.5
-    wheel_separation: float = 0.25
-    wheel_radius: float = 0.08
-    inductance: Pair = (0.082, 0.082)
-    resistance: Pair = (1.0, 1.0)
-    back_emf: Pair = (0.03, 0.03)
-    torque_constant: Pair = (0.03, 0.03)
-    gear_ratio: Pair = (30.0, 30.0)
-    force_coulomb: Pair = (4.53, -4.26)
-    force_stribeck: Pair = (2.07, -1.76)
-    force_viscous: float = 0.47
-    torque_coulomb: Pair = (4.66, -4.38)
-    torque_stribeck: Pair = (1.96, -1.78)
-    torque_viscous: float = 0.5
-    stick_band: Pair = (0.25, 0.25)  # (v band, w band)
-    stribeck_velocity: Pair = (0.1, 0.1)  # (x1 for v, x2 for w)
-    rotor_inertia: Pair = (0.0, 0.0)  # J_m of each motor at its shaft (module docstring)
-
-    def __post_init__(self) -> None:
-        for name in ("mass", "inertia", "wheel_separation", "wheel_radius"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"dmr.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("inductance", "resistance", "back_emf", "torque_constant", "gear_ratio"):
-            if not all(x > 0.0 for x in getattr(self, name)):
-                raise ValueError(f"dmr.{name} must be > 0, got {getattr(self, name)}")
-        if not all(x >= 0.0 for x in self.rotor_inertia):
-            raise ValueError(f"dmr.rotor_inertia must be >= 0, got {self.rotor_inertia}")
-        self.force_law()  # validates the friction constants
-        self.torque_law()
-
-    @classmethod
-    def from_values(cls, values: Mapping[str, Any]) -> DMRParams:
-        """Build from the flat ``dmr.*`` parameter names of params.py (others are ignored;
-        missing names keep the Table I defaults)."""
-        kw: dict[str, Any] = {}
-        for name, field in cls.__dataclass_fields__.items():
-            key = f"dmr.{name}"
-            if key in values:
-                kw[name] = _pair(values[key]) if field.type == "Pair" else float(values[key])
-        return cls(**kw)
-
-    def force_law(self) -> FrictionLaw:
-        """Friction force law (38)-(40) against v."""
-        return FrictionLaw(self.force_coulomb[0], self.force_coulomb[1], self.force_stribeck[0],
-                           self.force_stribeck[1], self.force_viscous,
-                           self.stribeck_velocity[0], self.stick_band[0])
-
-    def torque_law(self) -> FrictionLaw:
-        """Friction torque law (38)-(40) against w."""
-        return FrictionLaw(self.torque_coulomb[0], self.torque_coulomb[1],
-                           self.torque_stribeck[0], self.torque_stribeck[1], self.torque_viscous,
-                           self.stribeck_velocity[1], self.stick_band[1])
-
-    def runaway_bounds(self) -> np.ndarray:
-        """(v_max, w_max, i_max) of the divergence check (``dmr_kernel.runaway_of``): the
-        no-load speeds at RUNAWAY_VOLTAGE (wheel rate V / (K_b N)) and twice its stall current
-        V / R (a reversal at full speed), far beyond any supply a robot carries."""
-        emf = min(k * n for k, n in zip(self.back_emf, self.gear_ratio, strict=True))
-        v = RUNAWAY_VOLTAGE * self.wheel_radius / emf
-        return np.array([v, 2.0 * v / self.wheel_separation,
-                         2.0 * RUNAWAY_VOLTAGE / min(self.resistance)])
-
-    def force_gains(self) -> Pair:
-        """Wheel-force per ampere N K_t / r of (left, right)."""
-        r = self.wheel_radius
-        return (self.gear_ratio[0] * self.torque_constant[0] / r,
-                self.gear_ratio[1] * self.torque_constant[1] / r)
-
-    def emf_gains(self) -> Pair:
-        """Back-EMF per unit wheel speed K_b N / r of (left, right), (35)-(36)."""
-        return (self.back_emf[0] * self.gear_ratio[0] / self.wheel_radius,
-                self.back_emf[1] * self.gear_ratio[1] / self.wheel_radius)
-
-    def mass_matrix(self) -> np.ndarray:
-        """The body's mass matrix on [v', w'] with the reflected rotor inertias (module
-        docstring); diag(M, I) exactly when ``rotor_inertia`` is 0."""
-        r2 = self.wheel_radius * self.wheel_radius
-        ml = self.rotor_inertia[0] * self.gear_ratio[0] ** 2 / r2
-        mr = self.rotor_inertia[1] * self.gear_ratio[1] ** 2 / r2
-        half = 0.5 * self.wheel_separation
-        return np.array([[self.mass + ml + mr, half * (ml - mr)],
-                         [half * (ml - mr), self.inertia + half * half * (ml + mr)]])
-
-    def body_acceleration(self, force: float, torque: float) -> tuple[float, float]:
-        """[v', w'] under a net force and torque: the mass matrix solved (force / M,
-        torque / I without rotor inertia)."""
-        m = self.mass_matrix()
-        if m[0, 1] == 0.0:
-            return force / m[0, 0], torque / m[1, 1]
-        a = np.linalg.solve(m, [force, torque])
-        return float(a[0]), float(a[1])
-
-
-def linear_matrices(p: DMRParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, G) of the friction-free part of (33)-(36): x' = A x + B u + G [F; T],
-
-    where [F; T] is the net non-motor force and torque (disturbance minus friction); with
-    rotor inertia the body rows are the mass matrix's inverse times the forces.
-    """
-    kl, kr = p.force_gains()
-    half = 0.5 * p.wheel_separation
-    el, er = p.emf_gains()
-    Ll, Lr = p.inductance
-    m = p.mass_matrix()
-    if m[0, 1] == 0.0:
-        body = np.array([[kl / m[0, 0], kr / m[0, 0]],
-                         [half * kl / m[1, 1], -half * kr / m[1, 1]]])
-        gb = np.array([[1.0 / m[0, 0], 0.0], [0.0, 1.0 / m[1, 1]]])
-    else:
-        gb = np.linalg.inv(m)
-        body = gb @ np.array([[kl, kr], [half * kl, -half * kr]])
-    A = np.zeros((4, 4))
-    A[:2, 2:] = body
-    A[2:] = [[-el / Ll, -el * half / Ll, -p.resistance[0] / Ll, 0.0],
-             [-er / Lr, er * half / Lr, 0.0, -p.resistance[1] / Lr]]
-    B = np.array([[0.0, 0.0], [0.0, 0.0], [1.0 / Ll, 0.0], [0.0, 1.0 / Lr]])
-    G = np.zeros((4, 2))
-    G[:2] = gb
-    return A, B, G
-
-
-def dmr_derivative(p: DMRParams, state: Sequence[float], u: Sequence[float],
-                   disturbance: Pair = (0.0, 0.0)) -> np.ndarray:
-    """d/dt [v, w, i_l, i_r] of (33)-(36), friction by the paper's literal (38)-(40).
-
-    Inside a stick band the friction is ``clip(applied, f_s-, f_s+)`` with the applied
-    force/torque of the motors plus ``disturbance``. (The simulator refines this inside the
-    band, see :class:`DMRPlant`; in slip the two are the same.)
-    """
-    v, w, il, ir = (float(s) for s in state)
-    force, torque = motor_force(p, il, ir)
-    force, torque = force + disturbance[0], torque + disturbance[1]
-    f = karnopp_friction(v, force, p.force_law())
-    t = karnopp_friction(w, torque, p.torque_law())
-    return np.array([*p.body_acceleration(force - f, torque - t),
-                     *current_derivative(p, v, w, il, ir, u)])
-
-
-def motor_force(p: DMRParams, il: float, ir: float) -> Pair:
-    """The motors' force and torque on the body (33)-(34): N K_t i / r per wheel."""
-    kl, kr = p.force_gains()
-    return kl * il + kr * ir, 0.5 * p.wheel_separation * (kl * il - kr * ir)
-
-
-def steady_state(p: DMRParams, v: float, w: float, force: float, torque: float
-                 ) -> tuple[float, float, float, float]:
-    """(u_l, u_r, i_l, i_r) that hold (v, w) against a net resisting ``force`` and ``torque``:
-    (33)-(34) with zero acceleration give the currents, (35)-(36) with di/dt = 0 the
-    voltages, u = R i + K_b N (v +- L w / 2) / r."""
-    kl, kr = p.force_gains()
-    half = 0.5 * p.wheel_separation
-    il = (force + torque / half) / (2.0 * kl)
-    ir = (force - torque / half) / (2.0 * kr)
-    el, er = p.emf_gains()
-    return (p.resistance[0] * il + el * (v + half * w), p.resistance[1] * ir + er * (v - half * w),
-            il, ir)
-
-
-def steady_voltages(p: DMRParams, v: float, w: float, extra: tuple[float, float] = (0.0, 0.0)
-                    ) -> tuple[float, float, float]:
-    """(u_l, u_r, the larger wheel force [N]) the robot ``p`` needs to hold (v, w) in steady
-    state: slip friction (40) plus ``extra`` [N, N m] against the motion, then
-    :func:`steady_state` ((33)-(36) with zero acceleration and di/dt = 0)."""
-    force = p.force_law().slip(v) + extra[0]
-    torque = p.torque_law().slip(w) + extra[1]
-    ul, ur, il, ir = steady_state(p, v, w, force, torque)
-    kl, kr = p.force_gains()
-    return ul, ur, max(abs(kl * il), abs(kr * ir))
-
-
-def current_derivative(p: DMRParams, v: float, w: float, il: float, ir: float,
-                       u: Sequence[float]) -> Pair:
-    """d/dt [i_l, i_r] of (35)-(36): (u - R i - K_b N (v +- L w / 2) / r) / L_a."""
-    el, er = p.emf_gains()
-    half = 0.5 * p.wheel_separation
-    return ((-p.resistance[0] * il - el * (v + half * w) + float(u[0])) / p.inductance[0],
-            (-p.resistance[1] * ir - er * (v - half * w) + float(u[1])) / p.inductance[1])
+from .dmr_model import linear_matrices
+from .dmr_params import DMRParams, Pair, pair
 
 
 class NoiseStream:
@@ -340,7 +148,7 @@ class DMRPlant(NoiseStream):
             raise ValueError(f"plant.substeps must be >= 1, got {substeps}")
         self.h = float(h)
         self.substeps = int(substeps)
-        self.noise_std = _pair(noise_std)
+        self.noise_std = pair(noise_std)
         if min(self.noise_std) < 0.0:
             raise ValueError(f"plant.noise_std must be >= 0, got {self.noise_std}")
         self._rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)

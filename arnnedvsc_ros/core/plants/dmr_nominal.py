@@ -54,7 +54,8 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.linalg import expm
 
-from .dmr import DMRParams, current_derivative, linear_matrices, motor_force
+from .dmr_model import current_derivative, linear_matrices, motor_force
+from .dmr_params import DMRParams
 from .friction import FrictionLaw, nominal_friction
 from .nominal_kernel import (
     MODEL_EULER,
