@@ -108,14 +108,16 @@ def supports(controller, plant) -> bool:
 
 def _plain_plant_args(plant: DMRPlant) -> tuple:
     """A plain DMRPlant as the kernel's ``nominal`` scenario: the same period, no switch."""
-    sp = np.zeros(sk.PARAMS_SIZE)
-    sp[sk.KIND], sp[sk.SPLIT], sp[sk.INNER_SUB], sp[sk.H] = sk.NOMINAL, 1, plant.substeps, plant.h
-    sp[sk.NOISE_STD:sk.NOISE_STD + 2] = plant.noise_std
     p = plant.params
-    sp[[sk.R, sk.SEP, sk.R_M, sk.SEP_M]] = (p.wheel_radius, p.wheel_separation,
-                                            p.wheel_radius, p.wheel_separation)
-    ss = np.zeros(sk.STATE_SIZE)
-    ss[sk.EXTRA:sk.EXTRA + 2] = plant.disturbance
+    sp = sk.ScenarioParams(
+        kind=sk.NOMINAL, k_floor=0.0, k_payload=0.0, k_dist=0.0, n_dist=0.0, dist_f=0.0,
+        dist_t=0.0, traction=0.0, split=1, inner_sub=int(plant.substeps), counts_n=0.0,
+        noise_std=np.array(plant.noise_std, float), loss=0.0, h=float(plant.h),
+        r=float(p.wheel_radius), sep=float(p.wheel_separation), kl=0.0, kr=0.0,
+        res=np.zeros(2), emf=np.zeros(2), r_m=float(p.wheel_radius),
+        sep_m=float(p.wheel_separation))
+    ss = sk.scenario_state()
+    ss.extra[:] = plant.disturbance
     return (sp, ss, plant._st, plant._c, plant._c, np.zeros((0, 3)))
 
 

@@ -207,8 +207,7 @@ class ScenarioDMRPlant(NoiseStream):
                           if scenario.kind == "timing" else None)
         self.k_dist = round(scenario.disturbance_start / self.h)
         self.n_dist = round(scenario.disturbance_length / self.h)
-        self._sp = np.zeros(sk.PARAMS_SIZE)
-        self._ss = np.zeros(sk.STATE_SIZE)
+        self._ss = sk.scenario_state()
         self.base_noise_std = (float(noise_std[0]), float(noise_std[1]))
         self._pack(self.nominal)
         self.reset()
@@ -216,22 +215,22 @@ class ScenarioDMRPlant(NoiseStream):
     def _pack(self, nominal: DMRParams) -> None:
         """The scenario's constants and the inner plant's period constants before and after
         the floor change / payload step (what the kernel reads)."""
-        sc, sp, inner = self.scenario, self._sp, self.inner
-        sp[sk.KIND] = DMR_SCENARIOS.index(sc.kind)
-        sp[[sk.K_FLOOR, sk.K_PAYLOAD, sk.K_DIST, sk.N_DIST]] = (
-            self.k_floor, self.k_payload, self.k_dist, self.n_dist)
-        sp[[sk.DIST_F, sk.DIST_T, sk.TRACTION, sk.SPLIT, sk.LOSS, sk.H]] = (
-            sc.disturbance_force, sc.disturbance_torque, sc.traction_force, self._split,
-            sc.command_loss, self.h)
-        sp[sk.INNER_SUB], sp[sk.COUNTS_N] = inner.substeps, self.encoder_counts
-        sp[sk.NOISE_STD:sk.NOISE_STD + 2] = self.noise_std
+        sc, inner = self.scenario, self.inner
         p = true_params(nominal, sc)
-        sp[[sk.R, sk.SEP]] = (p.wheel_radius, p.wheel_separation)
-        sp[[sk.R_M, sk.SEP_M]] = (nominal.wheel_radius, nominal.wheel_separation)
-        sp[[sk.KL, sk.KR]] = p.force_gains()
-        sp[sk.RES:sk.RES + 2] = p.resistance
-        sp[sk.EMF:sk.EMF + 2] = (p.back_emf[0] * p.gear_ratio[0],
-                                 p.back_emf[1] * p.gear_ratio[1])
+        kl, kr = p.force_gains()
+        self._sp = sk.ScenarioParams(
+            kind=DMR_SCENARIOS.index(sc.kind), k_floor=float(self.k_floor),
+            k_payload=float(self.k_payload), k_dist=float(self.k_dist),
+            n_dist=float(self.n_dist), dist_f=float(sc.disturbance_force),
+            dist_t=float(sc.disturbance_torque), traction=float(sc.traction_force),
+            split=int(self._split), inner_sub=int(inner.substeps),
+            counts_n=float(self.encoder_counts), noise_std=np.array(self.noise_std, float),
+            loss=float(sc.command_loss), h=float(self.h), r=float(p.wheel_radius),
+            sep=float(p.wheel_separation), kl=float(kl), kr=float(kr),
+            res=np.array(p.resistance, float).reshape(2),
+            emf=np.array([p.back_emf[0] * p.gear_ratio[0], p.back_emf[1] * p.gear_ratio[1]],
+                         float),
+            r_m=float(nominal.wheel_radius), sep_m=float(nominal.wheel_separation))
         after = self.k_floor if sc.kind == "floor_change" else self.k_payload
         self._c0 = period_constants(p, inner.h, inner.substeps)
         self._c1 = period_constants(self._params_at_nominal(nominal, after), inner.h,
@@ -246,7 +245,7 @@ class ScenarioDMRPlant(NoiseStream):
     @property
     def k(self) -> int:
         """Periods stepped since ``reset``."""
-        return int(self._ss[sk.K])
+        return int(self._ss.k[0])
 
     @property
     def params(self) -> DMRParams:
@@ -265,20 +264,21 @@ class ScenarioDMRPlant(NoiseStream):
     @noise_std.setter
     def noise_std(self, value: Sequence[float]) -> None:
         self.base_noise_std = (float(value[0]), float(value[1]))
-        self._sp[sk.NOISE_STD:sk.NOISE_STD + 2] = self.noise_std
+        if hasattr(self, "_sp"):
+            self._sp.noise_std[:] = self.noise_std
 
     @property
     def slipping(self) -> tuple[bool, bool]:
-        return (bool(self._ss[sk.SLIPPING]), bool(self._ss[sk.SLIPPING + 1]))
+        return (bool(self._ss.slipping[0]), bool(self._ss.slipping[1]))
 
     @property
     def _phi(self) -> tuple[float, float]:
-        return (float(self._ss[sk.PHI]), float(self._ss[sk.PHI + 1]))
+        return (float(self._ss.phi[0]), float(self._ss.phi[1]))
 
     @property
     def _held(self) -> tuple[float, float]:
         """timing: the command the driver holds."""
-        return (float(self._ss[sk.HELD]), float(self._ss[sk.HELD + 1]))
+        return (float(self._ss.held[0]), float(self._ss.held[1]))
 
     # --- configuration ------------------------------------------------------------------------
     def set_params(self, nominal: DMRParams) -> None:
@@ -305,11 +305,12 @@ class ScenarioDMRPlant(NoiseStream):
 
     def set_disturbance(self, force: float = 0.0, torque: float = 0.0) -> None:
         """An extra external disturbance on top of the scenario's (held until changed)."""
-        self._ss[sk.EXTRA:sk.EXTRA + 2] = (float(force), float(torque))
+        self._ss.extra[:] = (float(force), float(torque))
 
     # --- Plant protocol -----------------------------------------------------------------------
     def reset(self) -> np.ndarray:
-        self._ss[:] = 0.0
+        for field in self._ss:
+            field[:] = 0.0
         self.inner.set_params(true_params(self.nominal, self.scenario))
         self.inner.reset()
         # timing: the commands on their way (oldest first), each one arriving
@@ -326,7 +327,8 @@ class ScenarioDMRPlant(NoiseStream):
         return (0.0, 0.0)
 
     def kernel_args(self) -> tuple:
-        """(sp, ss, st, c0, c1, fifo): what ``scenario_step`` reads and steps in place."""
+        """(ScenarioParams, ScenarioState, st, c0, c1, fifo): what ``scenario_step`` reads
+        and steps in place."""
         return (self._sp, self._ss, self.inner._st, self._c0, self._c1, self._fifo)
 
     def loss_ahead(self, count: int) -> np.ndarray:
@@ -339,7 +341,7 @@ class ScenarioDMRPlant(NoiseStream):
         """Hold ``u`` over one period under the scenario; return the measured Y(k+1)."""
         draw = float(self._loss_rng.random()) if self._loss_rng is not None else 0.0
         df, dt = self.disturbance_at(self.k)  # what the inner plant receives (for a reader)
-        self.inner.disturbance = (df + self._ss[sk.EXTRA], dt + self._ss[sk.EXTRA + 1])
+        self.inner.disturbance = (df + self._ss.extra[0], dt + self._ss.extra[1])
         z = self._draw()
         y, true_y = np.empty(2), np.empty(2)
         sk.scenario_step(*self.kernel_args(), float(u[0]), float(u[1]), draw, z[0], z[1], y,
@@ -372,7 +374,7 @@ class ScenarioDMRPlant(NoiseStream):
         """The measured wheel angles: the encoder's (quantised) or the true rolling ones."""
         if self.encoder_counts:
             q = 2.0 * math.pi / self.encoder_counts
-            return (self._ss[sk.COUNTS] * q, self._ss[sk.COUNTS + 1] * q)
+            return (self._ss.counts[0] * q, self._ss.counts[1] * q)
         return (self.inner.wheel_angle_l, self.inner.wheel_angle_r)
 
     def _measure(self) -> np.ndarray:
