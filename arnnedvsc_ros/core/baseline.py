@@ -52,8 +52,8 @@ import numpy as np
 from scipy.linalg import expm
 
 from arnnedvsc_ros.core import pi_kernel as pk
+from arnnedvsc_ros.core.control_out import ControlOut, control_out
 from arnnedvsc_ros.core.dvsc import ControlOutput, control_output
-from arnnedvsc_ros.core.law_kernel import ControlOut, control_out
 from arnnedvsc_ros.core.pose_loop import KanayamaGains
 
 ANTI_WINDUP = ("back_calculation", "conditional", "none")

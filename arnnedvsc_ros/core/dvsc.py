@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from arnnedvsc_ros.core import control_out as co
 from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.plants.base import NominalModel
 from arnnedvsc_ros.core.plants.nominal_kernel import NO_MODEL, ModelParams, model_params
@@ -116,7 +117,7 @@ class ControlOutput:
     y_pred: np.ndarray | None = None  # causal mode: the predicted Yhat(k+1)
 
 
-def control_output(out: lk.ControlOut, preview: int, arnn: bool) -> ControlOutput:
+def control_output(out: co.ControlOut, preview: int, arnn: bool) -> ControlOutput:
     """The :class:`ControlOutput` of row 0 of a step kernel's :class:`ControlOut`."""
     return ControlOutput(u=out.u[0].copy(), u_eq=out.u_eq[0].copy(), u_sw=out.u_sw[0].copy(),
                          s=out.s[0].copy(), s_norm=float(out.s_norm[0]),
@@ -166,7 +167,7 @@ class DVSC:
         self.switching_scale = float(switching_scale)
         self.preview = model.d - 1 + compute_delay if mode == "causal" else 0
         self._y0 = np.zeros(self.n) if initial_output is None else np.asarray(initial_output, float)
-        self._out = lk.control_out(1, self.n)
+        self._out = co.control_out(1, self.n)
         self.model = model
         self.gains = gains
         self._scr = lk.scratch(self.n, self.preview, model.ny, self.d)
@@ -331,7 +332,7 @@ class DVSC:
         """The published values of the last step."""
         return control_output(self._out, self.preview, self.law_params.arnn)
 
-    def out_record(self) -> lk.ControlOut:
+    def out_record(self) -> co.ControlOut:
         """The record the law kernel writes a step's published values into (row 0)."""
         return self._out
 

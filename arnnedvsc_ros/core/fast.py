@@ -20,6 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from arnnedvsc_ros.core import control_out as co
 from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.baseline import PIController, PIGains
 from arnnedvsc_ros.core.dvsc import DVSC, SingularInputGainError
@@ -49,16 +50,16 @@ LAW_DIVERGED, PLANT_DIVERGED = 2, 3
 @njit
 def closed_loop(kind: int, law: lk.Law, robot: tuple, pp: PiParams, z: PiState, plant: tuple,
                 noise: np.ndarray, loss: np.ndarray, delay: int, yd_table: np.ndarray,
-                offs: int, y0: np.ndarray, ys: np.ndarray, outs: lk.ControlOut,
+                offs: int, y0: np.ndarray, ys: np.ndarray, outs: co.ControlOut,
                 true_y: np.ndarray, pose: np.ndarray, bounds: np.ndarray) -> tuple[int, int]:
     """``simulate``'s loop over ``ys.shape[0]`` steps; returns (status, step): (0, steps);
     the law's status (SINGULAR) and the step it stopped at; or LAW_DIVERGED / PLANT_DIVERGED
     and the step whose output / whose period's plant state was unsound (``simulate``'s
-    checks: ``lk.out_finite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
+    checks: ``co.out_finite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
     cp, rs, lq, rscr = robot
     sp, ss, st, c0, c1, fifo = plant
     steps = ys.shape[0]
-    out = lk.control_out_like(outs)
+    out = co.control_out_like(outs)
     pending = np.zeros((delay, 2))  # a command computed at k acts from k + delay
     y = y0.copy()
     y_new = np.empty(2)
@@ -76,8 +77,8 @@ def closed_loop(kind: int, law: lk.Law, robot: tuple, pp: PiParams, z: PiState, 
         if status != 0:
             return status, k
         ys[k] = y
-        lk.store_out(out, outs, k)
-        if not lk.out_finite(out):
+        co.store_out(out, outs, k)
+        if not co.out_finite(out):
             return LAW_DIVERGED, k
         u0, u1 = out.u[0, 0], out.u[0, 1]
         if delay > 0:
@@ -148,7 +149,7 @@ def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
         largs = law.law()
         rargs = controller.records() if kind == ROBOT else dummy_robot
         pp, z = PIController(PIGains(0.0, 0.0)).pi_params, pi_state()
-    ys, outs = np.zeros((steps, 2)), lk.control_out(steps, 2)
+    ys, outs = np.zeros((steps, 2)), co.control_out(steps, 2)
     true_y, pose = np.zeros((steps + 1, 2)), np.full((steps, 3), math.nan)
     status, k_end = closed_loop(kind, largs, rargs, pp, z, pargs, noise, loss, delay,
                                 yd_table, offs, y0, ys, outs, true_y, pose, plant.bounds)

@@ -25,8 +25,8 @@ F = TypeVar("F", bound=Callable)
 
 _CORE = Path(__file__).resolve().parent
 # every file with a kernel (a test checks that this list is complete)
-KERNEL_SOURCES = ("jit.py", "fast.py", "law_kernel.py", "pi_kernel.py", "pose_loop.py",
-                  "reference.py", "rnn_kernel.py", "robot_loop_kernel.py",
+KERNEL_SOURCES = ("jit.py", "control_out.py", "fast.py", "law_kernel.py", "pi_kernel.py",
+                  "pose_loop.py", "reference.py", "rnn_kernel.py", "robot_loop_kernel.py",
                   "plants/dmr_kernel.py", "plants/nominal_kernel.py",
                   "plants/scenario_kernel.py")
 

@@ -19,8 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from arnnedvsc_ros.core.control_out import ControlOut, clear_out
 from arnnedvsc_ros.core.jit import njit
-from arnnedvsc_ros.core.law_kernel import ControlOut, clear_out
 from arnnedvsc_ros.core.pose_loop import kanayama_of, odometry_of, pose_error_of
 
 

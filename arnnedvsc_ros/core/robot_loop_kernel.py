@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from arnnedvsc_ros.core import control_out as co
 from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.law_kernel import shift_in
@@ -108,7 +109,7 @@ WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets
 
 @njit
 def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScratch,
-               y: np.ndarray, yd: np.ndarray, out: lk.ControlOut, law: lk.Law) -> int:
+               y: np.ndarray, yd: np.ndarray, out: co.ControlOut, law: lk.Law) -> int:
     """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status."""
     model, yh, uh = law.model, law.state.y_hist, law.state.u_hist
     ny, nu, net = law.params.ny, law.params.nu, law.net

@@ -15,7 +15,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from arnnedvsc_ros.core import law_kernel as lk
+from arnnedvsc_ros.core import control_out as co
 from arnnedvsc_ros.core.plants.base import Plant
 from arnnedvsc_ros.core.reference import Reference
 
@@ -35,12 +35,12 @@ class Divergence(NamedTuple):
     what: str
 
 
-def output_divergence(out: lk.ControlOut | np.ndarray, row: int = 0) -> str | None:
+def output_divergence(out: co.ControlOut | np.ndarray, row: int = 0) -> str | None:
     """What is unsound in a controller's published values (row ``row`` of its record, or
     its command ``u`` alone), or None."""
     fields = [("u", out)] if isinstance(out, np.ndarray) else \
         [(name, values[row]) for name, values in zip(out._fields, out, strict=True)]
-    bad = lk.first_nonfinite_name(fields)
+    bad = co.first_nonfinite_name(fields)
     if bad is None:
         return None
     return f"controller output {bad[0]} is not finite ({bad[1]})"
