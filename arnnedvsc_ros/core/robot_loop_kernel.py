@@ -15,8 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from arnnedvsc_ros.core import control_out as co
 from arnnedvsc_ros.core import law_kernel as lk
-from arnnedvsc_ros.core import law_records as lr
 from arnnedvsc_ros.core.jit import njit
 from arnnedvsc_ros.core.law_kernel import shift_in
 from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
@@ -109,7 +109,7 @@ WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets
 
 @njit
 def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScratch,
-               y: np.ndarray, yd: np.ndarray, out: lr.ControlOut, law: lr.Law) -> int:
+               y: np.ndarray, yd: np.ndarray, out: co.ControlOut, law: lk.Law) -> int:
     """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status.
 
     The parts, in order: the poses and the outer loop's correction (:func:`pose_correction`),
@@ -219,7 +219,7 @@ def model_error(cp: RobotParams, rs: LoopState, yh: np.ndarray, yf: np.ndarray,
 
 
 @njit
-def learn_one_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, law: lr.Law,
+def learn_one_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, law: lk.Law,
                    y: np.ndarray, f1: np.ndarray, f2: np.ndarray, err: np.ndarray) -> None:
     """The network learns the one-step error of the estimate made p + 1 steps ago, on the
     low-passed output and input histories, scaled down where that error is noise."""
@@ -289,7 +289,7 @@ def learn_one_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, law: lr.La
 
 
 @njit
-def queue_step(lq: LearningQueue, law: lr.Law, out: lr.ControlOut) -> None:
+def queue_step(lq: LearningQueue, law: lk.Law, out: co.ControlOut) -> None:
     """The learning queue moves on one step: this step's network step, validity, saturation
     and the law's compensation enter at its end."""
     comps, steps, valid, sat = lq[0], lq[1], lq[2], lq[3]

@@ -1,9 +1,6 @@
-"""The named records of the DVSC / ARNNEDVSC law kernel (core/law_kernel.py):
-:class:`LawParams` (gains and options), :class:`LawState` (the histories),
-:class:`LawScratch` (a step's timelines and work arrays), :class:`Law` (all of them with the
-network), and :class:`ControlOut` (a step's published values, one row per step) with its
-helpers (zero, copy a row, the divergence check).
-"""
+"""The published values of a controller step, as the step kernels write them (the law,
+core/law_kernel.py; the PI, core/pi_kernel.py; the robot loop around the law) and the fast
+driver collects them: one row per step, row 0 for a single step."""
 
 from __future__ import annotations
 
@@ -14,69 +11,6 @@ from typing import NamedTuple
 import numpy as np
 
 from arnnedvsc_ros.core.jit import njit
-from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams
-from arnnedvsc_ros.core.rnn_kernel import Network
-
-
-class LawParams(NamedTuple):
-    """The law's gains and options (docs/equations.md sections 3 and 6)."""
-
-    h: np.ndarray  # (d, n) the diagonals of H_j (4)
-    t1: np.ndarray  # (n,) T1
-    t2: np.ndarray  # (n,) T2
-    d3: np.ndarray  # (n, n) the model's input-hold tap (robot.input_hold)
-    x_scale: np.ndarray  # (2n+1,) the network input's scale (ones: the paper's raw x)
-    alpha: float  # alpha, beta: the bounds on Delta1, Delta2; mu: in gamma (equations.md §3)
-    mu: float
-    beta: float
-    c1: float  # c1, c2, c3: the gain xi = xi1 + c1 r f, f = 1 - c2 exp(-c3 ||S||) (15)
-    c2: float
-    c3: float
-    literal: bool  # dvsc.gain_form literal
-    u_max: float
-    input_hold: float  # robot.input_hold lambda (0: the paper)
-    surface_decay: float  # robot.surface_decay (1: the paper)
-    switching_scale: float  # robot.switching_scale (1: the paper)
-    arnn: bool  # ARNNEDVSC (the network's term, beta_tilde)
-    beta_tilde: float
-    ns1: float
-    ns2: float
-    bias: float
-    scaled_input: bool  # x_scale applies
-    innovation: bool  # robot.learning_law innovation: the law adds the estimate, no update
-    preview: int  # p = k' - 1 - k
-    ny: int  # the model's Y rows
-    nu: int  # the model's U rows
-
-
-class LawState(NamedTuple):
-    """The law's histories, newest first."""
-
-    y_hist: np.ndarray  # (ny, n) Y(k-1), ... before a step enters Y(k)
-    u_hist: np.ndarray  # (nu + p + 1, n) the computed U, newest U(k+p-d) first
-    s_hist: np.ndarray  # (d, n) S(k-1-j)
-    e_prev: np.ndarray  # (n,) E(k-1)
-
-
-class LawScratch(NamedTuple):
-    """A step's work arrays, so that a step allocates nothing."""
-
-    ys: np.ndarray  # (p + ny, n) the Y timeline, newest first
-    ss: np.ndarray  # (p + d, n) the S timeline
-    es: np.ndarray  # (p + 1, n) the E timeline
-    f2: np.ndarray  # (n, n) F2bar
-    a: np.ndarray  # (n, n) (T1 F2bar)^-1
-    v: np.ndarray  # (7, 2n+1) vectors
-
-
-class Law(NamedTuple):
-    """Everything :func:`law_step` reads and steps in place."""
-
-    params: LawParams
-    model: ModelParams
-    state: LawState
-    net: Network
-    scratch: LawScratch
 
 
 class ControlOut(NamedTuple):
@@ -109,12 +43,6 @@ def control_out_like(trace: ControlOut) -> ControlOut:
     return ControlOut(np.zeros((1, n)), np.zeros((1, n)), np.zeros((1, n)), np.zeros((1, n)),
                       np.zeros((1, n)), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1),
                       np.zeros(1), np.zeros((1, 4)))
-
-
-def scratch(n: int, p: int, ny: int, d: int) -> LawScratch:
-    """The work arrays of :func:`law_step` (rows of ``v`` of length 2n+1)."""
-    return LawScratch(np.zeros((p + ny, n)), np.zeros((p + d, n)), np.zeros((p + 1, n)),
-                      np.zeros((n, n)), np.zeros((n, n)), np.zeros((7, 2 * n + 1)))
 
 
 @njit
