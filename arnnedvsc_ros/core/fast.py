@@ -32,7 +32,7 @@ from arnnedvsc_ros.core.plants.dmr import DMRPlant
 from arnnedvsc_ros.core.reference import Reference
 from arnnedvsc_ros.core.robot_loop import RobotLoop
 from arnnedvsc_ros.core.robot_loop_kernel import robot_step
-from arnnedvsc_ros.core.scenarios import ScenarioDMRPlant
+from arnnedvsc_ros.core.scenario_plants import ScenarioDMRPlant
 from arnnedvsc_ros.core.simulate import (
     Divergence,
     Trace,
