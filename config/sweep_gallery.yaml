@@ -11,8 +11,11 @@ set:
   sim.duration: 15.0
 controllers:
   robot: {controller.type: arnnedvsc}      # the robot's own preset
-  pi: {controller.type: pi}                 # one PI per wheel behind the same pose loop and
-                                            # velocity estimator
+  pi:                                       # one PI per wheel behind the same pose loop and
+    controller.type: pi                     # velocity estimator, its gains 0.75 x the
+    pose_loop.k_x_relative: 0.64046865234375   # preset's: at 1 x the PI saturates on the paper
+    pose_loop.k_y_relative: 0.06817734375      # DMR (11.6 % of steps, 0.39 m off the path;
+    pose_loop.k_theta_relative: 0.208434375    # 0.75 x: 0 %, 15 mm; design-notes)
   robot_no_learning:                        # the preset with learning off
     controller.type: arnnedvsc
     arnn.gamma: [1.0e-12, 1.0e-12, 1.0e-12, 0.0005]
