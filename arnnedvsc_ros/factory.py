@@ -17,12 +17,18 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.arnnedvsc import ARNNEDVSC
-from arnnedvsc_ros.core.baseline import PIController, PIGains
-from arnnedvsc_ros.core.dvsc import DVSC, Gains
+from arnnedvsc_ros.core.law.arnnedvsc import ARNNEDVSC
+from arnnedvsc_ros.core.law.dvsc import DVSC, Gains
+from arnnedvsc_ros.core.loops.baseline import PIController, PIGains
+from arnnedvsc_ros.core.network.rnn import RNN, LearningRates
 from arnnedvsc_ros.core.plants.base import NominalModel, Plant
-from arnnedvsc_ros.core.reference import Circle, FigureEight, Line, NarmaReference, Reference
-from arnnedvsc_ros.core.rnn import RNN, LearningRates
+from arnnedvsc_ros.core.references.reference import (
+    Circle,
+    FigureEight,
+    Line,
+    NarmaReference,
+    Reference,
+)
 
 D = 2  # the delay of every example (two H_j are given; U(k-d-1) = U(k-3) appears in X)
 
@@ -68,7 +74,7 @@ def build_plant(values: Mapping[str, Any]) -> Plant:
                          rng=np.random.default_rng(values["seed"]),
                          initial_pose=tuple(values["plant.initial_pose"]))
     # plant.scenario (issue 5): nominal returns the plant unchanged
-    from arnnedvsc_ros.core.scenario_plants import build_scenario_plant
+    from arnnedvsc_ros.core.simulation.scenario_plants import build_scenario_plant
 
     return build_scenario_plant(values, plant)
 
@@ -97,7 +103,7 @@ def gains(values: Mapping[str, Any]) -> Gains | PIGains:
 
 
 def pi_gains(values: Mapping[str, Any]) -> PIGains:
-    """The PI baseline's gains (core/baseline.py)."""
+    """The PI baseline's gains (core/loops/baseline.py)."""
     return PIGains(kp=values["pi.kp"], ki=values["pi.ki"], kaw=values["pi.kaw"],
                    anti_windup=values["pi.anti_windup"], feedforward=values["pi.feedforward"],
                    u_max=values["controller.voltage_limit"])
@@ -158,7 +164,7 @@ def build_controller(values: Mapping[str, Any], controller: str | None = None
                             and values["robot.learning_law"] == "innovation")
     if cfg is None:
         return law
-    from arnnedvsc_ros.core.robot_loop import RobotLoop
+    from arnnedvsc_ros.core.loops.robot_loop import RobotLoop
 
     return RobotLoop(law, cfg)
 
@@ -184,8 +190,8 @@ def apply_live(law: Any, values: Mapping[str, Any], changed: set[str]) -> None:
 
 
 def build_excitation(values: Mapping[str, Any]):
-    """The open-loop identification experiment (core/excitation.py)."""
-    from arnnedvsc_ros.core.excitation import Excitation, ExcitationConfig
+    """The open-loop identification experiment (core/references/excitation.py)."""
+    from arnnedvsc_ros.core.references.excitation import Excitation, ExcitationConfig
 
     if values["excitation.max_voltage"] > values["controller.voltage_limit"]:
         raise params.ParameterError("excitation.max_voltage", values["excitation.max_voltage"],
@@ -211,7 +217,7 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
     if values["robot.feedback"] == "measured" and values["robot.estimator_time_constant"] == 0.0 \
             and not values["pose_loop.enabled"]:
         return None
-    from arnnedvsc_ros.core.robot_loop import RobotLoopConfig
+    from arnnedvsc_ros.core.loops.robot_loop import RobotLoopConfig
 
     pose = robot_pose_gains(values)
     return RobotLoopConfig(h=values["sample_time"], feedback=values["robot.feedback"],
@@ -240,7 +246,7 @@ def pose_wheel_speed_limit(values: Mapping[str, Any]) -> float:
 
 def robot_pose_gains(values: Mapping[str, Any]):
     """Kanayama's gains of ``pose_loop.*``, or None when the pose loop is off."""
-    from arnnedvsc_ros.core.pose_loop import KanayamaGains
+    from arnnedvsc_ros.core.loops.pose_loop import KanayamaGains
 
     values = params.with_derived_gains(values)
     if not values["pose_loop.enabled"]:
@@ -355,7 +361,7 @@ def warm_kernels(preset_dir: str | Path | None = None,
     about a minute on 2 cores; warm: about one)."""
     import time
 
-    from arnnedvsc_ros.core.fast import simulate_fast
+    from arnnedvsc_ros.core.simulation.fast import simulate_fast
 
     t0 = time.perf_counter()
     with _notice(say, "package"):
@@ -379,9 +385,9 @@ def divergence_of(trace: Any, values: Mapping[str, Any]):
     """Where the run diverged, or None: the loop's own stop (``trace.divergence``) or, if
     earlier, the first sample of a non-finite measured or true output, command, surface or
     pose, a speed beyond 5 x the no-load speed at the supply (the DMR) or a command beyond
-    ``controller.voltage_limit`` (core/divergence.py). ``trace`` is a
-    :class:`~arnnedvsc_ros.core.simulate.Trace`."""
-    from arnnedvsc_ros.core.divergence import earliest, first_divergence
+    ``controller.voltage_limit`` (core/simulation/divergence.py). ``trace`` is a
+    :class:`~arnnedvsc_ros.core.simulation.simulate.Trace`."""
+    from arnnedvsc_ros.core.simulation.divergence import earliest, first_divergence
 
     signals = {"y": trace.y, "u": trace.u, "s": trace.s}
     if getattr(trace, "y_true", None) is not None:

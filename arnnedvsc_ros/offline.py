@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import factory
-from arnnedvsc_ros.core.divergence import Divergence
-from arnnedvsc_ros.core.metrics import tracking_metrics
-from arnnedvsc_ros.core.simulate import Trace, simulate
+from arnnedvsc_ros.core.simulation.divergence import Divergence
+from arnnedvsc_ros.core.simulation.metrics import tracking_metrics
+from arnnedvsc_ros.core.simulation.simulate import Trace, simulate
 
 
 @dataclass(frozen=True)
@@ -35,12 +35,12 @@ def run_set(values: Mapping[str, Any], duration: float | None = None,
     """Build the closed loop a validated parameter set describes, run it and score it.
 
     ``duration`` overrides ``sim.duration``. ``fast`` runs it as one compiled call
-    (core/fast.py) where the plant and controller allow it: the same numbers to 1e-12
+    (core/simulation/fast.py) where the plant and controller allow it: the same numbers to 1e-12
     (test_fast), the step-by-step ``simulate`` otherwise. Floating-point warnings are off:
     a diverging run is told by ``divergence``. Raises what building or stepping the loop
     raises (a singular input gain, a bad value).
     """
-    from arnnedvsc_ros.core.fast import simulate_fast, supports
+    from arnnedvsc_ros.core.simulation.fast import simulate_fast, supports
 
     ctrl, plant = factory.build_controller(values), factory.build_plant(values)
     run = simulate_fast if fast and supports(ctrl, plant) else simulate
@@ -52,7 +52,8 @@ def run_set(values: Mapping[str, Any], duration: float | None = None,
 
 
 def metrics_of(trace: Trace, values: Mapping[str, Any]) -> dict[str, Any]:
-    """The tracking metrics of an offline run (core/metrics.py), the true motion's included,
+    """The tracking metrics of an offline run (core/simulation/metrics.py), the true motion's
+    included,
     and its wall time ``wall_s``."""
     m = tracking_metrics(trace.t, trace.y, trace.yd, trace.u, trace.pose, trace.pose_d,
                          trace.saturated, trace.sigma, steady_from=values["reference.ramp_time"],

@@ -1,8 +1,9 @@
 """PNG figures of one or several runs (offline traces or bags), overlaid for comparison.
 
-A run is anything with the array attributes of :class:`arnnedvsc_ros.core.simulate.Trace`
+A run is anything with the array attributes of :class:`arnnedvsc_ros.core.simulation.simulate.Trace`
 (t, y, yd, u, s_norm, sigma, w_norms, pose, pose_d); missing ones are skipped. A run may
-also carry ``events`` (:class:`arnnedvsc_ros.core.events.SafetyEvent`), shaded on the time
+also carry ``events`` (:class:`arnnedvsc_ros.core.simulation.events.SafetyEvent`), shaded on the
+time
 plots, and ``y_true`` (the robot's true motion) and ``y_est`` (the controller's estimate):
 with them the output and error panels draw those two and the measured Y (quantised by the
 encoders) only faint, or not at all with ``measured=False``. Legends sit beside the axes,

@@ -1,4 +1,4 @@
-# The PI baseline (core/baseline.py) on the DMR tracking the 6 m circle at 0.496 rad/s:
+# The PI baseline (core/loops/baseline.py) on the DMR tracking the 6 m circle at 0.496 rad/s:
 # wheel-velocity PI loops behind a [v, w] mapping, no pose loop, the measured rates fed back
 # (config/dmr_robot.yaml with --controller pi gives the PI the robot preset's pose loop and
 # velocity estimator). One file for every node (and for `arnnedvsc sim`): each takes the

@@ -1,6 +1,6 @@
 # Example 1 (Fig. 2): the NARMA plant (28)-(31), ARNNEDVSC in the paper's mode, zero initial
 # conditions. The paper gives no reference or horizon: 1000 steps of the reference stated in
-# arnnedvsc_ros/core/reference.py (NarmaReference). One step is one sample (sample_time 1).
+# arnnedvsc_ros/core/references/reference.py (NarmaReference). One step is one sample (sample_time 1).
 /**:
   ros__parameters:
     sample_time: 1.0

@@ -284,7 +284,7 @@ def test_a_bag_cut_short_analyses_what_it_holds(tmp_path: Path, capsys) -> None:
 
 
 def test_pose_metrics_use_the_samples_that_have_a_pose() -> None:
-    from arnnedvsc_ros.core.metrics import pose_where_known
+    from arnnedvsc_ros.core.simulation.metrics import pose_where_known
 
     n = 400
     t = np.arange(n) * H

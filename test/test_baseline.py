@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.baseline import (
+from arnnedvsc_ros.core.loops.baseline import (
     PIController,
     PIGains,
     closed_loop_poles,
@@ -16,7 +16,7 @@ from arnnedvsc_ros.core.baseline import (
 )
 from arnnedvsc_ros.core.plants.dmr import DMRPlant
 from arnnedvsc_ros.core.plants.dmr_params import DMRParams
-from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.core.simulation.simulate import simulate
 
 
 def _values(**over):
@@ -139,7 +139,7 @@ def test_the_pi_with_the_robot_loops_is_the_bare_pi_on_their_signals():
     so it is those loops and nothing else."""
     import math
 
-    from arnnedvsc_ros.core.pose_loop import KanayamaGains
+    from arnnedvsc_ros.core.loops.pose_loop import KanayamaGains
 
     h, tau, (kx, ky, kth) = 0.0025, 0.015, (7.0, 1.5, 1.1)
     p = DMRParams()

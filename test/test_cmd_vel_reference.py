@@ -1,4 +1,4 @@
-"""cmd_vel's rules (core/cmd_vel.py), as diff_drive_controller states them: a zero stamp is
+"""cmd_vel's rules (core/loops/cmd_vel.py), as diff_drive_controller states them: a zero stamp is
 the arrival time, a stale command is ignored, a command older than the timeout brakes within
 the deceleration limit, and the law's preview is what the limiter will give."""
 
@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from arnnedvsc_ros.core.cmd_vel import CmdVelReference
-from arnnedvsc_ros.core.speed_limiter import AxisLimits
+from arnnedvsc_ros.core.loops.cmd_vel import CmdVelReference
+from arnnedvsc_ros.core.loops.speed_limiter import AxisLimits
 
 S = 1_000_000_000
 DT = 0.01

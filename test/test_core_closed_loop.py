@@ -7,7 +7,7 @@ import pytest
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.plants.model_plant import ModelPlant
-from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.core.simulation.simulate import simulate
 from arnnedvsc_ros.offline import run_set
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"

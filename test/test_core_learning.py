@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from arnnedvsc_ros.core.rnn import RNN, LearningRates
+from arnnedvsc_ros.core.network.rnn import RNN, LearningRates
 
 
 def _drive(rnn: RNN, steps: int, seed: int) -> float:

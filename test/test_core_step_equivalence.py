@@ -13,9 +13,9 @@ from collections import defaultdict
 import numpy as np
 import pytest
 
-from arnnedvsc_ros.core.arnnedvsc import ARNNEDVSC
-from arnnedvsc_ros.core.dvsc import DVSC, Gains
-from arnnedvsc_ros.core.rnn import RNN, LearningRates
+from arnnedvsc_ros.core.law.arnnedvsc import ARNNEDVSC
+from arnnedvsc_ros.core.law.dvsc import DVSC, Gains
+from arnnedvsc_ros.core.network.rnn import RNN, LearningRates
 
 
 class RandomModel:

@@ -6,8 +6,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from arnnedvsc_ros.core.arnnedvsc import sigma_blend
-from arnnedvsc_ros.core.dvsc import g_coefficients, gain_interval, s_star, switching_gain
+from arnnedvsc_ros.core.law.arnnedvsc import sigma_blend
+from arnnedvsc_ros.core.law.dvsc import g_coefficients, gain_interval, s_star, switching_gain
 
 alphas = st.floats(1e-4, 0.5)
 mus = st.floats(1e-4, 0.9)

@@ -1,5 +1,5 @@
-"""A run that diverges stops and says when and what, on both paths (core/simulate.py,
-core/fast.py), instead of running on to NaN.
+"""A run that diverges stops and says when and what, on both paths (core/simulation/simulate.py,
+core/simulation/fast.py), instead of running on to NaN.
 
 The divergent robot is the issue's TurtleBot3-class robot with the printed Euler model: its
 a0 = 1 - h R / L = 1 - 0.0025 * 8.6 / 0.001 = -20.5, so the model's current recursion has a
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.fast import simulate_fast
 from arnnedvsc_ros.core.plants import DMRParams, DMRPlant
-from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.core.simulation.fast import simulate_fast
+from arnnedvsc_ros.core.simulation.simulate import simulate
 
 SMALL = {"dmr.mass": 1.0, "dmr.inertia": 0.01, "dmr.wheel_radius": 0.033,
          "dmr.wheel_separation": 0.16, "dmr.gear_ratio": [258.5, 258.5],

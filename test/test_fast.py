@@ -1,4 +1,4 @@
-"""The compiled whole-run path (core/fast.py) against step-by-step ``simulate`` runs.
+"""The compiled whole-run path (core/simulation/fast.py) against step-by-step ``simulate`` runs.
 
 Both run the same kernels, so every controller (DVSC, ARNNEDVSC, the PI; the paper preset and
 the robot preset with its loop and encoders) on every DMR scenario must agree to 1e-12: the
@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.fast import simulate_fast, supports
-from arnnedvsc_ros.core.scenarios import DMR_SCENARIOS
-from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.core.simulation.fast import simulate_fast, supports
+from arnnedvsc_ros.core.simulation.scenarios import DMR_SCENARIOS
+from arnnedvsc_ros.core.simulation.simulate import simulate
 from arnnedvsc_ros.sweep.execute import run_one
 
 STEPS = 240  # 0.6 s
@@ -110,7 +110,7 @@ def test_a_singular_law_is_an_error_record_on_the_fast_path():
 def test_the_same_source_runs_as_plain_python_with_numba_disabled():
     """NUMBA_DISABLE_JIT=1 runs the kernels as the Python they are written in: same numbers."""
     code = ("import json; from arnnedvsc_ros import factory, params;"
-            "from arnnedvsc_ros.core.fast import simulate_fast;"
+            "from arnnedvsc_ros.core.simulation.fast import simulate_fast;"
             "v = params.load('config/dmr_robot.yaml', {'reference.ramp_time': 0.1});"
             "c, p, r = factory.build_controller(v), factory.build_plant(v), "
             "factory.build_reference(v);"

@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.hold_recovery import HoldRecovery, StartBlend
-from arnnedvsc_ros.core.pose_loop import bounded_correction
-from arnnedvsc_ros.core.reference import ReferencePace
+from arnnedvsc_ros.core.loops.hold_recovery import HoldRecovery, StartBlend
+from arnnedvsc_ros.core.loops.pose_loop import bounded_correction
+from arnnedvsc_ros.core.references.reference import ReferencePace
 
 
 def _run(recovery: bool, stall: tuple[float, float], duration: float) -> dict:

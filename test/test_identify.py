@@ -18,8 +18,8 @@ import yaml
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.bag.simbag import write_trace
 from arnnedvsc_ros.cli import main
-from arnnedvsc_ros.core.excitation import Excitation, ExcitationConfig
-from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.core.references.excitation import Excitation, ExcitationConfig
+from arnnedvsc_ros.core.simulation.simulate import simulate
 from arnnedvsc_ros.identify.accuracy_bench import off_robot
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "excitation.yaml"

@@ -149,3 +149,26 @@ def test_the_parameter_package_keeps_its_order():
                     PARAMS_ORDER.index(dep) >= PARAMS_ORDER.index(m)):
                 bad.append(f"params.{m} imports params.{dep}")
     assert bad == []
+
+
+# core/ in its own layers: the compile helper; the plants and the network; the law over them;
+# the references (an excitation answers as a law does); the loops around a law; whole runs.
+CORE_LAYERS = [["__init__", "jit"], ["plants", "network"], ["law"], ["references"], ["loops"],
+               ["simulation"]]
+CORE_RANK = {part: i for i, layer in enumerate(CORE_LAYERS) for part in layer}
+
+
+def _core_part(module: str) -> str:
+    parts = module.split(".")
+    return parts[2] if len(parts) > 2 else "__init__"
+
+
+def test_core_folders_keep_their_order():
+    graph = _graph()
+    core = {m: deps for m, deps in graph.items() if m.startswith("arnnedvsc_ros.core")}
+    parts = {_core_part(m) for m in core}
+    assert parts == set(CORE_RANK), "add the new folder of core/ to CORE_LAYERS"
+    bad = sorted(f"{m} imports {d}" for m, deps in core.items() for d in deps
+                 if d.startswith("arnnedvsc_ros.core") and _core_part(m) != _core_part(d)
+                 and CORE_RANK[_core_part(d)] >= CORE_RANK[_core_part(m)])
+    assert bad == []

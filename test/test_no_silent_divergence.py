@@ -19,7 +19,7 @@ from ros_helpers import REPO, needs_ros
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.cli import main
-from arnnedvsc_ros.core.divergence import divergence_line, first_divergence
+from arnnedvsc_ros.core.simulation.divergence import divergence_line, first_divergence
 from arnnedvsc_ros.sweep.execute import run_one
 
 UNSTABLE = {"controller.type": "pi", "pi.kp": 1000.0, "controller.voltage_limit": 1e6,

@@ -1,4 +1,4 @@
-"""Lock-step over real DDS equals the offline loop (core/simulate.py) at every step."""
+"""Lock-step over real DDS equals the offline loop (core/simulation/simulate.py) at every step."""
 
 from __future__ import annotations
 

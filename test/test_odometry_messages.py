@@ -8,7 +8,7 @@ import pytest
 from ros_helpers import needs_ros
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.wheel_odometry import WheelGeometry, WheelOdometry
+from arnnedvsc_ros.core.loops.wheel_odometry import WheelGeometry, WheelOdometry
 
 pytestmark = needs_ros
 

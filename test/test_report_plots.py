@@ -14,8 +14,8 @@ import pytest
 
 from arnnedvsc_ros.analysis.report import bag_label, comparison_table, unique_names
 from arnnedvsc_ros.cli import main
-from arnnedvsc_ros.core.events import safety_events
-from arnnedvsc_ros.core.metrics import learning_fraction, plant_counts
+from arnnedvsc_ros.core.simulation.events import safety_events
+from arnnedvsc_ros.core.simulation.metrics import learning_fraction, plant_counts
 from arnnedvsc_ros.plots import COLOURS, PLOT_NAMES, plot_runs
 from arnnedvsc_ros.progress import ProgressLine
 
@@ -148,7 +148,7 @@ def figures(monkeypatch):
 
 
 def test_plots_show_errors_supply_events_and_log_weights(tmp_path, figures):
-    from arnnedvsc_ros.core.events import SafetyEvent
+    from arnnedvsc_ros.core.simulation.events import SafetyEvent
 
     ev = [SafetyEvent("command_timeout", 0.1, 0.05, 20)]
     runs = {f"run{i}": _Run(200, 0.006 * (i + 1), ev if i == 0 else None) for i in range(8)}
@@ -181,7 +181,7 @@ def test_plots_show_the_true_motion_and_the_estimate_and_shade_events(tmp_path, 
     """With ground truth: true motion and the controller's estimate carry the scale, the
     quantised measurement is faint (or absent on request); every event is a shaded span,
     a lost sample too; no legend lies on an axes."""
-    from arnnedvsc_ros.core.events import SafetyEvent
+    from arnnedvsc_ros.core.simulation.events import SafetyEvent
 
     run = _Run(400, 0.004, [SafetyEvent("unanswered", 0.5, H, 1)])
     step = 0.2  # encoder quantisation of w: the measured Y jumps between levels
@@ -286,7 +286,7 @@ def test_sweep_box_plots_are_readable_at_100_percent(tmp_path):
 
 
 def test_event_lines_show_the_worst_kinds_and_the_longest_first():
-    from arnnedvsc_ros.core.events import SafetyEvent, summary_lines
+    from arnnedvsc_ros.core.simulation.events import SafetyEvent, summary_lines
 
     events = [SafetyEvent("unanswered", 0.01 * i, 0.0025, 1) for i in range(8)]
     events += [SafetyEvent("command_timeout", 2.0, 0.01, 4),

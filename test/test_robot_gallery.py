@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.fast import simulate_fast
+from arnnedvsc_ros.core.simulation.fast import simulate_fast
 
 GALLERY = sorted((Path(__file__).resolve().parent.parent / "config" / "robots").glob("*.yaml"))
 

@@ -1,4 +1,5 @@
-"""The robot-ready loop (core/robot_loop.py, core/pose_loop.py) and its new plant scenarios.
+"""The robot-ready loop (core/loops/robot_loop.py, core/loops/pose_loop.py) and its new plant
+scenarios.
 
 Each check rests on something outside the code under test: a closed form, a second
 computation, a theorem's property, or the targets of the robot preset's issue.
@@ -12,12 +13,12 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.metrics import tracking_metrics
+from arnnedvsc_ros.core.loops.pose_loop import KanayamaGains, kanayama, odometry_step, pose_error
+from arnnedvsc_ros.core.loops.robot_loop import RobotLoop
 from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
 from arnnedvsc_ros.core.plants.dmr_params import DMRParams
-from arnnedvsc_ros.core.pose_loop import KanayamaGains, kanayama, odometry_step, pose_error
-from arnnedvsc_ros.core.robot_loop import RobotLoop
-from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.core.simulation.metrics import tracking_metrics
+from arnnedvsc_ros.core.simulation.simulate import simulate
 
 REPO_CONFIG = __import__("pathlib").Path(__file__).resolve().parents[1] / "config"
 ROBOT = REPO_CONFIG / "dmr_robot.yaml"
@@ -226,7 +227,7 @@ def test_the_learning_rate_scales_by_the_noise_level(level, same):
     """robot.learning_noise_level s scales each step by 1 / (1 + (v / s^2)^2) once the noise
     estimate has seen its first samples (WARM_UP): s far above any one-step error learns as
     unscaled (to rounding) from there on, s far below it learns almost nothing."""
-    from arnnedvsc_ros.core import robot_loop_kernel as rk
+    from arnnedvsc_ros.core.loops import robot_loop_kernel as rk
 
     # without the model correction: with it, the two runs' paths part more after the warm-up
     # (the base run learnt from its first sample) and the comparison measures that instead
@@ -263,7 +264,7 @@ def test_learning_off_at_least_doubles_the_whole_run_error_under_a_model_error(s
     """Issue 8's "Adapts" target on one seed (the page has 20): with a model error from the
     start and exact rates, the network's learning halves the true whole-run tracking error
     (the ablation sets gamma1..3 = 1e-12, as the page's robot_no_learning)."""
-    from arnnedvsc_ros.core.fast import simulate_fast
+    from arnnedvsc_ros.core.simulation.fast import simulate_fast
 
     base = {"plant.encoder_counts": 0, "plant.scenario": "mismatch", "scenario.mass_scale": 1.0,
             "scenario.inertia_scale": 1.0, "scenario.friction_scale": 1.0,
@@ -338,7 +339,7 @@ def test_the_model_correction_brings_slip_within_the_pis_tracking():
     """Issue 8's [v, w] target in slip, as the page reads it: over the page's 20 slip runs the
     median error after the ramp is within 1.2x of the PI's median; with the model open loop
     (the previous preset, the page's robot_open_model) it is not."""
-    from arnnedvsc_ros.core.metrics import tracking_error
+    from arnnedvsc_ros.core.simulation.metrics import tracking_error
     from arnnedvsc_ros.sweep.execute import run_one
     from arnnedvsc_ros.sweep.spec import expand, load_spec
 

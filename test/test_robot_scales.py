@@ -1,4 +1,4 @@
-"""Gains that scale with the robot (robot.gains derived, core/robot_scales.py): the paper's
+"""Gains that scale with the robot (robot.gains derived, core/loops/robot_scales.py): the paper's
 robot gets the tuned preset's printed gains back, the formulas are dimensionally consistent,
 every gallery robot is the preset with only its constants, supply and reference changed, and
 tracks on the derived gains, nominal and with a model error."""
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.fast import simulate_fast
-from arnnedvsc_ros.core.robot_scales import DERIVED, derived_gains, robot_scales
+from arnnedvsc_ros.core.loops.robot_scales import DERIVED, derived_gains, robot_scales
+from arnnedvsc_ros.core.simulation.fast import simulate_fast
 from arnnedvsc_ros.params import ParameterError
 
 CONFIG = Path(__file__).resolve().parent.parent / "config"

@@ -11,7 +11,7 @@ import pytest
 from arnnedvsc_ros import params
 from arnnedvsc_ros.core.plants.dmr_model import steady_voltages
 from arnnedvsc_ros.core.plants.dmr_params import DMRParams
-from arnnedvsc_ros.core.scenarios import steady_true_params
+from arnnedvsc_ros.core.simulation.scenarios import steady_true_params
 from arnnedvsc_ros.sweep import gallery_page as gp
 from arnnedvsc_ros.sweep import load_spec
 from arnnedvsc_ros.sweep.robustness import gallery_runs, known_model_tasks, odometry_floor

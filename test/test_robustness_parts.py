@@ -12,7 +12,7 @@ from arnnedvsc_ros import params
 from arnnedvsc_ros.core.plants.dmr_model import steady_voltages
 from arnnedvsc_ros.core.plants.dmr_nominal import DMRNominal
 from arnnedvsc_ros.core.plants.dmr_params import DMRParams
-from arnnedvsc_ros.core.scenarios import steady_true_params
+from arnnedvsc_ros.core.simulation.scenarios import steady_true_params
 from arnnedvsc_ros.sweep import expand, load_spec
 from arnnedvsc_ros.sweep.spec import controller_part
 from arnnedvsc_ros.sweep.uncertainty import uncertainty_trace

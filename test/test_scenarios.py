@@ -12,8 +12,8 @@ from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.core.plants.dmr import DMRPlant
 from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant
-from arnnedvsc_ros.core.scenario_plants import ScaledNarmaPlant, ScenarioDMRPlant
-from arnnedvsc_ros.core.scenarios import Scenario, scale_friction, true_params
+from arnnedvsc_ros.core.simulation.scenario_plants import ScaledNarmaPlant, ScenarioDMRPlant
+from arnnedvsc_ros.core.simulation.scenarios import Scenario, scale_friction, true_params
 from arnnedvsc_ros.params import ParameterError
 
 U = np.array([18.6, 15.1])
@@ -193,7 +193,7 @@ def test_scenarios_are_validated_against_the_plant():
 def test_scenario_wrapper_is_a_plant_for_simulate():
     v = params.load(None, {"plant.scenario": "disturbance", "sim.duration": 0.5,
                            "controller.type": "pi"})
-    from arnnedvsc_ros.core.simulate import simulate
+    from arnnedvsc_ros.core.simulation.simulate import simulate
 
     plant = factory.build_plant(v)
     assert isinstance(plant, ScenarioDMRPlant)
@@ -202,7 +202,7 @@ def test_scenario_wrapper_is_a_plant_for_simulate():
 
 
 def test_every_mismatch_scale_defaults_to_no_error_and_scales_its_constant_alone():
-    from arnnedvsc_ros.core.scenarios import SCALED_CONSTANTS
+    from arnnedvsc_ros.core.simulation.scenarios import SCALED_CONSTANTS
 
     assert factory.build_plant(params.load(None, {"plant.scenario": "mismatch"})).params \
         == DMRParams()

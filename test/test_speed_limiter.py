@@ -1,11 +1,11 @@
-"""The cmd_vel limits (core/speed_limiter.py): each limit holds step by step, the target is
+"""The cmd_vel limits (core/loops/speed_limiter.py): each limit holds step by step, the target is
 reached and never passed, braking ends inside its bound; the numbers come from the limits
 themselves (a ramp of slope a reaches v at v/a), not from the code."""
 
 import numpy as np
 import pytest
 
-from arnnedvsc_ros.core.speed_limiter import AxisLimits, SpeedLimiter, limit_step
+from arnnedvsc_ros.core.loops.speed_limiter import AxisLimits, SpeedLimiter, limit_step
 
 DT = 0.01
 

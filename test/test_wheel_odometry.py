@@ -1,4 +1,4 @@
-"""Wheel odometry (core/wheel_odometry.py) against geometry: constant wheel rates drive a
+"""Wheel odometry (core/loops/wheel_odometry.py) against geometry: constant wheel rates drive a
 circle of radius v/w whose points are known in closed form; exact arc integration lands on
 them in one step or in many; a varying profile agrees with a fine independent integration."""
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from arnnedvsc_ros.core.wheel_odometry import WheelGeometry, WheelOdometry
+from arnnedvsc_ros.core.loops.wheel_odometry import WheelGeometry, WheelOdometry
 
 G = WheelGeometry(radius=0.1, separation=0.5)
 

@@ -42,7 +42,7 @@ from arnnedvsc_ros.analysis.run import Progress, Run
 from arnnedvsc_ros.bag.arrays import read_arrays
 from arnnedvsc_ros.bag.errors import BagError
 from arnnedvsc_ros.bag.reader import bag_info, open_bag
-from arnnedvsc_ros.core.metrics import as_applied
+from arnnedvsc_ros.core.simulation.metrics import as_applied
 from arnnedvsc_ros.topics import (
     CONTROLLER_STATE,
     EPOCH,

@@ -13,8 +13,8 @@ import numpy as np
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.analysis.diagnostics import plant_status
-from arnnedvsc_ros.core.events import SafetyEvent, parse_spans, safety_events
-from arnnedvsc_ros.core.metrics import (
+from arnnedvsc_ros.core.simulation.events import SafetyEvent, parse_spans, safety_events
+from arnnedvsc_ros.core.simulation.metrics import (
     controller_counts,
     plant_counts,
     pose_where_known,
@@ -104,7 +104,8 @@ def _float(text: str) -> float:
 
 def events_of(run, values: Mapping[str, Any], diag: Mapping[str, str] | None = None
               ) -> list[SafetyEvent]:
-    """The run's safety events (core/events.py), from what its bag says about each sample;
+    """The run's safety events (core/simulation/events.py), from what its bag says about each
+    sample;
     ``diag``: the plant's last /diagnostics status (its own 0 V stretches)."""
     if run.answered is None or not len(run.t):
         return []
@@ -348,7 +349,7 @@ def events_lines(name: str, m: Mapping[str, Any], limit: int = 5) -> list[str]:
     """The safety events of a run (its metrics' ``safety_events``): a head with the count of
     each kind listed, one line per event, then the plant's other counts (not events) and a
     word where the plant counted more 0 V timeouts than it listed."""
-    from arnnedvsc_ros.core.events import KINDS, SafetyEvent, summary_lines
+    from arnnedvsc_ros.core.simulation.events import KINDS, SafetyEvent, summary_lines
 
     events = [SafetyEvent(**e) for e in m.get("safety_events") or []]
     kinds = {k: sum(e.kind == k for e in events) for k in KINDS}

@@ -1,4 +1,5 @@
-"""An offline run (a :class:`~arnnedvsc_ros.core.simulate.Trace`) written as a rosbag2 bag.
+"""An offline run (a :class:`~arnnedvsc_ros.core.simulation.simulate.Trace`) written as a rosbag2
+bag.
 
 The bag holds the topics the ROS nodes publish, with the same types, names, labels and
 stamps (sim time: sample k is stamped and logged at k h), so ``arnnedvsc analyze`` reads

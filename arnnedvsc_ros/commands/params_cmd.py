@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.robot_scales import DERIVED
+from arnnedvsc_ros.core.loops.robot_scales import DERIVED
 
 NAME = "params"
 HELP = "Print every parameter as a Markdown table, or validate a preset."
@@ -85,7 +85,7 @@ def check_preset(path: str) -> dict:
         raise params.ParameterError("--check", path, rule) from None
 
 
-# each derived setting: how robot.gains derived computes it (core/robot_scales.py)
+# each derived setting: how robot.gains derived computes it (core/loops/robot_scales.py)
 FORMULA = {"robot.friction_band": "x dmr.stick_band",
            "robot.input_scale": "x [v_max, w_max, V, V]",
            "arnn.gamma": "/ [1, v_max^2, v_max^2, 1]",

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.metrics import rms
+from arnnedvsc_ros.core.simulation.metrics import rms
 from arnnedvsc_ros.offline import run_set
 from arnnedvsc_ros.params import surface_lines
 from arnnedvsc_ros.plots import draw_levels

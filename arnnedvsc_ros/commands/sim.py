@@ -32,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from arnnedvsc_ros.commands import guards
-    from arnnedvsc_ros.core.divergence import divergence_line
+    from arnnedvsc_ros.core.simulation.divergence import divergence_line
     from arnnedvsc_ros.offline import run_set
     from arnnedvsc_ros.plots import remove_plots
     from arnnedvsc_ros.safe_json import write_json
@@ -92,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def diverged_fields(div) -> dict:
-    """metrics.json's record of a divergence (core/divergence.py): ``diverged`` (bool) and,
+    """metrics.json's record of a divergence (core/simulation/divergence.py): ``diverged`` (bool)
+    and,
     when it did, ``diverged_at_s`` and ``diverged_what``."""
     if div is None:
         return {"diverged": False}

@@ -25,8 +25,9 @@ F = TypeVar("F", bound=Callable)
 
 _CORE = Path(__file__).resolve().parent
 # every file with a kernel (a test checks that this list is complete)
-KERNEL_SOURCES = ("jit.py", "control_out.py", "fast.py", "law_kernel.py", "pi_kernel.py",
-                  "pose_loop.py", "reference.py", "rnn_kernel.py", "robot_loop_kernel.py",
+KERNEL_SOURCES = ("jit.py", "law/control_out.py", "simulation/fast.py", "law/law_kernel.py",
+                  "loops/pi_kernel.py", "loops/pose_loop.py", "references/reference.py",
+                  "network/rnn_kernel.py", "loops/robot_loop_kernel.py",
                   "plants/dmr_kernel.py", "plants/nominal_kernel.py",
                   "plants/scenario_kernel.py")
 

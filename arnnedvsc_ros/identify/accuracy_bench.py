@@ -23,7 +23,7 @@ import numpy as np
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.bag.simbag import write_trace
 from arnnedvsc_ros.core.plants.dmr_params import DMRParams
-from arnnedvsc_ros.core.simulate import simulate
+from arnnedvsc_ros.core.simulation.simulate import simulate
 from arnnedvsc_ros.identify.data import load_experiment
 from arnnedvsc_ros.identify.fit import validate_on
 from arnnedvsc_ros.identify.procedure import identify
@@ -113,8 +113,8 @@ def identify_case(config: Path | None = None, duration: float = 60.0, seed: int 
 def tracking_on(config: Path, model: dict, truth: dict) -> float:
     """The robot preset ``config`` with the controller's dmr.* from ``model`` on a plant
     with the dmr.* of ``truth``: the true path's RMS error after the ramp [m]."""
-    from arnnedvsc_ros.core.fast import simulate_fast
-    from arnnedvsc_ros.core.metrics import tracking_metrics
+    from arnnedvsc_ros.core.simulation.fast import simulate_fast
+    from arnnedvsc_ros.core.simulation.metrics import tracking_metrics
 
     dmr = {k: v for k, v in model.items() if k.startswith("dmr.")}
     values = params.load(config, dmr)

@@ -38,7 +38,7 @@ Y(k) acts from k+1): it needs Y_d(k..k+p+1) with p one larger.
 Overload (``controller.hold_recovery``, real time): a state more than
 ``plant.command_timeout`` after the last answered one means the driver held the robot at
 0 V; those samples are not replayed through the law, which restarts from the measured state,
-and the path's reading follows the robot while it was held (core/hold_recovery.py).
+and the path's reading follows the robot while it was held (core/loops/hold_recovery.py).
 
 The parts without rclpy: the reference buffer (nodes/reference_buffer.py), the plausibility
 filter (nodes/input_filter.py), the hold/zero policy (nodes/hold_policy.py), the stamp checks
@@ -61,7 +61,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.hold_recovery import NO_REFERENCE, HoldRecovery
+from arnnedvsc_ros.core.loops.hold_recovery import NO_REFERENCE, HoldRecovery
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     RECORD_QOS,

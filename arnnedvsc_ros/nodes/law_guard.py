@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from arnnedvsc_ros.core.hold_recovery import NO_REFERENCE
+from arnnedvsc_ros.core.loops.hold_recovery import NO_REFERENCE
 
 # a law reset again within this much of computed samples after its last one is not recovering
 RECOVERY_S = 1.0

@@ -2,7 +2,7 @@
 
 Reads ``hardware.state_topic`` (JointState; ``wheel_states`` in the simulator) and integrates
 the wheel angles (``hardware.feedback`` position) or rates (velocity, held over the interval
-between the states' stamps) by exact arcs (core/wheel_odometry.py), or with
+between the states' stamps) by exact arcs (core/loops/wheel_odometry.py), or with
 ``odometry.open_loop`` the robot controller's ``limited_cmd_vel``. Publishes at
 ``odometry.publish_rate``, stamped with the newest state's time, with diff_drive_controller's
 frame ids, prefix and covariance diagonals; the TF on /tf (tf2_msgs/TFMessage, which needs
@@ -19,7 +19,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.wheel_odometry import WheelGeometry, WheelOdometry
+from arnnedvsc_ros.core.loops.wheel_odometry import WheelGeometry, WheelOdometry
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     main_of,

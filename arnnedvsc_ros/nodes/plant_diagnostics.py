@@ -12,7 +12,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
-from arnnedvsc_ros.core.events import format_spans
+from arnnedvsc_ros.core.simulation.events import format_spans
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import status
 from arnnedvsc_ros.nodes.plant_guard import foreign_publishers

@@ -22,7 +22,7 @@ Timing (``timing.mode``):
 * lockstep: the plant is the clock. It publishes the state of sample k, waits for the
   voltage that answers it, then steps [k, k+1) with the answer to state k - compute_delay
   (a FIFO of compute_delay commands, zeros at the start): the numbers of
-  ``core/simulate.py``. /clock is published every ``CLOCK_EVERY`` samples (what the
+  ``core/simulation/simulate.py``. /clock is published every ``CLOCK_EVERY`` samples (what the
   trajectory needs to stay ahead), and at the end.
 
 ``ground_truth/odom`` (the true pose) is published every

@@ -21,7 +21,7 @@ rates 0 and the robot below ``cmd_vel.stop_speed``) it also commands 0 and the l
 at the next command, so the pose loop tracks the pose integrated from the limited command
 from the robot's pose when that command began. A restart keeps the network's weights, puts
 the law's histories and model at the newest measured rates and blends its reference from
-them into the command over RESTART_BLEND_S (core/hold_recovery.py): a restart from rest
+them into the command over RESTART_BLEND_S (core/loops/hold_recovery.py): a restart from rest
 with the robot moving made the first commands step.
 
 Also publishes ``limited_cmd_vel`` (TwistStamped: the reference the law tracks, its stamp
@@ -41,10 +41,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.cmd_vel import CmdVelReference
-from arnnedvsc_ros.core.hold_recovery import StartBlend
-from arnnedvsc_ros.core.robot_loop import RobotLoop
-from arnnedvsc_ros.core.speed_limiter import AxisLimits
+from arnnedvsc_ros.core.loops.cmd_vel import CmdVelReference
+from arnnedvsc_ros.core.loops.hold_recovery import StartBlend
+from arnnedvsc_ros.core.loops.robot_loop import RobotLoop
+from arnnedvsc_ros.core.loops.speed_limiter import AxisLimits
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,

@@ -2,7 +2,7 @@
 
 Each ``reference`` message (nav_msgs/Odometry) is one sample on the plant's grid: stamp =
 epoch + k h, pose = the desired pose, twist = [v_d, w_d] = ``reference.output(k h)`` as
-float64 (the same expression ``core/simulate.py`` evaluates). Samples go out
+float64 (the same expression ``core/simulation/simulate.py`` evaluates). Samples go out
 ``wire.REFERENCE_LEAD`` samples ahead of the plant; the topic is transient-local, so a
 controller that joins late still gets the window ahead.
 
@@ -147,7 +147,7 @@ class Trajectory(Node):
             self.published += 1
 
     def sample(self, k: int) -> Odometry:
-        t = k * self.h  # the same expression as core/simulate.py's table
+        t = k * self.h  # the same expression as core/simulation/simulate.py's table
         yd = self.reference.output(t)
         x, y, th = self.reference.pose(t)
         o = Odometry()

@@ -12,8 +12,8 @@ No rclpy here: the ROS descriptor is built in ``arnnedvsc_ros.nodes.ros_params``
 is re-exported, so ``from arnnedvsc_ros.params import X`` and ``params.X`` read as before.
 """
 
-from arnnedvsc_ros.core.dvsc import gamma_of, s_star
-from arnnedvsc_ros.core.surface import schur_roots
+from arnnedvsc_ros.core.law.dvsc import gamma_of, s_star
+from arnnedvsc_ros.core.law.surface import schur_roots
 from arnnedvsc_ros.params.derived import (
     PLAUSIBLE_SPEED_FACTOR,
     compute_delay_of,

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from arnnedvsc_ros.core.dvsc import s_star
+from arnnedvsc_ros.core.law.dvsc import s_star
 
 
 def compute_delay_of(values: Mapping[str, Any], ros: bool = False) -> int:

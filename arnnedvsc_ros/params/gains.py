@@ -1,6 +1,6 @@
 """The robot-specific gains of ``robot.gains: derived``, on a parameter set.
 
-The formulas are core/robot_scales.py's; here they meet the schema: which settings a set
+The formulas are core/loops/robot_scales.py's; here they meet the schema: which settings a set
 gives explicitly (used as given) and which are derived from the robot's constants.
 """
 
@@ -9,12 +9,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from arnnedvsc_ros.core.robot_scales import DERIVED, RobotScales, derived_gains, robot_scales
+from arnnedvsc_ros.core.loops.robot_scales import DERIVED, RobotScales, derived_gains, robot_scales
 from arnnedvsc_ros.params.schema import BY_NAME
 
 
 def scales_of(values: Mapping[str, Any]) -> RobotScales:
-    """The robot's scales (core/robot_scales.py) from a parameter set: the supply is the
+    """The robot's scales (core/loops/robot_scales.py) from a parameter set: the supply is the
     controller's voltage limit (what the controller knows of it)."""
     return robot_scales(values["controller.voltage_limit"], values["dmr.back_emf"],
                         values["dmr.gear_ratio"], values["dmr.wheel_radius"],

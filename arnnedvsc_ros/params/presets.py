@@ -11,7 +11,7 @@ from typing import Any
 import yaml
 
 from arnnedvsc_ros import limits
-from arnnedvsc_ros.core.robot_scales import DERIVED
+from arnnedvsc_ros.core.loops.robot_scales import DERIVED
 from arnnedvsc_ros.params.param import ALL_NODES, ParameterError
 from arnnedvsc_ros.params.rules import validate
 from arnnedvsc_ros.params.schema import BY_NAME

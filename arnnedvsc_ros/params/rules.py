@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from arnnedvsc_ros.core.dvsc import gamma_of, s_star
-from arnnedvsc_ros.core.robot_scales import DERIVED
-from arnnedvsc_ros.core.surface import schur_roots
+from arnnedvsc_ros.core.law.dvsc import gamma_of, s_star
+from arnnedvsc_ros.core.law.surface import schur_roots
+from arnnedvsc_ros.core.loops.robot_scales import DERIVED
 from arnnedvsc_ros.limits import brief
 from arnnedvsc_ros.params.gains import derived_of, overridden
 from arnnedvsc_ros.params.param import ParameterError
@@ -43,7 +43,8 @@ def validate(values: Mapping[str, Any], changed: Iterable[str] | None = None
     return v
 
 
-# Offline runs preallocate every sample (core/simulate.py): bound the count, so a typo such
+# Offline runs preallocate every sample (core/simulation/simulate.py): bound the count, so a typo
+# such
 # as sample_time 1e-9 is refused in one line instead of a MemoryError.
 MAX_STEPS = 4_000_000  # 2.8 h at 400 Hz, about 1 GB of offline trace
 

@@ -202,7 +202,7 @@ SCHEMA: tuple[Param, ...] = (
        hi=1e6, **_POS),
     _p("arnn.ns2", DOUBLE, 0.9, "", "||S|| below which learning is fully on (sigma = 1).",
        (CTRL,), hi=1e6, **_POS),
-    # --- beyond the paper: the robot-ready loop (core/robot_loop.py; docs/design-notes.md) -----
+    # --- beyond the paper: the robot-ready loop (core/loops/robot_loop.py; docs/design-notes.md) --
     # Every one of these is off (or neutral) at its default, so the paper presets reproduce the
     # paper exactly; config/dmr_robot.yaml turns them on.
     _p("robot.feedback", STR, "measured", "", "What the law is closed around. measured: the "
@@ -283,7 +283,7 @@ SCHEMA: tuple[Param, ...] = (
        (CTRL,), lo=0.0, hi=1000.0, read_only=True),
     _p("pose_loop.k_theta", DOUBLE, 3.0, "1/m", "Kanayama gain on the heading error.",
        (CTRL,), lo=0.0, hi=100.0, read_only=True),
-    # --- the same robot-specific settings relative to the robot (core/robot_scales.py) --------
+    # --- the same robot-specific settings relative to the robot (core/loops/robot_scales.py) ------
     # Their defaults give config/dmr_robot.yaml's tuned gains on the paper's constants.
     _p("robot.gains", STR, "explicit", "", "explicit: robot.friction_band, robot.input_scale, "
        "arnn.gamma, robot.learning_noise_level and pose_loop.k_* as given; derived: each "
@@ -334,7 +334,7 @@ SCHEMA: tuple[Param, ...] = (
     _p("plant.encoder_counts", INT, 0, "counts/rev", "Wheel encoders: wheel angles quantised "
        "to 2 pi / N and the rates the driver derives from them (difference over one "
        "period); 0: exact rates.", (PLANT,), lo=0, hi=10_000_000, read_only=True),
-    # --- the PI baseline (controller.type: pi; core/baseline.py) ------------------------------
+    # --- the PI baseline (controller.type: pi; core/loops/baseline.py) --
     _p("pi.kp", DOUBLE, 0.1, "V s/rad", "Wheel PI proportional gain, volts per rad/s of "
        "wheel-rate error (NARMA: per unit of output error).", (CTRL,), lo=0.0, hi=1e4),
     _p("pi.ki", DOUBLE, 3.0, "V/rad", "Wheel PI integral gain, volts per rad of integrated "
@@ -347,7 +347,7 @@ SCHEMA: tuple[Param, ...] = (
     _p("pi.feedforward", STR, "back_emf", "", "Voltage feed-forward: the motors' back-EMF "
        "K_b N phi_ref at the reference wheel rates, or none.", (CTRL,),
        choices=("back_emf", "none")),
-    # --- the identification experiment (controller.type: excitation; core/excitation.py) -----
+    # --- the identification experiment (controller.type: excitation; core/references/excitation.py)
     _p("excitation.max_voltage", DOUBLE, 12.0, "V", "Largest voltage of the sequence (its "
        "levels are fractions of it); at most controller.voltage_limit.", (CTRL,), hi=1000.0,
        **_POS, read_only=True),
@@ -358,7 +358,7 @@ SCHEMA: tuple[Param, ...] = (
        "the experiment ends at 0 V.", (CTRL,), hi=3600.0, **_POS, read_only=True),
     _p("excitation.chirp", BOOL, True, "", "End the sequence with a chirp of both wheels "
        "(0.4-8 Hz; false: 0 V instead).", (CTRL,), read_only=True),
-    # --- plant scenarios (core/scenarios.py): the true plant only, never the nominal model --
+    # --- plant scenarios (core/simulation/scenarios.py): the true plant only, never the nominal mod
     _p("plant.scenario", STR, "nominal", "", "Robustness scenario of the true plant: "
        "nominal; mismatch (scenario.*_scale from the start); floor_change (friction x "
        "scenario.floor_friction_scale from scenario.floor_time); noise (scenario.noise_std); "

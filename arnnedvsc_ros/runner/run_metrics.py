@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import factory, params
-from arnnedvsc_ros.core.events import parse_spans, safety_events
-from arnnedvsc_ros.core.metrics import (
+from arnnedvsc_ros.core.simulation.events import parse_spans, safety_events
+from arnnedvsc_ros.core.simulation.metrics import (
     as_applied,
     controller_counts,
     plant_counts,

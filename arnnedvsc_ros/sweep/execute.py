@@ -38,10 +38,11 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     """Simulate one run and return its record (labels, status, metrics). Never raises for a
     failing run: a controller or plant error is recorded as ``status: error``.
 
-    The run is one compiled call (core/fast.py) where the plant and controller allow it, the
+    The run is one compiled call (core/simulation/fast.py) where the plant and controller allow it,
+    the
     step-by-step ``simulate`` otherwise or when the task says ``"fast": False`` (the same
     numbers either way; the benchmark times both)."""
-    from arnnedvsc_ros.core.divergence import divergence_line
+    from arnnedvsc_ros.core.simulation.divergence import divergence_line
     from arnnedvsc_ros.offline import run_set
 
     values = task["values"]

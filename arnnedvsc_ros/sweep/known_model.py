@@ -21,7 +21,7 @@ from typing import Any
 
 from arnnedvsc_ros import params
 from arnnedvsc_ros.core.plants.dmr_params import DMRParams
-from arnnedvsc_ros.core.scenarios import Scenario, true_params
+from arnnedvsc_ros.core.simulation.scenarios import Scenario, true_params
 
 
 def is_constant_mismatch(values: Mapping[str, Any]) -> bool:

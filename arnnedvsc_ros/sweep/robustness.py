@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros.core.plants.dmr_model import steady_voltages
-from arnnedvsc_ros.core.scenarios import steady_true_params
+from arnnedvsc_ros.core.simulation.scenarios import steady_true_params
 from arnnedvsc_ros.sweep.known_model import is_constant_mismatch, known_model_values
 from arnnedvsc_ros.sweep.spec import RunSpec, expand, twin_task
 from arnnedvsc_ros.sweep.summary import median

@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from arnnedvsc_ros.core.metrics import ramp_share, tracking_error
+from arnnedvsc_ros.core.simulation.metrics import ramp_share, tracking_error
 from arnnedvsc_ros.params import load_yaml, read_preset, validate
 from arnnedvsc_ros.plots import uncertainty_figures
 from arnnedvsc_ros.sweep import gallery_page as gp

@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from arnnedvsc_ros import limits, params
-from arnnedvsc_ros.core.robot_scales import CONSTANTS as ROBOT_CONSTANTS
+from arnnedvsc_ros.core.loops.robot_scales import CONSTANTS as ROBOT_CONSTANTS
 from arnnedvsc_ros.params import ParameterError, read_yaml_mapping
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice")

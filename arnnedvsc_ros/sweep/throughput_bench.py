@@ -5,7 +5,8 @@ Runs per second of 15 s DMR closed loops on all cores, measured twice in the sam
 * ``single_runs_per_s``: the step-by-step path (``simulate``: one Python call of the
   controller and of the plant per 2.5 ms sample, what the nodes and ``arnnedvsc sim`` do),
   through the sweep executor, on a subset of the matrix;
-* ``sweep_runs_per_s``: the compiled whole-run path (core/fast.py) the sweep and the tuner
+* ``sweep_runs_per_s``: the compiled whole-run path (core/simulation/fast.py) the sweep and the
+tuner
   use, through the same executor, on the whole matrix: config/dmr_robot.yaml and
   config/dmr_circle.yaml x arnnedvsc, dvsc, pi x every DMR scenario (the robot preset reads
   4096-count encoders, so every scenario also runs with encoders);
@@ -36,7 +37,7 @@ CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 
 def matrix(duration: float = 15.0, seeds: int = 1) -> list[dict[str, Any]]:
     """Every (config, controller, DMR scenario, seed) run of ``duration`` s, as tasks."""
-    from arnnedvsc_ros.core.scenarios import DMR_SCENARIOS
+    from arnnedvsc_ros.core.simulation.scenarios import DMR_SCENARIOS
     from arnnedvsc_ros.sweep.spec import expand
 
     tasks = []

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from arnnedvsc_ros import params
-from arnnedvsc_ros.core.robot_scales import DERIVED
+from arnnedvsc_ros.core.loops.robot_scales import DERIVED
 from arnnedvsc_ros.params import ParameterError
 
 _KEY = re.compile(r"^(?P<name>[A-Za-z_][\w.]*)(\[(?P<index>\d+|\*)\])?$")

@@ -43,7 +43,7 @@ controllers:
   dvsc: >-
     DVSC with the paper's Fig. 7 gains.
   pi: >-
-    one PI per wheel with back-EMF feed-forward and anti-windup (`core/baseline.py`), tuned on
+    one PI per wheel with back-EMF feed-forward and anti-windup (`core/loops/baseline.py`), tuned on
     the nominal linear model.
   robot_no_learning: >-
     ablation: `robot` with gamma1..3 = 1e-12 (learning off; the network's initial output is 0,
@@ -77,7 +77,7 @@ gallery_controllers:
     the robot's own preset (`config/robots/<robot>.yaml`: the robot preset's loop on that
     robot's constants).
   pi: >-
-    one PI per wheel (`core/baseline.py`) behind the same pose loop and velocity estimator:
+    one PI per wheel (`core/loops/baseline.py`) behind the same pose loop and velocity estimator:
     the inner laws compared, not "with and without a pose loop".
   robot_no_learning: >-
     the robot's preset with learning off (gamma1..3 = 1e-12).

@@ -1,5 +1,6 @@
 """The DMR simulator's period, compiled: the one source of :meth:`DMRPlant.step` and of the
-fast closed-loop driver (core/fast.py). The method and the integration scheme are documented
+fast closed-loop driver (core/simulation/fast.py). The method and the integration scheme are
+documented
 on :class:`~arnnedvsc_ros.core.plants.dmr.DMRPlant`.
 
 ``st`` is the plant's state vector (indices below), ``c`` its :class:`PlantParams` (the

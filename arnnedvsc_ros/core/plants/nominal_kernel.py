@@ -1,6 +1,6 @@
 """The controllers' nominal models F1bar, F2bar, compiled: the one source of
 :meth:`DMRNominal.evaluate`, :meth:`Example1Nominal.evaluate` and of the law kernel's
-predictions (core/law_kernel.py), which read a model through its :class:`ModelParams`.
+predictions (core/law/law_kernel.py), which read a model through its :class:`ModelParams`.
 
 Every model has the regressor of the DMR (n = 2, d = 2): ``yp`` rows Y(k-1), Y(k-2), Y(k-3)
 and ``up`` rows U(k-3) (, U(k-4) for Example 1). Three kinds:
@@ -35,7 +35,7 @@ from arnnedvsc_ros.core.plants.dmr_kernel import slip_of
 MODEL_EULER = 0
 MODEL_EXAMPLE1 = 1
 MODEL_LINEAR = 2
-NO_MODEL = -1  # a Python model the kernels cannot evaluate (core/dvsc.py calls it)
+NO_MODEL = -1  # a Python model the kernels cannot evaluate (core/law/dvsc.py calls it)
 
 
 class ModelParams(NamedTuple):

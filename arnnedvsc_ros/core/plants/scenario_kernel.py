@@ -1,6 +1,6 @@
 """One period of the DMR under a scenario, compiled: the one source of
 :meth:`ScenarioDMRPlant.step` / ``_measure`` and of the fast driver (the scenarios are
-documented in core/scenarios.py).
+documented in core/simulation/scenarios.py).
 
 ``sp`` the scenario's constants (:class:`ScenarioParams`), ``ss`` its state
 (:class:`ScenarioState`), ``st`` the inner plant's state (dmr_kernel.py), ``c0``/``c1`` the
@@ -23,7 +23,7 @@ NOMINAL, MISMATCH, FLOOR_CHANGE, NOISE, DISTURBANCE, SLIP, PAYLOAD, TIMING = ran
 
 
 class ScenarioParams(NamedTuple):
-    """A scenario's constants (core/scenarios.py); times are in samples."""
+    """A scenario's constants (core/simulation/scenarios.py); times are in samples."""
 
     kind: int  # the index in scenarios.DMR_SCENARIOS
     k_floor: float  # floor change at this sample

@@ -6,7 +6,7 @@ diff_drive_controller's rules (Jazzy), kept here:
   timeout when it arrives is ignored (counted); a non-finite one is ignored;
 * a command older than the timeout (by its stamp) brakes: the target becomes 0, and the
   limiter brings the rates there within its deceleration (and jerk) limits, never in a jump;
-* every rate the law sees passes the limiter (core/speed_limiter.py).
+* every rate the law sees passes the limiter (core/loops/speed_limiter.py).
 
 The law needs Y_d(k..k+n): the limited rate now and its next n steps towards the target held,
 which is what the limiter will give if no new command comes (``rows``). Pure Python; times
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from arnnedvsc_ros.core.speed_limiter import AxisLimits, SpeedLimiter
+from arnnedvsc_ros.core.loops.speed_limiter import AxisLimits, SpeedLimiter
 
 
 class CmdVelReference:

@@ -1,12 +1,12 @@
 """One step of the robot loop around the law, compiled: the one source of
 :meth:`RobotLoop.step` and of the fast driver. The loop (velocity estimator, internal-model
 feedback through F, innovation learning, Kanayama's pose loop) is documented in
-core/robot_loop.py.
+core/loops/robot_loop.py.
 
 The kernel reads :class:`RobotParams` (the configuration) and steps :class:`LoopState` (the
 estimator, the model, F, the pose loop and the learning's filters) and :class:`LearningQueue`
 (the steps whose one-step error is not measured yet) in place; ``law`` is the law kernel's
-records (``DVSC.law()``), ``out`` the law's output record (core/law_kernel.py).
+records (``DVSC.law()``), ``out`` the law's output record (core/law/law_kernel.py).
 """
 
 from __future__ import annotations
@@ -15,22 +15,22 @@ from typing import NamedTuple
 
 import numpy as np
 
-from arnnedvsc_ros.core import control_out as co
-from arnnedvsc_ros.core import law_kernel as lk
 from arnnedvsc_ros.core.jit import njit
-from arnnedvsc_ros.core.law_kernel import shift_in
-from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
-from arnnedvsc_ros.core.pose_loop import (
+from arnnedvsc_ros.core.law import control_out as co
+from arnnedvsc_ros.core.law import law_kernel as lk
+from arnnedvsc_ros.core.law.law_kernel import shift_in
+from arnnedvsc_ros.core.loops.pose_loop import (
     bounded_correction,
     kanayama_of,
     odometry_of,
     pose_error_of,
 )
-from arnnedvsc_ros.core.rnn_kernel import offsets, rnn_update_innovation
+from arnnedvsc_ros.core.network.rnn_kernel import offsets, rnn_update_innovation
+from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
 
 
 class RobotParams(NamedTuple):
-    """The loop's configuration (core/robot_loop.py ``RobotLoopConfig``, as rates)."""
+    """The loop's configuration (core/loops/robot_loop.py ``RobotLoopConfig``, as rates)."""
 
     h: float
     model_feedback: bool  # robot.feedback model (else measured)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arnnedvsc_ros.core import rnn_kernel as rk
+from arnnedvsc_ros.core.network import rnn_kernel as rk
 
 
 @dataclass
@@ -26,7 +26,7 @@ class LearningRates:
 @dataclass
 class LearningStep:
     """The terms of one step, kept so that (27) Psi and the update use the same values
-    (views into ``buf``, the kernel's step buffer, core/rnn_kernel.py)."""
+    (views into ``buf``, the kernel's step buffer, core/network/rnn_kernel.py)."""
 
     phi: np.ndarray       # Phi_hat(k)
     phi_prev: np.ndarray  # Phi_hat(k-1)
@@ -47,7 +47,7 @@ class LearningStep:
 class RNN:
     """Delta2 ~ W1^T Phi(W2^T x(k) + W3^T Phi(k-1))   (16), phi_i(s) = tanh(rho s)   (18).
 
-    The equations run in the compiled kernels of core/rnn_kernel.py, which update the weight
+    The equations run in the compiled kernels of core/network/rnn_kernel.py, which update the weight
     arrays in place. ``rates`` is read through a copy made when it is assigned: replace it
     (``rnn.rates = new_rates``) rather than editing its arrays in place.
     """

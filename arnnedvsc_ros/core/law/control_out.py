@@ -1,5 +1,5 @@
 """The published values of a controller step, as the step kernels write them (the law,
-core/law_kernel.py; the PI, core/pi_kernel.py; the robot loop around the law) and the fast
+core/law/law_kernel.py; the PI, core/loops/pi_kernel.py; the robot loop around the law) and the fast
 driver collects them: one row per step, row 0 for a single step."""
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from arnnedvsc_ros.core.law_kernel import surface_into
+from arnnedvsc_ros.core.law.law_kernel import surface_into
 
 
 def surface(h: np.ndarray, t1: np.ndarray, t2: np.ndarray, s_past: Sequence[np.ndarray],
@@ -14,7 +14,7 @@ def surface(h: np.ndarray, t1: np.ndarray, t2: np.ndarray, s_past: Sequence[np.n
     """S(k) = sum_j H_j S(k-j) + T1 E(k) + T2 E(k-1)   (4).
 
     ``h`` has shape (d, n) (the diagonals of H_1..H_d), ``t1``/``t2`` shape (n,),
-    ``s_past[j]`` is S(k-1-j). The law's own (compiled) transcription: core/law_kernel.py.
+    ``s_past[j]`` is S(k-1-j). The law's own (compiled) transcription: core/law/law_kernel.py.
     """
     hm = np.asarray(h, float)
     e = np.asarray(e, float)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arnnedvsc_ros.core.dvsc import ControlOutput
+from arnnedvsc_ros.core.law.dvsc import ControlOutput
 
 # (phase name, seconds of a 60 s experiment); scaled to excitation.max_duration
 PHASES = (("ramps", 16.0), ("steps", 15.0), ("turn", 10.0), ("opposite_steps", 8.0),

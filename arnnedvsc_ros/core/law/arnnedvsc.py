@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from arnnedvsc_ros.core import law_kernel as lk
-from arnnedvsc_ros.core.dvsc import DVSC, Gains
+from arnnedvsc_ros.core.law import law_kernel as lk
+from arnnedvsc_ros.core.law.dvsc import DVSC, Gains
+from arnnedvsc_ros.core.network.rnn import RNN, LearningStep
+from arnnedvsc_ros.core.network.rnn_kernel import Network, step_size
 from arnnedvsc_ros.core.plants.base import NominalModel
-from arnnedvsc_ros.core.rnn import RNN, LearningStep
-from arnnedvsc_ros.core.rnn_kernel import Network, step_size
 
 
 def sigma_blend(s_norm: float, ns1: float, ns2: float) -> float:

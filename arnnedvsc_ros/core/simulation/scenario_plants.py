@@ -1,4 +1,4 @@
-"""The plants that run a scenario of core/scenarios.py: :class:`ScenarioDMRPlant` (a
+"""The plants that run a scenario of core/simulation/scenarios.py: :class:`ScenarioDMRPlant` (a
 :class:`DMRPlant` under a DMR scenario, compiled in ``scenario_kernel``),
 :class:`ScaledNarmaPlant` (NARMA Examples 1-2 with their uncertainty scaled) and
 :func:`build_scenario_plant` (the one a parameter set describes).
@@ -17,7 +17,7 @@ from arnnedvsc_ros.core.plants import scenario_kernel as sk
 from arnnedvsc_ros.core.plants.dmr import DMRPlant, NoiseStream, period_constants
 from arnnedvsc_ros.core.plants.dmr_params import DMRParams
 from arnnedvsc_ros.core.plants.narma import Example1Nominal, NarmaPlant, true_parts
-from arnnedvsc_ros.core.scenarios import (
+from arnnedvsc_ros.core.simulation.scenarios import (
     DMR_SCENARIOS,
     NARMA_SCENARIOS,
     SLIP_SPLIT,

@@ -1,5 +1,5 @@
 """The recurrent network's step (16)-(21) and the robot preset's innovation law, compiled:
-the one source of :class:`~arnnedvsc_ros.core.rnn.RNN` and of the law kernel. The equations
+the one source of :class:`~arnnedvsc_ros.core.network.rnn.RNN` and of the law kernel. The equations
 are documented on the RNN methods of the same names.
 
 ``rp`` is the :class:`RnnRates`. A step's terms live in one buffer
@@ -31,7 +31,7 @@ PHI, PHI_PREV, DPHI, ZETA, VV, W2X, W3P = range(7)
 
 
 class Network(NamedTuple):
-    """The network's arrays as the law kernel reads them (core/law_kernel.py)."""
+    """The network's arrays as the law kernel reads them (core/law/law_kernel.py)."""
 
     w1: np.ndarray  # (m, n)
     w2: np.ndarray  # (2n+1, m)

@@ -57,10 +57,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arnnedvsc_ros.core import robot_loop_kernel as rk
-from arnnedvsc_ros.core.dvsc import DVSC, ControlOutput, SingularInputGainError
-from arnnedvsc_ros.core.law_kernel import SINGULAR
-from arnnedvsc_ros.core.pose_loop import (
+from arnnedvsc_ros.core.law.dvsc import DVSC, ControlOutput, SingularInputGainError
+from arnnedvsc_ros.core.law.law_kernel import SINGULAR
+from arnnedvsc_ros.core.loops import robot_loop_kernel as rk
+from arnnedvsc_ros.core.loops.pose_loop import (
     KanayamaGains,
     bounded_correction,
     kanayama,

@@ -22,11 +22,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from arnnedvsc_ros.core import control_out as co
-from arnnedvsc_ros.core import law_kernel as lk
+from arnnedvsc_ros.core.law import control_out as co
+from arnnedvsc_ros.core.law import law_kernel as lk
+from arnnedvsc_ros.core.network.rnn_kernel import Network, RnnRates, step_size
 from arnnedvsc_ros.core.plants.base import NominalModel
 from arnnedvsc_ros.core.plants.nominal_kernel import NO_MODEL, ModelParams, model_params
-from arnnedvsc_ros.core.rnn_kernel import Network, RnnRates, step_size
 
 _NO_RATES = RnnRates(np.zeros(4), np.zeros(4), 0.0, 0.0, 0.0)  # DVSC's placeholder network
 
@@ -138,7 +138,7 @@ def kernel_model(model: NominalModel) -> ModelParams:
 class DVSC:
     """DVSC (5)-(15) on a nominal NARMA model; ``step`` is called once per sample.
 
-    The law is the compiled kernel of core/law_kernel.py over this object's records (the gains
+    The law is the compiled kernel of core/law/law_kernel.py over this object's records (the gains
     are copied into ``law_params`` when assigned: replace ``gains``
     (``ctrl.gains = new_gains``) rather than editing its arrays in place).
     """
@@ -295,7 +295,7 @@ class DVSC:
 
     def law(self) -> lk.Law:
         """The law kernel's records over this object's arrays (what ``step`` and the fast
-        driver (core/fast.py) step in place)."""
+        driver (core/simulation/fast.py) step in place)."""
         return lk.Law(self.law_params, self._model_params, self.law_state, self.network(),
                       self._scr)
 

@@ -1,11 +1,11 @@
 """One step of the wheel-velocity PI baseline, compiled: the one source of
-:meth:`PIController.step` and of the fast driver (the law is documented in core/baseline.py).
+:meth:`PIController.step` and of the fast driver (the law is documented in core/loops/baseline.py).
 
 ``pp`` is the :class:`PiParams`, ``z`` the :class:`PiState` (stepped in place); ``out`` is
-the law's record (core/law_kernel.py ``ControlOut``, n = 2): u, u_eq (the unclipped
+the law's record (core/law/law_kernel.py ``ControlOut``, n = 2): u, u_eq (the unclipped
 command), s (the rate error), s_norm and saturated.
 
-The pose loop and the velocity estimator are the robot loop's (core/robot_loop_kernel.py),
+The pose loop and the velocity estimator are the robot loop's (core/loops/robot_loop_kernel.py),
 from the same functions: the pose is the odometry of the measured rates, the desired pose
 that of the reference rates (trapezoid), Kanayama's correction is added to the reference
 rates the PI tracks, and the PI's feedback is the measured [v, w] through the first-order
@@ -19,13 +19,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from arnnedvsc_ros.core.control_out import ControlOut, clear_out
 from arnnedvsc_ros.core.jit import njit
-from arnnedvsc_ros.core.pose_loop import kanayama_of, odometry_of, pose_error_of
+from arnnedvsc_ros.core.law.control_out import ControlOut, clear_out
+from arnnedvsc_ros.core.loops.pose_loop import kanayama_of, odometry_of, pose_error_of
 
 
 class PiParams(NamedTuple):
-    """The PI's gains and options (core/baseline.py)."""
+    """The PI's gains and options (core/loops/baseline.py)."""
 
     kp: float
     ki: float

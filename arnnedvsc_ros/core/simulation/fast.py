@@ -1,4 +1,5 @@
-"""The closed loop of :func:`~arnnedvsc_ros.core.simulate.simulate`, compiled: a whole run of
+"""The closed loop of :func:`~arnnedvsc_ros.core.simulation.simulate.simulate`, compiled: a whole
+run of
 plant + controller in one kernel call, for the sweep and the tuner.
 
 It calls the very step kernels the objects' ``step`` methods call (the law, the robot loop
@@ -20,20 +21,20 @@ from collections.abc import Callable
 
 import numpy as np
 
-from arnnedvsc_ros.core import control_out as co
-from arnnedvsc_ros.core import law_kernel as lk
-from arnnedvsc_ros.core.baseline import PIController, PIGains
-from arnnedvsc_ros.core.dvsc import DVSC, SingularInputGainError
 from arnnedvsc_ros.core.jit import njit
-from arnnedvsc_ros.core.pi_kernel import PiParams, PiState, pi_state, pi_step
+from arnnedvsc_ros.core.law import control_out as co
+from arnnedvsc_ros.core.law import law_kernel as lk
+from arnnedvsc_ros.core.law.dvsc import DVSC, SingularInputGainError
+from arnnedvsc_ros.core.loops.baseline import PIController, PIGains
+from arnnedvsc_ros.core.loops.pi_kernel import PiParams, PiState, pi_state, pi_step
+from arnnedvsc_ros.core.loops.robot_loop import RobotLoop
+from arnnedvsc_ros.core.loops.robot_loop_kernel import robot_step
 from arnnedvsc_ros.core.plants import dmr_kernel as dk
 from arnnedvsc_ros.core.plants import scenario_kernel as sk
 from arnnedvsc_ros.core.plants.dmr import DMRPlant
-from arnnedvsc_ros.core.reference import Reference
-from arnnedvsc_ros.core.robot_loop import RobotLoop
-from arnnedvsc_ros.core.robot_loop_kernel import robot_step
-from arnnedvsc_ros.core.scenario_plants import ScenarioDMRPlant
-from arnnedvsc_ros.core.simulate import (
+from arnnedvsc_ros.core.references.reference import Reference
+from arnnedvsc_ros.core.simulation.scenario_plants import ScenarioDMRPlant
+from arnnedvsc_ros.core.simulation.simulate import (
     Divergence,
     Trace,
     measures_truth,
@@ -124,7 +125,8 @@ def _plain_plant_args(plant: DMRPlant) -> tuple:
 
 def simulate_fast(controller, plant, reference: Reference, steps: int, h: float,
                   progress: Callable | None = None) -> Trace:
-    """:func:`~arnnedvsc_ros.core.simulate.simulate` as one compiled call (same arguments,
+    """:func:`~arnnedvsc_ros.core.simulation.simulate.simulate` as one compiled call (same
+    arguments,
     same Trace, same final object states); raises SingularInputGainError as the step would."""
     if not supports(controller, plant):
         raise ValueError("simulate_fast: unsupported controller/plant (use simulate)")

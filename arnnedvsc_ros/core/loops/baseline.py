@@ -33,14 +33,14 @@ feed-forward: a decoupled PI on each output.
 
 A fair comparison with the robot preset: with ``pose`` (``pose_loop.*``) and
 ``estimator_time_constant`` (``robot.estimator_time_constant``) the PI gets the very pose
-loop and velocity estimator the robot loop puts around ARNNEDVSC (core/pi_kernel.py): it
+loop and velocity estimator the robot loop puts around ARNNEDVSC (core/loops/pi_kernel.py): it
 tracks the reference rates plus Kanayama's correction, on the measured rates through the
 first-order estimator. Both are off in the paper presets, where the PI is the one above.
 
-Same interface as :class:`~arnnedvsc_ros.core.dvsc.DVSC`: ``step(y, yd) -> ControlOutput``,
+Same interface as :class:`~arnnedvsc_ros.core.law.dvsc.DVSC`: ``step(y, yd) -> ControlOutput``,
 ``sample_offsets()``, ``reset()``, and a ``gains`` attribute that may be replaced live.
 Each step is one call of the compiled ``pi_kernel.pi_step`` (the same kernel the whole-run
-path of core/fast.py runs), so this class only holds the state and the gains.
+path of core/simulation/fast.py runs), so this class only holds the state and the gains.
 """
 
 from __future__ import annotations
@@ -51,10 +51,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from arnnedvsc_ros.core import pi_kernel as pk
-from arnnedvsc_ros.core.control_out import ControlOut, control_out
-from arnnedvsc_ros.core.dvsc import ControlOutput, control_output
-from arnnedvsc_ros.core.pose_loop import KanayamaGains
+from arnnedvsc_ros.core.law.control_out import ControlOut, control_out
+from arnnedvsc_ros.core.law.dvsc import ControlOutput, control_output
+from arnnedvsc_ros.core.loops import pi_kernel as pk
+from arnnedvsc_ros.core.loops.pose_loop import KanayamaGains
 
 ANTI_WINDUP = ("back_calculation", "conditional", "none")
 FEEDFORWARD = ("back_emf", "none")

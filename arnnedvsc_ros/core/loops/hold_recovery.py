@@ -13,7 +13,7 @@ each sample k is one of
   the robot was not held);
 * held (more than the timeout after the last answered sample): the law is not stepped; the
   odometry advances by the measured rates, the path by the robot's own pace
-  (``core.reference.ReferencePace``);
+  (``core.references.reference.ReferencePace``);
 * the first answer after a hold: the law restarts from the measured Y, its model cruising
   there (``restart``: the input history at the steady input of Y; at the 0 V the robot had,
   the model brakes from Y and the first answers overshoot), then steps. Its reference starts
@@ -30,7 +30,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from arnnedvsc_ros.core.reference import ReferencePace
+from arnnedvsc_ros.core.references.reference import ReferencePace
 
 MAX_COAST = 4000  # samples coasted through at most in one call
 NO_REFERENCE = "no reference"  # sample()'s answer when the reference rows are not available

@@ -53,7 +53,7 @@ of in ``true_y`` (one row per ``reset``/``step``), so metrics can be computed on
 robot did rather than on what was measured.
 
 The scenarios are defined here; the plants that run them (:class:`ScenarioDMRPlant`,
-:class:`ScaledNarmaPlant`, :func:`build_scenario_plant`) are core/scenario_plants.py.
+:class:`ScaledNarmaPlant`, :func:`build_scenario_plant`) are core/simulation/scenario_plants.py.
 """
 
 from __future__ import annotations

@@ -15,9 +15,9 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from arnnedvsc_ros.core import control_out as co
+from arnnedvsc_ros.core.law import control_out as co
 from arnnedvsc_ros.core.plants.base import Plant
-from arnnedvsc_ros.core.reference import Reference
+from arnnedvsc_ros.core.references.reference import Reference
 
 
 class Divergence(NamedTuple):

@@ -1,6 +1,6 @@
 """One step of the DVSC / ARNNEDVSC law (4)-(27), compiled: the one source of
 :meth:`DVSC.step` (and so of ARNNEDVSC, the robot loop and the fast driver). The law and its
-timing are documented in core/dvsc.py; this is its transcription over float64 arrays.
+timing are documented in core/law/dvsc.py; this is its transcription over float64 arrays.
 
 The step has three parts, so that a model the kernels do not know (any Python
 ``NominalModel``) can be evaluated by the caller between them: :func:`law_begin` (S(k) and
@@ -9,10 +9,10 @@ the histories), :func:`law_predict` (one prediction Yhat(k+j) from F1bar, F2bar 
 with a compiled model (core/plants/nominal_kernel.py).
 
 The kernels read named records: :class:`LawParams` (gains and options), :class:`LawState`
-(the histories), :class:`~arnnedvsc_ros.core.rnn_kernel.Network` (ARNNEDVSC's network),
+(the histories), :class:`~arnnedvsc_ros.core.network.rnn_kernel.Network` (ARNNEDVSC's network),
 :class:`LawScratch` (the step's timelines and work arrays), gathered in one :class:`Law`;
 they write a step's published values into row 0 of a
-:class:`~arnnedvsc_ros.core.control_out.ControlOut`.
+:class:`~arnnedvsc_ros.core.law.control_out.ControlOut`.
 """
 
 from __future__ import annotations
@@ -22,10 +22,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from arnnedvsc_ros.core.control_out import ControlOut, clear_out
 from arnnedvsc_ros.core.jit import njit
-from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams, model_eval
-from arnnedvsc_ros.core.rnn_kernel import (
+from arnnedvsc_ros.core.law.control_out import ControlOut, clear_out
+from arnnedvsc_ros.core.network.rnn_kernel import (
     Network,
     offsets,
     rnn_forward,
@@ -33,6 +32,7 @@ from arnnedvsc_ros.core.rnn_kernel import (
     rnn_psi,
     rnn_update,
 )
+from arnnedvsc_ros.core.plants.nominal_kernel import ModelParams, model_eval
 
 SINGULAR = 1  # law_finish's status when T1 F2bar(X) has no inverse (else 0)
 
@@ -125,7 +125,7 @@ def s_star_of(alpha: float, mu: float, beta: float) -> float:
 @njit
 def g_coefficients_of(s_norm: float, alpha: float, mu: float, beta: float
                       ) -> tuple[float, float]:
-    """g1, g2 of Theorem 1 (12)-(13) (core/dvsc.py ``g_coefficients``)."""
+    """g1, g2 of Theorem 1 (12)-(13) (core/law/dvsc.py ``g_coefficients``)."""
     om = 1.0 - alpha
     g1 = om * om * s_norm / ((1.0 + alpha) * beta) - om
     g2 = om * om * (beta * beta + mu * s_norm * s_norm) / (beta * beta)
@@ -134,7 +134,7 @@ def g_coefficients_of(s_norm: float, alpha: float, mu: float, beta: float
 
 @njit
 def sigma_of(s_norm: float, ns1: float, ns2: float) -> float:
-    """The learning blend sigma(||S||) (core/arnnedvsc.py ``sigma_blend``)."""
+    """The learning blend sigma(||S||) (core/law/arnnedvsc.py ``sigma_blend``)."""
     if s_norm < ns2:
         return 1.0
     if s_norm > ns1:
@@ -145,7 +145,7 @@ def sigma_of(s_norm: float, ns1: float, ns2: float) -> float:
 @njit
 def switching_gain_of(s_norm: float, alpha: float, mu: float, beta: float, c1: float,
                       c2: float, c3: float, literal: bool) -> float:
-    """xi of (15), 0 when g1^2 - g2 <= 0 (core/dvsc.py ``switching_gain``)."""
+    """xi of (15), 0 when g1^2 - g2 <= 0 (core/law/dvsc.py ``switching_gain``)."""
     g1, g2 = g_coefficients_of(s_norm, alpha, mu, beta)
     disc = g1 * g1 - g2
     if disc <= 0.0:

@@ -1,7 +1,8 @@
 """Whether a run diverged, and where: the one check ``sim``, the sweep and the tuner share.
 
 The loops themselves stop a run whose controller output goes non-finite or whose plant state
-runs away beyond what 10 kV could drive (``Trace.divergence``, core/simulate.py). This adds
+runs away beyond what 10 kV could drive (``Trace.divergence``, core/simulation/simulate.py). This
+adds
 the robot's own bounds, on the trace. A run has diverged at the first sample k where
 
 - any of the measured output Y(k), the true output, the command U(k), the surface S(k) or the
@@ -22,7 +23,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from arnnedvsc_ros.core.simulate import Divergence
+from arnnedvsc_ros.core.simulation.simulate import Divergence
 
 
 def divergence_line(d: Divergence) -> str:

@@ -1,0 +1,2 @@
+"""The robot loop around the law: estimate, model feedback, pose loop, hold recovery, speed limits,
+cmd_vel, wheel odometry."""

@@ -1,0 +1,1 @@
+"""The recurrent network of ARNNEDVSC (16)-(21) and its compiled kernel."""

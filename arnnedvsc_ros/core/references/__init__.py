@@ -1,0 +1,1 @@
+"""The reference trajectories and the identification excitations."""
