@@ -45,10 +45,10 @@ class LawParams(NamedTuple):
     t2: np.ndarray  # (n,) T2
     d3: np.ndarray  # (n, n) the model's input-hold tap (robot.input_hold)
     x_scale: np.ndarray  # (2n+1,) the network input's scale (ones: the paper's raw x)
-    alpha: float
+    alpha: float  # alpha, beta: the bounds on Delta1, Delta2; mu: in gamma (equations.md §3)
     mu: float
     beta: float
-    c1: float
+    c1: float  # c1, c2, c3: the gain xi = xi1 + c1 r f, f = 1 - c2 exp(-c3 ||S||) (15)
     c2: float
     c3: float
     literal: bool  # dvsc.gain_form literal
