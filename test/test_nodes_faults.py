@@ -554,14 +554,18 @@ def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_pat
     from arnnedvsc_ros.nodes import wire
 
     preset = REPO / "config" / "dmr_robot.yaml"
-    values = params.load(preset, {"timing.compute_delay": 1})  # what a real-time node uses
+    # hold recovery off: a gap of over plant.command_timeout between two answers (bursts that
+    # queue together on a loaded machine) is a hold, coasted through, not stepped
+    off = {"timing.compute_delay": 1, "controller.hold_recovery": False}
+    values = params.load(preset, off)  # what a real-time node uses
     h, geom = values["sample_time"], (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
     n_states, burst = 240, 6
     ref = [(min(1.0, 0.5 * k * h) + 0.3, 0.2 + 0.1 * k * h) for k in range(n_states + 8)]
     meas = [np.array([0.95 * v + 0.01 * math.sin(0.3 * k), 1.02 * w])
             for k, (v, w) in enumerate(ref[:n_states])]
     with nodes_and_probe(tmp_path) as (nodes, probe):
-        nodes.start("controller", params_file=preset, sets={"timing.compute_delay": "1"})
+        nodes.start("controller", params_file=preset,
+                    sets={"timing.compute_delay": "1", "controller.hold_recovery": "false"})
         spub, rpub = _feed_controller(probe)
         t0 = probe.node.get_clock().now().nanoseconds - 5_000_000_000
         stamp = [t0 + k * round(h * 1e9) for k in range(len(ref))]

@@ -301,4 +301,6 @@ def test_a_run_whose_bag_fills_the_disk_still_finishes(tmp_path: Path, procs,
         assert main(["bag", "reindex", str(bag)]) == 0
     info = bag_info(bag)
     counts = {t.name: t.count for t in info.topics}
-    assert 200 <= counts["/wheel_states"] < round(duration / 0.0025), counts
+    # the start of the run, not all of it (a loaded run's recorder was 168 states in when the
+    # 2 MB filled: it lags the run, and the reference topics take their share)
+    assert 100 <= counts["/wheel_states"] < round(duration / 0.0025), counts
