@@ -15,8 +15,8 @@ $(STAMP): setup.py setup.cfg package.xml requirements/ros-wheels.txt requirement
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -r requirements/ros-wheels.txt -r requirements/dev.txt -e .
 	@# compile the numba kernels once here (about a minute), not in the first run's nodes
-	$(PY) -c 'from arnnedvsc_ros import factory as f; \
-	  print("numba kernels ready in %.0f s" % f.warm_kernels("config", print))'
+	$(PY) -c 'from arnnedvsc_ros import warmup as w; \
+	  print("numba kernels ready in %.0f s" % w.warm_kernels("config", print))'
 	touch $@
 
 # The paper's circle as three node processes over DDS in real time, recorded and analysed.

@@ -14,9 +14,9 @@ import pytest
 def warm_kernels() -> None:
     """Compile the numba kernels (or load them from the cache) once, before any test starts
     node processes: otherwise parallel nodes would each compile them at the same time."""
-    from arnnedvsc_ros import factory
+    from arnnedvsc_ros import warmup
 
-    factory.warm_kernels()
+    warmup.warm_kernels()
 
 
 @pytest.fixture

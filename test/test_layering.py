@@ -7,7 +7,7 @@ from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "arnnedvsc_ros"
 NO_ROS = ["core", "bag", "analysis", "sweep", "tune", "identify", "params", "factory.py",
-          "offline.py", "plots.py", "limits.py", "safe_json.py"]
+          "offline.py", "warmup.py", "plots.py", "limits.py", "safe_json.py"]
 
 
 def _imports(path: Path) -> set[str]:
@@ -50,7 +50,7 @@ LAYERS = [
     ["__init__", "core", "limits"],
     ["params", "topics", "progress", "safe_json"],
     ["factory"],
-    ["offline", "bag", "plots"],
+    ["offline", "warmup", "bag", "plots"],
     ["analysis", "sweep", "nodes"],
     ["runner", "tune", "identify"],
     ["commands"],

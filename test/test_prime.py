@@ -9,7 +9,7 @@ import numba
 import numpy as np
 import pytest
 
-from arnnedvsc_ros import factory, params
+from arnnedvsc_ros import factory, params, warmup
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 
@@ -43,7 +43,7 @@ def test_a_primed_twin_has_the_argument_types_of_the_original(preset):
         original: dict[str, object] = {}
         twin: dict[str, object] = {}
         _array_types(obj, "obj", original, set())
-        _array_types(factory.prime_twin(obj), "obj", twin, set())
+        _array_types(warmup.prime_twin(obj), "obj", twin, set())
         # the robot models hold read-only arrays: a plain deep copy made them writable
         assert original and twin == original, {k: (original[k], twin.get(k))
                                                for k in original if twin.get(k) != original[k]}
@@ -52,7 +52,7 @@ def test_a_primed_twin_has_the_argument_types_of_the_original(preset):
 def test_the_twin_shares_only_what_is_read_only():
     values = params.load(CONFIG / "dmr_robot.yaml", {})
     law = factory.build_controller(values)
-    twin = factory.prime_twin(law)
+    twin = warmup.prime_twin(law)
     twin.step(np.full(2, 0.01), np.full((law.sample_offsets() + 1, 2), 0.02))
     # stepping the twin moved its state, not the original's: the original still starts at rest
     fresh = factory.build_controller(values)

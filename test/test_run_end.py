@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from arnnedvsc_ros import factory
+from arnnedvsc_ros import factory, warmup
 from arnnedvsc_ros.runner.system import END_GRACE_S, ended_badly
 
 
@@ -46,12 +46,12 @@ class _Slow:
 
 
 def test_a_slow_prime_says_once_that_it_compiles_and_a_fast_one_says_nothing(monkeypatch):
-    monkeypatch.setattr(factory, "COMPILE_NOTICE_S", 0.05)
+    monkeypatch.setattr(warmup, "COMPILE_NOTICE_S", 0.05)
     said: list[str] = []
-    factory.prime(_Slow(0.3), said.append, "plant")
+    warmup.prime(_Slow(0.3), said.append, "plant")
     assert len(said) == 1 and "compiling the numba kernels of the plant" in said[0], said
     said.clear()
-    factory.prime(_Slow(0.0), said.append, "plant")
+    warmup.prime(_Slow(0.0), said.append, "plant")
     time.sleep(0.1)  # a notice that was not cancelled would come now
     assert said == []
 

@@ -60,7 +60,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
-from arnnedvsc_ros import factory, params
+from arnnedvsc_ros import factory, params, warmup
 from arnnedvsc_ros.core.loops.hold_recovery import NO_REFERENCE, HoldRecovery
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
@@ -105,7 +105,7 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
         self.kind = values["controller.type"]
         self.law = factory.build_controller({**values, "timing.compute_delay": delay})
         # compile/load the kernels before the loop starts (a compile says so)
-        factory.prime(self.law, self.get_logger().info, "controller")
+        warmup.prime(self.law, self.get_logger().info, "controller")
         self.offs = self.law.sample_offsets()
         self.filter = InputFilter(values)
         self.hold = HoldPolicy(seconds_ns(values["controller.input_timeout"]))

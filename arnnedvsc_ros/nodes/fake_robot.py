@@ -26,7 +26,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from arnnedvsc_ros import factory, params
+from arnnedvsc_ros import factory, params, warmup
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
@@ -54,7 +54,7 @@ class FakeRobot(Node):
         require_dmr(values, "fake robot")
         self.h = values["sample_time"]
         self.plant = factory.build_plant(values)
-        factory.prime(self.plant)
+        warmup.prime(self.plant)
         self.y = self.plant.reset()
         self.u = np.zeros(2)  # core order, held forever
         self.cmd_map = CommandMap(values)

@@ -48,7 +48,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 
-from arnnedvsc_ros import factory, params
+from arnnedvsc_ros import factory, params, warmup
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
@@ -96,7 +96,7 @@ class PlantSimulator(PlantDiagnostics, Node):
         self.steps = factory.steps_of(values) if values["sim.duration"] > 0 else None
         self.plant = factory.build_plant(values)
         # compile/load the kernels before the loop starts (a compile says so)
-        factory.prime(self.plant, self.get_logger().info, "plant")
+        warmup.prime(self.plant, self.get_logger().info, "plant")
         self.y = self.plant.reset()
         self.k = 0
         self.u = np.zeros(2)

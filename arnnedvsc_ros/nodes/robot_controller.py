@@ -40,7 +40,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from arnnedvsc_ros import factory, params
+from arnnedvsc_ros import factory, params, warmup
 from arnnedvsc_ros.core.loops.cmd_vel import CmdVelReference
 from arnnedvsc_ros.core.loops.hold_recovery import StartBlend
 from arnnedvsc_ros.core.loops.robot_loop import RobotLoop
@@ -85,7 +85,7 @@ class RobotController(Node):
         self.h = values["sample_time"]
         delay = params.compute_delay_of({**values, "timing.mode": "realtime"}, ros=True)
         self.law = factory.build_controller({**values, "timing.compute_delay": delay})
-        factory.prime(self.law)
+        warmup.prime(self.law)
         self.offs = self.law.sample_offsets()
         self.source = values["reference.source"]
         self.path = factory.build_reference(values) if self.source == "trajectory" else None

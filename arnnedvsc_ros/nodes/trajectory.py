@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
-from arnnedvsc_ros import factory, params
+from arnnedvsc_ros import factory, params, warmup
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     LATCHED_QOS,
@@ -65,7 +65,7 @@ class Trajectory(Node):
         self.h = values["sample_time"]
         self.lockstep = values["timing.mode"] == "lockstep"
         self.reference = factory.build_reference(values)
-        factory.prime(self.reference, self.get_logger().info, "trajectory")
+        warmup.prime(self.reference, self.get_logger().info, "trajectory")
         self.shape = values["reference.shape"]
         self.next_k = 0  # next sample index to publish
         self.epoch_ns: int | None = 0 if self.lockstep else None

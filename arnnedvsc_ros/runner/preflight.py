@@ -8,7 +8,7 @@ import sys
 import time
 from typing import Any
 
-from arnnedvsc_ros import factory
+from arnnedvsc_ros import warmup
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.runner.result import RunError
 
@@ -28,8 +28,8 @@ def prime_kernels(values: dict[str, Any], on_signal) -> None:
     for s in (signal.SIGINT, signal.SIGTERM):  # a compile takes minutes: a signal ends it
         signal.signal(s, interrupt)
     try:
-        factory.prime_run(values, say)
-        if time.monotonic() - t0 > factory.COMPILE_NOTICE_S:
+        warmup.prime_run(values, say)
+        if time.monotonic() - t0 > warmup.COMPILE_NOTICE_S:
             say(f"kernels ready after {time.monotonic() - t0:.0f} s; starting the nodes")
     except KeyboardInterrupt:
         raise RunError("interrupted while compiling the kernels (no node was started)",

@@ -85,8 +85,8 @@ def _baseline_throughput(src: str, tasks: list[dict[str, Any]], workers: int
 
 def kernel_start_times() -> tuple[float, float]:
     """(cold, warm) seconds a fresh process takes to have every kernel ready
-    (``factory.warm_kernels``): with an empty numba cache, then with the cache it left."""
-    code = "from arnnedvsc_ros import factory; print(factory.warm_kernels())"
+    (``warmup.warm_kernels``): with an empty numba cache, then with the cache it left."""
+    code = "from arnnedvsc_ros import warmup; print(warmup.warm_kernels())"
     times = []
     with tempfile.TemporaryDirectory(prefix="arnnedvsc_numba_") as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
