@@ -165,14 +165,13 @@ def seeds_table(duration: float = 60.0, seeds: int = 5, names: list[str] | None 
     for cfg in sorted(ROBOTS.glob("*.yaml")):
         if names and cfg.stem not in names:
             continue
-        worst, nrmse, floor = [], [], []
-        for seed in range(3, 3 + seeds):
-            f = identify_case(cfg, duration, seed)
-            worst.append(f"{f['identify_worst_error_pct']:.3g} % ({f['_worst']})")
-            nrmse.append(f["identify_validation_nrmse_pct"])
-            floor.append(f["identify_validation_nrmse_truth_pct"])
-        ok = sum(float(w.split(" %")[0]) <= 5.0 for w in worst)
-        rows.append(f"| {cfg.stem} | {'; '.join(worst)} | {ok} of {seeds} | "
+        cases = [identify_case(cfg, duration, seed) for seed in range(3, 3 + seeds)]
+        worst = [f["identify_worst_error_pct"] for f in cases]
+        nrmse = [f["identify_validation_nrmse_pct"] for f in cases]
+        floor = [f["identify_validation_nrmse_truth_pct"] for f in cases]
+        each = "; ".join(f"{w:.3g} % ({f['_worst']})" for w, f in zip(worst, cases, strict=True))
+        ok = sum(w <= 5.0 for w in worst)
+        rows.append(f"| {cfg.stem} | {each} | {ok} of {seeds} | "
                     f"{max(nrmse):.2f} % ({max(floor):.2f} %) |")
         print(rows[-1], flush=True)
     return rows
