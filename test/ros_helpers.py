@@ -226,3 +226,19 @@ def nodes_and_probe(tmp_path: Path, namespace: str = "/") -> Iterator[tuple[Node
 
 def python() -> str:
     return sys.executable
+
+
+def launch_file(name: str) -> tuple[str, set[str], set[str]]:
+    """(source, function names, DeclareLaunchArgument names) of launch/``name``, which must
+    compile (launch/launch_ros are not installed here: the file is read, not run)."""
+    import ast
+
+    src = (REPO / "launch" / name).read_text()
+    tree = ast.parse(src)
+    compile(tree, name, "exec")
+    funcs = {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
+    declared = {n.args[0].value for n in ast.walk(tree)
+                if isinstance(n, ast.Call) and getattr(n.func, "id", "") ==
+                "DeclareLaunchArgument"}
+    return src, funcs, declared
+

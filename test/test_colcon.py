@@ -3,7 +3,6 @@ installed executables start (and refuse a bad parameter cleanly)."""
 
 from __future__ import annotations
 
-import ast
 import os
 import shutil
 import signal
@@ -13,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_helpers import REPO, fresh_domain, needs_ros, ros_env
+from ros_helpers import REPO, fresh_domain, launch_file, needs_ros, ros_env
 
 COLCON = Path(sys.executable).with_name("colcon")
 PKG = "arnnedvsc_ros"
@@ -112,14 +111,8 @@ def test_installed_executables_start(install, tmp_path):
 
 def test_launch_file_structure():
     """launch/launch_ros are not installed here: check the file compiles and is complete."""
-    src = (REPO / "launch" / "dmr_circle.launch.py").read_text()
-    tree = ast.parse(src)
-    compile(tree, "dmr_circle.launch.py", "exec")
-    funcs = {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
+    src, funcs, declared = launch_file("dmr_circle.launch.py")
     assert "generate_launch_description" in funcs
-    declared = {n.args[0].value for n in ast.walk(tree)
-                if isinstance(n, ast.Call) and getattr(n.func, "id", "") ==
-                "DeclareLaunchArgument"}
     assert declared == {"mode", "config", "namespace", "bag"}
     # the per-node settings are runner/roles.py's (as for `arnnedvsc run`: the plant waits
     # for the recorder, use_sim_time in lock-step); a node's exit is handled (a failure ends

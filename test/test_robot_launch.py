@@ -2,23 +2,16 @@
 installed here): the file compiles, declares its arguments, starts the three hardware-mode
 executables that setup.py installs, and the two presets together are a valid set."""
 
-import ast
 import re
 
-from ros_helpers import REPO
+from ros_helpers import REPO, launch_file
 
 from arnnedvsc_ros import params
 
 
 def test_robot_launch_file_structure():
-    src = (REPO / "launch" / "robot.launch.py").read_text()
-    tree = ast.parse(src)
-    compile(tree, "robot.launch.py", "exec")
-    funcs = {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
+    src, funcs, declared = launch_file("robot.launch.py")
     assert "generate_launch_description" in funcs
-    declared = {n.args[0].value for n in ast.walk(tree)
-                if isinstance(n, ast.Call) and getattr(n.func, "id", "") ==
-                "DeclareLaunchArgument"}
     assert declared == {"config", "robot_config", "namespace", "cmd_vel", "watchdog",
                         "odometry"}
     # no simulator, no trajectory; what it starts is installed
