@@ -41,6 +41,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from arnnedvsc_ros import factory, params, warmup
+from arnnedvsc_ros.core.loops.breakaway import FrictionFeedforward, slew
 from arnnedvsc_ros.core.loops.cmd_vel import CmdVelReference
 from arnnedvsc_ros.core.loops.hold_recovery import StartBlend
 from arnnedvsc_ros.core.loops.robot_loop import RobotLoop
@@ -98,6 +99,11 @@ class RobotController(Node):
         self._wheel_max = params.plausible_wheel_rate(values)
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
         self._stop_speed = values["cmd_vel.stop_speed"]
+        self._u_max = values["controller.voltage_limit"]
+        self.ff = None if values["hardware.friction_feedforward"] == 0.0 else \
+            self._feedforward(values)
+        self._lead = max(0, round(values["hardware.friction_feedforward_lead"] / self.h))
+        self._max_step = values["hardware.max_voltage_step"]
         self.live = LiveParameters(self, values, self._apply_params)
         self.y: np.ndarray | None = None
         self._state_rx: int | None = None  # steady ns of the newest usable state
@@ -141,6 +147,20 @@ class RobotController(Node):
         self.ref.timeout_ns = int(values["cmd_vel_timeout"] * 1e9)
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
         self._stop_speed = values["cmd_vel.stop_speed"]
+        self._max_step = values["hardware.max_voltage_step"]
+        gain = values["hardware.friction_feedforward"]
+        if self.ff is not None:
+            self.ff.gain = gain
+        elif gain > 0.0:
+            self.ff = self._feedforward(values)
+
+    @staticmethod
+    def _feedforward(values: dict) -> FrictionFeedforward:
+        derived = params.with_derived_gains(values)
+        return FrictionFeedforward(factory.dmr_params(derived),
+                                   tuple(derived["robot.friction_band"]),
+                                   values["hardware.friction_feedforward_band"],
+                                   values["hardware.friction_feedforward"])
 
     # --- inputs ---------------------------------------------------------------------------------
     def _on_state(self, msg: JointState) -> None:
@@ -237,7 +257,11 @@ class RobotController(Node):
             if self._restart_due:
                 self._restart(y, yd[0])
             out = self.law.step(y, self.blend.apply(yd))
-            ok = bool(np.all(np.isfinite(out.u)))
+            u = np.asarray(out.u, dtype=float)
+            if self.ff is not None:  # outside the law: its histories keep its own output
+                u = np.clip(u + self.ff.voltages(self._reference_ahead(k, yd)),
+                            -self._u_max, self._u_max)
+            ok = bool(np.all(np.isfinite(u)))
         except Exception as exc:  # a singular input gain: 0 for this step, law from rest
             self.get_logger().error(f"control law failed ({type(exc).__name__}: {exc})",
                                     throttle_duration_sec=1.0)
@@ -249,7 +273,17 @@ class RobotController(Node):
             return None
         self._running = True
         self.steps += 1
-        return np.asarray(out.u, dtype=float)
+        return slew(u, self.u, self._max_step)
+
+    def _reference_ahead(self, k: int, yd: np.ndarray) -> np.ndarray:
+        """The reference ``hardware.friction_feedforward_lead`` after step k (cmd_vel: the
+        limiter's preview towards the target in force)."""
+        if self._lead == 0:
+            return yd[0]
+        if self.path is not None:
+            return np.asarray(self.path.output((k - self._k0 + self._lead) * self.h))
+        return np.asarray(self.ref.ahead(self.get_clock().now().nanoseconds, self.h,
+                                         self._lead))
 
     def _restart(self, y: np.ndarray, yd0: np.ndarray) -> None:
         """The law continues from the measured rates after a stop (0 V): its reference starts

@@ -464,6 +464,23 @@ SCHEMA: tuple[Param, ...] = (
     _p("hardware.command_limit", DOUBLE, 0.0, "", "Clip each command value to +-this "
        "(a duty cycle: 1). 0: none beyond controller.voltage_limit.", (ROBOT,), lo=0.0,
        hi=1e6, read_only=True),
+    _p("hardware.max_voltage_step", DOUBLE, 0.0, "V", "Each published command moves at most "
+       "this far from the last one (per sample_time and wheel; a stop to 0 is never "
+       "delayed): bounds the law's steps at a new cmd_vel target and at a restart after a "
+       "joint-state timeout. 0: unlimited.", (ROBOT,), lo=0.0, hi=1e4),
+    _p("hardware.friction_feedforward", DOUBLE, 0.0, "", "Gain of the feedforward of the "
+       "friction the law's model lacks at the reference rate (the slip law with a narrow "
+       "band minus the model's robot.friction_band line), added to the law's command: the "
+       "breakaway through the stick band at a reversal. 0: off; 1: the nominal constants'.",
+       (ROBOT,), lo=0.0, hi=2.0),
+    _p("hardware.friction_feedforward_band", DOUBLE, 0.2, "", "The feedforward's friction "
+       "crosses 0 on a straight line within +-this x dmr.stick_band of the reference rate "
+       "(narrow: a quick breakaway; wide: small steps).", (ROBOT,), lo=0.01, hi=10.0,
+       read_only=True),
+    _p("hardware.friction_feedforward_lead", DOUBLE, 0.0, "s", "The feedforward is read "
+       "this far ahead on the reference (the current lags the voltage by L/R; measured: "
+       "0.12 s on the paper's DMR reverses faster but can stick-slip, design-notes).",
+       (ROBOT,), lo=0.0, hi=1.0, read_only=True),
     _p("odometry.odom_frame_id", STR, "odom", "", "Odometry's frame (header.frame_id).",
        (ODOMETRY,), read_only=True),
     _p("odometry.base_frame_id", STR, "base_link", "", "The robot's frame (child_frame_id).",
@@ -499,6 +516,12 @@ SCHEMA: tuple[Param, ...] = (
        read_only=True),
     _p("fake_robot.loss", DOUBLE, 0.0, "", "Probability that a joint state is not published "
        "(a lost sample).", (FAKE,), lo=0.0, hi=0.9, read_only=True),
+    _p("fake_robot.pause_period", DOUBLE, 0.0, "s", "Every this long after the first "
+       "non-zero command, no joint state is published for fake_robot.pause_duration (the plant "
+       "runs on): the controller's input timeout and its restart. 0: never.", (FAKE,),
+       lo=0.0, hi=3600.0, read_only=True),
+    _p("fake_robot.pause_duration", DOUBLE, 0.8, "s", "Length of each pause of "
+       "fake_robot.pause_period.", (FAKE,), lo=0.0, hi=3600.0, read_only=True),
     _p("watchdog.timeout", DOUBLE, 0.05, "s", "No command from the controller for this long: "
        "the watchdog publishes 0 on hardware.command_topic and holds it (republishes every "
        "timeout/2) until commands return.", (WATCHDOG,), lo=0.005, hi=10.0),

@@ -67,6 +67,12 @@ class CmdVelReference:
         v, w = self._target(now_ns)
         return [first, *self.limiter.preview(v, w, dt, n)]
 
+    def ahead(self, now_ns: int, dt: float, n: int) -> tuple[float, float]:
+        """The limited rate n steps after this one (after :meth:`rows` or :meth:`step`)
+        towards the target in force."""
+        v, w = self._target(now_ns)
+        return self.limiter.preview(v, w, dt, n)[-1]
+
     def at_rest(self) -> bool:
         """The target and the limited rates are 0 (nothing to track)."""
         return self._target_is_zero() and self.limiter.output == (0.0, 0.0)
