@@ -9,7 +9,10 @@ encoders at that rate gives them) with each period jittered by +-``fake_robot.ji
 lost with probability ``fake_robot.loss``; commands (Float64MultiArray on
 ``hardware.command_topic``, one value per ``hardware.command_joints``, divided by
 ``hardware.command_scale``) are applied at once and held without any timeout, as a
-forward_command_controller holds them. The true pose goes to ``ground_truth/odom``.
+forward_command_controller holds them. With ``fake_robot.pause_period`` the states stop for
+``fake_robot.pause_duration`` every period after the first non-zero command (the plant runs
+on): the controller's input timeout and restart under test. The true pose goes to
+``ground_truth/odom``.
 
 The plant steps on wall time: every tick it takes the steps of ``sample_time`` that are due
 (so a late tick is caught up, not lost). Runs until stopped.
@@ -63,6 +66,10 @@ class FakeRobot(Node):
         self._period = 1.0 / values["fake_robot.state_rate"]
         self._jitter, self._loss = values["fake_robot.jitter"], values["fake_robot.loss"]
         self._rng = random.Random(values["seed"] + 1)
+        self._pause_ns = (int(values["fake_robot.pause_period"] * 1e9),
+                          int(values["fake_robot.pause_duration"] * 1e9))
+        self._moving_since: int | None = None  # steady ns of the first non-zero command
+        self.paused_states = 0
         self.k = 0
         self._encoders = values["plant.encoder_counts"] > 0
         self._last_pos: tuple[float, list[float]] | None = None
@@ -88,6 +95,15 @@ class FakeRobot(Node):
             return
         self.u = np.clip(np.array(u), -self._supply, self._supply)
         self.commands += 1
+        if self._moving_since is None and np.any(self.u != 0.0):
+            self._moving_since = time.monotonic_ns()
+
+    def _paused(self, now: int) -> bool:
+        """Inside one of fake_robot.pause_period's pauses (none before the first one)."""
+        period, duration = self._pause_ns
+        if period == 0 or self._moving_since is None or now - self._moving_since < period:
+            return False
+        return (now - self._moving_since) % period < duration
 
     def _tick(self) -> None:
         now = time.monotonic_ns()
@@ -103,7 +119,10 @@ class FakeRobot(Node):
             # on its own schedule (a tick's lateness does not add up), back on time after a stall
             self._next_pub = max(self._next_pub, now - int(self._period * 1e9)) + int(
                 self._period * 1e9 * (1.0 + self._rng.uniform(-self._jitter, self._jitter)))
-            if self._loss and self._rng.random() < self._loss:
+            if self._paused(now):
+                self.paused_states += 1
+                self._publish_state(publish=False)  # the interface reads its encoders on
+            elif self._loss and self._rng.random() < self._loss:
                 self.lost += 1
             else:
                 self._publish_state()
@@ -111,7 +130,7 @@ class FakeRobot(Node):
             self._next_truth = now + int(TRUTH_EVERY_S * 1e9)
             self._publish_truth()
 
-    def _publish_state(self) -> None:
+    def _publish_state(self, publish: bool = True) -> None:
         p, msg = self.plant, self._msg
         msg.header.stamp = self.get_clock().now().to_msg()
         pos = wire.wire_order([float(a) for a in p.wheel_angles])
@@ -126,6 +145,8 @@ class FakeRobot(Node):
         self._last_pos = (t, pos)
         msg.position = pos
         msg.effort = wire.wire_order([p.torque_l, p.torque_r])
+        if not publish:
+            return
         self.state_pub.publish(msg)
         self.published += 1
 
