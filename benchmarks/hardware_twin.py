@@ -7,7 +7,8 @@ the friction feedforward and the slew). Deterministic; test_nodes_robot*.py meas
 over DDS (they agreed to 0.01 s: 0.88 / 0.87 s for the reversal without the feedforward).
 
     PYTHONPATH=. .venv/bin/python benchmarks/hardware_twin.py [--config PRESET] [--scale V]
-        [--set hardware.friction_feedforward=0.8 hardware.max_voltage_step=1.92 ...]
+        [--latency STEPS] [--only SCRIPT ...]
+        [--set hardware.friction_feedforward=0.5 hardware.max_voltage_step=1.92 ...]
 
 prints, per script and seed, each change's (limiter ramp, settle) in seconds, the largest
 command step, and for the pause script the worst step after the restarts.
@@ -46,7 +47,7 @@ NS = 1_000_000_000
 
 
 class Twin:
-    def __init__(self, config: str, sets: dict, seed: int) -> None:
+    def __init__(self, config: str, sets: dict, seed: int, latency: int = 0) -> None:
         vals = params.load(config, {"sample_time": 0.01, "reference.source": "cmd_vel",
                                     **LIMITS, **sets})
         self.h = vals["sample_time"]
@@ -68,6 +69,7 @@ class Twin:
         self.max_step = vals["hardware.max_voltage_step"]
         self.u_max = vals["controller.voltage_limit"]
         self.u = np.zeros(2)
+        self.applied = [np.zeros(2)] * (latency + 1)  # the commands on their way (plant steps)
         self.running = self.restart_due = False
         self.y = self.state_t = self.last_pos = None
         self.log: list[tuple[float, np.ndarray, np.ndarray]] = []  # t, limited [v, w], u
@@ -128,7 +130,8 @@ class Twin:
                 next_cmd += 0.1
             if k % ratio == 0:
                 self._step(t)
-            self.plant.step(self.u)
+            self.applied = [*self.applied[1:], self.u]
+            self.plant.step(self.applied[0])
             history = getattr(self.plant, "true_y", None)
             if history is not None and len(history) > 1:
                 del history[:-1]
@@ -175,15 +178,24 @@ def main() -> None:
     ap.add_argument("--config", default="config/dmr_robot.yaml")
     ap.add_argument("--scale", type=float, default=1.0, help="the scripts' v times this")
     ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--latency", type=int, default=0,
+                    help="plant steps (2.5 ms) between a command and its effect")
+    ap.add_argument("--only", nargs="*", default=None, help="scripts to run")
     ap.add_argument("--set", nargs="*", default=[])
     a = ap.parse_args()
     sets = params.parse_set(a.set)
     for seed in range(a.seeds):
         for name, script in SCRIPTS.items():
-            tw = Twin(a.config, sets, seed).run([(v * a.scale, w, d) for v, w, d in script])
+            if a.only is not None and name not in a.only:
+                continue
+            scaled = [(v * a.scale, w, d) for v, w, d in script]
+            tw = Twin(a.config, sets, seed, a.latency).run(scaled)
             print(f"{name:15s} seed {seed}: (ramp, settle) {tw.settle()}, "
                   f"largest step {tw.worst_step()} V")
-        tw = Twin(a.config, sets, seed).run([(0.4 * a.scale, 0.6, 7.0)], pause=(3.0, 3.8))
+        if a.only is not None:
+            continue
+        tw = Twin(a.config, sets, seed, a.latency).run([(0.4 * a.scale, 0.6, 7.0)],
+                                                       pause=(3.0, 3.8))
         print(f"{'pause 0.8 s':15s} seed {seed}: worst step after 3 s, the stop's 0 left out: "
               f"{tw.worst_step(3.0, stops=False)} V")
 

@@ -34,7 +34,7 @@
       command_scale: 1.0          # volts; a duty cycle in [-1, 1]: 1/supply, with
       command_limit: 0.0          #   command_limit 1.0
       max_voltage_step: 1.92      # V per step: 8 % of a 24 V supply (set yours)
-      friction_feedforward: 0.8   # the breakaway through the stick band (design-notes)
+      friction_feedforward: 0.5   # the breakaway through the stick band (design-notes)
     odometry:
       odom_frame_id: odom
       base_frame_id: base_link

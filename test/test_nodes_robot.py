@@ -32,7 +32,7 @@ SUPPLY_STEP = 0.08 * SUPPLY  # the issue's bound on a step: 1.92 V
 # robot_hardware.yaml's: commands slewed to 8 % of the supply a step, and the friction
 # feedforward for the breakaway through the stick band (docs/design-notes.md)
 HARDWARE = {"hardware.max_voltage_step": str(SUPPLY_STEP),
-            "hardware.friction_feedforward": "0.8"}
+            "hardware.friction_feedforward": "0.5"}
 
 
 class Timed:
@@ -125,8 +125,8 @@ def test_teleop_script_tracks_the_limited_command_then_brakes_when_the_stream_st
     and friction feedforward: after each change the robot's true [v, w] settles within BAND
     of the limited command (0.6 s after the limited command reached its new value, the
     target 0.3 s with room for the load; the
-    reversal of w through the yaw's stick band to -0.3 rad/s,
-    just outside it, within 2.5 s: not the target), no command step exceeds 8 % of the
+    reversal of w through the yaw's stick band to -0.3 rad/s, just outside it, 0.85 s: not
+    the target), no command step exceeds 8 % of the
     supply; the stream stops: 0 V within cmd_vel_timeout + the braking time (+0.3 s to come
     to rest), held."""
     from geometry_msgs.msg import TwistStamped
@@ -170,15 +170,14 @@ def test_teleop_script_tracks_the_limited_command_then_brakes_when_the_stream_st
             settle.append(settle_time((tl, yl), (tt, yt), at[0], t_end - 0.1, BAND))
         print(f"teleop: settle times after each change {settle} s")
         print("robot_controller:", probe.diag.get("/robot_controller"))
-        # the issue's target, 0.3 s: measured 0.0 s for the first two changes (0.0-0.13 s
+        # the issue's target, 0.3 s: 0.0 s offline for the first two changes (0.0-0.13 s
         # without the feedforward, the robot stuck in the stick band while w ramped from 0),
-        # and 0.54 s once at load 9 with two more processes beside: asserted 0.6 s.
-        # The reversal (+0.5 -> -0.3 rad/s) through the yaw's stick band (dmr.stick_band
-        # 0.25 rad/s, breakaway 4.4 N m): 0.54-0.56 s offline (0.87-0.88 s without the
-        # feedforward); -0.3 is just outside the band, where the breakaway's overshoot can
-        # fall back into it and stick again (design-notes: gain 1 gives 0.44 s but
-        # stick-slips in 1 of 12 runs; over DDS 0.44-1.44 s seen): asserted only to settle
-        # within 2.5 s of its 3 s, not the target
+        # 0.0 s over DDS, 0.54 s once at load 9: asserted 0.6 s. The reversal (+0.5 -> -0.3
+        # rad/s) through the yaw's stick band (dmr.stick_band 0.25 rad/s, breakaway 4.4 N m):
+        # 0.66-0.68 s offline with 0 or 10 ms of added latency (0.87-0.88 s without the
+        # feedforward, offline and over DDS); -0.3 is just outside the band, where a larger
+        # gain's breakaway overshoot falls back into it and stick-slips (design-notes):
+        # asserted 0.85 s, the target not met
         run = own(cmds.since(stopped_mono - 9.0))
         # at load 13-17 the joint states now and then paused for over input_timeout: 0 held
         # (a step down), then the law restarted from rest with the robot moving (a step of
@@ -188,7 +187,7 @@ def test_teleop_script_tracks_the_limited_command_then_brakes_when_the_stream_st
         if stale:
             print("teleop: the joint states paused beyond input_timeout (load)")
         else:
-            assert settle[0] <= 0.6 and settle[1] <= 0.6 and settle[2] <= 2.5, settle
+            assert settle[0] <= 0.6 and settle[1] <= 0.6 and settle[2] <= 0.85, settle
         assert max_step(run, to_zero=not stale) <= SUPPLY_STEP + 1e-3
         # the stream stopped: the limiter brakes from (0.2, -0.3) after the timeout (1 s)
         brake = 1.0 + max(0.2 / 1.0, 0.3 / 1.0) + 1.0 / 5.0  # v/d + d/j
@@ -339,5 +338,7 @@ def test_odometry_against_ground_truth_then_the_watchdog_stops_a_killed_controll
         # and as the probe saw it (DDS delivery twice, on a loaded machine: loose)
         assert after[0][0] - last <= 0.5, after[0][0] - last
         print(f"watchdog: {gap.group(1)} ms by its clock, {after[0][0] - last:.3f} s at the probe")
+        # the truth of the last 0.3 s (at load the probe's stream stalls now and then: wait)
+        probe.spin_until(lambda: truth.since(time.monotonic() - 0.3), 10, "the true pose")
         v = [abs(m.twist.twist.linear.x) for _, m in truth.since(time.monotonic() - 0.3)]
         assert v and max(v) < 0.05, v

@@ -24,6 +24,10 @@ the law's histories and model at the newest measured rates and blends its refere
 them into the command over RESTART_BLEND_S (core/loops/hold_recovery.py): a restart from rest
 with the robot moving made the first commands step.
 
+Beyond the law (core/loops/breakaway.py): ``hardware.friction_feedforward`` adds the voltage
+of the friction its model lacks at the reference (the breakaway through the stick band), and
+``hardware.max_voltage_step`` slews every published command but a stop.
+
 Also publishes ``limited_cmd_vel`` (TwistStamped: the reference the law tracks, its stamp
 the step's time) and /diagnostics once a second.
 """
