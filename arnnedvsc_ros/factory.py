@@ -219,6 +219,9 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
     return RobotLoopConfig(h=values["sample_time"], feedback=values["robot.feedback"],
                            filter_time_constant=values["robot.filter_time_constant"],
                            estimator_time_constant=values["robot.estimator_time_constant"],
+                           velocity_estimator=values["robot.velocity_estimator"],
+                           observer_time_constant=values["robot.observer_time_constant"],
+                           learning_source=values["robot.learning_source"],
                            learn=learn, learn_when_saturated=values["robot.learn_when_saturated"],
                            learning_dead_band=tuple(values["dmr.stick_band"])
                            if not values["robot.learn_in_stick_band"] else (0.0, 0.0),

@@ -309,7 +309,11 @@ def _bounded(text: str, width: int = REASON_CHARS) -> str:
 
 
 def require_dmr(values: Mapping[str, Any], who: str) -> None:
-    """The ROS nodes simulate and control the DMR; the NARMA examples run offline only."""
+    """The ROS nodes simulate and control the DMR; the NARMA examples, and learning from the
+    true rates, run offline only."""
     if values["plant.model"] != "dmr":
         raise ParameterError("plant.model", values["plant.model"],
                              f"the ROS {who} runs the DMR only (NARMA examples: arnnedvsc sim)")
+    if values["robot.learning_source"] == "truth":  # a node has no true rates to give it
+        raise ParameterError("robot.learning_source", "truth", f"the ROS {who} learns from "
+                             "what it measures: measured|observer (truth is for sim/sweep)")

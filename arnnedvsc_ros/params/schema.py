@@ -234,6 +234,19 @@ SCHEMA: tuple[Param, ...] = (
     _p("robot.estimator_time_constant", DOUBLE, 0.0, "s", "Velocity estimator: first-order "
        "low-pass on the measured [v, w] before the law (encoder rates are quantised); 0: "
        "none.", (CTRL,), lo=0.0, hi=1.0, read_only=True),
+    _p("robot.velocity_estimator", STR, "lowpass", "", "The rates the robot loop's model "
+       "error is taken on. lowpass: the measured [v, w] through robot.estimator_time_constant; "
+       "observer: a position-velocity observer on the encoder counts that predicts the rate "
+       "with the nominal model and the applied voltage (core/loops/velocity_observer.py).",
+       (CTRL,), choices=("lowpass", "observer"), read_only=True),
+    _p("robot.observer_time_constant", DOUBLE, 0.01, "s", "The velocity observer's two "
+       "error poles at exp(-h / this) (robot.velocity_estimator observer, or "
+       "robot.learning_source observer).", (CTRL,), lo=0.0025, hi=1.0, read_only=True),
+    _p("robot.learning_source", STR, "measured", "", "robot.learning_law innovation: the "
+       "rates the network's one-step model error is computed on. measured: the measured "
+       "[v, w]; observer: the velocity observer's estimate; truth: the simulated robot's "
+       "true rates (offline only, `sim`/`sweep`: the most any velocity estimate could give "
+       "the learning).", (CTRL,), choices=("measured", "observer", "truth"), read_only=True),
     _p("robot.learning_law", STR, "paper", "", "How the network learns. paper: the "
        "Lyapunov laws (17)-(21) driven by S(k-d), with Psi (27) in the control; innovation: "
        "normalised gradient descent of the network's estimate on the model error (with "

@@ -67,6 +67,11 @@ from arnnedvsc_ros.core.loops.pose_loop import (
     odometry_step,
     pose_error,
 )
+from arnnedvsc_ros.core.loops.velocity_observer import (
+    ObserverState,
+    observer_gains,
+    observer_state,
+)
 
 # [s] the window of the running mean of the one-step error's squared sample-to-sample change,
 # which sets the learning rate (long against the 2.5 ms of encoder noise, short against a
@@ -82,6 +87,13 @@ class RobotLoopConfig:
     feedback: str = "measured"          # measured | model
     filter_time_constant: float = 0.1   # s, IMC filter
     estimator_time_constant: float = 0.0  # s, 0: none
+    # lowpass: Yf the measurement through the low-pass above; observer: the model-based
+    # position-velocity observer's estimate (core/loops/velocity_observer.py)
+    velocity_estimator: str = "lowpass"
+    observer_time_constant: float = 0.01  # s, both poles of the observer's error
+    # the rates the learning's one-step error is computed on: measured | observer | truth
+    # (the simulated robot's true rates, offline only: the most any estimate could give)
+    learning_source: str = "measured"
     learn: bool = False                 # innovation learning (needs an ARNNEDVSC law)
     learn_when_saturated: bool = True
     # no learning on a channel whose measured rate is inside this band (the stick band:
@@ -116,6 +128,16 @@ class RobotLoop:
             raise ValueError("robot.feedback model needs the causal mode (a one-step prediction)")
         if law.n != 2 or not law.model_compiled:
             raise ValueError("the robot loop needs a compiled nominal model with n = 2")
+        if cfg.velocity_estimator not in ("lowpass", "observer"):
+            raise ValueError("robot.velocity_estimator must be lowpass|observer, not "
+                             f"{cfg.velocity_estimator!r}")
+        sources = {"measured": rk.LEARN_MEASURED, "observer": rk.LEARN_OBSERVER,
+                   "truth": rk.LEARN_TRUTH}
+        if cfg.learning_source not in sources:
+            raise ValueError("robot.learning_source must be measured|observer|truth, not "
+                             f"{cfg.learning_source!r}")
+        obs_control = cfg.velocity_estimator == "observer"
+        l1, l2 = observer_gains(cfg.h, cfg.observer_time_constant)
         self.law, self.cfg = law, cfg
         self.compute_delay = law.compute_delay
         h = cfg.h
@@ -126,7 +148,7 @@ class RobotLoop:
             h=float(h), model_feedback=model_fb,
             a_f=1.0 - math.exp(-h / cfg.filter_time_constant),
             a_e=1.0 - math.exp(-h / cfg.estimator_time_constant)
-            if cfg.estimator_time_constant > 0.0 else 1.0,
+            if cfg.estimator_time_constant > 0.0 and not obs_control else 1.0,
             a_l=1.0 - math.exp(-h / cfg.learning_filter_time_constant),
             learn=bool(cfg.learn), learn_sat=bool(cfg.learn_when_saturated),
             band=np.array(cfg.learning_dead_band, float).reshape(2),
@@ -139,7 +161,10 @@ class RobotLoop:
             a_s=1.0 - math.exp(-h / cfg.model_correction_slow_time_constant) if correct
             else 0.0,
             half_track=float(cfg.half_track) if pose is not None else 0.0,
-            wheel_max=float(cfg.wheel_speed_limit) if pose is not None else 0.0)
+            wheel_max=float(cfg.wheel_speed_limit) if pose is not None else 0.0,
+            observe=obs_control or cfg.learning_source == "observer",
+            observer_control=obs_control, learn_source=sources[cfg.learning_source],
+            l1=l1, l2=l2)
         self.reset()
 
     # The law's tunables (gains, beta_tilde, ns1, ns2, bias, rnn, model) are the wrapped law's:
@@ -168,7 +193,9 @@ class RobotLoop:
         self.learning_queue = rk.LearningQueue(
             np.zeros((p + 1, 2)), np.zeros((p + 1, lst.shape[0])), np.zeros(p + 1),
             np.zeros(p + 1), np.zeros((m.ny + 1, 2)), np.zeros((m.nu + 1, 2)))
-        self._scr = rk.LoopScratch(np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)))
+        self._scr = rk.LoopScratch(np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)),
+                                   np.full(2, np.nan))
+        self.observer_state = observer_state(m.ny, m.nu)
         self._coasted = False  # coast() ran since the last step: the estimator is current
 
     def restart(self, y: np.ndarray, u: np.ndarray | None = None,
@@ -208,6 +235,7 @@ class RobotLoop:
         if self.cfg.feedback == "model":
             rs.z1[:] = c0
             rs.z2[:] = c0
+        self.observer_state.has[0] = 0.0  # restarts at the next measurement
         lq = self.learning_queue
         lq.valid[:] = 0.0
         lq.comps[:] = 0.0
@@ -266,18 +294,24 @@ class RobotLoop:
         rs.yd_prev[0], rs.yd_prev[1], rs.has_yd_prev[0] = yd0[0], yd0[1], 1.0
 
     def records(self) -> tuple[rk.RobotParams, rk.LoopState, rk.LearningQueue,
-                               rk.LoopScratch]:
+                               rk.LoopScratch, ObserverState]:
         """The records ``robot_step`` reads before (y, yd, out, law), in its order."""
-        return (self.robot_params, self.loop_state, self.learning_queue, self._scr)
+        return (self.robot_params, self.loop_state, self.learning_queue, self._scr,
+                self.observer_state)
+
+    def set_truth(self, y_true: np.ndarray) -> None:
+        """The robot's true Y(k) for the next step (an offline driver's; read only with
+        robot.learning_source truth)."""
+        self._scr.y_true[:] = y_true[:2]
 
     @staticmethod
     def dummy_records() -> tuple:
         """Placeholders of :meth:`records`' types (for a driver running no robot loop)."""
         z1, z2 = np.zeros(1), np.zeros((1, 1))
         params = rk.RobotParams(0.0, False, 0.0, 0.0, 0.0, False, False, z1, False, z1, z1, z1,
-                                0.0, 0.0, 0.0, 0.0, 0.0)
+                                0.0, 0.0, 0.0, 0.0, 0.0, False, False, 0, 0.0, 0.0)
         return (params, rk.loop_state(), rk.LearningQueue(z2, z2, z1, z1, z2, z2),
-                rk.LoopScratch(z2, z2, z2))
+                rk.LoopScratch(z2, z2, z2, z1), observer_state(1, 1))
 
     # -- the trace values (odometry poses, model error, learned correction) -------------------
     @property

@@ -25,6 +25,7 @@ from arnnedvsc_ros.core.loops.pose_loop import (
     odometry_of,
     pose_error_of,
 )
+from arnnedvsc_ros.core.loops.velocity_observer import ObserverState, observe
 from arnnedvsc_ros.core.network.rnn_kernel import offsets, rnn_update_innovation
 from arnnedvsc_ros.core.plants.nominal_kernel import model_eval
 
@@ -49,6 +50,11 @@ class RobotParams(NamedTuple):
     a_s: float  # its slow part's
     half_track: float
     wheel_max: float  # the pose correction's wheel-speed bound (0: none)
+    observe: bool  # run the velocity observer (core/loops/velocity_observer.py)
+    observer_control: bool  # robot.velocity_estimator observer: Yf is its estimate
+    learn_source: int  # robot.learning_source: LEARN_MEASURED | LEARN_OBSERVER | LEARN_TRUTH
+    l1: float  # the observer's gains
+    l2: float
 
 
 class LoopState(NamedTuple):
@@ -97,11 +103,17 @@ class LearningQueue(NamedTuple):
 
 
 class LoopScratch(NamedTuple):
-    """Work arrays."""
+    """Work arrays, and the true rates of this step (an offline driver's, for
+    robot.learning_source truth)."""
 
     ydm: np.ndarray  # (p+2, 2) the law's reference rows
     vec: np.ndarray  # (4, 2)
     f2: np.ndarray  # (2, 2)
+    y_true: np.ndarray  # (2,) the robot's true Y(k)
+
+
+# robot.learning_source: what the learning's one-step error is computed on
+LEARN_MEASURED, LEARN_OBSERVER, LEARN_TRUTH = 0, 1, 2
 
 
 WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets learning in
@@ -109,7 +121,8 @@ WARM_UP = 20.0  # samples of the one-step error seen before the noise scale lets
 
 @njit
 def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScratch,
-               y: np.ndarray, yd: np.ndarray, out: co.ControlOut, law: lk.Law) -> int:
+               ob: ObserverState, y: np.ndarray, yd: np.ndarray, out: co.ControlOut,
+               law: lk.Law) -> int:
     """``y`` = the measured Y(k); ``yd[i]`` = Y_d(k+i), i = 0..p+1; returns the law's status.
 
     The parts, in order: the poses and the outer loop's correction (:func:`pose_correction`),
@@ -118,10 +131,12 @@ def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScrat
     (:func:`queue_step`) and the model's next output.
     """
     yh = law.state.y_hist
-    ydm, vec, f2 = scr
+    ydm, vec, f2, y_true = scr
     yf, yhat, f1, err = vec[0], vec[1], vec[2], vec[3]
     sh0, sh1 = pose_correction(cp, rs, y, yd)
-    estimate_of(cp, rs, y, yf)
+    if cp.observe:
+        observe(ob, law.model, cp.h, cp.l1, cp.l2, y, law.state.u_hist[law.params.preview])
+    estimate_of(cp, rs, ob.v if cp.observer_control else y, yf)
     for j in range(yd.shape[0]):
         ydm[j, 0], ydm[j, 1] = yd[j, 0], yd[j, 1]
     if not cp.model_feedback:  # measured feedback: the law on the estimate
@@ -131,7 +146,12 @@ def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScrat
     model_error(cp, rs, yh, yf, yhat, sh0, sh1)
     learn = cp.learn
     if learn:
-        learn_one_step(cp, rs, lq, law, y, f1, f2, err)
+        y_learn = y
+        if cp.learn_source == LEARN_OBSERVER:
+            y_learn = ob.v
+        elif cp.learn_source == LEARN_TRUTH:
+            y_learn = y_true
+        learn_one_step(cp, rs, lq, law, y_learn, f1, f2, err)
     ydm[:, 0] += rs.z2[0]
     ydm[:, 1] += rs.z2[1]
     status = lk.law_step(law, yhat, ydm, out)
@@ -178,7 +198,8 @@ def pose_correction(cp: RobotParams, rs: LoopState, y: np.ndarray, yd: np.ndarra
 
 @njit
 def estimate_of(cp: RobotParams, rs: LoopState, y: np.ndarray, yf: np.ndarray) -> None:
-    """The estimate F_e Y (the first-order low-pass of the measurement) into ``yf``."""
+    """The estimate F_e Y (the first-order low-pass of ``y``: the measurement, or the
+    observer's estimate with a_e = 1) into ``yf``."""
     if rs.has_yf[0] == 0.0:
         rs.yf[0], rs.yf[1], rs.has_yf[0] = y[0], y[1], 1.0
     else:

@@ -57,7 +57,7 @@ def closed_loop(kind: int, law: lk.Law, robot: tuple, pp: PiParams, z: PiState, 
     the law's status (SINGULAR) and the step it stopped at; or LAW_DIVERGED / PLANT_DIVERGED
     and the step whose output / whose period's plant state was unsound (``simulate``'s
     checks: ``co.out_finite`` of the output, ``dk.runaway_of`` with ``bounds``)."""
-    cp, rs, lq, rscr = robot
+    cp, rs, lq, rscr, ob = robot
     sp, ss, st, c0, c1, fifo = plant
     steps = ys.shape[0]
     out = co.control_out_like(outs)
@@ -72,7 +72,8 @@ def closed_loop(kind: int, law: lk.Law, robot: tuple, pp: PiParams, z: PiState, 
         if kind == LAW:
             status = lk.law_step(law, y, yd, out)
         elif kind == ROBOT:
-            status = robot_step(cp, rs, lq, rscr, y, yd, out, law)
+            rscr.y_true[0], rscr.y_true[1] = true_y[k, 0], true_y[k, 1]
+            status = robot_step(cp, rs, lq, rscr, ob, y, yd, out, law)
         else:
             pi_step(pp, z, y, yd, out)
         if status != 0:

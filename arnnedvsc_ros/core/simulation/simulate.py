@@ -127,12 +127,16 @@ def simulate(controller: Controller, plant: Plant, reference: Reference, steps: 
     y_est = np.full((steps, n), math.nan) if hasattr(controller, "estimate") else None
     out_record = getattr(controller, "out_record", None)
     plant_check = getattr(plant, "divergence", None)
+    set_truth = getattr(controller, "set_truth", None)
     divergence = None
     for k in range(steps):
         if has_pose:
             pose[k] = plant.pose
         if true_rates:
             y_true[k] = plant.v, plant.w
+        if set_truth is not None:  # the robot's true Y(k), as the fast driver hands it
+            set_truth(plant.true_y[k] if hasattr(plant, "true_y") else
+                      (y_true[k] if true_rates else y))
         out = controller.step(y, yd_table[k:k + offs + 1])
         cols["y"][k], cols["yd"][k] = y, yd_table[k]
         cols["u"][k], cols["u_eq"][k], cols["u_sw"][k], cols["s"][k] = (
