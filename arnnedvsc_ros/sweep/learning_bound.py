@@ -25,7 +25,7 @@ from arnnedvsc_ros.sweep.robustness import (
     known_model_tasks,
 )
 from arnnedvsc_ros.sweep.robustness_page import ratio, table
-from arnnedvsc_ros.sweep.robustness_report import _errors
+from arnnedvsc_ros.sweep.robustness_report import add_errors
 from arnnedvsc_ros.sweep.summary import summarise
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
@@ -42,7 +42,7 @@ def robot_rows(rows: Sequence[dict[str, Any]], values: Mapping[str, Mapping[str,
     """The rows with the page's errors and relative sizes (``values``: key -> parameters)."""
     for r in rows:
         vals = values[r["key"]]
-        _errors(r, 0.5 * vals["dmr.wheel_separation"], vals["sim.duration"],
+        add_errors(r, 0.5 * vals["dmr.wheel_separation"], vals["sim.duration"],
                 vals["reference.ramp_time"])
         add_relative(r, vals)
     return list(rows)

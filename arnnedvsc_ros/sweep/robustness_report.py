@@ -30,7 +30,8 @@ BOXES = (("err", "whole-run tracking error [m/s]"),
          ("du_max", "largest |dU| after 0.1 s [V]"))
 
 
-def _errors(row: dict[str, Any], half: float, duration: float, ramp: float) -> None:
+def add_errors(row: dict[str, Any], half: float, duration: float, ramp: float) -> None:
+    """The row's whole-run and after-the-ramp [v, w] errors and the ramp's share of them."""
     row["err"] = tracking_error(row, half)
     row["err_after"] = tracking_error(row, half, after_ramp=True)
     row["ramp_share"] = ramp_share(row["err"], row["err_after"], duration, ramp)
@@ -48,7 +49,7 @@ def paper_fields(meta: Mapping[str, Any], runs: Sequence[Any], rows: list[dict[s
     """The paper robot's study: its template fields, its table, box plots and figures."""
     half = 0.5 * meta["wheel_separation"]
     for r in rows:
-        _errors(r, half, meta["duration"], meta["ramp"])
+        add_errors(r, half, meta["duration"], meta["ramp"])
         r["fail"] = failed(r)
     write_table(rows, out)
     pngs = box_plots(rows, out, metrics=BOXES, dpi=80)
@@ -111,7 +112,7 @@ def gallery_fields(meta: Mapping[str, Any], gallery: Mapping[str, Sequence[Any]]
             at = (r["scenario"], r["seed"])
             if at not in floors:  # the same circle and true wheels for every controller
                 floors[at] = odometry_floor(vals) if r["controller"] != KNOWN else 0.0
-            _errors(r, 0.5 * preset["dmr.wheel_separation"], vals["sim.duration"],
+            add_errors(r, 0.5 * preset["dmr.wheel_separation"], vals["sim.duration"],
                     vals["reference.ramp_time"])
             gp.add_relative(r, vals, floors[at])
             r["robot"] = name
