@@ -402,41 +402,48 @@ def test_runner_reports_a_stalled_lockstep_clock_naming_what_it_waits_for(tmp_pa
     import subprocess
     import sys
 
-    from ros_helpers import CONFIG, REPO, process_env
+    from ros_helpers import CONFIG, REPO, Probe, ros_domain
+    from sensor_msgs.msg import JointState
 
-    proc = subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config",
-                             str(CONFIG), "--mode", "lockstep", "--duration", "600", "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=process_env(tmp_path), cwd=REPO, start_new_session=True)
-    stopped: list[int] = []
-    try:
-        end = time.monotonic() + 90
-        ctrl = None
-        while ctrl is None and time.monotonic() < end and proc.poll() is None:
-            time.sleep(0.5)
+    with ros_domain(tmp_path) as env:
+        env = dict(env, PYTHONPATH=f"{REPO}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+        probe = Probe()
+        probe.collect(JointState, "/wheel_states")
+        proc = subprocess.Popen([sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config",
+                                 str(CONFIG), "--mode", "lockstep", "--duration", "600",
+                                 "--quiet"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=env, cwd=REPO, start_new_session=True)
+        stopped: list[int] = []
+        try:
+            # stop the controller once the clock runs (a fixed wait could fall before the
+            # plant's start under load: the run then fails on its start timeout instead)
+            probe.spin_until(lambda: len(probe.got["/wheel_states"]) >= 400
+                             or proc.poll() is not None, 120, "the lock-step clock to run")
+            assert proc.poll() is None, proc.communicate()[1]
             ctrl = next((c for c in _children(proc.pid)
                          if "arnnedvsc_ros.nodes.controller" in _cmdline(c)), None)
-        assert ctrl is not None, "no controller process"
-        time.sleep(8.0)  # running (the plant waits for the controller before sample 0)
-        os.kill(ctrl, signal.SIGSTOP)  # the controller stops answering: the clock stalls
-        stopped.append(ctrl)
-        t0 = time.monotonic()
-        _out, err = proc.communicate(timeout=60)
-        waited = time.monotonic() - t0
-        assert proc.returncode not in (0, None), err
-        assert "the simulated clock stalled at t = " in err, err
-        assert "waits for the controller's motor_voltages answer" in err, err
-        assert waited < 20.0, waited
-        assert "Traceback" not in err, err
-    finally:
-        for pid in stopped:
-            try:
-                os.kill(pid, signal.SIGCONT)
-            except ProcessLookupError:
-                pass
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+            assert ctrl is not None, "no controller process"
+            os.kill(ctrl, signal.SIGSTOP)  # the controller stops answering: the clock stalls
+            stopped.append(ctrl)
+            t0 = time.monotonic()
+            _out, err = proc.communicate(timeout=60)
+            waited = time.monotonic() - t0
+            assert proc.returncode not in (0, None), err
+            assert "the simulated clock stalled at t = " in err, err
+            assert "waits for the controller's motor_voltages answer" in err, err
+            assert waited < 20.0, waited
+            assert "Traceback" not in err, err
+        finally:
+            probe.close()
+            for pid in stopped:
+                try:
+                    os.kill(pid, signal.SIGCONT)
+                except ProcessLookupError:
+                    pass
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
 
 
 def test_a_flood_is_counted_with_what_the_transport_lost_and_tracking_recovers(tmp_path):
