@@ -1,4 +1,4 @@
-"""The controller's in-place read of a serialized Odometry against rclpy's own decoding."""
+"""nodes/cdr.py against rclpy's own serialization: the in-place reads and writes."""
 
 from __future__ import annotations
 
@@ -38,3 +38,82 @@ def test_big_endian_or_short_data_is_left_to_the_ordinary_decoding():
     assert odometry_rates(b"\x00\x01\x00\x00" + bytes(8)) is None
     # a string length past the end
     assert odometry_rates(b"\x00\x01\x00\x00" + b"\xff" * 12 + bytes(8)) is None
+
+
+# --- the writers and readers of the loop's other messages, against rclpy's own (de)serialization
+
+def _stamp_ns(rng) -> int:
+    return int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 10**9))
+
+
+@pytest.mark.parametrize("names, n_pos, n_vel, n_eff", [
+    (["left_wheel_joint", "right_wheel_joint"], 2, 2, 2), (["a"], 1, 0, 0),
+    (["wheel_l", "x" * 7, "abc"], 3, 3, 0), ([f"label{i}" for i in range(28)], 28, 0, 0)])
+def test_joint_state_bytes_are_what_rclpy_decodes(names, n_pos, n_vel, n_eff):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+
+    from arnnedvsc_ros.nodes.cdr import JointStateBytes, joint_state
+
+    writer = JointStateBytes(names, n_pos, n_vel, n_eff)
+    rng = np.random.default_rng(n_pos * 7 + n_vel)
+    for _ in range(10):
+        ns = _stamp_ns(rng)
+        vals = [rng.normal(size=n).tolist() for n in (n_pos, n_vel, n_eff) if n]
+        m = deserialize_message(writer.pack(ns, *vals), JointState)
+        assert m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec == ns
+        assert list(m.name) == names and m.header.frame_id == ""
+        got = [list(m.position), list(m.velocity), list(m.effort)]
+        assert [g for g in got if g] == vals
+        # the reader on rclpy's own bytes (an independent writer, with a frame id)
+        m.header.frame_id = "base_link" * (n_pos % 3)
+        assert joint_state(serialize_message(m)) == (ns, names, tuple(m.velocity))
+
+
+def test_odometry_bytes_are_what_rclpy_decodes():
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    from arnnedvsc_ros.nodes.cdr import OdometryBytes
+
+    rng = np.random.default_rng(5)
+    for frame, child in (("odom", "base_link"), ("", "b"), ("abcde", "")):
+        writer = OdometryBytes(frame, child)
+        ns = _stamp_ns(rng)
+        x, y, qz, qw, v, w = rng.normal(size=6)
+        m = deserialize_message(writer.pack(ns, x, y, qz, qw, v, w), Odometry)
+        assert (m.header.frame_id, m.child_frame_id) == (frame, child)
+        assert m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec == ns
+        p, t = m.pose.pose, m.twist.twist
+        assert [p.position.x, p.position.y, p.position.z] == [x, y, 0.0]
+        assert [p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w] \
+            == [0.0, 0.0, qz, qw]
+        assert [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z] \
+            == [v, 0.0, 0.0, 0.0, 0.0, w]
+        assert not any(m.pose.covariance) and not any(m.twist.covariance)
+
+
+@pytest.mark.parametrize("label", ["", "a", "ab", "abc", "answers=1", "answers=" + "9" * 19])
+@pytest.mark.parametrize("data", [[], [1.5], [1.5, -2.5], [0.1, 0.2, 0.3]])
+def test_multi_array_bytes_round_trip_through_rclpy(label, data):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from arnnedvsc_ros.nodes.cdr import float64_multi_array, multi_array
+
+    m = deserialize_message(float64_multi_array(label, data), Float64MultiArray)
+    assert [(d.label, d.size, d.stride) for d in m.layout.dim] == [(label, len(data), len(data))]
+    assert list(m.data) == data and m.layout.data_offset == 0
+    theirs = Float64MultiArray(data=data)
+    theirs.layout.dim = [MultiArrayDimension(label=label, size=7, stride=3),
+                         MultiArrayDimension(label="second", size=1, stride=1)]
+    assert multi_array(serialize_message(theirs)) == ([label, "second"], tuple(data))
+    assert multi_array(serialize_message(Float64MultiArray(data=data))) == ([], tuple(data))
+
+
+def test_the_readers_refuse_short_or_big_endian_data():
+    from arnnedvsc_ros.nodes.cdr import joint_state, multi_array
+
+    for read in (joint_state, multi_array):
+        assert read(b"\x00\x00\x00\x00" + bytes(64)) is None  # CDR_BE
+        assert read(b"\x00\x01\x00\x00" + b"\xff" * 40) is None  # counts past the end

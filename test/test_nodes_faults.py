@@ -498,7 +498,7 @@ def test_a_poisoned_law_is_reset_said_and_resumes(capfd):
 
         def step():
             nonlocal k
-            node._on_state(_state_msg(k * h_ns, [1.0, 1.0]))
+            node._on_state(serialize_message(_state_msg(k * h_ns, [1.0, 1.0])))
             k += 1
 
         for _ in range(20):

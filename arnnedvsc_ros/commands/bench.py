@@ -35,8 +35,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "source tree (e.g. main's, from git archive) instead of this one")
 
 
-def step_times(controller: str, steps: int) -> np.ndarray:
-    """Microseconds of each controller step in a closed loop on the DMR (plant not timed)."""
+def step_times(controller: str, steps: int, pace_s: float = 0.0) -> np.ndarray:
+    """Microseconds of each controller step in a closed loop on the DMR (plant not timed).
+    ``pace_s`` > 0: sleep that long before each step, as a node does between samples (its
+    caches go cold: the same step then takes ~3x as long here)."""
     values = params.load(CONFIG, {"controller.type": controller})
     ctrl = factory.build_controller(values)
     plant = factory.build_plant(values)
@@ -47,6 +49,8 @@ def step_times(controller: str, steps: int) -> np.ndarray:
     y = plant.reset()
     clock = time.perf_counter_ns
     for k in range(steps):
+        if pace_s > 0.0:
+            time.sleep(pace_s)
         t0 = clock()
         u = ctrl.step(y, yd[k:k + offs + 1]).u
         out[k] = (clock() - t0) / 1000.0
@@ -75,13 +79,39 @@ def core_figures(steps: int) -> dict[str, float]:
     fig["sim60_realtime_factor"] = 60.0 / fig["sim60_wall_s"]
     fig["arnnedvsc_over_dvsc_step_ratio"] = (fig["arnnedvsc_step_us_median"]
                                              / fig["dvsc_step_us_median"])
+    h = params.load(CONFIG)["sample_time"]
+    print(f"  timing {PACED_STEPS} arnnedvsc steps, one per {h * 1e3:g} ms ...", file=sys.stderr,
+          flush=True)
+    fig["arnnedvsc_step_us_paced_median"] = float(np.median(
+        step_times("arnnedvsc", PACED_STEPS, pace_s=h)[PACED_STEPS // 10:]))
     return fig
+
+
+PACED_STEPS = 2000  # 5 s at 400 Hz
+
+
+def node_ratios(fig: dict[str, float]) -> dict[str, float]:
+    """The controller node's compute p50 (real time, ordinary scheduling) over the law's step
+    in this run: back to back (``arnnedvsc_step_us_median``) and paced like the node
+    (``arnnedvsc_step_us_paced_median``); only when both sections ran."""
+    out: dict[str, float] = {}
+    node = fig.get("rt_compute_p50_us")
+    for key, name in (("arnnedvsc_step_us_median", "rt_compute_over_law_step_ratio"),
+                      ("arnnedvsc_step_us_paced_median", "rt_compute_over_paced_law_step_ratio")):
+        if node is not None and fig.get(key):
+            out[name] = node / fig[key]
+    return out
 
 
 TARGETS = {
     "arnnedvsc_step_us_median": ("<=", 50.0),
     "arnnedvsc_step_us_p99": ("<=", 150.0),
     "sim60_wall_s": ("<=", 2.0),
+    # CPU seconds per simulated second, while the loop runs (issue 20 item 5)
+    "cpu_controller_per_sim_s": ("<=", 0.20),
+    "cpu_plant_per_sim_s": ("<=", 0.20),
+    "cpu_trajectory_per_sim_s": ("<=", 0.05),
+    "rt_compute_over_law_step_ratio": ("<=", 2.0),
     "rt_late_fraction": ("<=", 0.001),
     "rt_latency_p99_ms": ("<=", 1.0),
     "lockstep_realtime_factor": (">=", 10.0),
@@ -134,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
             fig.update(bench(baseline=args.baseline))
         else:
             fig.update(bench())
+    fig.update(node_ratios(fig))
     print(table(fig))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -58,7 +58,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, Header
 
 from arnnedvsc_ros import factory, params, warmup
 from arnnedvsc_ros.core.loops.hold_recovery import NO_REFERENCE, HoldRecovery
@@ -79,7 +79,12 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
-from arnnedvsc_ros.nodes.cdr import odometry_rates
+from arnnedvsc_ros.nodes.cdr import (
+    JointStateBytes,
+    float64_multi_array,
+    joint_state,
+    odometry_rates,
+)
 from arnnedvsc_ros.nodes.controller_diagnostics import ControllerDiagnostics
 from arnnedvsc_ros.nodes.controller_state import state_values
 from arnnedvsc_ros.nodes.hold_policy import HoldPolicy
@@ -89,6 +94,17 @@ from arnnedvsc_ros.nodes.law_guard import FAILED, LawGuard
 from arnnedvsc_ros.nodes.reference_buffer import CAPACITY, ReferenceBuffer
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 from arnnedvsc_ros.nodes.run_stamps import RunStamps
+
+
+def _decoded_state(raw: bytes) -> tuple[int, list[str], list[float]] | None:
+    """(stamp ns, name, velocity) of a state rclpy decodes (big-endian CDR); None if it
+    cannot."""
+    try:
+        msg = deserialize_message(raw, JointState)
+    except Exception:
+        return None
+    st = msg.header.stamp
+    return st.sec * 1_000_000_000 + st.nanosec, list(msg.name), list(msg.velocity)
 
 
 class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
@@ -118,7 +134,7 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
                                 max_lag=0.8 * CAPACITY * self.h)
         self._pending: tuple[int, np.ndarray] | None = None  # lock-step: state awaiting refs
         self._last_stamp = -1
-        self._last_answer: Float64MultiArray | None = None
+        self._last_answer: bytes | None = None  # serialized motor_voltages
         self._last_state_rx: int | None = None
         self.u = np.zeros(2)
         self._caught_up_ns = -1
@@ -128,28 +144,27 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
         self._epoch: int | None = None  # the plant's current run, from plant/epoch
         self._misfit_logged: set[str] = set()
         self._reset_logged_ns = 0
-        # reused messages: building them is a good part of a step's Python time
-        self._cmd = Float64MultiArray()
-        self._cmd_dim = MultiArrayDimension(label="", size=2, stride=2)
-        self._cmd.layout.dim = [self._cmd_dim]
-        self._st = JointState()
-        self._st.name = list(wire.STATE_LABELS)
+        # serialized in place (nodes/cdr.py): building message objects was a good part of a
+        # step's Python time
+        self._st = JointStateBytes(list(wire.STATE_LABELS), len(wire.STATE_LABELS))
 
         # a deep writer (the plant reads shallow): a recorder that lags loses nothing
         self.cmd_pub = publisher(self, Float64MultiArray, wire.MOTOR_VOLTAGES, RECORD_QOS)
         self.state_pub = publisher(self, JointState, wire.CONTROLLER_STATE, RECORD_QOS)
         self.diag_pub = publisher(self, DiagnosticArray, wire.DIAGNOSTICS, 10)
+        # raw: stamps, names and rates read in place (nodes/cdr.py), not whole messages
         self.state_sub = hot(subscription(self, JointState, wire.WHEEL_STATES, self._on_state,
-                                          deeper(STATE_QOS), message_lost=self._lost_states))
-        # raw: the stamp and two rates read in place (nodes/cdr.py), not a whole Odometry
+                                          deeper(STATE_QOS), message_lost=self._lost_states,
+                                          raw=True))
         self.ref_sub = subscription(self, Odometry, wire.REFERENCE, self._on_reference,
                                     deeper(reference_qos(wire.REFERENCE_DEPTH)),
                                     message_lost=self._lost_refs, raw=True)
         guard_of(self).on_epoch(self._on_epoch)  # the plant's epochs only (plant_guard)
         if self.lockstep:
             hot(self.ref_sub)  # the plant may be waiting for a state that waits for these
-        # real time: the reference is 40 samples ahead; its bursts are taken right after an
-        # answer (LeanExecutor's cold path), not between a state and its answer
+        # real time: the reference is 40 samples ahead; its bursts are taken after the state
+        # subscription (LeanExecutor serves hot entities first), not between a state and its
+        # answer
         steady = steady_clock()
         if not self.lockstep:
             self.create_timer(min(0.01, values["controller.input_timeout"] / 2.0),
@@ -211,14 +226,17 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
         if not self._reference_fits(ns) or not self.refs.add(ns, v, w):
             self.misstamped_refs += 1  # not this run's, or older than the whole buffer
 
-    def _usable(self, msg: JointState) -> tuple[int, np.ndarray] | None:
-        """(stamp, [v, w]) of a state the law may take; None (counted) if it is malformed,
-        implausible or stamped outside the current run."""
-        y = self.filter.state(msg.name, msg.velocity)
+    def _usable(self, raw: bytes) -> tuple[int, np.ndarray] | None:
+        """(stamp, [v, w]) of a serialized state the law may take; None (counted) if it is
+        malformed, implausible or stamped outside the current run."""
+        got = joint_state(raw)
+        if got is None:  # not little-endian CDR: the ordinary decoding
+            got = _decoded_state(raw)
+        y = None if got is None else self.filter.state(got[1], got[2])
         if y is None:
             self.dropped_states += 1
             return None
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        ns = got[0]
         why = self._state_misfit(ns)
         if why is not None:
             self.misstamped_states += 1
@@ -229,9 +247,9 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
             return None
         return ns, y
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, raw: bytes) -> None:
         refuse_if_shared(self, self.cmd_pub)  # before the first answer: a second controller?
-        got = self._usable(msg)
+        got = self._usable(raw)
         if not self.lockstep:
             # real time: answer the newest usable state; older ones still queued are stale
             # (skipped), unusable ones are dropped and counted
@@ -322,17 +340,13 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
         # the command first: the plant waits for it; the rest is for recorders. On the wire
         # (command and controller/state) in REP-103 order; the law's u is in core's
         u0, u1 = wire.wire_order((float(u[0]), float(u[1])))  # the robot's left, right
-        cmd = self._cmd
-        self._cmd_dim.label = wire.answer_label(ns)
-        cmd.data = [u0, u1]
+        cmd = float64_multi_array(wire.answer_label(ns), (u0, u1))
         self.cmd_pub.publish(cmd)
         self.u = np.array([float(u[0]), float(u[1])])
         self._last_stamp, self._last_answer = ns, cmd
-        st = self._st
-        st.header.stamp.sec, st.header.stamp.nanosec = wire.split_ns(ns)
         est = getattr(self.law, "estimate", None) if out is not None else None
-        st.position = state_values(out, u0, u1, compute_us, y, yd, held, est)
-        self.state_pub.publish(st)
+        self.state_pub.publish(self._st.pack(
+            ns, state_values(out, u0, u1, compute_us, y, yd, held, est)))
 
     def _watchdog(self) -> None:
         """Real time: no state for input_timeout -> 0 V (the plant may be fine, the link not)."""

@@ -1,38 +1,55 @@
 """The executor every node spins: :class:`LeanExecutor`, rclpy's single-threaded executor
-with the control loop's entities served first (:func:`hot`)."""
+with one cached wait set, the control loop's entities served first (:func:`hot`)."""
 
 from __future__ import annotations
 
 import os
 import time
+from contextlib import ExitStack
 
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.subscription import Subscription
+from rclpy.timer import Timer
+
+# a folder: each node's spin runs under cProfile and leaves <node>.prof there (where the
+# time goes in a real run; py-spy is not in the venv)
+PROFILE_ENV = "ARNNEDVSC_PROFILE"
+
+
+def _profiler():
+    if not os.environ.get(PROFILE_ENV):
+        return None
+    import cProfile
+
+    profile = cProfile.Profile(time.thread_time)  # CPU, not wall: what the node costs
+    profile.enable()
+    return profile
 
 
 class LeanExecutor(SingleThreadedExecutor):
-    """SingleThreadedExecutor with a fast path for the entities of the control loop.
+    """SingleThreadedExecutor with one cached wait set and the callbacks called directly.
 
-    rclpy's executor rebuilds its wait set from every entity of every node on each wake-up
-    (parameter services, diagnostics timers, ...): at 400 Hz that Python work is most of a
-    node's time per period after the message conversions. Entities marked with
-    :func:`hot` (the plant's tick timer and command subscription, the controller's state
-    and reference subscriptions, ...) are waited on here in a wait set of just those and
-    called directly; the executor never sees them (``can_execute``). Everything else (the
-    "cold" entities) is served by the ordinary executor — every ready cold callback, from one
-    wait-set rebuild — right after a hot message was handled if the last such poll is
-    ``COLD_AFTER_MSG_S`` old, and at least every ``COLD_PERIOD_S``: a rebuild costs about as
-    much as the law's step, so not once per message.
+    rclpy's executor rebuilds its wait set from every entity of every node in Python on each
+    wake-up and wraps every callback in a task: at 400 Hz that cost more than the law (a
+    cProfile of a 15 s real-time run: 4.8 s of the controller's main-thread CPU in
+    ``_wait_for_ready_callbacks``). Here the node's entities are gathered once (again when
+    one is added or removed: rclpy wakes the executor's guard condition then), their handles
+    stay held, and each wake-up only refills one wait set. Ready subscriptions and timers are
+    called directly, those marked :func:`hot` (the control loop: the plant's tick and command
+    subscription, the controller's state subscription, ...) first, messages before timers (an
+    answer that arrived just before the tick is the tick's to latch, not a missed deadline).
+    Services (parameters), clients, guard conditions and waitables (QoS events) are left to
+    the ordinary executor, called only when one of them is ready.
     """
 
-    COLD_PERIOD_S = 0.01
-    COLD_AFTER_MSG_S = 0.005
-    COLD_MAX_CALLBACKS = 20
     # rclpy's __del__ reads it: a signal inside Executor.__init__ must not add a traceback
     _sigint_gc = None
+    COLD_MAX_CALLBACKS = 20
+    _direct = False  # in spin(): subscriptions and timers are called by _Plan, not by rclpy
 
     def can_execute(self, entity) -> bool:
-        if getattr(entity, "_arnnedvsc_hot", False):
+        if self._direct and isinstance(entity, Subscription | Timer):
             return False
         return super().can_execute(entity)
 
@@ -42,81 +59,32 @@ class LeanExecutor(SingleThreadedExecutor):
         error (the node still closes cleanly, e.g. the recorder finalises its bag)."""
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+        profile = _profiler()
+        self._direct = True
         try:
             self._spin_loop()
         except (_rclpy.RCLError, InvalidHandle):
             if self._context.ok() and not self._is_shutdown:
                 raise
+        finally:
+            self._direct = False
+            if profile is not None:
+                profile.disable()
+                names = "_".join(n.get_name() for n in self.get_nodes()) or "node"
+                profile.dump_stats(os.path.join(os.environ[PROFILE_ENV], f"{names}.prof"))
 
     def _spin_loop(self) -> None:
-        from contextlib import ExitStack
-
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
-        cold_ns = int(self.COLD_PERIOD_S * 1e9)
-        after_msg_ns = int(self.COLD_AFTER_MSG_S * 1e9)
-        last_cold = 0
         ctx = self._context
         while ctx.ok() and not self._is_shutdown:
-            subs, timers = [], []
-            for node in self.get_nodes():
-                subs.extend(s for s in node.subscriptions if getattr(s, "_arnnedvsc_hot", False))
-                timers.extend(t for t in node.timers if getattr(t, "_arnnedvsc_hot", False)
-                              and not t.is_canceled())
-            now = time.monotonic_ns()
-            timeout = max(0, last_cold + cold_ns - now)
-            with ExitStack() as stack:
-                live_subs, live_timers = [], []
-                pairs = [(e, live_subs) for e in subs] + [(e, live_timers) for e in timers]
-                for e, live in pairs:
-                    try:
-                        stack.enter_context(e.handle)
-                        live.append(e)
-                    except InvalidHandle:
-                        pass
-                stack.enter_context(ctx.handle)
-                ws = _rclpy.WaitSet(len(live_subs), 2, len(live_timers), 0, 0, 0, ctx.handle)
-                ws.clear_entities()
-                for sub in live_subs:
-                    ws.add_subscription(sub.handle)
-                for tmr in live_timers:
-                    ws.add_timer(tmr.handle)
-                ws.add_guard_condition(self._guard.handle)
-                ws.add_guard_condition(self._sigint_gc.handle)
-                ws.wait(timeout)
-                if self._is_shutdown or not ctx.ok():
-                    return
-                ready_subs = ws.get_ready_entities("subscription")
-                ready_timers = ws.get_ready_entities("timer")
-            # messages before timers: an answer that arrived just before the tick is the
-            # tick's to latch, not a missed deadline
-            handled_msg = False
-            for sub in live_subs:
-                if sub.handle.pointer in ready_subs:
-                    try:
-                        with sub.handle:
-                            got = sub.handle.take_message(sub.msg_type, sub.raw)
-                    except InvalidHandle:
-                        continue
-                    if got is not None:
-                        sub.callback(got[0])
-                        handled_msg = True
-            for tmr in live_timers:
-                if tmr.handle.pointer in ready_timers:
-                    try:
-                        with tmr.handle:
-                            tmr.handle.call_timer()
-                    except InvalidHandle:
-                        continue
-                    tmr.callback()
-            now = time.monotonic_ns()
-            since = now - last_cold
-            if since >= cold_ns or (handled_msg and since >= after_msg_ns):
-                last_cold = now
-                self._spin_cold()
+            with ExitStack() as held:
+                plan = _Plan(self, held)
+                while ctx.ok() and not self._is_shutdown:
+                    if not plan.wait_and_run(self):
+                        break  # an entity was added or removed: gather them again
 
     def _spin_cold(self) -> None:
-        """Every cold callback that is ready now (up to COLD_MAX_CALLBACKS), no waiting."""
+        """Every rclpy-served callback that is ready now (up to COLD_MAX_CALLBACKS), no
+        waiting."""
         from rclpy.executors import ShutdownException, TimeoutException
 
         for _ in range(self.COLD_MAX_CALLBACKS):
@@ -127,6 +95,115 @@ class LeanExecutor(SingleThreadedExecutor):
             handler()
             if handler.exception() is not None:
                 raise handler.exception()
+
+
+class _Plan:
+    """The entities of one LeanExecutor's nodes, their handles held in ``held``, and the one
+    wait set they are waited on in."""
+
+    def __init__(self, ex: LeanExecutor, held: ExitStack) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        def live(entities):
+            out = []
+            for e in entities:
+                try:
+                    held.enter_context(e.handle)
+                    out.append(e)
+                except InvalidHandle:
+                    pass
+            return out
+
+        nodes = ex.get_nodes()
+        subs = [s for n in nodes for s in n.subscriptions]
+        timers = [t for n in nodes for t in n.timers]
+        # hot first: the control loop's callbacks run before anything else that is ready
+        self.subs = live(sorted(subs, key=lambda e: not getattr(e, "_arnnedvsc_hot", False)))
+        self.timers = live(sorted(timers, key=lambda e: not getattr(e, "_arnnedvsc_hot", False)))
+        self.services = live([s for n in nodes for s in n.services])
+        self.clients = live([c for n in nodes for c in n.clients])
+        self.guards = live([g for n in nodes for g in n.guards])
+        self.waitables = []
+        events = 0
+        for w in (w for n in nodes for w in n.waitables):
+            try:
+                held.enter_context(w)
+                self.waitables.append(w)
+                events += w.get_num_entities().num_events
+            except InvalidHandle:
+                pass
+        held.enter_context(ex._context.handle)
+        held.enter_context(ex._guard.handle)
+        held.enter_context(ex._sigint_gc.handle)
+        self.guard_ptr = ex._guard.handle.pointer
+        self.ws = _rclpy.WaitSet(len(self.subs), len(self.guards) + 2, len(self.timers),
+                                 len(self.clients), len(self.services), events,
+                                 ex._context.handle)
+        self.timer_set = [(t, t.handle) for t in self.timers]
+        self.sub_set = [(s, s.handle, s.msg_type, s.raw,
+                         s._callback_type is Subscription.CallbackType.WithMessageInfo)
+                        for s in self.subs]
+        # what is added to the wait set on every wake-up, as bound methods over handles
+        self.sub_handles = [s.handle for s in self.subs]
+        self.timer_handles = [t.handle for t in self.timers]
+        self.other_handles = ([("client", c.handle) for c in self.clients]
+                              + [("service", s.handle) for s in self.services])
+        self.guard_handles = [g.handle for g in self.guards] + [ex._guard.handle,
+                                                                ex._sigint_gc.handle]
+
+    def wait_and_run(self, ex: LeanExecutor) -> bool:
+        """One wake-up: wait, then run what is ready. False: the entities changed."""
+        ws = self.ws
+        ws.clear_entities()
+        add = ws.add_subscription
+        for handle in self.sub_handles:
+            add(handle)
+        add = ws.add_timer  # a cancelled timer is skipped by rcl_wait itself
+        for handle in self.timer_handles:
+            add(handle)
+        for kind, handle in self.other_handles:
+            (ws.add_client if kind == "client" else ws.add_service)(handle)
+        add = ws.add_guard_condition
+        for handle in self.guard_handles:
+            add(handle)
+        for w in self.waitables:
+            w.add_to_wait_set(ws)
+        ws.wait(-1)
+        if ex._is_shutdown or not ex._context.ok():
+            return True
+        ready = ws.get_ready_entities("subscription")
+        if ready:
+            for sub, handle, msg_type, raw, with_info in self.sub_set:
+                if handle.pointer in ready:
+                    got = handle.take_message(msg_type, raw)
+                    if got is not None:
+                        if with_info:  # a callback(msg, MessageInfo), as rclpy calls it
+                            sub.callback(got[0], got[1])
+                        else:
+                            sub.callback(got[0])
+        ready = ws.get_ready_entities("timer")
+        if ready:
+            for tmr, handle in self.timer_set:
+                if handle.pointer in ready and handle.is_timer_ready():
+                    handle.call_timer()
+                    tmr.callback()
+        guards = ws.get_ready_entities("guard_condition")
+        cold = False
+        if guards:
+            for g in self.guards:  # a guard's trigger is taken by the wait: give it to rclpy
+                if g.handle.pointer in guards:
+                    g.trigger()
+                    cold = True
+        if self.other_handles and (ws.get_ready_entities("service")
+                                   or ws.get_ready_entities("client")):
+            cold = True
+        for w in self.waitables:
+            if w.is_ready(ws):
+                cold = True
+        changed = self.guard_ptr in guards  # an entity added or removed, or a task
+        if cold or changed:
+            ex._spin_cold()
+        return not changed
 
 
 def hot(entity):

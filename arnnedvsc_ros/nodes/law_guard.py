@@ -8,6 +8,7 @@ A mixin of nodes/controller.py (it steps the node's HoldRecovery and bumps its c
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -69,6 +70,12 @@ class LawGuard:
 def _non_finite(out) -> str | None:
     """What in a step's output is not finite (the law's state shows in S, U_eq and the
     weight norms; U alone may look fine after saturation)."""
+    try:  # one sum of the lot (~1 us, np.isfinite four times ~30): finite unless one is not
+        if len(out.u) == 2 and math.isfinite(math.fsum(
+                out.u.tolist() + out.u_eq.tolist() + out.s.tolist() + out.w_norms.tolist())):
+            return None
+    except (AttributeError, TypeError, ValueError, OverflowError):
+        pass  # not arrays, or an overflow: the check by name below
     for name in ("u", "u_eq", "s", "w_norms"):
         a = np.asarray(getattr(out, name), dtype=float)
         if not np.all(np.isfinite(a)):

@@ -44,6 +44,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
@@ -64,10 +65,10 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
+from arnnedvsc_ros.nodes.cdr import JointStateBytes, OdometryBytes, multi_array
 from arnnedvsc_ros.nodes.plant_diagnostics import PlantDiagnostics
 from arnnedvsc_ros.nodes.plant_guard import new_token, plant_mark
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
-from arnnedvsc_ros.nodes.truth import truth_odometry
 from arnnedvsc_ros.params import ParameterError
 
 RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long (lost sample)
@@ -81,6 +82,15 @@ FINISH_LINGER_S = 1.0  # after the last sample: time for the last messages, then
 def _time(ns: int) -> Time:
     sec, nsec = wire.split_ns(ns)
     return Time(sec=sec, nanosec=nsec)
+
+
+def _decoded_command(raw: bytes) -> tuple[list[str], list[float]] | None:
+    """(labels, data) of a command rclpy decodes (big-endian CDR); None if it cannot."""
+    try:
+        msg = deserialize_message(raw, Float64MultiArray)
+    except Exception:
+        return None
+    return [d.label for d in msg.layout.dim], list(msg.data)
 
 
 class PlantSimulator(PlantDiagnostics, Node):
@@ -140,7 +150,7 @@ class PlantSimulator(PlantDiagnostics, Node):
         self.finished_pub = publisher(self, Header, wire.PLANT_FINISHED, LATCHED_QOS)
         self.cmd_sub = hot(subscription(self, Float64MultiArray, wire.MOTOR_VOLTAGES,
                                         self._on_command, COMMAND_QOS,
-                                        message_lost=self._lost_commands))
+                                        message_lost=self._lost_commands, raw=True))
         self._steady = steady_clock()
         # signs its epoch and finished (plant_guard); counts who else commands the motors
         self._mark = plant_mark(self, new_token())
@@ -155,8 +165,9 @@ class PlantSimulator(PlantDiagnostics, Node):
         realtime_priority(self, values["timing.realtime_priority"], values["timing.mode"])
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self._loop = None
-        self._state_msg = JointState()
-        self._state_msg.name = [values["left_wheel_names"][0], values["right_wheel_names"][0]]
+        self._odom_bytes = OdometryBytes(wire.ODOM_FRAME, wire.BASE_FRAME)
+        self._state_bytes = JointStateBytes(
+            [values["left_wheel_names"][0], values["right_wheel_names"][0]], 2, 2, 2)
         self.get_logger().info(
             f"DMR plant, {values['timing.mode']}, h = {self.h * 1e3:g} ms, "
             + (f"{self.steps} steps, " if self.steps else "until stopped, ")
@@ -286,30 +297,30 @@ class PlantSimulator(PlantDiagnostics, Node):
     def _publish_sample(self) -> None:
         """Sample k: the state first (the controller waits for it), then odom and /clock."""
         stamp_ns = wire.sample_stamp_ns(self.epoch_ns, self.k, self.h)
-        sec, nsec = wire.split_ns(stamp_ns)
         r, sep = self._geom
         left, right = wire.wheel_rates(self.y, r, sep)
         p = self.plant
-        msg = self._state_msg  # reused: the names stay, the rest is overwritten
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        # the encoder's counts with plant.encoder_counts
-        msg.position = wire.wire_order(list(p.wheel_angles))
-        msg.velocity = [left, right]
-        msg.effort = wire.wire_order([p.torque_l, p.torque_r])
+        # serialized in place (nodes/cdr.py); position: the encoder's counts with
+        # plant.encoder_counts
+        msg = self._state_bytes.pack(stamp_ns, wire.wire_order(list(p.wheel_angles)),
+                                     (left, right), wire.wire_order([p.torque_l, p.torque_r]))
         self._pub_stamp, self._answered = stamp_ns, False
         self._pub_ns = time.monotonic_ns()
         self.state_pub.publish(msg)
         last = self.steps is not None and self.k >= self.steps - 1
         if self.k % self._odom_every == 0 or last:
-            self.odom_pub.publish(self._odom(_time(stamp_ns)))
+            self.odom_pub.publish(self._odom(stamp_ns))
         if self.k % CLOCK_EVERY == 0:
             if self.clock_pub is not None:
                 self.clock_pub.publish(Clock(clock=_time(stamp_ns)))
             else:
                 self.sample_clock_pub.publish(Clock(clock=_time(stamp_ns)))
 
-    def _odom(self, stamp: Time) -> Odometry:
-        return truth_odometry(self.plant, stamp)
+    def _odom(self, stamp_ns: int) -> bytes:
+        """The true pose and [v, w] (truth.truth_odometry's message, serialized in place)."""
+        p = self.plant
+        q = wire.yaw_quaternion(p.theta)
+        return self._odom_bytes.pack(stamp_ns, p.x, p.y, q[2], q[3], p.v, p.w)
 
     def _resend(self) -> None:
         """Lock-step: a state or its answer may be lost at start-up (discovery); send again."""
@@ -323,13 +334,19 @@ class PlantSimulator(PlantDiagnostics, Node):
     def _lost_commands(self, n: int) -> None:
         self.lost_commands += n
 
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, raw: bytes) -> None:
         now = time.monotonic_ns()
-        data = msg.data
+        got = multi_array(raw)  # read in place (nodes/cdr.py)
+        if got is None:  # not little-endian CDR: the ordinary decoding
+            got = _decoded_command(raw)
+        if got is None:
+            self.dropped += 1
+            return
+        labels, data = got
         if len(data) != 2 or not (math.isfinite(data[0]) and math.isfinite(data[1])):
             self.dropped += 1
             return
-        answers = wire.parse_answer(msg.layout.dim[0].label) if msg.layout.dim else None
+        answers = wire.parse_answer(labels[0]) if labels else None
         if self.lockstep and answers is not None and answers != self._pub_stamp:
             self.late_replies += 1  # the answer to a re-sent or old sample: already applied
             return

@@ -42,6 +42,7 @@ from arnnedvsc_ros.nodes.base import (
     subscription,
     validate_run_set,
 )
+from arnnedvsc_ros.nodes.cdr import OdometryBytes
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare
 
 MAX_BURST = 400  # samples per callback when catching up (bounds one callback's run time)
@@ -70,6 +71,7 @@ class Trajectory(Node):
         self.next_k = 0  # next sample index to publish
         self.epoch_ns: int | None = 0 if self.lockstep else None
         self.published = 0
+        self._odom = OdometryBytes(wire.ODOM_FRAME, wire.BASE_FRAME)
         self.ref_pub = publisher(self, Odometry, wire.REFERENCE,
                                              reference_qos(wire.REFERENCE_DEPTH))
         self.path_pub = publisher(self, Path, wire.REFERENCE_PATH, LATCHED_QOS)
@@ -146,18 +148,15 @@ class Trajectory(Node):
             self.next_k += 1
             self.published += 1
 
-    def sample(self, k: int) -> Odometry:
+    def sample(self, k: int) -> bytes:
+        """Sample k as a serialized Odometry (nodes/cdr.py: building the message object was
+        half this node's CPU)."""
         t = k * self.h  # the same expression as core/simulation/simulate.py's table
         yd = self.reference.output(t)
         x, y, th = self.reference.pose(t)
-        o = Odometry()
-        o.header.stamp = _stamp(wire.sample_stamp_ns(self.epoch_ns or 0, k, self.h))
-        o.header.frame_id, o.child_frame_id = wire.ODOM_FRAME, wire.BASE_FRAME
-        o.pose.pose.position.x, o.pose.pose.position.y = float(x), float(y)
         q = wire.yaw_quaternion(float(th))
-        o.pose.pose.orientation.z, o.pose.pose.orientation.w = q[2], q[3]
-        o.twist.twist.linear.x, o.twist.twist.angular.z = float(yd[0]), float(yd[1])
-        return o
+        return self._odom.pack(wire.sample_stamp_ns(self.epoch_ns or 0, k, self.h), float(x),
+                               float(y), q[2], q[3], float(yd[0]), float(yd[1]))
 
     def _diagnostics(self) -> None:
         arr = DiagnosticArray()

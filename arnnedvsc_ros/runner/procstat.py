@@ -59,13 +59,16 @@ class ProcSampler:
                     self.samples.setdefault(p.spec.name, []).append(
                         (now - self.t0, cpu, rss, done))
 
-    def metrics(self) -> dict[str, float]:
+    def metrics(self, sim_s: float | None = None) -> dict[str, float]:
+        """With ``sim_s`` (the run's simulated seconds) also ``cpu_<name>_per_sim_s``."""
         out: dict[str, float] = {}
         for name, rows in self.samples.items():
             t, cpu, rss, _ = rows[-1]
             out[f"cpu_{name}_pct"] = 100.0 * cpu / max(t, 1e-9)
             out[f"rss_{name}_mb"] = rss
             out[f"rss_growth_{name}_pct"] = steady_growth_pct(rows)
+            if sim_s is not None:
+                out[f"cpu_{name}_per_sim_s"] = cpu_per_sim_s(rows, sim_s)
         return out
 
 
@@ -81,3 +84,15 @@ def steady_growth_pct(rows: list[tuple[float, float, float, float]]) -> float:
         return math.nan
     base, last = steady[0][2], steady[-1][2]
     return 100.0 * (last - base) / base
+
+
+def cpu_per_sim_s(rows: list[tuple[float, float, float, float]], sim_s: float) -> float:
+    """CPU seconds per simulated second while the loop ran (start-up, kernel loading and
+    teardown left out): between the first sample after the first step and the last one before
+    the end. A share of a core that hardly depends on how busy the machine is (a loaded
+    machine stretches wall time, not the work per sample); nan if under 10 % of the run was
+    sampled."""
+    running = [r for r in rows if math.isfinite(r[3]) and 0.0 < r[3] < 1.0]
+    if len(running) < 2 or running[-1][3] - running[0][3] < 0.1:
+        return math.nan
+    return (running[-1][1] - running[0][1]) / ((running[-1][3] - running[0][3]) * sim_s)

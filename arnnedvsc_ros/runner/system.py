@@ -132,7 +132,7 @@ def _run_in(tmp: Path, config, overrides, mode, duration, namespace, out, extra_
                                   one_process, sampler))
     trace = rec.trace(factory.build_reference(values))
     metrics = metrics_of(trace, values, rec.plant_diag, rec.ctrl_diag)
-    metrics.update(sampler.metrics())
+    metrics.update(sampler.metrics(values["sim.duration"]))
     metrics["label"] = label or (Path(out).resolve().name if out is not None else "run")
     result = RunResult(values, trace, metrics, rec.plant_diag, rec.ctrl_diag, codes, logs)
     if out is not None:
