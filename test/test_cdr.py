@@ -117,3 +117,26 @@ def test_the_readers_refuse_short_or_big_endian_data():
     for read in (joint_state, multi_array):
         assert read(b"\x00\x00\x00\x00" + bytes(64)) is None  # CDR_BE
         assert read(b"\x00\x01\x00\x00" + b"\xff" * 40) is None  # counts past the end
+
+
+def test_the_fast_joint_state_reader_reads_what_the_field_by_field_one_does():
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from arnnedvsc_ros.nodes.cdr import JointStateBytes, JointStateReader, joint_state
+
+    names = ["left_wheel_joint", "right_wheel_joint"]
+    reader, writer = JointStateReader(names), JointStateBytes(names, 2, 2, 2)
+    rng = np.random.default_rng(9)
+    for _ in range(20):
+        ns = _stamp_ns(rng)
+        pos, vel, eff = (rng.normal(size=2).tolist() for _ in range(3))
+        raw = writer.pack(ns, pos, vel, eff)
+        assert reader.read(raw) == joint_state(raw) == (ns, names, tuple(vel))
+    # other names, order, lengths or a frame id: still read right (the ordinary path)
+    for m_names, frame, n in ((names[::-1], "", 2), (["a", "b"], "", 2), (names, "x", 2),
+                              ([*names, "c"], "", 3)):
+        m = JointState(name=m_names, position=[1.0] * n, velocity=[2.0, 3.0, 4.0][:n],
+                       effort=[0.0] * n)
+        m.header.frame_id = frame
+        assert reader.read(serialize_message(m)) == (0, m_names, tuple(m.velocity))

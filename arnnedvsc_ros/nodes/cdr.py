@@ -195,6 +195,35 @@ def joint_state(raw: bytes) -> tuple[int, list[str], tuple[float, ...]] | None:
     return sec * _NS + nsec, names, velocity
 
 
+class JointStateReader:
+    """:func:`joint_state` with a fast path for the layout :class:`JointStateBytes` writes for
+    ``names`` with ``n`` positions, rates and efforts (the plant's wheel_states): the bytes
+    from the frame id to the rates compared with its template at once, the rates read at
+    their fixed offset (~1 us, against ~6 for the field-by-field read). Anything else (other
+    names, lengths, padding): :func:`joint_state`."""
+
+    def __init__(self, names: Sequence[str], n: int = 2) -> None:
+        writer = JointStateBytes(names, n, n, n)
+        t = writer.template
+        self._vel = writer._parts[1][1]
+        self._head = t[12:self._vel]  # frame id, names, positions' count, its values' room
+        self._pos, self._pos_end = writer._parts[0][1], writer._parts[0][1] + 8 * n
+        self._len = len(t)
+        self._names = list(names)
+        self._fmt = struct.Struct(f"<{n}d")
+
+    def read(self, raw: bytes) -> tuple[int, list[str], tuple[float, ...]] | None:
+        if len(raw) == self._len and raw[:2] == b"\x00\x01":
+            head = self._head
+            pos, end = self._pos - 12, self._pos_end - 12
+            got = raw[12:self._vel]
+            # all but the positions' values (free) must match the template
+            if got[:pos] == head[:pos] and got[end:] == head[end:]:
+                sec, nsec = _STAMP.unpack_from(raw, 4)
+                return sec * _NS + nsec, self._names, self._fmt.unpack_from(raw, self._vel)
+        return joint_state(raw)
+
+
 def multi_array(raw: bytes) -> tuple[list[str], tuple[float, ...]] | None:
     """(the labels of layout.dim, data) of a serialized Float64MultiArray; None if it is not
     little-endian CDR or is malformed."""

@@ -81,8 +81,8 @@ from arnnedvsc_ros.nodes.base import (
 )
 from arnnedvsc_ros.nodes.cdr import (
     JointStateBytes,
+    JointStateReader,
     float64_multi_array,
-    joint_state,
     odometry_rates,
 )
 from arnnedvsc_ros.nodes.controller_diagnostics import ControllerDiagnostics
@@ -124,6 +124,7 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
         warmup.prime(self.law, self.get_logger().info, "controller")
         self.offs = self.law.sample_offsets()
         self.filter = InputFilter(values)
+        self._state_reader = JointStateReader(self.filter.joints)  # the plant's layout, fast
         self.hold = HoldPolicy(seconds_ns(values["controller.input_timeout"]))
         self.live = LiveParameters(self, values, self._apply_params)
         self.refs = ReferenceBuffer(self.h)
@@ -229,7 +230,7 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
     def _usable(self, raw: bytes) -> tuple[int, np.ndarray] | None:
         """(stamp, [v, w]) of a serialized state the law may take; None (counted) if it is
         malformed, implausible or stamped outside the current run."""
-        got = joint_state(raw)
+        got = self._state_reader.read(raw)
         if got is None:  # not little-endian CDR: the ordinary decoding
             got = _decoded_state(raw)
         y = None if got is None else self.filter.state(got[1], got[2])
