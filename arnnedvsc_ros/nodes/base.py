@@ -272,6 +272,17 @@ def subscription(node: Node, msg_type, topic: str, callback, qos,
                                         message_lost=lost, use_default_callbacks=False))
 
 
+def deserialized(raw: bytes, msg_type):
+    """``raw`` decoded by rclpy (what nodes/cdr.py does not read: big-endian CDR); None if it
+    cannot be."""
+    from rclpy.serialization import deserialize_message
+
+    try:
+        return deserialize_message(raw, msg_type)
+    except Exception:
+        return None
+
+
 def drain(sub, callback, limit: int = 1000) -> int:
     """Take and handle every message already queued on ``sub`` (the executor takes one per
     wake-up; a burst of reference samples would cost one wake-up each)."""

@@ -66,6 +66,7 @@ from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     RECORD_QOS,
     STATE_QOS,
+    deserialized,
     drain,
     end_with_plant,
     guard_of,
@@ -94,17 +95,6 @@ from arnnedvsc_ros.nodes.law_guard import FAILED, LawGuard
 from arnnedvsc_ros.nodes.reference_buffer import CAPACITY, ReferenceBuffer
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
 from arnnedvsc_ros.nodes.run_stamps import RunStamps
-
-
-def _decoded_state(raw: bytes) -> tuple[int, list[str], list[float]] | None:
-    """(stamp ns, name, velocity) of a state rclpy decodes (big-endian CDR); None if it
-    cannot."""
-    try:
-        msg = deserialize_message(raw, JointState)
-    except Exception:
-        return None
-    st = msg.header.stamp
-    return st.sec * 1_000_000_000 + st.nanosec, list(msg.name), list(msg.velocity)
 
 
 class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
@@ -232,7 +222,10 @@ class Controller(ControllerDiagnostics, LawGuard, RunStamps, Node):
         malformed, implausible or stamped outside the current run."""
         got = self._state_reader.read(raw)
         if got is None:  # not little-endian CDR: the ordinary decoding
-            got = _decoded_state(raw)
+            msg = deserialized(raw, JointState)
+            got = None if msg is None else (
+                msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, msg.name,
+                msg.velocity)
         y = None if got is None else self.filter.state(got[1], got[2])
         if y is None:
             self.dropped_states += 1

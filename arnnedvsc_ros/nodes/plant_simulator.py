@@ -44,7 +44,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
@@ -55,6 +54,7 @@ from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
     LATCHED_QOS,
     RECORD_QOS,
+    deserialized,
     drain,
     hot,
     main_of,
@@ -82,15 +82,6 @@ FINISH_LINGER_S = 1.0  # after the last sample: time for the last messages, then
 def _time(ns: int) -> Time:
     sec, nsec = wire.split_ns(ns)
     return Time(sec=sec, nanosec=nsec)
-
-
-def _decoded_command(raw: bytes) -> tuple[list[str], list[float]] | None:
-    """(labels, data) of a command rclpy decodes (big-endian CDR); None if it cannot."""
-    try:
-        msg = deserialize_message(raw, Float64MultiArray)
-    except Exception:
-        return None
-    return [d.label for d in msg.layout.dim], list(msg.data)
 
 
 class PlantSimulator(PlantDiagnostics, Node):
@@ -338,7 +329,8 @@ class PlantSimulator(PlantDiagnostics, Node):
         now = time.monotonic_ns()
         got = multi_array(raw)  # read in place (nodes/cdr.py)
         if got is None:  # not little-endian CDR: the ordinary decoding
-            got = _decoded_command(raw)
+            msg = deserialized(raw, Float64MultiArray)
+            got = None if msg is None else ([d.label for d in msg.layout.dim], msg.data)
         if got is None:
             self.dropped += 1
             return
