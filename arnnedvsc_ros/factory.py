@@ -187,16 +187,23 @@ def apply_live(law: Any, values: Mapping[str, Any], changed: set[str]) -> None:
 
 def build_excitation(values: Mapping[str, Any]):
     """The open-loop identification experiment (core/references/excitation.py)."""
-    from arnnedvsc_ros.core.references.excitation import Excitation, ExcitationConfig
+    from arnnedvsc_ros.core.references import excitation as ex
 
     if values["excitation.max_voltage"] > values["controller.voltage_limit"]:
         raise params.ParameterError("excitation.max_voltage", values["excitation.max_voltage"],
                                     "must be at most controller.voltage_limit = "
                                     f"{values['controller.voltage_limit']:g} V")
-    return Excitation(ExcitationConfig(
+    return ex.Excitation(ex.ExcitationConfig(
         max_voltage=values["excitation.max_voltage"], max_speed=values["excitation.max_speed"],
         max_duration=values["excitation.max_duration"], chirp=values["excitation.chirp"],
-        h=values["sample_time"], wheel_separation=values["dmr.wheel_separation"]))
+        h=values["sample_time"], wheel_separation=values["dmr.wheel_separation"],
+        ramp_peak=(values["excitation.ramp_peak"],) * 2 if values["excitation.ramp_peak"] > 0
+        else ex.ramp_peaks(values["excitation.max_voltage"],
+                           float(np.mean(np.multiply(values["dmr.back_emf"],
+                                                     values["dmr.gear_ratio"]))),
+                           values["dmr.wheel_radius"], values["dmr.wheel_separation"],
+                           tuple(values["dmr.stribeck_velocity"]),
+                           tuple(values["dmr.stick_band"]))))
 
 
 def robot_law_options(values: Mapping[str, Any]) -> dict[str, float]:

@@ -46,10 +46,14 @@ def combinations(v: dict) -> dict[str, float]:
         out[f"torque_gain[{i}]"] = v["dmr.torque_constant"][i] * n / r
         out[f"electrical_time[{i}]"] = v["dmr.inductance"][i] / r
     out["inertia"] = v["dmr.inertia"]
-    for name in ("force_coulomb", "force_stribeck", "torque_coulomb", "torque_stribeck"):
+    for axis in ("force", "torque"):
         for i in (0, 1):
-            out[f"{name}[{i}]"] = abs(v[f"dmr.{name}"][i])
-    out["force_viscous"], out["torque_viscous"] = v["dmr.force_viscous"], v["dmr.torque_viscous"]
+            drop = abs(v[f"dmr.{axis}_stribeck"][i])
+            out[f"{axis}_stribeck[{i}]"] = drop
+            out[f"{axis}_sliding[{i}]"] = abs(v[f"dmr.{axis}_coulomb"][i]) - drop  # at speed
+    # the yaw damping the straight-line damping does not explain (docs/identification.md)
+    out["torque_viscous_excess"] = (v["dmr.torque_viscous"] - (v["dmr.wheel_separation"] / 2)
+                                    ** 2 * v["dmr.force_viscous"])
     return out
 
 
@@ -127,8 +131,8 @@ def test_identify_finds_the_true_constants_and_predicts_a_second_experiment(tmp_
     got, want = combinations(written(out)), combinations(truth)
     start = combinations(values)
     identified = set(report["estimates"])
-    assert {"back_emf_gear[0]", "torque_gain[1]", "inertia", "force_coulomb[0]",
-            "torque_coulomb[1]"} <= identified
+    assert {"back_emf_gear[0]", "torque_gain[1]", "inertia", "force_sliding[0]",
+            "torque_sliding[1]"} <= identified
     for name in identified:
         assert got[name] == pytest.approx(want[name], rel=0.05), name
         assert report["estimates"][name]["ci95"] > 0.0
@@ -143,6 +147,32 @@ def test_identify_finds_the_true_constants_and_predicts_a_second_experiment(tmp_
     assert loaded["controller.type"] == "arnnedvsc"
     assert loaded["pose_loop.enabled"] is True
     assert loaded["dmr.inertia"] == pytest.approx(want["inertia"], rel=0.05)
+
+
+def test_a_heavy_robot_whose_motors_damp_the_friction_gets_its_sliding_friction(tmp_path):
+    # the 60 kg warehouse robot: its motors' back-EMF damps 360 times more than the floor's
+    # viscous friction; a truth (seed 4) whose Coulomb friction the fit put 6 % off before the
+    # friction was fitted as its sliding level from ramps to a few Stribeck velocities
+    robot = Path(__file__).resolve().parents[1] / "config" / "robots" / "warehouse_60kg.yaml"
+    supply = params.load(robot)["plant.supply_voltage"]
+    values = params.load(robot, {"controller.type": "excitation", "sim.duration": 60.0,
+                                 "excitation.max_duration": 60.0,
+                                 "excitation.max_voltage": 0.8 * supply})
+    truth = off_robot(values, seed=4)
+    bag = record(tmp_path / "fit", values, truth)
+    out = tmp_path / "robot.yaml"
+    fixes = [f"dmr.{n}=[" + ", ".join(map(str, truth[f"dmr.{n}"])) + "]"
+             for n in ("resistance", "rotor_inertia")]  # a multimeter's R, the datasheet's J_m
+    assert main(["identify", str(bag), "--out", str(out), "--no-plots",
+                 *[a for f in fixes for a in ("--fix", f)]]) == 0
+    report = json.loads((tmp_path / "robot_report" / "report.json").read_text())
+    got, want = combinations(written(out)), combinations(truth)
+    sliding = {f"{a}_sliding[{i}]" for a in ("force", "torque") for i in (0, 1)}
+    assert sliding <= set(report["estimates"])
+    for name in report["estimates"]:
+        assert got[name] == pytest.approx(want[name], rel=0.05), name
+    # the viscous force is kept (the motors' damping hides it), the excess carries the rest
+    assert written(out)["dmr.force_viscous"] == pytest.approx(values["dmr.force_viscous"])
 
 
 def test_an_experiment_without_a_turn_cannot_see_the_inertia(tmp_path, capsys):

@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "merged in, instead of the block alone")
     p.add_argument("--report", metavar="DIR", help="report.json and the plots (default: "
                    "OUT without its suffix + _report)")
-    p.add_argument("--segment-time", type=float, default=0.5,
+    p.add_argument("--segment-time", type=float, default=1.0,
                    help="seconds of each multiple-shooting segment")
     p.add_argument("--substeps", type=int, default=5, help="plant sub-steps in the fit")
     p.add_argument("--delay", type=int, choices=(0, 1, 2), help="samples from a measurement "

@@ -2,7 +2,7 @@
 
 A robot whose constants differ from config/excitation.yaml's by up to +-30 % (seeded)
 records the 60 s experiment with the preset's encoders and a little rate noise; a second,
-different experiment (60 % of the supply, 42 s) is held out. ``python -m
+different experiment (60 % of the supply, 42 s, its ramps to 0.8 of that) is held out. ``python -m
 arnnedvsc_ros.identify.accuracy_bench [SECONDS]`` does the same for every robot of config/robots/.
 Figures: the wall and CPU seconds of reading the bag and identifying (the command's work
 without its plots), the worst error of an identified quantity against the truth, the
@@ -81,7 +81,8 @@ def identify_case(config: Path | None = None, duration: float = 60.0, seed: int 
     values = excitation_of(config, duration)
     truth = off_robot(values, seed)
     held = excitation_of(config, 0.7 * duration, **{
-        "excitation.max_voltage": 0.6 * values["plant.supply_voltage"], "seed": seed + 1})
+        "excitation.max_voltage": 0.6 * values["plant.supply_voltage"], "seed": seed + 1,
+        "excitation.ramp_peak": 0.8})  # another design: ramps to 0.8 of its max_voltage
     with tempfile.TemporaryDirectory() as tmp:
         print(f"  recording a {duration:g} s excitation and a held-out one ...",
               file=sys.stderr, flush=True)

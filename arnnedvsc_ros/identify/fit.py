@@ -110,7 +110,7 @@ class FitResult:
 
 
 def fit(experiments: list[Experiment], base: DMRParams, quantities: list[Quantity],
-        segment_time: float = 0.5, substeps: int = 5, max_nfev: int = 60,
+        segment_time: float = 1.0, substeps: int = 5, max_nfev: int = 60,
         warm: FitResult | None = None) -> FitResult:
     """Estimate ``quantities`` (the rest of ``base`` fixed) from the experiments."""
     t0 = time.perf_counter()

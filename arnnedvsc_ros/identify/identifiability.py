@@ -38,6 +38,10 @@ STRUCTURAL = (
     "datasheet's J_m) are kept",
     "the stick bands and Stribeck velocities are kept (their effect is below a 60 s "
     "experiment's resolution)",
+    "the viscous force C_v adds to the motors' damping like a change of K_b N: only the yaw "
+    "excess C_w - (L/2)^2 C_v is identified; dmr.force_viscous is kept",
+    "Coulomb friction as the sliding level at speed (breakaway less Stribeck drop): a drop "
+    "kept by the rule leaves the sliding level right and moves the breakaway",
 )
 
 

@@ -19,9 +19,13 @@ from arnnedvsc_ros.identify.fit import FitResult, fit
 from arnnedvsc_ros.identify.identifiability import RULE_WIDTH, Verdict, judge
 from arnnedvsc_ros.identify.quantities import Quantity, all_quantities, fields_of, with_values
 
-# a dmr.* field -> the quantities built from it (fixing the field keeps them)
-FIELD_QUANTITIES = {"back_emf": "back_emf_gear", "torque_constant": "torque_gain",
-                    "inductance": "electrical_time", "inertia": "inertia"}
+# a dmr.* field -> the quantities built from it (fixing the field keeps them); a fixed
+# breakaway keeps that friction law as given (sliding level and drop)
+FIELD_QUANTITIES = {"back_emf": ("back_emf_gear",), "torque_constant": ("torque_gain",),
+                    "inductance": ("electrical_time",), "inertia": ("inertia",),
+                    "force_coulomb": ("force_sliding", "force_stribeck"),
+                    "torque_coulomb": ("torque_sliding", "torque_stribeck"),
+                    "torque_viscous": ("torque_viscous_excess",)}
 
 
 @dataclass
@@ -59,13 +63,13 @@ def split_fixes(fixes: dict[str, Any], start: dict[str, Any]) -> tuple[DMRParams
     kept: set[str] = set()
     for k in dmr:
         fname = k[len("dmr."):]
-        qbase = FIELD_QUANTITIES.get(fname, fname)
-        kept |= {q.name for q in all_quantities() if _base_name(q) == qbase}
+        qbase = FIELD_QUANTITIES.get(fname, (fname,))
+        kept |= {q.name for q in all_quantities() if _base_name(q) in qbase}
     return base, kept, by_name
 
 
 def identify(experiments: list[Experiment], start: dict[str, Any], fixes: dict[str, Any],
-             segment_time: float = 0.5, substeps: int = 5, max_nfev: int = 60
+             segment_time: float = 1.0, substeps: int = 5, max_nfev: int = 60
              ) -> Identification:
     """Identify the constants from ``experiments``, starting from the ``dmr.*`` of ``start``."""
     with one_thread():
@@ -91,8 +95,16 @@ def _identify(experiments: list[Experiment], start: dict[str, Any], fixes: dict[
         if not verdict.unseen_soft:
             break
         soft = {n for n, _ in verdict.unseen_soft}
+        # a core quantity seen only weakly (a small Coulomb friction) keeps the value the fit
+        # found, not the guess: put back to a start 75 % off, it moved the friction it trades
+        # with by 20 % (the 60 kg robot's backward turn, seed 6)
+        weak = [(i, q) for i, q in enumerate(result.quantities) if q.core and q.name in soft]
+        base = with_values(base, [q for _, q in weak], [result.estimate[i] for i, _ in weak])
+        weak_names = {q.name for _, q in weak}
         kept += [(n, f"not seen by the data (95 % interval +-{_pct(w)} > "
-                     f"+-{RULE_WIDTH:.0%}): kept at the starting value")
+                     f"+-{RULE_WIDTH:.0%}): kept at "
+                     + ("the fitted value, not claimed" if n in weak_names
+                        else "the starting value"))
                  for n, w in verdict.unseen_soft]
         quantities = [q for q in quantities if q.name not in soft]
         result = fit(experiments, base, quantities, segment_time, substeps, max_nfev,

@@ -6,8 +6,17 @@ the constants only through these combinations (the currents are not measured):
 * ``back_emf_gear``        K_b N per motor [V s/rad]: volts per rad/s of wheel rate;
 * ``torque_gain``          K_t N / R per motor [N m/V]: wheel torque per volt at stall;
 * ``electrical_time``      L / R per motor [s];
-* ``inertia`` and the friction constants (force and torque: Coulomb +/-, Stribeck drop +/-,
-  viscous), in the units of ``dmr.*``.
+* ``inertia``;
+* ``force_sliding``, ``torque_sliding`` +/-: the friction at speed, breakaway less Stribeck
+  drop (|f_s| - |delta|), which every run past the Stribeck velocity shows; and the drops
+  ``force_stribeck``, ``torque_stribeck`` +/-, which show only starting from rest: a drop
+  kept at a wrong value then moves the breakaway, not the sliding level;
+* ``torque_viscous_excess``, C_w - (L/2)^2 C_v: the viscous frictions add to the motors'
+  damping (K_t N/R)(K_b N)/r^2 of each wheel, so the rates see the damping matrix of [v, w]
+  (three numbers: vv, ww, vw) and not its four sources (K_b N of each motor, C_v, C_w); a
+  change of both motors' K_b N that adds dD to the vv entry adds (L/2)^2 dD to the ww one,
+  so C_v alone is never seen (an L/R far below h does not separate it). ``dmr.force_viscous``
+  is kept and C_w written as the excess plus (L/2)^2 C_v.
 
 Scaling the currents (R, L, K_t by c together) or every force (M, I, friction, K_t / R by k)
 leaves the response unchanged, so R, K_t, L and N cannot be told apart from voltages and
@@ -79,12 +88,39 @@ def _scalar(name: str, unit: str, core: bool, shows: str) -> Quantity:
     return Quantity(name, unit, lambda p: float(getattr(p, name)), w, core, shows)
 
 
-def _signed(name: str, i: int, unit: str, core: bool, shows: str) -> Quantity:
+def _sliding(axis: str, i: int, unit: str, shows: str) -> Quantity:
+    """The friction at speed, |f_s| - |delta| (the breakaway less the Stribeck drop): what a
+    run at speed shows; the writer keeps the drop (the breakaway follows)."""
     sign = 1.0 if i == 0 else -1.0
+    coul, drop = f"{axis}_coulomb", f"{axis}_stribeck"
 
     def w(f: dict, x: float) -> None:
-        _pair_set(f, name, i, sign * x)
-    return Quantity(f"{name}[{i}]", unit, lambda p: sign * getattr(p, name)[i], w, core, shows)
+        _pair_set(f, coul, i, sign * (x + abs(f[drop][i])))
+    return Quantity(f"{axis}_sliding[{i}]", unit,
+                    lambda p: abs(getattr(p, coul)[i]) - abs(getattr(p, drop)[i]), w, True,
+                    shows)
+
+
+def _drop(axis: str, i: int, unit: str, shows: str) -> Quantity:
+    """The Stribeck drop delta; the writer keeps the sliding level (the breakaway moves)."""
+    sign = 1.0 if i == 0 else -1.0
+    coul, drop = f"{axis}_coulomb", f"{axis}_stribeck"
+
+    def w(f: dict, x: float) -> None:
+        sliding = abs(f[coul][i]) - abs(f[drop][i])
+        _pair_set(f, coul, i, sign * (sliding + x))
+        _pair_set(f, drop, i, sign * x)
+    return Quantity(f"{drop}[{i}]", unit, lambda p: abs(getattr(p, drop)[i]), w, False, shows)
+
+
+def _yaw_viscous() -> Quantity:
+    """C_w - (L/2)^2 C_v: the yaw damping that the straight-line damping does not explain
+    (the writer keeps the fixed force_viscous C_v)."""
+    def w(f: dict, x: float) -> None:
+        f["torque_viscous"] = x + (0.5 * f["wheel_separation"]) ** 2 * f["force_viscous"]
+    return Quantity("torque_viscous_excess", "N m s",
+                    lambda p: p.torque_viscous - (0.5 * p.wheel_separation) ** 2
+                    * p.force_viscous, w, False, "a fast turn in place")
 
 
 def all_quantities() -> list[Quantity]:
@@ -96,12 +132,12 @@ def all_quantities() -> list[Quantity]:
                               ("torque", "N m", "a slow turn in place")):
         for i, side in ((0, "forward" if axis == "force" else "counter-clockwise"),
                         (1, "backward" if axis == "force" else "clockwise")):
-            q.append(_signed(f"{axis}_coulomb", i, unit, True, f"{shows} ({side})"))
+            q.append(_sliding(axis, i, unit, f"{shows} ({side})"))
         for i in (0, 1):
-            q.append(_signed(f"{axis}_stribeck", i, unit, False, f"{shows}, slow and fast"))
-        # viscous friction adds to the motors' own damping 2 (K_t N/R)(K_b N)/r^2, often
-        # hundreds of times larger: not every robot shows it
-        q.append(_scalar(f"{axis}_viscous", f"{unit} s", False, f"{shows} to high speed"))
+            q.append(_drop(axis, i, unit, f"{shows}, starting from rest"))
+    # viscous friction adds to the motors' own damping: only C_w - (L/2)^2 C_v is seen
+    # (the module docstring); dmr.force_viscous is kept
+    q.append(_yaw_viscous())
     return q
 
 

@@ -358,6 +358,10 @@ SCHEMA: tuple[Param, ...] = (
        "the experiment ends at 0 V.", (CTRL,), hi=3600.0, **_POS, read_only=True),
     _p("excitation.chirp", BOOL, True, "", "End the sequence with a chirp of both wheels "
        "(0.4-8 Hz; false: 0 V instead).", (CTRL,), read_only=True),
+    _p("excitation.ramp_peak", DOUBLE, 0.0, "", "Peak of the slow ramps and of the slow "
+       "turn, a fraction of max_voltage; 0: from the robot's dmr.* guess, the voltage of 8 "
+       "Stribeck velocities (within 0.25-0.8; docs/identification.md).", (CTRL,), lo=0.0,
+       hi=1.0, read_only=True),
     # --- plant scenarios (core/simulation/scenarios.py): the true plant only, never the nominal mod
     _p("plant.scenario", STR, "nominal", "", "Robustness scenario of the true plant: "
        "nominal; mismatch (scenario.*_scale from the start); floor_change (friction x "

@@ -5,9 +5,9 @@ The "controller" ignores the reference and plays a fixed sequence of wheel volta
 (``arnnedvsc identify`` fits them):
 
 1. slow ramps of both wheels forward and back (quasi-static: friction against speed, the
-   Coulomb and Stribeck values, the viscous slope);
+   Coulomb and Stribeck values), up to a few Stribeck velocities of the robot (:func:`ramp_peaks`);
 2. steps of both wheels at several levels, each way (back-EMF, motor gain, mass);
-3. a slow turn in place (opposite ramps: torque friction against yaw rate);
+3. a slow turn in place (opposite ramps: torque friction against yaw rate), likewise;
 4. opposite wheel steps (yaw inertia, the motors' torque difference);
 5. one wheel alone, each side (separates the left and right motor constants);
 6. optionally a chirp of both wheels (the electrical time constant, if it shows at h).
@@ -30,7 +30,12 @@ from arnnedvsc_ros.core.law.dvsc import ControlOutput
 # (phase name, seconds of a 60 s experiment); scaled to excitation.max_duration
 PHASES = (("ramps", 16.0), ("steps", 15.0), ("turn", 10.0), ("opposite_steps", 8.0),
           ("one_wheel", 6.0), ("chirp", 5.0))
-RAMP_PEAK = 0.8  # of max_voltage
+RAMP_PEAK = 0.8  # of max_voltage: the ramps' highest level when no robot is given
+# the ramps rise to the voltage of this many Stribeck velocities or stick bands, the wider (the
+# robot's guess): past the drop and the stick, where the friction's sliding level shows with
+# little of the drop or of the damping's uncertainty in it; the steps cover the speeds above
+RAMP_STRIBECK_MULTIPLE = 8.0
+RAMP_PEAK_RANGE = (0.25, 0.8)  # of max_voltage
 STEP_LEVELS = (0.3, 0.6, 0.9, -0.3, -0.6, -0.9)
 OPPOSITE_LEVELS = (0.45, 0.9, -0.45, -0.9)
 ONE_WHEEL_LEVEL = 0.7
@@ -47,6 +52,23 @@ class ExcitationConfig:
     chirp: bool
     h: float
     wheel_separation: float
+    ramp_peak: tuple[float, float] = (RAMP_PEAK, RAMP_PEAK)  # straight, turn; of max_voltage
+
+
+def ramp_peaks(max_voltage: float, back_emf_gear: float, wheel_radius: float,
+               wheel_separation: float, stribeck_velocity: tuple[float, float],
+               stick_band: tuple[float, float]) -> tuple[float, float]:
+    """The straight and the turn ramps' peaks (fractions of ``max_voltage``): the voltage
+    that holds the robot (back-EMF K_b N, the guessed constants) at RAMP_STRIBECK_MULTIPLE
+    Stribeck velocities (or stick bands, the wider) of the force and the torque law, within
+    RAMP_PEAK_RANGE."""
+    wide = [max(s, b) for s, b in zip(stribeck_velocity, stick_band, strict=True)]
+    rim = (RAMP_STRIBECK_MULTIPLE * wide[0],
+           RAMP_STRIBECK_MULTIPLE * wide[1] * 0.5 * wheel_separation)
+    lo, hi = RAMP_PEAK_RANGE
+    straight, turn = (min(max(back_emf_gear * v / wheel_radius / max_voltage, lo), hi)
+                      for v in rim)
+    return straight, turn
 
 
 def _triangle(t: np.ndarray, period: float, peak: float) -> np.ndarray:
@@ -63,19 +85,20 @@ def _steps(t: np.ndarray, length: float, levels: tuple[float, ...]) -> np.ndarra
     return np.where(on, np.asarray(levels)[i], 0.0)
 
 
-def phase_voltages(name: str, t: np.ndarray, length: float, chirp: bool) -> np.ndarray:
+def phase_voltages(name: str, t: np.ndarray, length: float, chirp: bool,
+                   ramp_peak: tuple[float, float] = (RAMP_PEAK, RAMP_PEAK)) -> np.ndarray:
     """(n, 2) voltages, as fractions of max_voltage, of one phase at local times ``t``."""
     zero = np.zeros_like(t)
     if name == "ramps":
         half = 0.5 * length
-        s = _triangle(t, half, RAMP_PEAK) - _triangle(t - half, half, RAMP_PEAK)
+        s = _triangle(t, half, ramp_peak[0]) - _triangle(t - half, half, ramp_peak[0])
         return np.column_stack([s, s])
     if name == "steps":
         s = _steps(t, length, STEP_LEVELS)
         return np.column_stack([s, s])
     if name == "turn":
         half = 0.5 * length
-        s = _triangle(t, half, RAMP_PEAK) - _triangle(t - half, half, RAMP_PEAK)
+        s = _triangle(t, half, ramp_peak[1]) - _triangle(t - half, half, ramp_peak[1])
         return np.column_stack([s, -s])
     if name == "opposite_steps":
         s = _steps(t, length, OPPOSITE_LEVELS)
@@ -106,7 +129,7 @@ def sequence(cfg: ExcitationConfig) -> tuple[np.ndarray, list[tuple[str, float, 
     for name, seconds in PHASES:
         length = seconds * scale
         sel = (t >= start) & (t < start + length)
-        u[sel] = phase_voltages(name, t[sel] - start, length, cfg.chirp)
+        u[sel] = phase_voltages(name, t[sel] - start, length, cfg.chirp, cfg.ramp_peak)
         phases.append((name, start, start + length))
         start += length
     return u * cfg.max_voltage, phases
