@@ -197,7 +197,7 @@ def build_excitation(values: Mapping[str, Any]):
         max_voltage=values["excitation.max_voltage"], max_speed=values["excitation.max_speed"],
         max_duration=values["excitation.max_duration"], chirp=values["excitation.chirp"],
         h=values["sample_time"], wheel_separation=values["dmr.wheel_separation"],
-        ramp_peak=(values["excitation.ramp_peak"],) * 2 if values["excitation.ramp_peak"] > 0
+        ramp_peak=values["excitation.ramp_peak"] if values["excitation.ramp_peak"] > 0
         else ex.ramp_peaks(values["excitation.max_voltage"],
                            float(np.mean(np.multiply(values["dmr.back_emf"],
                                                      values["dmr.gear_ratio"]))),

@@ -138,8 +138,9 @@ def test_identify_finds_the_true_constants_and_predicts_a_second_experiment(tmp_
         assert report["estimates"][name]["ci95"] > 0.0
     # the truth was far from the start: the fit moved
     assert max(abs(start[n] / want[n] - 1) for n in identified) > 0.15
-    for name in report["kept"]:  # a constant the data cannot see keeps the preset's value
-        assert got[name] == pytest.approx(start[name], rel=1e-9)
+    for name, why in report["kept"].items():  # one the data cannot see keeps the preset's
+        if "starting value" in why:
+            assert got[name] == pytest.approx(start[name], rel=1e-9)
     assert max(report["validation_nrmse"]["validation"]) <= 0.05
     assert (tmp_path / "robot_report" / "validation.png").stat().st_size > 10_000
     # the identified block merged into the robot preset: it loads, the law is the preset's

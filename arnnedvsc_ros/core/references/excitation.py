@@ -52,23 +52,21 @@ class ExcitationConfig:
     chirp: bool
     h: float
     wheel_separation: float
-    ramp_peak: tuple[float, float] = (RAMP_PEAK, RAMP_PEAK)  # straight, turn; of max_voltage
+    ramp_peak: float = RAMP_PEAK  # of max_voltage: the slow ramps' and the slow turn's
 
 
 def ramp_peaks(max_voltage: float, back_emf_gear: float, wheel_radius: float,
                wheel_separation: float, stribeck_velocity: tuple[float, float],
-               stick_band: tuple[float, float]) -> tuple[float, float]:
-    """The straight and the turn ramps' peaks (fractions of ``max_voltage``): the voltage
-    that holds the robot (back-EMF K_b N, the guessed constants) at RAMP_STRIBECK_MULTIPLE
-    Stribeck velocities (or stick bands, the wider) of the force and the torque law, within
-    RAMP_PEAK_RANGE."""
+               stick_band: tuple[float, float]) -> float:
+    """The ramps' peak (a fraction of ``max_voltage``): the voltage that holds the robot
+    (back-EMF K_b N, the guessed constants) at RAMP_STRIBECK_MULTIPLE Stribeck velocities
+    (or stick bands, the wider) of the force law straight and of the torque law in a turn,
+    the higher of the two (a turn whose rims stay inside the force law's band put the paper
+    DMR's force friction 20-38 % off), within RAMP_PEAK_RANGE."""
     wide = [max(s, b) for s, b in zip(stribeck_velocity, stick_band, strict=True)]
-    rim = (RAMP_STRIBECK_MULTIPLE * wide[0],
-           RAMP_STRIBECK_MULTIPLE * wide[1] * 0.5 * wheel_separation)
+    rim = max(wide[0], wide[1] * 0.5 * wheel_separation) * RAMP_STRIBECK_MULTIPLE
     lo, hi = RAMP_PEAK_RANGE
-    straight, turn = (min(max(back_emf_gear * v / wheel_radius / max_voltage, lo), hi)
-                      for v in rim)
-    return straight, turn
+    return min(max(back_emf_gear * rim / wheel_radius / max_voltage, lo), hi)
 
 
 def _triangle(t: np.ndarray, period: float, peak: float) -> np.ndarray:
@@ -86,19 +84,19 @@ def _steps(t: np.ndarray, length: float, levels: tuple[float, ...]) -> np.ndarra
 
 
 def phase_voltages(name: str, t: np.ndarray, length: float, chirp: bool,
-                   ramp_peak: tuple[float, float] = (RAMP_PEAK, RAMP_PEAK)) -> np.ndarray:
+                   ramp_peak: float = RAMP_PEAK) -> np.ndarray:
     """(n, 2) voltages, as fractions of max_voltage, of one phase at local times ``t``."""
     zero = np.zeros_like(t)
     if name == "ramps":
         half = 0.5 * length
-        s = _triangle(t, half, ramp_peak[0]) - _triangle(t - half, half, ramp_peak[0])
+        s = _triangle(t, half, ramp_peak) - _triangle(t - half, half, ramp_peak)
         return np.column_stack([s, s])
     if name == "steps":
         s = _steps(t, length, STEP_LEVELS)
         return np.column_stack([s, s])
     if name == "turn":
         half = 0.5 * length
-        s = _triangle(t, half, ramp_peak[1]) - _triangle(t - half, half, ramp_peak[1])
+        s = _triangle(t, half, ramp_peak) - _triangle(t - half, half, ramp_peak)
         return np.column_stack([s, -s])
     if name == "opposite_steps":
         s = _steps(t, length, OPPOSITE_LEVELS)
