@@ -101,6 +101,25 @@ def test_a_wheel_faster_than_max_speed_ends_the_experiment_at_zero_volts():
         assert np.all(ex.step(np.zeros(2), None).u == 0.0)
 
 
+def test_the_ramps_rise_to_a_few_stribeck_velocities_of_the_robot():
+    # the 60 kg robot: K_b N = 3 V s/rad, r = 0.1 m, v_s = 0.05 m/s, w_s = 0.2 rad/s, L = 0.5 m
+    robot = Path(__file__).resolve().parents[1] / "config" / "robots" / "warehouse_60kg.yaml"
+    values = params.load(robot, {"controller.type": "excitation",
+                                 "excitation.max_voltage": 38.4})
+    ex = factory.build_controller(values)
+    t = np.arange(len(ex.table)) * values["sample_time"]
+
+    def peak(phase: str) -> float:
+        _, a, b = next(p for p in ex.phases if p[0] == phase)
+        return float(np.abs(ex.table[(t >= a) & (t < b), 0]).max())
+    # the steady rim speed V r / (K_b N) at the peak: 8 Stribeck velocities straight (the turn
+    # would ask 8 w_s L/2 = 0.4 m/s too: the same peak)
+    assert peak("ramps") * 0.1 / 3.0 == pytest.approx(8 * 0.05, rel=1e-3)
+    assert peak("turn") == pytest.approx(peak("ramps"))
+    ex = factory.build_controller({**values, "excitation.ramp_peak": 0.8})  # set, not derived
+    assert peak("ramps") == pytest.approx(0.8 * 38.4, rel=1e-3)
+
+
 def test_the_preset_runs_offline_like_any_other(tmp_path):
     assert main(["sim", "--config", str(CONFIG), "--duration", "0.5", "--quiet",
                  "--no-plots", "--out", str(tmp_path / "o"), "--bag",
