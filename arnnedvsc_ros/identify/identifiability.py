@@ -61,11 +61,15 @@ def relative_width(r: FitResult) -> np.ndarray:
 
 def judge(r: FitResult) -> Verdict:
     w = relative_width(r)
-    core = sorted(((q.name, float(x), q.what_shows_it) for q, x in
-                   zip(r.quantities, w, strict=True) if q.core and x > BLIND_WIDTH),
+    with np.errstate(divide="ignore", invalid="ignore"):  # against Quantity.scale, if any
+        blind = [Z95 * s / abs(q.scale(r.params)) if q.scale else x
+                 for q, s, x in zip(r.quantities, r.std, w, strict=True)]
+    blind = [float(b) if np.isfinite(b) else np.inf for b in blind]
+    core = sorted(((q.name, b, q.what_shows_it) for q, b in
+                   zip(r.quantities, blind, strict=True) if q.core and b > BLIND_WIDTH),
                   key=lambda c: -c[1])  # the least seen first
-    soft = [(q.name, float(x)) for q, x in zip(r.quantities, w, strict=True)
-            if x > RULE_WIDTH and not (q.core and x > BLIND_WIDTH)]
+    soft = [(q.name, float(x)) for q, x, b in zip(r.quantities, w, blind, strict=True)
+            if x > RULE_WIDTH and not (q.core and b > BLIND_WIDTH)]
     pairs = []
     n = len(r.quantities)
     for i in range(n):

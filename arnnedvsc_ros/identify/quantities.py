@@ -50,6 +50,8 @@ class Quantity:
     write: Callable[[dict[str, Any], float], None]
     core: bool  # a constant every experiment must show (else: too little excitation)
     what_shows_it: str
+    # the size "not seen at all" is judged against (default: the estimate itself)
+    scale: Callable[[DMRParams], float] | None = None
 
 
 def _pair_set(fields: dict[str, Any], name: str, i: int, value: float) -> None:
@@ -96,9 +98,11 @@ def _sliding(axis: str, i: int, unit: str, shows: str) -> Quantity:
 
     def w(f: dict, x: float) -> None:
         _pair_set(f, coul, i, sign * (x + abs(f[drop][i])))
+    # not seen at all is judged against the breakaway: a drop of 0.9 of it leaves a sliding
+    # level of a tenth, whose wide relative interval is no sign of a missing phase
     return Quantity(f"{axis}_sliding[{i}]", unit,
                     lambda p: abs(getattr(p, coul)[i]) - abs(getattr(p, drop)[i]), w, True,
-                    shows)
+                    shows, lambda p: abs(getattr(p, coul)[i]))
 
 
 def _drop(axis: str, i: int, unit: str, shows: str) -> Quantity:
