@@ -46,10 +46,14 @@ def combinations(v: dict) -> dict[str, float]:
         out[f"torque_gain[{i}]"] = v["dmr.torque_constant"][i] * n / r
         out[f"electrical_time[{i}]"] = v["dmr.inductance"][i] / r
     out["inertia"] = v["dmr.inertia"]
-    for name in ("force_coulomb", "force_stribeck", "torque_coulomb", "torque_stribeck"):
+    for axis in ("force", "torque"):
         for i in (0, 1):
-            out[f"{name}[{i}]"] = abs(v[f"dmr.{name}"][i])
-    out["force_viscous"], out["torque_viscous"] = v["dmr.force_viscous"], v["dmr.torque_viscous"]
+            drop = abs(v[f"dmr.{axis}_stribeck"][i])
+            out[f"{axis}_stribeck[{i}]"] = drop
+            out[f"{axis}_sliding[{i}]"] = abs(v[f"dmr.{axis}_coulomb"][i]) - drop  # at speed
+    # the yaw damping the straight-line damping does not explain (docs/identification.md)
+    out["torque_viscous_excess"] = (v["dmr.torque_viscous"] - (v["dmr.wheel_separation"] / 2)
+                                    ** 2 * v["dmr.force_viscous"])
     return out
 
 
@@ -97,6 +101,25 @@ def test_a_wheel_faster_than_max_speed_ends_the_experiment_at_zero_volts():
         assert np.all(ex.step(np.zeros(2), None).u == 0.0)
 
 
+def test_the_ramps_rise_to_a_few_stribeck_velocities_of_the_robot():
+    # the 60 kg robot: K_b N = 3 V s/rad, r = 0.1 m, v_s = 0.05 m/s, w_s = 0.2 rad/s, L = 0.5 m
+    robot = Path(__file__).resolve().parents[1] / "config" / "robots" / "warehouse_60kg.yaml"
+    values = params.load(robot, {"controller.type": "excitation",
+                                 "excitation.max_voltage": 38.4})
+    ex = factory.build_controller(values)
+    t = np.arange(len(ex.table)) * values["sample_time"]
+
+    def peak(phase: str) -> float:
+        _, a, b = next(p for p in ex.phases if p[0] == phase)
+        return float(np.abs(ex.table[(t >= a) & (t < b), 0]).max())
+    # the steady rim speed V r / (K_b N) at the peak: 8 Stribeck velocities straight (the turn
+    # would ask 8 w_s L/2 = 0.4 m/s too: the same peak)
+    assert peak("ramps") * 0.1 / 3.0 == pytest.approx(8 * 0.05, rel=1e-3)
+    assert peak("turn") == pytest.approx(peak("ramps"))
+    ex = factory.build_controller({**values, "excitation.ramp_peak": 0.8})  # set, not derived
+    assert peak("ramps") == pytest.approx(0.8 * 38.4, rel=1e-3)
+
+
 def test_the_preset_runs_offline_like_any_other(tmp_path):
     assert main(["sim", "--config", str(CONFIG), "--duration", "0.5", "--quiet",
                  "--no-plots", "--out", str(tmp_path / "o"), "--bag",
@@ -127,15 +150,16 @@ def test_identify_finds_the_true_constants_and_predicts_a_second_experiment(tmp_
     got, want = combinations(written(out)), combinations(truth)
     start = combinations(values)
     identified = set(report["estimates"])
-    assert {"back_emf_gear[0]", "torque_gain[1]", "inertia", "force_coulomb[0]",
-            "torque_coulomb[1]"} <= identified
+    assert {"back_emf_gear[0]", "torque_gain[1]", "inertia", "force_sliding[0]",
+            "torque_sliding[1]"} <= identified
     for name in identified:
         assert got[name] == pytest.approx(want[name], rel=0.05), name
         assert report["estimates"][name]["ci95"] > 0.0
     # the truth was far from the start: the fit moved
     assert max(abs(start[n] / want[n] - 1) for n in identified) > 0.15
-    for name in report["kept"]:  # a constant the data cannot see keeps the preset's value
-        assert got[name] == pytest.approx(start[name], rel=1e-9)
+    for name, why in report["kept"].items():  # one the data cannot see keeps the preset's
+        if "starting value" in why:
+            assert got[name] == pytest.approx(start[name], rel=1e-9)
     assert max(report["validation_nrmse"]["validation"]) <= 0.05
     assert (tmp_path / "robot_report" / "validation.png").stat().st_size > 10_000
     # the identified block merged into the robot preset: it loads, the law is the preset's
@@ -143,6 +167,32 @@ def test_identify_finds_the_true_constants_and_predicts_a_second_experiment(tmp_
     assert loaded["controller.type"] == "arnnedvsc"
     assert loaded["pose_loop.enabled"] is True
     assert loaded["dmr.inertia"] == pytest.approx(want["inertia"], rel=0.05)
+
+
+def test_a_heavy_robot_whose_motors_damp_the_friction_gets_its_sliding_friction(tmp_path):
+    # the 60 kg warehouse robot: its motors' back-EMF damps 360 times more than the floor's
+    # viscous friction; a truth (seed 4) whose Coulomb friction the fit put 6 % off before the
+    # friction was fitted as its sliding level from ramps to a few Stribeck velocities
+    robot = Path(__file__).resolve().parents[1] / "config" / "robots" / "warehouse_60kg.yaml"
+    supply = params.load(robot)["plant.supply_voltage"]
+    values = params.load(robot, {"controller.type": "excitation", "sim.duration": 60.0,
+                                 "excitation.max_duration": 60.0,
+                                 "excitation.max_voltage": 0.8 * supply})
+    truth = off_robot(values, seed=4)
+    bag = record(tmp_path / "fit", values, truth)
+    out = tmp_path / "robot.yaml"
+    fixes = [f"dmr.{n}=[" + ", ".join(map(str, truth[f"dmr.{n}"])) + "]"
+             for n in ("resistance", "rotor_inertia")]  # a multimeter's R, the datasheet's J_m
+    assert main(["identify", str(bag), "--out", str(out), "--no-plots",
+                 *[a for f in fixes for a in ("--fix", f)]]) == 0
+    report = json.loads((tmp_path / "robot_report" / "report.json").read_text())
+    got, want = combinations(written(out)), combinations(truth)
+    sliding = {f"{a}_sliding[{i}]" for a in ("force", "torque") for i in (0, 1)}
+    assert sliding <= set(report["estimates"])
+    for name in report["estimates"]:
+        assert got[name] == pytest.approx(want[name], rel=0.05), name
+    # the viscous force is kept (the motors' damping hides it), the excess carries the rest
+    assert written(out)["dmr.force_viscous"] == pytest.approx(values["dmr.force_viscous"])
 
 
 def test_an_experiment_without_a_turn_cannot_see_the_inertia(tmp_path, capsys):

@@ -38,6 +38,10 @@ STRUCTURAL = (
     "datasheet's J_m) are kept",
     "the stick bands and Stribeck velocities are kept (their effect is below a 60 s "
     "experiment's resolution)",
+    "the viscous force C_v adds to the motors' damping like a change of K_b N: only the yaw "
+    "excess C_w - (L/2)^2 C_v is identified; dmr.force_viscous is kept",
+    "Coulomb friction as the sliding level at speed (breakaway less Stribeck drop): a drop "
+    "kept by the rule leaves the sliding level right and moves the breakaway",
 )
 
 
@@ -57,11 +61,15 @@ def relative_width(r: FitResult) -> np.ndarray:
 
 def judge(r: FitResult) -> Verdict:
     w = relative_width(r)
-    core = sorted(((q.name, float(x), q.what_shows_it) for q, x in
-                   zip(r.quantities, w, strict=True) if q.core and x > BLIND_WIDTH),
+    with np.errstate(divide="ignore", invalid="ignore"):  # against Quantity.scale, if any
+        blind = [Z95 * s / abs(q.scale(r.params)) if q.scale else x
+                 for q, s, x in zip(r.quantities, r.std, w, strict=True)]
+    blind = [float(b) if np.isfinite(b) else np.inf for b in blind]
+    core = sorted(((q.name, b, q.what_shows_it) for q, b in
+                   zip(r.quantities, blind, strict=True) if q.core and b > BLIND_WIDTH),
                   key=lambda c: -c[1])  # the least seen first
-    soft = [(q.name, float(x)) for q, x in zip(r.quantities, w, strict=True)
-            if x > RULE_WIDTH and not (q.core and x > BLIND_WIDTH)]
+    soft = [(q.name, float(x)) for q, x, b in zip(r.quantities, w, blind, strict=True)
+            if x > RULE_WIDTH and not (q.core and b > BLIND_WIDTH)]
     pairs = []
     n = len(r.quantities)
     for i in range(n):
