@@ -358,7 +358,7 @@ class DVSC:
             top = p - j + 1
             f1, f2 = m.evaluate(ys[top:top + ny], uh[top:top + nu])
             lk.law_predict(lp, j, np.asarray(f1, float), np.asarray(f2, float), st, yd, scr,
-                           res)
+                           res, res, False)
         f1, f2 = m.evaluate(ys[:ny], uh[:nu])
         return lk.law_finish(lp, np.asarray(f1, float), np.array(f2, float), st, yd, scr,
                              s_meas, self.network(), self._out)

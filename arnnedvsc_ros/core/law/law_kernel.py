@@ -229,10 +229,11 @@ def shift_in(hist: np.ndarray, row: np.ndarray) -> None:
 
 @njit
 def law_predict(lp: LawParams, j: int, f1: np.ndarray, f2: np.ndarray, st: LawState,
-                yd: np.ndarray, scr: LawScratch, res: np.ndarray) -> None:
-    """Yhat(k+j) = F1bar(X(k+j)) + F2bar U(k+j-d), then E(k+j), S(k+j) (causal mode); the
-    caller evaluated the model at X(k+j) = (ys[top:top+ny], u_hist[top:top+nu]),
-    top = p-j+1."""
+                yd: np.ndarray, scr: LawScratch, res: np.ndarray, dy: np.ndarray,
+                learned: bool) -> None:
+    """Yhat(k+j) = F1bar(X(k+j)) + F2bar U(k+j-d) (+ ``dy``, the model's learned part for
+    k+j, when ``learned``), then E(k+j), S(k+j) (causal mode); the caller
+    evaluated the model at X(k+j) = (ys[top:top+ny], u_hist[top:top+nu]), top = p-j+1."""
     n = f1.shape[0]
     ys, ss, es = scr.ys, scr.ss, scr.es
     top = lp.preview - j + 1
@@ -242,6 +243,8 @@ def law_predict(lp: LawParams, j: int, f1: np.ndarray, f2: np.ndarray, st: LawSt
         for c in range(n):
             acc += f2[i, c] * ua[c]
         ys[top - 1, i] = f1[i] + acc
+        if learned:
+            ys[top - 1, i] += dy[i]
         es[top - 1, i] = yd[j, i] - ys[top - 1, i]
     surface_into(lp.h, lp.t1, lp.t2, ss, top, es[top - 1], es[top], res)
     for i in range(n):
@@ -383,6 +386,14 @@ def law_finish(lp: LawParams, f1: np.ndarray, f2: np.ndarray, st: LawState, yd: 
 @njit
 def law_step(law: Law, y: np.ndarray, yd: np.ndarray, out: ControlOut) -> int:
     """The whole step with the compiled model: ``y`` = Y(k), ``yd[i]`` = Y_d(k+i)."""
+    return law_step_learned(law, y, yd, out, law.scratch.ys, False)
+
+
+@njit
+def law_step_learned(law: Law, y: np.ndarray, yd: np.ndarray, out: ControlOut,
+                     dy: np.ndarray, learned: bool) -> int:
+    """:func:`law_step` whose preview Yhat(k+j), j = 1..p, adds ``dy[j-1]`` (the learned
+    model's part for k+j) when ``learned``, so that the law predicts the model it steers."""
     lp, st, scr = law.params, law.state, law.scratch
     p, ny, nu = lp.preview, lp.ny, lp.nu
     ys, uh, f2, v = scr.ys, st.u_hist, scr.f2, scr.v
@@ -392,6 +403,6 @@ def law_step(law: Law, y: np.ndarray, yd: np.ndarray, out: ControlOut) -> int:
     for j in range(1, p + 1):
         top = p - j + 1
         model_eval(law.model, ys[top:top + ny], uh[top:top + nu], f1, f2)
-        law_predict(lp, j, f1, f2, st, yd, scr, res)
+        law_predict(lp, j, f1, f2, st, yd, scr, res, dy[j - 1], learned)
     model_eval(law.model, ys[0:ny], uh[0:nu], f1, f2)
     return law_finish(lp, f1, f2, st, yd, scr, s_meas, law.net, out)

@@ -115,6 +115,8 @@ class RobotLoopConfig:
     # half_track = L / 2 turns (v, w) into wheel speeds
     wheel_speed_limit: float = 0.0
     half_track: float = 0.0
+    # the law's preview of the model's next outputs carries their learned parts (issue 17)
+    learned_preview: bool = False
 
 
 class RobotLoop:
@@ -164,7 +166,7 @@ class RobotLoop:
             wheel_max=float(cfg.wheel_speed_limit) if pose is not None else 0.0,
             observe=obs_control or cfg.learning_source == "observer",
             observer_control=obs_control, learn_source=sources[cfg.learning_source],
-            l1=l1, l2=l2)
+            l1=l1, l2=l2, learned_preview=bool(cfg.learned_preview))
         self.reset()
 
     # The law's tunables (gains, beta_tilde, ns1, ns2, bias, rnn, model) are the wrapped law's:
@@ -194,7 +196,7 @@ class RobotLoop:
             np.zeros((p + 1, 2)), np.zeros((p + 1, lst.shape[0])), np.zeros(p + 1),
             np.zeros(p + 1), np.zeros((m.ny + 1, 2)), np.zeros((m.nu + 1, 2)))
         self._scr = rk.LoopScratch(np.zeros((p + 2, 2)), np.zeros((4, 2)), np.zeros((2, 2)),
-                                   np.full(2, np.nan))
+                                   np.full(2, np.nan), np.zeros((p, 2)))
         self.observer_state = observer_state(m.ny, m.nu)
         self._coasted = False  # coast() ran since the last step: the estimator is current
 
@@ -309,9 +311,9 @@ class RobotLoop:
         """Placeholders of :meth:`records`' types (for a driver running no robot loop)."""
         z1, z2 = np.zeros(1), np.zeros((1, 1))
         params = rk.RobotParams(0.0, False, 0.0, 0.0, 0.0, False, False, z1, False, z1, z1, z1,
-                                0.0, 0.0, 0.0, 0.0, 0.0, False, False, 0, 0.0, 0.0)
+                                0.0, 0.0, 0.0, 0.0, 0.0, False, False, 0, 0.0, 0.0, False)
         return (params, rk.loop_state(), rk.LearningQueue(z2, z2, z1, z1, z2, z2),
-                rk.LoopScratch(z2, z2, z2, z1), observer_state(1, 1))
+                rk.LoopScratch(z2, z2, z2, z1, z2), observer_state(1, 1))
 
     # -- the trace values (odometry poses, model error, learned correction) -------------------
     @property

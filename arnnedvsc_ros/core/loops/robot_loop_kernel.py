@@ -55,6 +55,7 @@ class RobotParams(NamedTuple):
     learn_source: int  # robot.learning_source: LEARN_MEASURED | LEARN_OBSERVER | LEARN_TRUTH
     l1: float  # the observer's gains
     l2: float
+    learned_preview: bool  # robot.learned_preview: the law's preview carries delta_hat
 
 
 class LoopState(NamedTuple):
@@ -110,6 +111,7 @@ class LoopScratch(NamedTuple):
     vec: np.ndarray  # (4, 2)
     f2: np.ndarray  # (2, 2)
     y_true: np.ndarray  # (2,) the robot's true Y(k)
+    dy: np.ndarray  # (p, 2) the learned parts of the model's Yhat(k+1..k+p)
 
 
 # robot.learning_source: what the learning's one-step error is computed on
@@ -131,7 +133,7 @@ def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScrat
     (:func:`queue_step`) and the model's next output.
     """
     yh = law.state.y_hist
-    ydm, vec, f2, y_true = scr
+    ydm, vec, f2, y_true, dy = scr
     yf, yhat, f1, err = vec[0], vec[1], vec[2], vec[3]
     sh0, sh1 = pose_correction(cp, rs, y, yd)
     if cp.observe:
@@ -154,17 +156,28 @@ def robot_step(cp: RobotParams, rs: LoopState, lq: LearningQueue, scr: LoopScrat
         learn_one_step(cp, rs, lq, law, y_learn, f1, f2, err)
     ydm[:, 0] += rs.z2[0]
     ydm[:, 1] += rs.z2[1]
-    status = lk.law_step(law, yhat, ydm, out)
+    comps = lq[0]
+    if cp.learned_preview:
+        # the law's preview of Yhat(k+j) carries the part learned for k+j (made at step
+        # k+j-p-1, comps[j]), as the model's output will: without it the law aims from a
+        # preview delta_hat off the model it steers, and that offset reaches Y (issue 17)
+        for j in range(dy.shape[0]):
+            dy[j, 0] = -comps[j + 1, 0] / cp.t1[0]
+            dy[j, 1] = -comps[j + 1, 1] / cp.t1[1]
+    status = lk.law_step_learned(law, yhat, ydm, out, dy, cp.learned_preview)
     if status != 0:
         return status
     if learn:
         queue_step(lq, law, out)
-    comps = lq[0]
-    # Yhat(k+1): the law's prediction plus the learned part for k+1 (made at step k - p)
+    # Yhat(k+1): the law's prediction plus the learned part for k+1 (made at step k - p),
+    # already in the prediction with robot.learned_preview
     rs.delta_hat[0] = -comps[0, 0] / cp.t1[0]
     rs.delta_hat[1] = -comps[0, 1] / cp.t1[1]
-    rs.yhat[0] = out.y_pred[0, 0] + rs.delta_hat[0]
-    rs.yhat[1] = out.y_pred[0, 1] + rs.delta_hat[1]
+    if cp.learned_preview:
+        rs.yhat[0], rs.yhat[1] = out.y_pred[0, 0], out.y_pred[0, 1]
+    else:
+        rs.yhat[0] = out.y_pred[0, 0] + rs.delta_hat[0]
+        rs.yhat[1] = out.y_pred[0, 1] + rs.delta_hat[1]
     if cp.a_c > 0.0:
         correct_model(cp.a_c, cp.a_s, rs, yh)
     return 0
