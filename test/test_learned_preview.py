@@ -30,11 +30,11 @@ def _settle(learned_preview: bool, seconds: float = 10.0) -> tuple[np.ndarray, n
     ref = factory.build_reference(v)
     h, offs = v["sample_time"], ctrl.sample_offsets()
     y, e, dh = plant.reset(), [], []
-    steps = int(round(seconds / h))
+    steps = round(seconds / h)
     for k in range(steps):
         yd = np.array([ref.output((k + i) * h) for i in range(offs + 1)])
         out = ctrl.step(y, yd)
-        if k >= steps - int(round(1.0 / h)):
+        if k >= steps - round(1.0 / h):
             e.append(y - yd[0])
             dh.append(ctrl.delta_hat)
         y = plant.step(out.u)
