@@ -222,7 +222,7 @@ def robot_loop_config(values: Mapping[str, Any], learn: bool = False):
                            velocity_estimator=values["robot.velocity_estimator"],
                            observer_time_constant=values["robot.observer_time_constant"],
                            learning_source=values["robot.learning_source"],
-                           learned_preview=values["robot.learned_preview"],
+                           learned_preview=params.learned_preview_of(values),
                            learn=learn, learn_when_saturated=values["robot.learn_when_saturated"],
                            learning_dead_band=tuple(values["dmr.stick_band"])
                            if not values["robot.learn_in_stick_band"] else (0.0, 0.0),

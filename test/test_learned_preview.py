@@ -20,11 +20,13 @@ TURTLEBOT = "config/robots/turtlebot3_burger.yaml"  # controller.nominal_form au
 DELTA = np.array([1.0e-3, 2.0e-3])  # [m/s, rad/s] per step: the size issue 17 measured
 
 
-def _settle(learned_preview: bool, seconds: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
-    """(mean Y - Y_d, mean delta_hat) over the last second, on the circle at constant rates."""
+def _settle(mode: str, seconds: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """(mean Y - Y_d, mean delta_hat) over the last second, on the circle at constant rates,
+    with robot.learned_preview ``mode``."""
     v = params.load(TURTLEBOT, {"pose_loop.enabled": False, "plant.encoder_counts": 0,
-                                "robot.learned_preview": learned_preview})
+                                "robot.learned_preview": mode})
     assert params.nominal_form_of(v) == "zoh"
+    assert params.learned_preview_of(v) == (mode != "off")  # auto: on with the zoh form
     ctrl = factory.build_controller(v)
     plant = ModelPlant(factory.build_nominal(v), input_lag=1, disturbance=lambda k: DELTA)
     ref = factory.build_reference(v)
@@ -42,7 +44,7 @@ def _settle(learned_preview: bool, seconds: float = 10.0) -> tuple[np.ndarray, n
 
 
 def test_a_learnt_constant_model_error_leaves_no_steady_error():
-    e, dh = _settle(True)
+    e, dh = _settle("auto")
     np.testing.assert_allclose(dh, DELTA, rtol=0.05)  # the network has learnt delta
     assert np.all(np.abs(e) < 0.01 * DELTA), e
 
@@ -50,6 +52,6 @@ def test_a_learnt_constant_model_error_leaves_no_steady_error():
 def test_without_the_learnt_part_in_the_preview_the_law_misses_by_delta():
     """The defect the parameter removes: the law aims from a preview delta off the model, and
     the held surface turns that into a steady error of the order of delta."""
-    e, dh = _settle(False)
+    e, dh = _settle("off")
     np.testing.assert_allclose(dh, DELTA, rtol=0.05)
     assert np.any(np.abs(e) > 0.3 * DELTA), e

@@ -73,3 +73,13 @@ def nominal_form_of(values: Mapping[str, Any]) -> str:
     tau = min(la / r for la, r in zip(values["dmr.inductance"], values["dmr.resistance"],
                                        strict=True))
     return "exact" if tau >= EULER_MIN_SAMPLES * values["sample_time"] else "zoh"
+
+
+def learned_preview_of(values: Mapping[str, Any]) -> bool:
+    """The effective ``robot.learned_preview``: auto is on with the zoh and reduced forms and
+    off with the Euler forms, on which the robot preset was tuned without it (and where it
+    measured neutral; docs/design-notes.md)."""
+    mode = values["robot.learned_preview"]
+    if mode == "auto":
+        return nominal_form_of(values) in ("zoh", "reduced")
+    return mode == "on"

@@ -247,11 +247,13 @@ SCHEMA: tuple[Param, ...] = (
        "[v, w]; observer: the velocity observer's estimate; truth: the simulated robot's "
        "true rates (offline only, `sim`/`sweep`: the most any velocity estimate could give "
        "the learning).", (CTRL,), choices=("measured", "observer", "truth"), read_only=True),
-    _p("robot.learned_preview", BOOL, False, "", "robot.learning_law innovation: the law's "
-       "one-step preview of the model's output carries the network's learned correction, as "
-       "the model's output does; without it the law aims from a preview delta_hat off the "
-       "model it steers and a constant learned correction leaves a steady error "
-       "(docs/design-notes.md, issue 17).", (CTRL,), read_only=True),
+    _p("robot.learned_preview", STR, "off", "", "robot.learning_law innovation: on: the "
+       "law's one-step preview of the model's output carries the network's learned "
+       "correction, as the model's output does (off: a constant learned correction leaves a "
+       "steady error, the law aiming from a preview delta_hat off the model it steers; "
+       "docs/design-notes.md, issue 17); auto: on with the zoh and reduced "
+       "controller.nominal_form, off with the Euler forms (params.learned_preview_of).",
+       (CTRL,), choices=("off", "on", "auto"), read_only=True),
     _p("robot.learning_law", STR, "paper", "", "How the network learns. paper: the "
        "Lyapunov laws (17)-(21) driven by S(k-d), with Psi (27) in the control; innovation: "
        "normalised gradient descent of the network's estimate on the model error (with "

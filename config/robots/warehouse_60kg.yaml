@@ -100,9 +100,9 @@
       filter_time_constant: 0.0179092
       estimator_time_constant: 0.0148585
       learning_law: innovation
-      # the law's preview carries the learned correction, as the model does: without it a
-      # constant learned correction left a steady error (issue 17; design-notes)
-      learned_preview: true
+      # the law's preview carries the learned correction with the zoh form (issue 17:
+      # without it a constant learned correction left a steady error); off with Euler
+      learned_preview: auto
       # robot.input_scale = this x [v_max, w_max, V, V]: [4.88663, 2.4899, 240, 240] here
       input_scale_relative: [2.2906078125000002, 0.145892578125, 10.0, 10.0]
       learn_when_saturated: false
