@@ -23,6 +23,11 @@ and ``Yhat_f`` the model's output through the same low-pass, so that the estimat
 cancels in eps (against Yhat itself a ramp of slope s left tau_e s in eps, and the feedback
 put it into the output).
 
+The learned part in the law's preview (``robot.learned_preview``): the law aims U(k+p+1-d)
+from its preview of Yhat(k+1..k+p); without delta_hat in it the law steers a model delta_hat
+away from the one it predicts, and a constant learnt correction leaves a steady error (issue
+17). With it the preview carries delta_hat(k+j) and Yhat(k+1) is that preview.
+
 Learning rate under noise (``robot.learning_noise_level`` s): each channel's step is scaled
 by 1 / (1 + (v / s^2)^2), v the running mean of (e(k) - e(k-1))^2 / 2 over
 ``NOISE_TIME_CONSTANT``. For white noise of variance q that is q; for a bias, a drift or a
