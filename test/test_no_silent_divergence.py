@@ -142,7 +142,7 @@ def test_a_law_that_keeps_diverging_after_its_reset_is_an_error_in_diagnostics(c
         def step(n: int = 1) -> None:
             nonlocal k
             for _ in range(n):
-                node._on_state(_state_msg(k * h_ns, [1.0, 1.0]))
+                node._on_state(serialize_message(_state_msg(k * h_ns, [1.0, 1.0])))
                 k += 1
 
         got: list = []
