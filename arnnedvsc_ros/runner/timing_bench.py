@@ -132,12 +132,15 @@ class _Competitor:
         env["ROS_DOMAIN_ID"] = str(competitor_domain())
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "arnnedvsc_ros.cli", "run", "--config", str(config),
-             "--mode", "lockstep", "--duration", "86400", "--quiet"], env=env,  # the longest
-            # run allowed (it refused 100000 and exited at once: no overload at all)
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+             "--mode", "lockstep", "--duration", "9000", "--quiet"], env=env,  # well inside
+            # the runner's 4e6 samples a run (86400 s and 100000 s were refused: no overload)
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            start_new_session=True)
         time.sleep(8.0)  # its nodes up and stepping
         if self.proc.poll() is not None:  # an overload figure beside nothing would pass silently
-            raise RuntimeError(f"the overload's lock-step system exited ({self.proc.returncode})")
+            why = (self.proc.stderr.read() or "").strip().splitlines()[-1:] or [""]
+            raise RuntimeError(f"the overload's lock-step system exited "
+                               f"({self.proc.returncode}): {why[0]}")
 
     def stop(self) -> None:
         self.proc.send_signal(self._signal.SIGINT)  # the runner stops its own nodes
