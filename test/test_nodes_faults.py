@@ -583,6 +583,9 @@ def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_pat
                 m.twist.twist.linear.x, m.twist.twist.angular.z = ref[k]
                 rpub.publish(m)
             probe.spin(0.05)
+        # the controller takes wheel_states before queued references (the loop first): give
+        # it the references before the states, or a skipped state may find none to step on
+        probe.spin(1.0)
 
         def state(k):
             m = JointState()
