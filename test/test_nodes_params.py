@@ -213,11 +213,14 @@ def test_hostile_live_parameters_are_refused_by_name_and_counted(tmp_path):
             (res,) = _set(probe, p, **{"plant.noise_std": [1e308, 0.0]})
             assert not res.successful and "plant.noise_std" in res.reason
             refused = len(CONTROLLER_ATTACKS) + 1
+            # the whole count at once: a controller report sent between its last refusal
+            # and the accepted change has every refusal and no acceptance
             probe.spin_until(
                 lambda: probe.diag_value(c, "rejected_parameter_changes") == refused
+                and probe.diag_value(c, "accepted_parameter_changes") >= 1
                 and probe.diag_value(p, "rejected_parameter_changes") == 2,
-                10, f"{refused} and 2 refusals counted")
-            assert probe.diag_value(c, "accepted_parameter_changes") >= 1
+                10, f"{refused} and 2 refusals and an acceptance counted",
+                lambda: (probe.diag.get(c), probe.diag.get(p)))
             assert ctrl.poll() is None, ctrl.output()
             assert plant.poll() is None, plant.output()
             assert "Traceback" not in ctrl.output() + plant.output()

@@ -36,15 +36,23 @@ HARDWARE = {"hardware.max_voltage_step": str(SUPPLY_STEP),
 
 
 class Timed:
-    """(receive time, message) of a topic, on the probe."""
+    """(receive time, message) of a topic, on the probe; ``sent`` the writer's publish time
+    of each (DDS source timestamp, s), which the probe's own scheduling does not delay."""
 
     def __init__(self, probe, msg_type, topic: str) -> None:
         from arnnedvsc_ros.nodes.base import RECORD_QOS
 
         self.rows: list[tuple[float, object]] = []
-        probe.node.create_subscription(msg_type, topic,
-                                       lambda m: self.rows.append((time.monotonic(), m)),
-                                       RECORD_QOS)
+        self._sent: dict[int, float] = {}
+
+        def on(msg, info) -> None:
+            self.rows.append((time.monotonic(), msg))
+            self._sent[id(msg)] = info["source_timestamp"] * 1e-9
+
+        probe.node.create_subscription(msg_type, topic, on, RECORD_QOS)
+
+    def sent(self, row: tuple[float, object]) -> float:
+        return self._sent[id(row[1])]
 
     def since(self, t0: float) -> list[tuple[float, object]]:
         return [r for r in self.rows if r[0] >= t0]
@@ -335,9 +343,12 @@ def test_odometry_against_ground_truth_then_the_watchdog_stops_a_killed_controll
         # the watchdog's reaction, by its own clock: the last command it got to its 0
         gap = re.search(r"no command for (\d+) ms", dog.output())
         assert gap and int(gap.group(1)) <= 100, dog.output()
-        # and as the probe saw it (DDS delivery twice, on a loaded machine: loose)
-        assert after[0][0] - last <= 0.5, after[0][0] - last
-        print(f"watchdog: {gap.group(1)} ms by its clock, {after[0][0] - last:.3f} s at the probe")
+        # and by the two writers' publish times (the probe's receive times: 1.01 s once beside
+        # a CPU hog, with the watchdog's own 100 ms kept; DDS delivery twice: loose)
+        sent = cmds.sent(after[0]) - cmds.sent(own(cmds.rows)[-1])
+        assert 0.0 < sent <= 0.5, sent
+        print(f"watchdog: {gap.group(1)} ms by its clock, {sent:.3f} s between the publishes, "
+              f"{after[0][0] - last:.3f} s at the probe")
         # the truth of the last 0.3 s (at load the probe's stream stalls now and then: wait)
         probe.spin_until(lambda: truth.since(time.monotonic() - 0.3), 10, "the true pose")
         v = [abs(m.twist.twist.linear.x) for _, m in truth.since(time.monotonic() - 0.3)]

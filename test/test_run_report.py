@@ -152,19 +152,14 @@ def test_a_stalled_plant_lists_its_timeout_and_names_the_stall(tmp_path, procs):
     agree (the issue: "command_timeouts 1" counted, none listed), and what-it-shows names
     the stall."""
 
-    # on waking, the plant's executor takes its overdue tick or the queued commands first: a
-    # race of the executor (2 of 7 runs took the commands first, no 0 V): then once more
-    for attempt in range(2):
-        where = tmp_path / f"try{attempt}"
-        where.mkdir()
+    # whatever the plant's executor takes first on waking, its overdue tick or the commands
+    # queued meanwhile, the sample after the stop gets 0 V (the driver's timer fired during
+    # it; when the queue was taken first and refreshed the timeout, 2 of 7 runs had no 0 V)
+    def freeze_plant(run: subprocess.Popen) -> None:
+        _freeze(run, tmp_path, "nodes.plant_simulator", 0.4)
 
-        def freeze_plant(run: subprocess.Popen, where: Path = where) -> None:
-            _freeze(run, where, "nodes.plant_simulator", 0.4)
-
-        summary, analysis, printed, an_printed = _run_and_analyze(where, procs, "5",
-                                                                  freeze_plant)
-        if summary["command_timeouts"] >= 1:
-            break
+    summary, analysis, printed, an_printed = _run_and_analyze(tmp_path, procs, "5",
+                                                              freeze_plant)
     assert summary["command_timeouts"] >= 1
     for m in (summary, analysis):
         zeros = [e for e in m["safety_events"] if e["kind"] == "command_timeout"]

@@ -4,7 +4,10 @@ Publishes ``wheel_states`` (JointState: wheel angle, measured rate, torque; REP-
 named by ``left_wheel_names``/``right_wheel_names``) and ``ground_truth/odom``; applies the
 newest ``motor_voltages`` (REP-103 order, converted to core's by ``wire.paper_order``) with
 zero-order hold, clipped to the supply; after
-``plant.command_timeout`` without a valid command it applies 0 V (and says so once).
+``plant.command_timeout`` without a valid command it applies 0 V (and says so once). The
+driver's timeout is a timer of its own: when this process itself was stopped past it (a
+stall, a host that did not run it), the first sample after gets 0 V whatever queued
+meanwhile, and the queued commands act from the next one.
 
 Timing (``timing.mode``):
 
@@ -122,6 +125,7 @@ class PlantSimulator(PlantDiagnostics, Node):
         self.timeout_spans: list[list[int]] = []
         self._init_statistics()
         self._last_tick_ns: int | None = None
+        self._stall_zero = False  # stopped past the timeout: 0 V on the next sample
         self._pub_ns = 0  # steady time the newest state was published
         self._pub_stamp = -1  # its stamp
         self._answered = True
@@ -221,6 +225,7 @@ class PlantSimulator(PlantDiagnostics, Node):
         if self._pub_stamp < 0 and self.get_clock().now().nanoseconds < self.epoch_ns:
             return  # sample 0 is due at the epoch, not before: the references start there
         now = time.monotonic_ns()
+        last_tick_ns = self._last_tick_ns
         if self._last_tick_ns is not None:
             period = (now - self._last_tick_ns) * 1e-9
             self.periods.add(period)
@@ -231,6 +236,7 @@ class PlantSimulator(PlantDiagnostics, Node):
                     * 1e-9
                 self.lag_s = lag
                 self.lag_max_s = max(self.lag_max_s, lag)
+        self._note_stall(now, last_tick_ns)
         self._last_tick_ns = now
         if self.finished:
             return
@@ -257,12 +263,30 @@ class PlantSimulator(PlantDiagnostics, Node):
                 return
         self._publish_sample()
 
+    def _note_stall(self, now_ns: int, last_tick_ns: int | None) -> None:
+        """The driver's timer fired while this process was stopped: the last tick and the last
+        command taken both more than ``plant.command_timeout`` before ``now_ns``."""
+        if (not self.lockstep and not self._timed_out and last_tick_ns is not None
+                and self._last_cmd_ns is not None
+                and now_ns - last_tick_ns > self._timeout_ns
+                and now_ns - self._last_cmd_ns > self._timeout_ns):
+            self._stall_zero = True
+
     def _done(self) -> bool:
         return self.steps is not None and self.k >= self.steps
 
     def _command_now(self, now_ns: int) -> np.ndarray:
         """The voltage the driver applies now: the held command, or 0 V after the timeout."""
         if self._last_cmd_ns is None:
+            return np.zeros(2)
+        if self._stall_zero:
+            self._stall_zero = False
+            self.timeouts += 1
+            if len(self.timeout_spans) < TIMEOUT_SPANS:
+                self.timeout_spans.append([self.k, self.k + 1])
+            self.get_logger().warning(
+                f"the plant itself stopped past the {self._timeout_ns * 1e-6:.0f} ms command "
+                "timeout: 0 V on this sample")
             return np.zeros(2)
         if now_ns - self._last_cmd_ns > self._timeout_ns:
             if not self._timed_out:
@@ -327,6 +351,7 @@ class PlantSimulator(PlantDiagnostics, Node):
 
     def _on_command(self, raw: bytes) -> None:
         now = time.monotonic_ns()
+        self._note_stall(now, self._last_tick_ns)  # the executor takes messages before ticks
         got = multi_array(raw)  # read in place (nodes/cdr.py)
         if got is None:  # not little-endian CDR: the ordinary decoding
             msg = deserialized(raw, Float64MultiArray)
