@@ -262,6 +262,44 @@ def robot_pose_gains(values: Mapping[str, Any]):
                          values["pose_loop.k_theta"])
 
 
+def axis_limits(values: Mapping[str, Any], axis: str):
+    """cmd_vel's limits of ``axis`` (linear.x, angular.z), diff_drive_controller's names."""
+    from arnnedvsc_ros.core.loops.speed_limiter import AxisLimits
+
+    return AxisLimits(values[f"{axis}.max_velocity"], values[f"{axis}.max_acceleration"],
+                      values[f"{axis}.max_deceleration"], values[f"{axis}.max_jerk"])
+
+
+def friction_feedforward(values: Mapping[str, Any]):
+    """The hardware mode's friction feedforward, or None with
+    ``hardware.friction_feedforward`` 0."""
+    from arnnedvsc_ros.core.loops.breakaway import FrictionFeedforward
+
+    if values["hardware.friction_feedforward"] == 0.0:
+        return None
+    derived = params.with_derived_gains(values)
+    return FrictionFeedforward(dmr_params(derived), tuple(derived["robot.friction_band"]),
+                               values["hardware.friction_feedforward_band"],
+                               values["hardware.friction_feedforward"])
+
+
+def build_hardware_loop(values: Mapping[str, Any]):
+    """The hardware mode's step (core/loops/hardware_loop.py) with the law of ``values``
+    (its ``timing.compute_delay`` as given) and its reference: cmd_vel's limiter, or the path
+    with ``reference.source`` trajectory."""
+    from arnnedvsc_ros.core.loops.cmd_vel import CmdVelReference
+    from arnnedvsc_ros.core.loops.hardware_loop import HardwareLoop
+
+    h = values["sample_time"]
+    ref = CmdVelReference(axis_limits(values, "linear.x"), axis_limits(values, "angular.z"),
+                          values["cmd_vel_timeout"])
+    path = build_reference(values) if values["reference.source"] == "trajectory" else None
+    return HardwareLoop(build_controller(values), h, ref, path, friction_feedforward(values),
+                        max(0, round(values["hardware.friction_feedforward_lead"] / h)),
+                        values["hardware.max_voltage_step"], values["controller.voltage_limit"],
+                        values["cmd_vel.stop_speed"], values["dmr.wheel_separation"])
+
+
 def steps_of(values: Mapping[str, Any], duration: float | None = None) -> int:
     """Samples of a run; ``sim.duration`` 0 (run until stopped) is for the ROS nodes only."""
     if not (duration or values["sim.duration"]):

@@ -101,6 +101,8 @@ def _prime(obj: Any) -> None:
     if hasattr(twin, "output"):  # a reference: stateless
         twin.output(0.0)
         twin.pose(0.0)
+        if hasattr(twin, "window"):  # the trajectory node's burst
+            twin.window(0, 1, 0.0025)
     elif hasattr(twin, "sample_offsets"):
         twin.step(np.zeros(2), np.zeros((twin.sample_offsets() + 1, 2)))
     else:

@@ -1,9 +1,10 @@
 """An offline twin of the hardware mode (docs/real-robot.md), for measuring its settle times
 and command steps without DDS and its load: fake_robot's plant (2.5 ms, 100 Hz +-10 %
 jittered joint states with encoder rates over the interval between states, optional pauses)
-and robot_controller's step (the law at sample_time from the newest state, the cmd_vel
-limiter and its preview, the stop at rest and on a joint-state timeout, the restart blend,
-the friction feedforward and the slew). Deterministic; test_nodes_robot*.py measure the same
+and robot_controller's step, the same code (core/loops/hardware_loop.py: the law at
+sample_time from the newest state, the cmd_vel limiter and its preview, the stop at rest, the
+restart blend, the friction feedforward and the slew), with the node's stop on a joint-state
+timeout. Deterministic; test_nodes_robot*.py measure the same
 over DDS (they agreed to 0.01 s: 0.88 / 0.87 s for the reversal without the feedforward).
 
     PYTHONPATH=. .venv/bin/python benchmarks/hardware_twin.py [--config PRESET] [--scale V]
@@ -22,12 +23,7 @@ import random
 import numpy as np
 
 from arnnedvsc_ros import factory, params, warmup
-from arnnedvsc_ros.core.loops.breakaway import slew
-from arnnedvsc_ros.core.loops.cmd_vel import CmdVelReference
-from arnnedvsc_ros.core.loops.hold_recovery import StartBlend
-from arnnedvsc_ros.core.loops.robot_loop import RobotLoop
 from arnnedvsc_ros.nodes import wire
-from arnnedvsc_ros.nodes.robot_controller import RESTART_BLEND_S, RobotController, axis_limits
 
 # test_nodes_robot's limits
 LIMITS = {"cmd_vel_timeout": 1.0, "linear.x.max_acceleration": 0.5,
@@ -51,26 +47,16 @@ class Twin:
         vals = params.load(config, {"sample_time": 0.01, "reference.source": "cmd_vel",
                                     **LIMITS, **sets})
         self.h = vals["sample_time"]
-        self.law = factory.build_controller({**vals, "timing.compute_delay": 1})
-        warmup.prime(self.law)
-        self.offs = self.law.sample_offsets()
-        self.ref = CmdVelReference(axis_limits(vals, "linear.x"),
-                                   axis_limits(vals, "angular.z"), vals["cmd_vel_timeout"])
+        self.loop = factory.build_hardware_loop({**vals, "timing.compute_delay": 1})
+        warmup.prime(self.loop.law)
+        self.ref = self.loop.ref
         self.plant = factory.build_plant(params.load(config, {
             **{k: v for k, v in sets.items() if k.startswith("dmr.")}, "sample_time": HP}))
         self.plant.reset()
         self.geom = (vals["dmr.wheel_radius"], vals["dmr.wheel_separation"])
         self.rng = random.Random(seed)
-        self.blend = StartBlend(self.h, RESTART_BLEND_S)
-        self.stop_speed, self.timeout = vals["cmd_vel.stop_speed"], vals["controller.input_timeout"]
-        self.ff = None if vals["hardware.friction_feedforward"] == 0.0 else \
-            RobotController._feedforward(vals)
-        self.lead = round(vals["hardware.friction_feedforward_lead"] / self.h)
-        self.max_step = vals["hardware.max_voltage_step"]
-        self.u_max = vals["controller.voltage_limit"]
-        self.u = np.zeros(2)
+        self.timeout = vals["controller.input_timeout"]
         self.applied = [np.zeros(2)] * (latency + 1)  # the commands on their way (plant steps)
-        self.running = self.restart_due = False
         self.y = self.state_t = self.last_pos = None
         self.log: list[tuple[float, np.ndarray, np.ndarray]] = []  # t, limited [v, w], u
         self.truth: list[tuple[float, float, float]] = []
@@ -84,36 +70,14 @@ class Twin:
         self.last_pos = (t, pos)
         return wire.body_rates(lr[0], lr[1], *self.geom)
 
-    def _stop(self) -> None:
-        self.restart_due = self.restart_due or self.running
-        self.running = False
-        self.u = np.zeros(2)
-
     def _step(self, t: float) -> None:
-        now = round(t * NS)
+        """robot_controller's tick: the stop on a stale state, else the loop's step."""
         if self.state_t is None or t - self.state_t > self.timeout:
-            self._stop()
-            self.log.append((t, np.array(self.ref.limiter.output), self.u.copy()))
+            self.loop.stop(restart=True)
+            self.log.append((t, np.array(self.ref.limiter.output), self.loop.u.copy()))
             return
-        yd = np.array(self.ref.rows(now, self.h, self.offs))
-        y = self.y
-        if self.ref.at_rest() and abs(y[0]) + 0.5 * self.geom[1] * abs(y[1]) < self.stop_speed:
-            self._stop()
-        else:
-            if self.restart_due:
-                self.restart_due = False
-                if isinstance(self.law, RobotLoop):
-                    self.law.restart(y, pose_d_from_pose=True)
-                else:
-                    self.law.restart(y)
-                self.blend.begin(y, yd[0])
-            u = np.asarray(self.law.step(y, self.blend.apply(yd)).u, float)
-            if self.ff is not None:
-                ahead = self.ref.ahead(now, self.h, self.lead) if self.lead else yd[0]
-                u = np.clip(u + self.ff.voltages(np.asarray(ahead)), -self.u_max, self.u_max)
-            self.u = slew(u, self.u, self.max_step)
-            self.running = True
-        self.log.append((t, yd[0], self.u.copy()))
+        self.loop.step(round(t / self.h), self.y, round(t * NS))
+        self.log.append((t, self.loop.yd0, self.loop.u.copy()))
 
     def run(self, script, pause: tuple[float, float] | None = None, tail: float = 2.5):
         self.edges, t_edge = [], 0.0
@@ -130,7 +94,7 @@ class Twin:
                 next_cmd += 0.1
             if k % ratio == 0:
                 self._step(t)
-            self.applied = [*self.applied[1:], self.u]
+            self.applied = [*self.applied[1:], self.loop.u]
             self.plant.step(self.applied[0])
             history = getattr(self.plant, "true_y", None)
             if history is not None and len(history) > 1:

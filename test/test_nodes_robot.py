@@ -333,8 +333,10 @@ def test_odometry_against_ground_truth_then_the_watchdog_stops_a_killed_controll
         err = float(np.max(np.hypot(*(world[sel] - true_at).T)))
         print(f"odometry: max error {err:.4f} m over {dist:.2f} m ({100 * err / dist:.3f} %)")
         assert dist > 4.0 and err <= 0.01 * dist, (err, dist)
-        # the controller killed mid-circle
-        assert any(abs(x) > 1.0 for x in own(cmds.rows)[-1][1].data)
+        # the controller killed mid-circle, while it drives (on a loaded machine a 0.2 s gap in
+        # the joint states stops it now and then: its newest command is then a 0)
+        probe.spin_until(lambda: any(abs(x) > 1.0 for x in own(cmds.rows)[-1][1].data), 10,
+                         "a driving command", lambda: own(cmds.rows)[-1][1].data)
         nodes.kill("robot_controller")
         probe.spin(1.5)
         last = own(cmds.rows)[-1][0]

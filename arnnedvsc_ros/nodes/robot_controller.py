@@ -16,17 +16,16 @@ state is then one more held sample, not a lost step. A late tick takes the steps
 
 Watchdog: no fresh joint state for ``controller.input_timeout`` -> 0 is published and held
 (every step) and the law restarts from the measured state when states return: the forward
-controller would hold the last command forever. At rest with a zero cmd_vel (the limited
-rates 0 and the robot below ``cmd_vel.stop_speed``) it also commands 0 and the law restarts
-at the next command, so the pose loop tracks the pose integrated from the limited command
-from the robot's pose when that command began. A restart keeps the network's weights, puts
-the law's histories and model at the newest measured rates and blends its reference from
-them into the command over RESTART_BLEND_S (core/loops/hold_recovery.py): a restart from rest
-with the robot moving made the first commands step.
-
-Beyond the law (core/loops/breakaway.py): ``hardware.friction_feedforward`` adds the voltage
-of the friction its model lacks at the reference (the breakaway through the stick band), and
-``hardware.max_voltage_step`` slews every published command but a stop.
+controller would hold the last command forever. The step itself, without ROS, is
+core/loops/hardware_loop.py: at rest with a zero cmd_vel (the limited rates 0 and the robot
+below ``cmd_vel.stop_speed``) it also commands 0 and the law restarts at the next command, so
+the pose loop tracks the pose integrated from the limited command from the robot's pose when
+that command began. A restart keeps the network's weights, puts the law's histories and
+model at the newest measured rates and blends its reference from them into the command (a
+restart from rest with the robot moving made the first commands step).
+``hardware.friction_feedforward`` adds the voltage of the friction its model lacks at the
+reference (the breakaway through the stick band), and ``hardware.max_voltage_step`` slews
+every published command but a stop.
 
 Also publishes ``limited_cmd_vel`` (TwistStamped: the reference the law tracks, its stamp
 the step's time) and /diagnostics once a second.
@@ -45,11 +44,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from arnnedvsc_ros import factory, params, warmup
-from arnnedvsc_ros.core.loops.breakaway import FrictionFeedforward, slew
-from arnnedvsc_ros.core.loops.cmd_vel import CmdVelReference
-from arnnedvsc_ros.core.loops.hold_recovery import StartBlend
-from arnnedvsc_ros.core.loops.robot_loop import RobotLoop
-from arnnedvsc_ros.core.loops.speed_limiter import AxisLimits
 from arnnedvsc_ros.nodes import wire
 from arnnedvsc_ros.nodes.base import (
     COMMAND_QOS,
@@ -70,15 +64,7 @@ STATE_IN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                           reliability=ReliabilityPolicy.BEST_EFFORT)
 LIMITED_CMD_VEL = "limited_cmd_vel"
 MAX_CATCH_UP = 8  # steps one tick takes at most after a stall (then the grid moves on)
-# [s] a restart's reference joins the command over this: long against the law's 2-sample
-# horizon, short against a teleop's changes
-RESTART_BLEND_S = 0.25
 WATCHDOG_LABEL = "robot_controller"  # the layout label of its commands (the watchdog's differ)
-
-
-def axis_limits(values: dict, axis: str) -> AxisLimits:
-    return AxisLimits(values[f"{axis}.max_velocity"], values[f"{axis}.max_acceleration"],
-                      values[f"{axis}.max_deceleration"], values[f"{axis}.max_jerk"])
 
 
 class RobotController(Node):
@@ -89,39 +75,26 @@ class RobotController(Node):
         require_dmr(values, "robot controller")
         self.h = values["sample_time"]
         delay = params.compute_delay_of({**values, "timing.mode": "realtime"}, ros=True)
-        self.law = factory.build_controller({**values, "timing.compute_delay": delay})
-        warmup.prime(self.law)
-        self.offs = self.law.sample_offsets()
+        self.loop = factory.build_hardware_loop({**values, "timing.compute_delay": delay})
+        warmup.prime(self.loop.law)
+        self.ref = self.loop.ref
         self.source = values["reference.source"]
-        self.path = factory.build_reference(values) if self.source == "trajectory" else None
-        self.ref = CmdVelReference(axis_limits(values, "linear.x"),
-                                   axis_limits(values, "angular.z"), values["cmd_vel_timeout"])
         self.feedback = WheelFeedback(values["left_wheel_names"], values["right_wheel_names"],
                                       values["hardware.feedback"])
         self.cmd_map = CommandMap(values)
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self._wheel_max = params.plausible_wheel_rate(values)
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
-        self._stop_speed = values["cmd_vel.stop_speed"]
-        self._u_max = values["controller.voltage_limit"]
-        self.ff = None if values["hardware.friction_feedforward"] == 0.0 else \
-            self._feedforward(values)
-        self._lead = max(0, round(values["hardware.friction_feedforward_lead"] / self.h))
-        self._max_step = values["hardware.max_voltage_step"]
         self.live = LiveParameters(self, values, self._apply_params)
         self.y: np.ndarray | None = None
         self._state_rx: int | None = None  # steady ns of the newest usable state
         self._t0: int | None = None  # steady ns of the first tick: sample k is due at t0 + k h
         self._k = 0
-        self._k0: int | None = None  # trajectory: the step the path started at
         self._h_ns = round(self.h * 1e9)
         self.caught_up = 0
-        self._running = False  # the law is stepping (not at rest, not stale)
-        self._restart_due = False
-        self.blend = StartBlend(self.h, RESTART_BLEND_S)
         self.u = np.zeros(2)
-        self.steps = self.zeroed = self.idle = self.restarts = self.bad_states = 0
-        self.states = self.late_ticks = self.errors = self.stale_stops = 0
+        self.zeroed = self.bad_states = 0
+        self.states = self.late_ticks = self.stale_stops = 0
         self.stale_logged = False
         self._cmd = Float64MultiArray()
         self._cmd.layout.dim = [MultiArrayDimension(label=WATCHDOG_LABEL,
@@ -146,25 +119,18 @@ class RobotController(Node):
             f"{self.cmd_map.joints}, reference {self.source}, h = {self.h * 1e3:g} ms")
 
     def _apply_params(self, values: dict, changed: set[str]) -> None:
-        self.ref.limiter.limits = (axis_limits(values, "linear.x"),
-                                   axis_limits(values, "angular.z"))
+        self.ref.limiter.limits = (factory.axis_limits(values, "linear.x"),
+                                   factory.axis_limits(values, "angular.z"))
         self.ref.timeout_ns = int(values["cmd_vel_timeout"] * 1e9)
         self._timeout_ns = seconds_ns(values["controller.input_timeout"])
-        self._stop_speed = values["cmd_vel.stop_speed"]
-        self._max_step = values["hardware.max_voltage_step"]
+        loop = self.loop
+        loop.stop_speed = values["cmd_vel.stop_speed"]
+        loop.max_step = values["hardware.max_voltage_step"]
         gain = values["hardware.friction_feedforward"]
-        if self.ff is not None:
-            self.ff.gain = gain
+        if loop.ff is not None:
+            loop.ff.gain = gain
         elif gain > 0.0:
-            self.ff = self._feedforward(values)
-
-    @staticmethod
-    def _feedforward(values: dict) -> FrictionFeedforward:
-        derived = params.with_derived_gains(values)
-        return FrictionFeedforward(factory.dmr_params(derived),
-                                   tuple(derived["robot.friction_band"]),
-                                   values["hardware.friction_feedforward_band"],
-                                   values["hardware.friction_feedforward"])
+            loop.ff = factory.friction_feedforward(values)
 
     # --- inputs ---------------------------------------------------------------------------------
     def _on_state(self, msg: JointState) -> None:
@@ -193,24 +159,9 @@ class RobotController(Node):
         self._cmd.data = self.cmd_map.values(u)
         self.cmd_pub.publish(self._cmd)
 
-    def _stop(self, restart: bool) -> None:
+    def _stop(self) -> None:
         """0 out, held; the law restarts from the measured state at the next step it takes."""
-        if self._running and restart:
-            self._restart_due = True
-            self.restarts += 1
-            self._k0 = None  # the path too starts again, from rest
-        self._running = False
-        self._publish(np.zeros(2))
-
-    def _reference_rows(self, k: int) -> np.ndarray:
-        """Y_d(k..k+p+1) of step k (the trajectory from the first step on; cmd_vel's limiter
-        advances one step per call)."""
-        if self.path is not None:
-            if self._k0 is None:
-                self._k0 = k  # the path starts at the first step the law takes
-            t = (k - self._k0) * self.h
-            return np.array([self.path.output(t + i * self.h) for i in range(self.offs + 1)])
-        return np.array(self.ref.rows(self.get_clock().now().nanoseconds, self.h, self.offs))
+        self._publish(self.loop.stop(restart=True))
 
     def _tick(self) -> None:
         """The steps due on the sample grid (wall time / h since the first): one, or after a
@@ -234,74 +185,21 @@ class RobotController(Node):
                 self.get_logger().warning(f"no joint state for {self._timeout_ns * 1e-6:.0f} "
                                           "ms: 0 commanded and held")
             self.zeroed += 1
-            self._stop(restart=True)
+            self._stop()
             return
         self.stale_logged = False
         for i in range(n):
-            u = self._step(self._k - n + 1 + i)
+            u = self.loop.step(self._k - n + 1 + i, self.y, self.get_clock().now().nanoseconds)
+            if self.source == "cmd_vel":
+                self._publish_limited(self.loop.yd0)
+            if self.loop.error:
+                self.get_logger().error(f"control law failed ({self.loop.error}): 0, the law "
+                                        "from rest", throttle_duration_sec=1.0)
+            # every step's command (the caught-up ones too), a stop's 0 included: the forward
+            # controller takes the newest, and a reader sees the command change step by step
+            self._publish(self.loop.u)
             if u is None:
                 return
-            # every step's command (the caught-up ones too): the forward controller takes the
-            # newest, and a reader sees the command change step by step, not in one jump
-            self._publish(u)
-
-    def _step(self, k: int) -> np.ndarray | None:
-        """One step of the law at sample k; None if it stopped instead (at rest, or 0
-        published after a failure)."""
-        yd = self._reference_rows(k)
-        y = self.y
-        if self.path is None:
-            self._publish_limited(yd[0])
-            half = 0.5 * self._geom[1]
-            if self.ref.at_rest() and abs(y[0]) + half * abs(y[1]) < self._stop_speed:
-                self.idle += 1
-                self._stop(restart=True)
-                return None
-        try:
-            if self._restart_due:
-                self._restart(y, yd[0])
-            out = self.law.step(y, self.blend.apply(yd))
-            u = np.asarray(out.u, dtype=float)
-            if self.ff is not None:  # outside the law: its histories keep its own output
-                u = np.clip(u + self.ff.voltages(self._reference_ahead(k, yd)),
-                            -self._u_max, self._u_max)
-            ok = bool(np.all(np.isfinite(u)))
-        except Exception as exc:  # a singular input gain: 0 for this step, law from rest
-            self.get_logger().error(f"control law failed ({type(exc).__name__}: {exc})",
-                                    throttle_duration_sec=1.0)
-            ok = False
-        if not ok:
-            self.errors += 1
-            self.law.reset()
-            self._publish(np.zeros(2))
-            return None
-        self._running = True
-        self.steps += 1
-        return slew(u, self.u, self._max_step)
-
-    def _reference_ahead(self, k: int, yd: np.ndarray) -> np.ndarray:
-        """The reference ``hardware.friction_feedforward_lead`` after step k (cmd_vel: the
-        limiter's preview towards the target in force)."""
-        if self._lead == 0:
-            return yd[0]
-        if self.path is not None:
-            return np.asarray(self.path.output((k - self._k0 + self._lead) * self.h))
-        return np.asarray(self.ref.ahead(self.get_clock().now().nanoseconds, self.h,
-                                         self._lead))
-
-    def _restart(self, y: np.ndarray, yd0: np.ndarray) -> None:
-        """The law continues from the measured rates after a stop (0 V): its reference starts
-        at them and blends into the command; the desired pose starts at the robot's."""
-        self._restart_due = False
-        restart = getattr(self.law, "restart", None)
-        if restart is None:
-            self.law.reset()
-            return
-        if isinstance(self.law, RobotLoop):
-            self.law.restart(y, pose_d_from_pose=True)
-        else:
-            restart(y)
-        self.blend.begin(y, yd0)
 
     def _publish_limited(self, row: np.ndarray) -> None:
         m = TwistStamped()
@@ -312,15 +210,16 @@ class RobotController(Node):
 
     def _diagnostics(self) -> None:
         ul, ur = wire.wire_order((float(self.u[0]), float(self.u[1])))
-        vals = {"steps": self.steps, "states": self.states, "bad_states": self.bad_states,
-                "zeroed": self.zeroed, "stale_stops": self.stale_stops, "idle": self.idle,
-                "restarts": self.restarts,
-                "late_ticks": self.late_ticks, "caught_up": self.caught_up, "errors": self.errors,
+        loop = self.loop
+        vals = {"steps": loop.steps, "states": self.states, "bad_states": self.bad_states,
+                "zeroed": self.zeroed, "stale_stops": self.stale_stops, "idle": loop.idle,
+                "restarts": loop.restarts,
+                "late_ticks": self.late_ticks, "caught_up": self.caught_up, "errors": loop.errors,
                 "cmd_vel_accepted": self.ref.accepted,
                 "cmd_vel_ignored_stale": self.ref.ignored_stale,
                 "cmd_vel_ignored_bad": self.ref.ignored_bad, "cmd_vel_timeouts": self.ref.timeouts,
                 "u_l": ul, "u_r": ur}
-        level = DiagnosticStatus.WARN if self.stale_logged or self.errors else DiagnosticStatus.OK
+        level = DiagnosticStatus.WARN if self.stale_logged or loop.errors else DiagnosticStatus.OK
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status(self, "running", vals, level)]

@@ -143,20 +143,25 @@ class Trajectory(Node):
 
     def _publish_up_to(self, last: int) -> None:
         last = min(last, self.next_k + MAX_BURST - 1)
-        while self.next_k <= last:
-            self.ref_pub.publish(self.sample(self.next_k))
-            self.next_k += 1
-            self.published += 1
+        if last < self.next_k:
+            return
+        publish = self.ref_pub.publish
+        for msg in self.samples(self.next_k, last + 1 - self.next_k):
+            publish(msg)
+        self.published += last + 1 - self.next_k
+        self.next_k = last + 1
 
-    def sample(self, k: int) -> bytes:
-        """Sample k as a serialized Odometry (nodes/cdr.py: building the message object was
-        half this node's CPU)."""
-        t = k * self.h  # the same expression as core/simulation/simulate.py's table
-        yd = self.reference.output(t)
-        x, y, th = self.reference.pose(t)
-        q = wire.yaw_quaternion(float(th))
-        return self._odom.pack(wire.sample_stamp_ns(self.epoch_ns or 0, k, self.h), float(x),
-                               float(y), q[2], q[3], float(yd[0]), float(yd[1]))
+    def samples(self, k0: int, n: int) -> list[bytes]:
+        """Samples k0..k0+n-1 as serialized Odometry (nodes/cdr.py: building the message
+        object was half this node's CPU), evaluated in one call of the compiled path (one
+        call per sample and per output was a third of what remained)."""
+        rows = self.reference.window(k0, n, self.h)  # t = k h: core/simulation's table
+        epoch, pack, h = self.epoch_ns or 0, self._odom.pack, self.h
+        out = []
+        for j, (v, w, x, y, th) in enumerate(rows.tolist()):
+            _, _, qz, qw = wire.yaw_quaternion(th)
+            out.append(pack(wire.sample_stamp_ns(epoch, k0 + j, h), x, y, qz, qw, v, w))
+        return out
 
     def _diagnostics(self) -> None:
         arr = DiagnosticArray()

@@ -77,11 +77,11 @@ def path_sample(shape: int, a: float, rate: float, ramp_time: float, rot: float,
 
 
 @njit
-def path_table(shape: int, a: float, rate: float, ramp_time: float, rot: float, x0: float,
-               y0: float, h: float, out: np.ndarray) -> None:
-    """``path_sample`` at t = k h for every row k of ``out`` (rows, 5)."""
-    for k in range(out.shape[0]):
-        path_sample(shape, a, rate, ramp_time, rot, x0, y0, k * h, out[k])
+def path_window(shape: int, a: float, rate: float, ramp_time: float, rot: float, x0: float,
+                y0: float, k0: int, h: float, out: np.ndarray) -> None:
+    """``path_sample`` at t = k h, k = k0 + j, for every row j of ``out`` (rows, 5)."""
+    for j in range(out.shape[0]):
+        path_sample(shape, a, rate, ramp_time, rot, x0, y0, (k0 + j) * h, out[j])
 
 
 class PathReference:
@@ -130,9 +130,14 @@ class PathReference:
 
     def table(self, steps: int, h: float) -> np.ndarray:
         """(steps, 5): [v_d, w_d, x_d, y_d, theta_d] at t = k h, k = 0..steps-1."""
-        out = np.zeros((steps, 5))
-        path_table(self.shape, float(self.size), float(self.rate), float(self.ramp_time),
-                   self._rot, float(self.start[0]), float(self.start[1]), float(h), out)
+        return self.window(0, steps, h)
+
+    def window(self, k0: int, n: int, h: float) -> np.ndarray:
+        """(n, 5): the rows of :meth:`table` for k = k0..k0+n-1, the same numbers (t = k h)."""
+        out = np.zeros((n, 5))
+        path_window(self.shape, float(self.size), float(self.rate), float(self.ramp_time),
+                    self._rot, float(self.start[0]), float(self.start[1]), int(k0), float(h),
+                    out)
         return out
 
     def path(self, duration: float, points: int = 400) -> np.ndarray:
@@ -196,6 +201,13 @@ class NarmaReference:
 
     def pose(self, t: float) -> tuple[float, float, float]:
         return (math.nan, math.nan, math.nan)
+
+    def window(self, k0: int, n: int, h: float) -> np.ndarray:
+        """(n, 5): [y_d1, y_d2, nan, nan, nan] at t = k h, k = k0..k0+n-1."""
+        out = np.full((n, 5), math.nan)
+        for j in range(n):
+            out[j, :2] = self.output((k0 + j) * h)
+        return out
 
 
 class ReferencePace:
