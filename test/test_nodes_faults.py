@@ -583,9 +583,12 @@ def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_pat
                 m.twist.twist.linear.x, m.twist.twist.angular.z = ref[k]
                 rpub.publish(m)
             probe.spin(0.05)
-        # the controller takes wheel_states before queued references (the loop first): give
-        # it the references before the states, or a skipped state may find none to step on
-        probe.spin(1.0)
+        # the controller takes wheel_states before queued references (the loop first): the
+        # states only once it holds every reference, or a skipped state may find none to step
+        # on (a 1 s wait was not enough beside a CI run: caught_up < skipped_states)
+        probe.spin_until(lambda: probe.diag_value("/controller", "reference_samples")
+                         >= len(ref), 30, "the references taken",
+                         lambda: probe.diag.get("/controller"))
 
         def state(k):
             m = JointState()

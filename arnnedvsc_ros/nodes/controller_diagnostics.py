@@ -39,6 +39,7 @@ class ControllerDiagnostics:
             "errors": self.errors, "dropped_states": self.dropped_states,
             "dropped_references": self.dropped_refs, "old_states": self.old_states,
             "resent": self.resent, "interpolated": self.refs.interpolated,
+            "reference_samples": len(self.refs),  # held now (a test waits for its burst)
             "holds": self.rec.holds, "held_samples": self.rec.held_samples,
             "hold_restarts": self.rec.restarts, "reference_lag_s": self.rec.pace.lag,
             "skipped_states": self.skipped_states, "caught_up": self.caught_up,

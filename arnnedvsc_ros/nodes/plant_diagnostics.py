@@ -30,7 +30,7 @@ class PlantDiagnostics:
 
     def _init_statistics(self) -> None:
         """The counters (bumped by the node), zero before the first sample."""
-        self.dropped = self.clipped = self.timeouts = self.resends = 0
+        self.dropped = self.clipped = self.resends = 0
         self.lost_commands = 0  # what the middleware reports lost (a flood, a slow tick)
         self.late = self.missed = self.late_replies = self.commands = 0
         # bounded: a list of every sample grew the RSS by ~16 kB per simulated second
@@ -69,14 +69,14 @@ class PlantDiagnostics:
             "lost_commands": self.lost_commands,
             "late_replies": self.late_replies,
             "clipped_commands": self.clipped,
-            "command_timeouts": self.timeouts,
-            "command_timeout_spans": format_spans(self.timeout_spans, self.k),
+            "command_timeouts": self.driver.timeouts,
+            "command_timeout_spans": format_spans(self.driver.spans, self.k),
             "resends": self.resends,
             "compute_delay": self.compute_delay,
             # REP-103 order, as on the wire
             "u_l": float(self.u_applied[1]),
             "u_r": float(self.u_applied[0]),
-            "timed_out": int(self._timed_out),
+            "timed_out": int(self.driver.timed_out),
             "rejected_parameter_changes": self.live.rejected,
             "accepted_parameter_changes": self.live.accepted,
             "command_publishers": self.command_publishers,

@@ -4,10 +4,8 @@ Publishes ``wheel_states`` (JointState: wheel angle, measured rate, torque; REP-
 named by ``left_wheel_names``/``right_wheel_names``) and ``ground_truth/odom``; applies the
 newest ``motor_voltages`` (REP-103 order, converted to core's by ``wire.paper_order``) with
 zero-order hold, clipped to the supply; after
-``plant.command_timeout`` without a valid command it applies 0 V (and says so once). The
-driver's timeout is a timer of its own: when this process itself was stopped past it (a
-stall, a host that did not run it), the first sample after gets 0 V whatever queued
-meanwhile, and the queued commands act from the next one.
+``plant.command_timeout`` without a valid command it applies 0 V (and says so once; a stop
+of this process past the timeout gives the next sample 0 V: nodes/driver_timeout.py).
 
 Timing (``timing.mode``):
 
@@ -69,6 +67,7 @@ from arnnedvsc_ros.nodes.base import (
     validate_run_set,
 )
 from arnnedvsc_ros.nodes.cdr import JointStateBytes, OdometryBytes, multi_array
+from arnnedvsc_ros.nodes.driver_timeout import DriverTimeout
 from arnnedvsc_ros.nodes.plant_diagnostics import PlantDiagnostics
 from arnnedvsc_ros.nodes.plant_guard import new_token, plant_mark
 from arnnedvsc_ros.nodes.ros_params import LiveParameters, declare, require_dmr, seconds_ns
@@ -78,7 +77,6 @@ RESEND_S = 0.25  # lock-step: re-send the state if no answer came for this long 
 START_DELAY_S = 0.25  # real time: the epoch lies this far ahead, so the trajectory has
 # received it and the references for the first samples are there
 CLOCK_EVERY = wire.REFERENCE_BURST  # lock-step: /clock every this many samples
-TIMEOUT_SPANS = 100  # 0 V stretches whose samples /diagnostics lists (the count has them all)
 FINISH_LINGER_S = 1.0  # after the last sample: time for the last messages, then exit 0
 
 
@@ -114,18 +112,12 @@ class PlantSimulator(PlantDiagnostics, Node):
         odom_rate = values["plant.odom_rate"]
         self._odom_every = max(1, round(1.0 / (odom_rate * self.h))) if odom_rate > 0 else 1
         self._supply = values["plant.supply_voltage"]
-        self._timeout_ns = seconds_ns(values["plant.command_timeout"])
+        self.driver = DriverTimeout(seconds_ns(values["plant.command_timeout"]))
         self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self.epoch_ns = 0
         self.started = self.finished = False
-        self._last_cmd_ns: int | None = None
-        self._timed_out = False
-        # [first, end) sample of each 0 V stretch (the first TIMEOUT_SPANS): the timeout is
-        # wall time, so a stalled plant's can fall on an answered sample; the event lists say when
-        self.timeout_spans: list[list[int]] = []
         self._init_statistics()
         self._last_tick_ns: int | None = None
-        self._stall_zero = False  # stopped past the timeout: 0 V on the next sample
         self._pub_ns = 0  # steady time the newest state was published
         self._pub_stamp = -1  # its stamp
         self._answered = True
@@ -179,7 +171,7 @@ class PlantSimulator(PlantDiagnostics, Node):
             self._geom = (values["dmr.wheel_radius"], values["dmr.wheel_separation"])
         self.plant.noise_std = tuple(values["plant.noise_std"])
         self._supply = values["plant.supply_voltage"]
-        self._timeout_ns = seconds_ns(values["plant.command_timeout"])
+        self.driver.timeout_ns = seconds_ns(values["plant.command_timeout"])
 
     # --- start ----------------------------------------------------------------------------------
     def _peers_ready(self) -> bool:
@@ -236,7 +228,7 @@ class PlantSimulator(PlantDiagnostics, Node):
                     * 1e-9
                 self.lag_s = lag
                 self.lag_max_s = max(self.lag_max_s, lag)
-        self._note_stall(now, last_tick_ns)
+        self.driver.note_stall(now, last_tick_ns)
         self._last_tick_ns = now
         if self.finished:
             return
@@ -263,41 +255,15 @@ class PlantSimulator(PlantDiagnostics, Node):
                 return
         self._publish_sample()
 
-    def _note_stall(self, now_ns: int, last_tick_ns: int | None) -> None:
-        """The driver's timer fired while this process was stopped: the last tick and the last
-        command taken both more than ``plant.command_timeout`` before ``now_ns``."""
-        if (not self.lockstep and not self._timed_out and last_tick_ns is not None
-                and self._last_cmd_ns is not None
-                and now_ns - last_tick_ns > self._timeout_ns
-                and now_ns - self._last_cmd_ns > self._timeout_ns):
-            self._stall_zero = True
-
     def _done(self) -> bool:
         return self.steps is not None and self.k >= self.steps
 
     def _command_now(self, now_ns: int) -> np.ndarray:
         """The voltage the driver applies now: the held command, or 0 V after the timeout."""
-        if self._last_cmd_ns is None:
-            return np.zeros(2)
-        if self._stall_zero:
-            self._stall_zero = False
-            self.timeouts += 1
-            if len(self.timeout_spans) < TIMEOUT_SPANS:
-                self.timeout_spans.append([self.k, self.k + 1])
-            self.get_logger().warning(
-                f"the plant itself stopped past the {self._timeout_ns * 1e-6:.0f} ms command "
-                "timeout: 0 V on this sample")
-            return np.zeros(2)
-        if now_ns - self._last_cmd_ns > self._timeout_ns:
-            if not self._timed_out:
-                self._timed_out = True
-                self.timeouts += 1
-                if len(self.timeout_spans) < TIMEOUT_SPANS:
-                    self.timeout_spans.append([self.k, -1])
-                self.get_logger().warning(
-                    f"no motor command for {self._timeout_ns * 1e-6:.0f} ms: applying 0 V")
-            return np.zeros(2)
-        return self.u
+        zero, news = self.driver.zero_now(now_ns, self.k)
+        if news:
+            self.get_logger().warning(news)
+        return np.zeros(2) if zero else self.u
 
     def _step(self, u: np.ndarray) -> None:
         self.u_applied = u
@@ -351,7 +317,8 @@ class PlantSimulator(PlantDiagnostics, Node):
 
     def _on_command(self, raw: bytes) -> None:
         now = time.monotonic_ns()
-        self._note_stall(now, self._last_tick_ns)  # the executor takes messages before ticks
+        if not self.lockstep:  # the executor takes messages before ticks
+            self.driver.note_stall(now, self._last_tick_ns)
         got = multi_array(raw)  # read in place (nodes/cdr.py)
         if got is None:  # not little-endian CDR: the ordinary decoding
             msg = deserialized(raw, Float64MultiArray)
@@ -375,12 +342,9 @@ class PlantSimulator(PlantDiagnostics, Node):
         self.commands += 1
         if self.command_publishers > 1:
             self.shared_commands += 1  # while someone besides the controller publishes
-        if self._last_cmd_ns is None or self._timed_out:
-            self.get_logger().info("motor commands " + ("resumed" if self._timed_out
-                                                         else "received"))
-        if self._timed_out and self.timeout_spans and self.timeout_spans[-1][1] < 0:
-            self.timeout_spans[-1][1] = self.k
-        self._last_cmd_ns, self._timed_out = now, False
+        news = self.driver.received(now, self.k)
+        if news:
+            self.get_logger().info(news)
         answers_newest = False
         if answers is None or answers == self._pub_stamp:
             if not self._answered:
