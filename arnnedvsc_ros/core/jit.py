@@ -29,7 +29,8 @@ KERNEL_SOURCES = ("jit.py", "law/control_out.py", "simulation/fast.py", "law/law
                   "loops/pi_kernel.py", "loops/pose_loop.py", "references/reference.py",
                   "network/rnn_kernel.py", "loops/robot_loop_kernel.py",
                   "plants/dmr_kernel.py", "plants/nominal_kernel.py",
-                  "plants/scenario_kernel.py", "loops/velocity_observer.py")
+                  "plants/scenario_kernel.py", "loops/velocity_observer.py",
+                  "law/switching_gain.py")
 
 
 @functools.cache

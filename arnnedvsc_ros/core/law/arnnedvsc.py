@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from arnnedvsc_ros.core.law import law_kernel as lk
+from arnnedvsc_ros.core.law import switching_gain as sg
 from arnnedvsc_ros.core.law.dvsc import DVSC, Gains
 from arnnedvsc_ros.core.network.rnn import RNN, LearningStep
 from arnnedvsc_ros.core.network.rnn_kernel import Network, step_size
@@ -16,7 +16,7 @@ def sigma_blend(s_norm: float, ns1: float, ns2: float) -> float:
 
     (fix) The print's (||S|| - n_s2)/(n_s1 - n_s2) jumps at both ends; this one is continuous.
     """
-    return float(lk.sigma_of(float(s_norm), float(ns1), float(ns2)))
+    return float(sg.sigma_of(float(s_norm), float(ns1), float(ns2)))
 
 
 class ARNNEDVSC(DVSC):

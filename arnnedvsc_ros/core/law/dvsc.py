@@ -24,6 +24,7 @@ import numpy as np
 
 from arnnedvsc_ros.core.law import control_out as co
 from arnnedvsc_ros.core.law import law_kernel as lk
+from arnnedvsc_ros.core.law import switching_gain as sg
 from arnnedvsc_ros.core.network.rnn_kernel import Network, RnnRates, step_size
 from arnnedvsc_ros.core.plants.base import NominalModel
 from arnnedvsc_ros.core.plants.nominal_kernel import NO_MODEL, ModelParams, model_params
@@ -40,7 +41,7 @@ def g_coefficients(s_norm: float, alpha: float, mu: float, beta: float) -> tuple
 
     g1 = (1-a)^2 ||S|| / ((1+a) beta) - (1-a),   g2 = (1-a)^2 (beta^2 + mu ||S||^2) / beta^2.
     """
-    g1, g2 = lk.g_coefficients_of(float(s_norm), float(alpha), float(mu), float(beta))
+    g1, g2 = sg.g_coefficients_of(float(s_norm), float(alpha), float(mu), float(beta))
     return float(g1), float(g2)
 
 
@@ -69,7 +70,7 @@ def switching_gain(s_norm: float, alpha: float, mu: float, beta: float,
 
     Returns 0 when g1^2 - g2 <= 0 (inside the convergent set no switching is applied).
     """
-    return float(lk.switching_gain_of(float(s_norm), float(alpha), float(mu), float(beta),
+    return float(sg.switching_gain_of(float(s_norm), float(alpha), float(mu), float(beta),
                                       float(c1), float(c2), float(c3), form != "shifted"))
 
 
@@ -80,7 +81,7 @@ def gamma_of(alpha: float, mu: float) -> float:
 
 def s_star(alpha: float, mu: float, beta: float) -> float:
     """S* = 2 (1+a) beta / ((1-a) gamma), gamma = 1 - mu (1+a)^2/(1-a)^2: the set (14)."""
-    return float(lk.s_star_of(float(alpha), float(mu), float(beta)))
+    return float(sg.s_star_of(float(alpha), float(mu), float(beta)))
 
 
 @dataclass
