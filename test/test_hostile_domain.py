@@ -164,3 +164,43 @@ def test_a_flood_of_huge_rejected_values_keeps_the_log_short(tmp_path) -> None:
     if len(lines) > REJECTIONS_PER_WINDOW:
         assert "more not logged" in lines[REJECTIONS_PER_WINDOW]
 
+
+
+def test_a_burst_of_strangers_epochs_cannot_push_out_the_plants_one(tmp_path) -> None:
+    """The plant publishes its epoch once; a stranger's 30 epochs follow at once, before the
+    node takes any: the node still gets the plant's (the readers keep 100, not the newest
+    one), and counts the 30."""
+    import time
+
+    from std_msgs.msg import Header
+
+    from arnnedvsc_ros.nodes.base import GUARD_QOS, LATCHED_QOS, guard_of, publisher
+    from arnnedvsc_ros.nodes.wire import EPOCH
+
+    ns = _ns(tmp_path)
+    with ros_domain(tmp_path):
+        src, dst = Probe(ns), Probe(ns)
+        try:
+            got: list[Header] = []
+            guard = guard_of(dst.node)
+            guard.on_epoch(got.append)
+            # two writers, as a plant and a stranger are; the stranger's keeps all it sends
+            # (a reliable writer of depth 1 may replace a sample not yet delivered)
+            plant = publisher(src.node, Header, EPOCH, LATCHED_QOS)
+            stranger = publisher(src.node, Header, EPOCH, GUARD_QOS)
+            dst.spin_until(lambda: plant.get_subscription_count() >= 1
+                           and stranger.get_subscription_count() >= 1, 30, "the node's reader")
+            real = Header(frame_id=f"/{ns}/plant_simulator run 0123456789abcdef")
+            real.stamp.sec = 42
+            plant.publish(real)
+            for k in range(30):
+                h = Header(frame_id="odom")
+                h.stamp.sec = 1000 + k
+                stranger.publish(h)
+            time.sleep(1.0)  # delivered into the node's queue; the node takes none yet
+            dst.spin_until(lambda: guard.foreign_epochs == 30, 30, "the 30 foreign epochs",
+                           lambda: (guard.foreign_epochs, [m.stamp.sec for m in got]))
+            assert [m.stamp.sec for m in got] == [42]
+        finally:
+            src.close()
+            dst.close()

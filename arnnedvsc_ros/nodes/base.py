@@ -39,6 +39,13 @@ RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# the readers of the plant's epoch and end: latched too, but deep, so that a stranger's
+# announcements cannot push the plant's one out of the queue before the node takes it (a
+# reader of depth 1 lost the plant's only epoch behind a stranger's 10 Hz ones beside a CPU
+# hog: the run monitor kept every sample pending and recorded none)
+GUARD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def reference_qos(depth: int) -> QoSProfile:
@@ -235,7 +242,7 @@ def guard_of(node: Node) -> PlantGuard:
     guard = getattr(node, "_plant_guard", None)
     if guard is None:
         guard = PlantGuard(node, lambda topic, cb: subscription(node, Header, topic, cb,
-                                                                LATCHED_QOS))
+                                                                GUARD_QOS))
         node._plant_guard = guard
     return guard
 

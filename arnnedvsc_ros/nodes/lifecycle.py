@@ -37,7 +37,15 @@ _seen: dict[str, int | None] = {"signal": None}
 
 
 def _exit_now(_signum, _frame) -> None:
-    raise SystemExit(0)  # silent: no traceback, exit 0
+    """Exit 0 at once, no traceback. Not SystemExit: raised inside rclpy's C extension while
+    it initialises, pybind11 turns it into an ImportError and a traceback (exit 1; seen beside
+    a CPU hog, a Ctrl-C 0.3 s after the start). Nothing is open yet that needs closing."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(0)
 
 
 def exit_on_signals() -> None:
