@@ -125,20 +125,22 @@ def test_a_dropout_is_a_timed_safety_event_in_summary_and_analysis(tmp_path, pro
     # every 0 V timeout the plant counted is listed, at the samples the plant gave
     zeros = [e for e in events if e["kind"] == "command_timeout"]
     assert len(zeros) == summary["command_timeouts"], events
-    # the stop: an unanswered stretch past the start-up, with 0 V from one command timeout
-    # (50 ms of wall time: fewer samples when a loaded machine runs the plant slow) into it,
-    # ending inside it: after SIGCONT the controller's first commands answer older states,
-    # which ends the 0 V (the driver takes them) a few samples before an answer to the
-    # newest state closes the unanswered stretch (25 ms seen)
+    # the stop: an unanswered stretch past the start-up, with a 0 V stretch that begins inside
+    # it (one command timeout of wall time after the last command the plant took: 50 ms after
+    # the stretch's start idle; later when the controller ran late before the stop, its late
+    # replies to older states keeping the timeout fresh; sooner when the plant's ticks lag)
     pairs = [(g, z) for g in events if g["kind"] == "unanswered" and g["t"] > 1.0
              and g["duration_s"] > 0.15 for z in zeros
-             if g["t"] < z["t"] <= g["t"] + 0.05 + 0.0026]
+             if g["t"] < z["t"] < g["t"] + g["duration_s"]]
     assert pairs, events
     gap, zero = max(pairs, key=lambda p: p[0]["duration_s"])
     gap_end, zero_end = gap["t"] + gap["duration_s"], zero["t"] + zero["duration_s"]
-    # ... or a few samples after it: the driver takes a command at its next tick, and a
-    # loaded plant's ticks come late (a fresh-clone CI run: 2 samples after)
-    assert gap_end - 0.1 <= zero_end <= gap_end + 4 * 0.0025 + 1e-4, (gap, zero)
+    # and ends near it: after SIGCONT the controller's first commands answer older states,
+    # which ends the 0 V (the driver takes them) a few samples before an answer to the newest
+    # state closes the unanswered stretch (25 ms seen); or after it, by the time the
+    # controller takes to step through the ~240 states it skipped (this preset replays them)
+    # before it answers: 2 samples idle, more beside a CPU hog
+    assert gap_end - 0.1 <= zero_end <= gap_end + 0.1, (gap, zero)
     # both say so on the terminal, with the time (the longest 0 V stretches are listed)
     t0 = zero["t"]
     assert f"command_timeout at t = {t0:.3f} s" in printed
