@@ -576,19 +576,20 @@ def test_skipped_states_are_stepped_through_so_the_law_stays_on_the_grid(tmp_pat
         spub, rpub = _feed_controller(probe)
         t0 = probe.node.get_clock().now().nanoseconds - 5_000_000_000
         stamp = [t0 + k * round(h * 1e9) for k in range(len(ref))]
-        for i in range(0, len(ref), 32):  # the reference first, in bursts the buffer holds
-            for k in range(i, min(i + 32, len(ref))):
+        # the reference first, in bursts, each taken before the next: the publisher keeps
+        # REFERENCE_DEPTH (64), and beside a CPU hog two bursts sent 50 ms apart outran the
+        # controller (lost_references 31, then a skipped state found no reference to step on).
+        # The states only once it holds every reference: it takes wheel_states first.
+        for i in range(0, len(ref), 32):
+            sent = min(i + 32, len(ref))
+            for k in range(i, sent):
                 m = Odometry()
                 m.header.stamp.sec, m.header.stamp.nanosec = wire.split_ns(stamp[k])
                 m.twist.twist.linear.x, m.twist.twist.angular.z = ref[k]
                 rpub.publish(m)
-            probe.spin(0.05)
-        # the controller takes wheel_states before queued references (the loop first): the
-        # states only once it holds every reference, or a skipped state may find none to step
-        # on (a 1 s wait was not enough beside a CI run: caught_up < skipped_states)
-        probe.spin_until(lambda: probe.diag_value("/controller", "reference_samples")
-                         >= len(ref), 30, "the references taken",
-                         lambda: probe.diag.get("/controller"))
+            probe.spin_until(lambda n=sent: probe.diag_value(
+                "/controller", "reference_samples") >= n, 30, "the references taken",
+                lambda: probe.diag.get("/controller"))
 
         def state(k):
             m = JointState()
