@@ -70,3 +70,23 @@ def test_a_second_run_in_the_same_domain_and_namespace_refuses_and_the_first_is_
     assert m["plant_commands"] <= 1.02 * m["samples_expected"], m
     assert math.isfinite(m["pos_rms_after_ramp"]) and m["pos_rms_after_ramp"] < 0.1, m
     assert np.isfinite(m["rms_v"]), m
+
+
+def test_a_node_that_refuses_to_start_gives_the_runner_its_one_line(tmp_path):
+    """Beside a CPU hog the runner's own look (2 s) may not see the other system yet; a node
+    then refuses (exit 2, its "refused to start: ..." line): the run's error is that one line,
+    not every node's log (a CI run beside a hog printed six lines)."""
+    from arnnedvsc_ros.runner.processes import NodeSpec, Process
+    from arnnedvsc_ros.runner.system import _failed
+
+    why = ("another system already publishes on /reference in ROS domain 7, namespace /: "
+           "give this one its own namespace (arnnedvsc run --namespace NAME) or its own "
+           "ROS_DOMAIN_ID")
+    (tmp_path / "refuser.py").write_text(
+        "import sys\nprint('[INFO] [trajectory]: starting', file=sys.stderr)\n"
+        f"print('refused to start: ' + {why!r}, file=sys.stderr)\nsys.exit(2)\n")
+    p = Process(NodeSpec("trajectory", "refuser", [], {"PYTHONPATH": str(tmp_path)}),
+                tmp_path)
+    assert p.popen.wait(timeout=60) == 2
+    err = _failed([p], p)
+    assert err.code == 2 and str(err) == why, str(err)

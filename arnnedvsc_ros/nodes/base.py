@@ -36,6 +36,7 @@ RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 # Latched: published once (the path, the epoch), delivered to late joiners.
+REFUSED = "refused to start: "  # the one line of a node that refuses (the runner reads it)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -166,7 +167,7 @@ def run_node(make: Callable[[], Node] | Sequence[Callable[[], Node]],
             pass
         except RefusedError as exc:
             rclpy.logging.get_logger("arnnedvsc").fatal(str(exc))
-            print(f"refused to start: {exc}", file=sys.stderr, flush=True)
+            print(f"{REFUSED}{exc}", file=sys.stderr, flush=True)
             return 2
         ran = True
     finally:

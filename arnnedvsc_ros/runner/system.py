@@ -20,6 +20,7 @@ from typing import Any
 
 from arnnedvsc_ros import factory, params
 from arnnedvsc_ros.nodes import rtsched
+from arnnedvsc_ros.nodes.base import REFUSED
 from arnnedvsc_ros.params import ParameterError
 from arnnedvsc_ros.progress import ProgressLine
 from arnnedvsc_ros.runner.monitor import (
@@ -296,7 +297,13 @@ def _supervise(run: _Run, executor) -> RunError | None:
 
 
 def _failed(procs: list[Process], p: Process) -> RunError:
-    """The error of a node that failed, with the output of every node that has ended."""
+    """The error of a node that failed, with the output of every node that has ended; a node
+    that refused to start (another system in its domain and namespace, seen by the node when
+    the runner's own look found none yet: discovery beside a CPU hog took over its 2 s) gives
+    its one line."""
+    refused = [ln[len(REFUSED):] for ln in p.output().splitlines() if ln.startswith(REFUSED)]
+    if p.poll() == 2 and refused:
+        return RunError(refused[-1], 2)
     time.sleep(0.3)  # let the others that fail the same way say so too
     msgs = "\n".join(f"--- {q.spec.name} (exit {q.poll()}) ---\n"
                      + _tail(q.output()) for q in procs if q.poll() is not None)
