@@ -218,8 +218,8 @@ class PlantSimulator(PlantDiagnostics, Node):
             return  # sample 0 is due at the epoch, not before: the references start there
         now = time.monotonic_ns()
         last_tick_ns = self._last_tick_ns
-        if self._last_tick_ns is not None:
-            period = (now - self._last_tick_ns) * 1e-9
+        if last_tick_ns is not None:
+            period = (now - last_tick_ns) * 1e-9
             self.periods.add(period)
             if period > 1.5 * self.h:
                 self.late += 1

@@ -92,7 +92,6 @@ class RobotController(Node):
         self._k = 0
         self._h_ns = round(self.h * 1e9)
         self.caught_up = 0
-        self.u = np.zeros(2)
         self.zeroed = self.bad_states = 0
         self.states = self.late_ticks = self.stale_stops = 0
         self.stale_logged = False
@@ -155,7 +154,6 @@ class RobotController(Node):
 
     # --- the step -------------------------------------------------------------------------------
     def _publish(self, u: np.ndarray) -> None:
-        self.u = u
         self._cmd.data = self.cmd_map.values(u)
         self.cmd_pub.publish(self._cmd)
 
@@ -209,7 +207,8 @@ class RobotController(Node):
         self.limited_pub.publish(m)
 
     def _diagnostics(self) -> None:
-        ul, ur = wire.wire_order((float(self.u[0]), float(self.u[1])))
+        u = self.loop.u  # the last command published
+        ul, ur = wire.wire_order((float(u[0]), float(u[1])))
         loop = self.loop
         vals = {"steps": loop.steps, "states": self.states, "bad_states": self.bad_states,
                 "zeroed": self.zeroed, "stale_stops": self.stale_stops, "idle": loop.idle,
